@@ -1,0 +1,378 @@
+"""Legs of a cycle: paths in the (stretch, displacement) plane and the work done on them.
+
+Every leg reports the work done ON the film, per design of a batch [J]:
+
+- mechanical ``W_leg = V0 * integral 2 s dlam``,
+- electrical ``E_leg = V0 * integral E_nom dD`` (= integral phi dQ).
+
+Since W(lam, D) is a state function, ``W_leg + E_leg = V0 * (W(end) - W(start))``
+for every leg. Energies are exact closed forms: differences of a per-mode
+"potential" evaluated at the ends of each smooth piece of the path.
+
+Leg builders here are the vocabulary of cycles; ``cycle.py`` composes them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import limits
+from .membrane import Membrane
+from .roots import find_root
+
+# Boundary-path modes. A path along the edge of the allowable region follows one
+# boundary curve at a time, or holds its charge (open circuit) at a fixed level.
+FLAT = -1
+CURVE_TENSION = 0
+CURVE_BREAKDOWN = 1
+CURVE_OUTPUT = 2
+CURVE_NAMES = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE)
+EVENT_RELAXED = "relaxed"
+
+#: Points of the scan that brackets events below the top of a relaxation [-].
+DEFAULT_SCAN_POINTS = 48
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a cycle, for a batch of designs.
+
+    start_stretch, end_stretch [-]; start_displacement, end_displacement [C/m^2];
+    mechanical_work_J, electrical_work_J: work done ON the film [J].
+    """
+
+    name: str
+    start_stretch: np.ndarray
+    start_displacement: np.ndarray
+    end_stretch: np.ndarray
+    end_displacement: np.ndarray
+    mechanical_work_J: np.ndarray
+    electrical_work_J: np.ndarray
+
+
+def stretch_at_fixed_charge(name, membrane: Membrane, lam_start, lam_end, D) -> Leg:
+    """Stretch or relax on open circuit (D fixed): no electrical work, W_mech + Maxwell term exact."""
+    V0 = membrane.volume_m3
+    mech = V0 * (membrane.free_energy_density(lam_end, D) - membrane.free_energy_density(lam_start, D))
+    zero = np.zeros_like(mech)
+    return Leg(name, lam_start, D + 0.0 * lam_start, lam_end, D + 0.0 * lam_end, mech, zero)
+
+
+def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Leg:
+    """Charge or discharge at fixed stretch: no mechanical work, E_leg = V0 (D1^2 - D0^2)/(2 eps lam^4)."""
+    elec = membrane.volume_m3 * (D_end**2 - D_start**2) / (2.0 * membrane.permittivity_F_per_m * lam**4)
+    return Leg(name, lam, D_start, lam, D_end, np.zeros_like(elec), elec)
+
+
+@dataclass(frozen=True)
+class BoundaryLimits:
+    """The boundaries a relaxation must respect, per design.
+
+    min_stress_Pa: loss of tension below it [Pa]; breakdown_safety: E <= E_B/S [-];
+    output_voltage_V: the output battery [V], nan when there is none.
+    """
+
+    min_stress_Pa: np.ndarray
+    breakdown_safety: np.ndarray
+    output_voltage_V: np.ndarray
+
+    def take(self, idx):
+        return BoundaryLimits(self.min_stress_Pa[idx], self.breakdown_safety[idx], self.output_voltage_V[idx])
+
+
+def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
+    """Boundary curves D^2 [C^2/m^4], stacked on a new first axis: (tension, breakdown, output)."""
+    return np.stack(
+        [
+            limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa),
+            limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety),
+            limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V),
+        ]
+    )
+
+
+def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam):
+    return np.stack(
+        [
+            limits.tension_boundary_sq_derivative(membrane, lam, bounds.min_stress_Pa),
+            limits.breakdown_boundary_sq_derivative(membrane, lam, bounds.breakdown_safety),
+            limits.output_voltage_boundary_sq_derivative(membrane, lam, bounds.output_voltage_V),
+        ]
+    )
+
+
+def _potentials(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
+    """Per-volume mechanical and electrical potentials [J/m^3] of each path mode at stretch lam.
+
+    The work per volume on a smooth piece from l0 to l1 is F(l1) - F(l0):
+      flat (D^2 = c):     mech  W_mech + c / (2 eps lam^4)                      elec 0
+      tension (s = s_m):  mech  2 s_m lam                                       elec W_mech - 5/2 s_m lam + lam s_mech / 2
+      breakdown:          mech  W_mech - 2 eps/S^2 G(lam)                       elec eps/S^2 (2 G(lam) + E_B^2 / 2)
+      output voltage:     mech  W_mech - k^2 lam^4 / (2 eps)                    elec (phi_out / L3) k lam^4
+    with G an antiderivative of E_B^2/lam and k = eps phi_out / L3.
+    """
+    eps = membrane.permittivity_F_per_m
+    w = membrane.material.strain_energy(lam)
+    mech = np.empty_like(lam)
+    elec = np.zeros_like(lam)
+
+    m = mode == FLAT
+    if m.any():
+        mech[m] = (w + level_sq / (2.0 * eps * lam**4))[m]
+    m = mode == CURVE_TENSION
+    if m.any():
+        s_min = bounds.min_stress_Pa * np.ones_like(lam)
+        mech[m] = 2.0 * s_min[m] * lam[m]
+        elec[m] = (w - 2.5 * s_min * lam + 0.5 * lam * membrane.material.stress(lam))[m]
+    m = mode == CURVE_BREAKDOWN
+    if m.any():
+        g = membrane.breakdown.square_over_stretch_antiderivative(lam)
+        eb = membrane.breakdown.field(lam)
+        kb = eps / bounds.breakdown_safety**2
+        mech[m] = (w - 2.0 * kb * g)[m]
+        elec[m] = (kb * (2.0 * g + 0.5 * eb**2))[m]
+    m = mode == CURVE_OUTPUT
+    if m.any():
+        k = eps * bounds.output_voltage_V / membrane.L3_m
+        mech[m] = (w - k**2 * lam**4 / (2.0 * eps))[m]
+        elec[m] = (bounds.output_voltage_V / membrane.L3_m * k * lam**4)[m]
+    return mech, elec
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """Result of :func:`relax_along_boundary` for a batch.
+
+    d_prime_stretch [-], d_prime_displacement [C/m^2]: where the open-circuit relaxation ended;
+    event: index into CURVE_NAMES, or -1 when the film relaxed to the bottom stretch;
+    started_outside: the top state was already beyond a boundary (discharged at once);
+    open_circuit: the leg top -> d' (charge held); boundary: the leg d' -> bottom, along
+    the edge of the allowable region, ending with the discharge of what is left;
+    bottom_displacement [C/m^2]: charge per area left at the bottom before that discharge.
+    """
+
+    d_prime_stretch: np.ndarray
+    d_prime_displacement: np.ndarray
+    event: np.ndarray
+    started_outside: np.ndarray
+    open_circuit: Leg
+    boundary: Leg
+    bottom_displacement: np.ndarray
+
+    def event_names(self):
+        names = np.array(CURVE_NAMES + (EVENT_RELAXED,), dtype=object)
+        return names[np.where(self.event < 0, len(CURVE_NAMES), self.event)]
+
+
+def relax_along_boundary(
+    membrane: Membrane,
+    bounds: BoundaryLimits,
+    lam_top,
+    D_top,
+    lam_bottom,
+    scan_points: int = DEFAULT_SCAN_POINTS,
+    xtol: float = 1e-13,
+) -> Relaxation:
+    """Relax from (lam_top, D_top) to lam_bottom, holding charge until a boundary, then along the boundary.
+
+    The path is ``D(lam)^2 = max(0, min(D_top^2, min over [lam, lam_top] of f))``, with ``f`` the lowest
+    of the boundary curves (tension, breakdown / S, output voltage): charge is only ever drawn off,
+    never put back. Its first corner below lam_top is d', the event that ended the open-circuit leg.
+
+    Events are bracketed by a scan of ``scan_points`` stretches (they need not be monotonic: the
+    first crossing is found), then each corner of the path is refined to ``xtol`` in stretch.
+    """
+    n = np.size(lam_top)
+    lam_top = np.asarray(lam_top, float).reshape(n)
+    lam_bottom = np.asarray(lam_bottom, float).reshape(n)
+    D_top = np.asarray(D_top, float).reshape(n)
+    eps = membrane.permittivity_F_per_m * np.ones(n)
+    V0 = membrane.volume_m3 * np.ones(n)
+    idx_all = np.arange(n)
+
+    G = scan_points
+    frac = np.linspace(0.0, 1.0, G)[:, None]
+    nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
+    raw = _curves_sq(membrane, bounds, nodes)  # (3, G, n)
+    dcurve = _curves_sq_derivative(membrane, bounds, nodes)
+    curve = np.maximum(raw, 0.0)
+    fmin = curve.min(axis=0)
+
+    def sub(idx):
+        return membrane.take(idx), bounds.take(idx)
+
+    def curves_at(x, idx, clamp=True):
+        m, b = sub(idx)
+        c = _curves_sq(m, b, x)
+        return np.maximum(c, 0.0) if clamp else c
+
+    # --- state --------------------------------------------------------------
+    mode = np.full(n, FLAT)
+    level = D_top**2
+    seg_start = lam_top.copy()
+    mech = np.zeros((2, n))
+    elec = np.zeros((2, n))
+    leg = np.zeros(n, dtype=int)  # 0: open circuit (top -> d'), 1: boundary (d' -> bottom)
+    d_lam = lam_bottom.copy()
+    event = np.full(n, -1)
+    started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
+
+    # Top already beyond a boundary: d' is the top; discharge at once onto the lowest curve.
+    if started_outside.any():
+        s = started_outside
+        d_lam[s] = lam_top[s]
+        j = np.argmin(curve[:, 0, :], axis=0)
+        event[s] = j[s]
+        new_level = fmin[0]
+        elec[1, s] += (new_level[s] - level[s]) / (2.0 * eps[s] * lam_top[s] ** 4)
+        leg[s] = 1
+        on_zero = s & (raw[j, 0, idx_all] <= 0.0)
+        mode[s] = j[s]
+        mode[on_zero] = FLAT
+        level[s] = np.where(on_zero, 0.0, new_level)[s]
+
+    def close_segments(sel, t):
+        """Close the current piece of designs sel at stretch t, adding its work to their leg."""
+        if sel.size == 0:
+            return
+        m, b = sub(sel)
+        p_end = _potentials(m, b, mode[sel], level[sel], t)
+        p_start = _potentials(m, b, mode[sel], level[sel], seg_start[sel])
+        lg = leg[sel]
+        np.add.at(mech, (lg, sel), p_end[0] - p_start[0])
+        np.add.at(elec, (lg, sel), p_end[1] - p_start[1])
+        seg_start[sel] = t
+
+    tiny = np.finfo(float).tiny
+    for k in range(1, G):
+        lo = nodes[k]
+        cursor = nodes[k - 1].copy()
+        pending = np.ones(n, dtype=bool)
+        for _ in range(4):  # corners inside one scan interval, nearest first
+            flat = pending & (mode == FLAT)
+            on = pending & (mode >= 0)
+            cand_t = np.full(n, -np.inf)
+            cand_kind = np.zeros(n, dtype=int)  # 1 flat->curve, 2 crossing, 3 turning, 4 zero
+
+            # flat -> curve: the lowest curve falls to the held level
+            sel = np.flatnonzero(flat & (fmin[k] < level))
+            if sel.size:
+                lv = level[sel]
+
+                def g(x, j, sel=sel, lv=lv):
+                    return curves_at(x, sel[j]).min(axis=0) - lv[j]
+
+                fb = np.maximum(g(cursor[sel], np.arange(sel.size)), tiny)
+                t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
+                cand_t[sel], cand_kind[sel] = t, 1
+
+            if on.any():
+                i = np.where(on, mode, 0)
+                cur_lo = curve[i, k, idx_all]
+                others = np.where(np.arange(3)[:, None] == i[None, :], np.inf, curve[:, k, :]).min(axis=0)
+
+                # crossing: another curve is lower at the bottom of the interval
+                sel = np.flatnonzero(on & (others < cur_lo))
+                if sel.size:
+                    ii = i[sel]
+
+                    def g(x, j, sel=sel, ii=ii):
+                        c = curves_at(x, sel[j])
+                        mine = c[ii[j], np.arange(j.size)]
+                        c[ii[j], np.arange(j.size)] = np.inf
+                        return mine - c.min(axis=0)
+
+                    fb = np.minimum(g(cursor[sel], np.arange(sel.size)), -tiny)
+                    t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
+                    better = t > cand_t[sel]
+                    cand_t[sel[better]], cand_kind[sel[better]] = t[better], 2
+
+                # turning: the followed curve starts to rise as the stretch falls
+                sel = np.flatnonzero(on & (dcurve[i, k, idx_all] < 0.0))
+                if sel.size:
+                    ii = i[sel]
+
+                    def g(x, j, sel=sel, ii=ii):
+                        m, b = sub(sel[j])
+                        return _curves_sq_derivative(m, b, x)[ii[j], np.arange(j.size)]
+
+                    fb = np.maximum(g(cursor[sel], np.arange(sel.size)), tiny)
+                    t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
+                    better = t > cand_t[sel]
+                    cand_t[sel[better]], cand_kind[sel[better]] = t[better], 3
+
+                # zero: the tension curve reaches D = 0 (slack even when uncharged below it)
+                sel = np.flatnonzero(on & (i == CURVE_TENSION) & (raw[0, k] <= 0.0))
+                if sel.size:
+
+                    def g(x, j, sel=sel):
+                        return curves_at(x, sel[j], clamp=False)[0]
+
+                    fb = np.maximum(g(cursor[sel], np.arange(sel.size)), tiny)
+                    t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
+                    better = t > cand_t[sel]
+                    cand_t[sel[better]], cand_kind[sel[better]] = t[better], 4
+
+            moving = np.flatnonzero(cand_kind > 0)
+            pending[:] = False
+            if moving.size == 0:
+                break
+            t = np.clip(cand_t[moving], lo[moving], cursor[moving])
+            kind = cand_kind[moving]
+            close_segments(moving, t)
+
+            c_t = curves_at(t, moving)
+            new_mode = mode[moving].copy()
+            new_level = level[moving].copy()
+            # flat -> curve (the curve that reached the level); crossing -> the other curve at t
+            k1 = kind == 1
+            new_mode[k1] = np.argmin(c_t, axis=0)[k1]
+            k2 = kind == 2
+            if k2.any():
+                masked = c_t.copy()
+                masked[mode[moving], np.arange(moving.size)] = np.inf
+                new_mode[k2] = np.argmin(masked, axis=0)[k2]
+            k3 = kind == 3
+            new_level[k3] = c_t[mode[moving], np.arange(moving.size)][k3]
+            new_mode[k3] = FLAT
+            k4 = kind == 4
+            new_level[k4] = 0.0
+            new_mode[k4] = FLAT
+
+            first = k1 & (leg[moving] == 0)
+            fm = moving[first]
+            d_lam[fm] = t[first]
+            event[fm] = new_mode[first]
+            leg[fm] = 1
+
+            mode[moving] = new_mode
+            level[moving] = new_level
+            cursor[moving] = t
+            pending[moving] = True
+
+    # close the last piece at the bottom, then discharge what is left there
+    close_segments(idx_all, lam_bottom)
+    bottom_c = np.maximum(_curves_sq(membrane, bounds, lam_bottom), 0.0)
+    bottom_sq = np.where(mode == FLAT, level, bottom_c[np.maximum(mode, 0), idx_all])
+    elec[1] += -bottom_sq / (2.0 * eps * lam_bottom**4)
+
+    D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
+    open_leg = Leg("c->d'", lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0])
+    bottom_D = np.sqrt(bottom_sq)
+    boundary_leg = Leg("d'->a", d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1])
+    return Relaxation(d_lam, D_d, event, started_outside, open_leg, boundary_leg, bottom_D)
+
+
+def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points=2001):
+    """The relaxation path sampled densely, for figures and checks (one design; scalars).
+
+    Returns (stretch, displacement) arrays from lam_top down to lam_bottom, by the running
+    minimum of the boundary curves on a fine grid (the exact corners are in
+    :func:`relax_along_boundary`).
+    """
+    lam = np.linspace(float(lam_top), float(lam_bottom), points)
+    f = np.maximum(_curves_sq(membrane, bounds, lam), 0.0).min(axis=0)
+    path_sq = np.minimum.accumulate(np.minimum(f, float(D_top) ** 2))
+    return lam, np.sqrt(path_sq)
