@@ -1,0 +1,3 @@
+"""deg: design dielectric elastomer generator (DEG) cycles."""
+
+__version__ = "0.1.0"

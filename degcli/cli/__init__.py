@@ -1,0 +1,1 @@
+"""The typer commands. Presentation only: no physics here."""

@@ -1,0 +1,44 @@
+"""What every command shares: loading a config, one-line errors, output folders."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+CONFIG_HELP = "TOML config file (default: the bundled seed config, VHB 4910)."
+
+
+def fail(message: str, code: int = 1):
+    """Print one line on stderr and exit with code."""
+    typer.echo(f"deg: error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def warn(message: str):
+    typer.echo(f"deg: warning: {message}", err=True)
+
+
+def load(config: Path | None):
+    """(config, name) or exit 1 with the config's one-line error."""
+    from ..config import ConfigError, load_config
+
+    try:
+        return load_config(config)
+    except ConfigError as exc:
+        fail(str(exc))
+
+
+def default_out_dir(name: str) -> Path:
+    return Path("deg-out") / name
+
+
+def console():
+    from rich.console import Console
+
+    return Console(highlight=False, soft_wrap=False, width=max(100, Console().width))
+
+
+def is_terminal() -> bool:
+    return sys.stdout.isatty()

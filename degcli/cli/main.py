@@ -1,0 +1,20 @@
+"""The `deg` command: one module per subcommand, assembled here."""
+
+from __future__ import annotations
+
+import typer
+
+from . import cycle
+
+app = typer.Typer(
+    name="deg",
+    help="Design dielectric elastomer generator (DEG) cycles: energy per cycle, failure limits, sweeps.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.add_typer(cycle.app, name="cycle")
+
+
+def main():
+    app()

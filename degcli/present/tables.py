@@ -1,0 +1,64 @@
+"""Rich tables for the results of a cycle."""
+
+from __future__ import annotations
+
+from rich.table import Table
+
+EVENT_WORDS = {
+    "tension": "tension lost (s = s_min)",
+    "breakdown": "breakdown (E = E_B/S)",
+    "output_voltage": "phi_out reached",
+    "relaxed": "relaxed, no limit met",
+}
+STATE_LABELS = {"a": "a", "b": "b", "c": "c", "d_prime": "d'", "d_ideal": "d (ideal)"}
+
+
+def states_table(doc: dict) -> Table:
+    t = Table(title="States of the cycle", title_justify="left")
+    for col, just in (("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right"),
+                      ("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
+                      ("breakdown\n[MV/m]", "right"), ("note", "left")):
+        t.add_column(col, justify=just, no_wrap=(col != "note"))
+    for key, row in doc["states"].items():
+        note = ""
+        if key == "d_prime":
+            note = EVENT_WORDS[doc["d_prime_event"]]
+        elif key == "d_ideal" and doc["ideal_violations"]:
+            note = "[red]violates " + ", ".join(doc["ideal_violations"]) + "[/red]"
+        elif key == "c" and doc["infeasible"]:
+            note = f"[red]already beyond the {doc['d_prime_event']} limit[/red]"
+        t.add_row(
+            STATE_LABELS[key], f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}",
+            f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
+            f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}", note,
+        )
+    return t
+
+
+def energy_table(doc: dict) -> Table:
+    e = doc["energy_J"]
+    t = Table(title="Energy per cycle", title_justify="left")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    t.add_column("unit")
+    rows = [
+        ("mechanical work a -> b (stretching)", e["stretch_work"], "J"),
+        ("stored by charging b -> c (Q_m phi_in / 2)", e["charging_stored"], "J"),
+        ("drawn from the source (Q_m phi_in)", e["charging_from_source"], "J"),
+        ("mechanical work c -> d' (on the film)", e["relax_work_c_to_d"], "J"),
+        ("mechanical work d' -> a (on the film)", e["mechanical_work_d_to_a"], "J"),
+        ("electrical energy out d' -> a", e["electrical_out_d_to_a"], "J"),
+    ]
+    for name, value, unit in rows:
+        t.add_row(name, f"{value:.6g}", unit)
+    t.add_section()
+    t.add_row("[bold]harvested (area enclosed)[/bold]", f"[bold]{e['harvested']:.6g}[/bold]", "J")
+    t.add_row("  per reference volume", f"{doc['energy_density']['J_per_m3']:.6g}", "J/m^3")
+    per_g = doc["energy_density"]["J_per_g"]
+    t.add_row("  per mass", "n/a (no density)" if per_g is None else f"{per_g:.6g}", "J/g")
+    t.add_row("  harvested / stretching work", f"{doc['harvest_to_stretch_work']:.4g}", "-")
+    t.add_section()
+    viol = ", ".join(doc["ideal_violations"]) or "none"
+    t.add_row("ideal cycle a-b-c-d harvest", f"{e['harvested_ideal']:.6g}", "J")
+    t.add_row("  limits the ideal d violates", viol, "")
+    return t
