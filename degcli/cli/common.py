@@ -37,7 +37,7 @@ def default_out_dir(name: str) -> Path:
 def console():
     from rich.console import Console
 
-    return Console(highlight=False, soft_wrap=False, width=max(100, Console().width))
+    return Console(highlight=False, soft_wrap=False, width=max(110, Console().width))
 
 
 def is_terminal() -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.markup import escape
 from rich.table import Table
 
 EVENT_WORDS = {
@@ -18,7 +19,7 @@ def states_table(doc: dict) -> Table:
     for col, just in (("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right"),
                       ("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
                       ("breakdown\n[MV/m]", "right"), ("note", "left")):
-        t.add_column(col, justify=just, no_wrap=(col != "note"))
+        t.add_column(escape(col), justify=just, no_wrap=(col != "note"))
     for key, row in doc["states"].items():
         note = ""
         if key == "d_prime":

@@ -1,0 +1,37 @@
+"""Shared fixtures: the seed's film and helpers to build designs directly in SI."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from degcli.core.breakdown import BreakdownFit  # noqa: E402
+from degcli.core.materials import Hyperelastic  # noqa: E402
+from degcli.core.membrane import Membrane  # noqa: E402
+
+SEED_BREAKDOWN_MV = [-0.16667, 2.5257, 9.7024, 16.4]
+SEED_EPS = 4.832e-11
+
+
+def make_membrane(model="ogden", params=None, eps=SEED_EPS, breakdown_MV=SEED_BREAKDOWN_MV,
+                  L=(0.04, 0.04, 1e-3), n=1, density=np.nan, rupture=np.inf):
+    """A batch of n identical membranes (seed film by default)."""
+    if params is None:
+        params = {"mu": [29.54e3], "alpha": [1.615]}
+    if model == "ogden":
+        p = {k: np.tile(np.asarray(v, float), (n, 1)) for k, v in params.items()}
+    else:
+        p = {k: np.full(n, float(v)) for k, v in params.items()}
+    coeffs = np.tile(np.asarray(breakdown_MV, float) * 1e6, (n, 1))
+    return Membrane(Hyperelastic(model, p), np.full(n, eps), BreakdownFit(coeffs, (1.0, 5.0)),
+                    np.full(n, L[0]), np.full(n, L[1]), np.full(n, L[2]), np.full(n, density),
+                    np.full(n, rupture))
+
+
+@pytest.fixture
+def seed_membrane():
+    return make_membrane()

@@ -1,0 +1,74 @@
+"""Electromechanics: stress and field are the derivatives of the free energy; capacitance and breakdown."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from degcli.core import limits
+from degcli.core.breakdown import BreakdownFit
+
+from conftest import make_membrane
+
+
+@settings(max_examples=60, deadline=None)
+@given(lam=st.floats(1.0, 5.0), D=st.floats(0.0, 0.05),
+       model=st.sampled_from(["ogden", "neo_hookean", "gent"]))
+def test_stress_and_field_are_free_energy_derivatives(lam, D, model):
+    params = {"ogden": None, "neo_hookean": {"mu": 2e4}, "gent": {"mu": 2e4, "Jlim": 200.0}}[model]
+    m = make_membrane(model, params)
+    hl, hd = 1e-6 * lam, 1e-6 * max(D, 1e-4)
+    W = m.free_energy_density
+    s_fd = (W(lam + hl, D) - W(lam - hl, D)) / (2 * hl) / 2
+    e_fd = (W(lam, D + hd) - W(lam, D - hd)) / (2 * hd)
+    scale = abs(m.material.stress(lam)) + D**2 / (m.permittivity_F_per_m * lam**5) + 1.0
+    assert np.allclose(m.nominal_stress(lam, D), s_fd, rtol=1e-6, atol=1e-7 * scale)
+    assert np.allclose(m.nominal_field(lam, D), e_fd, rtol=1e-6)
+
+
+def test_fields_voltage_and_capacitance(seed_membrane):
+    m = seed_membrane
+    lam, phi = 4.0, 1000.0
+    D = m.displacement_at_voltage(lam, phi)
+    assert np.allclose(m.voltage(lam, D), phi)
+    assert np.allclose(m.charge(D), m.capacitance(lam) * phi)
+    assert np.allclose(m.true_field(lam, D), phi * lam**2 / 1e-3)   # true field = phi lam^2 / L3
+    assert np.allclose(m.nominal_field(lam, D), phi / 1e-3)          # nominal field = phi / L3
+
+
+def test_seed_breakdown_fit_and_its_exact_integral():
+    fit = BreakdownFit(np.array([-0.16667, 2.5257, 9.7024, 16.4]) * 1e6)
+    assert np.isclose(fit.field(1.0), (-0.16667 + 2.5257 + 9.7024 + 16.4) * 1e6)
+    lam = np.linspace(1.0, 4.0, 200001)
+    numeric = np.trapezoid(fit.field(lam) ** 2 / lam, lam)
+    exact = fit.square_over_stretch_antiderivative(4.0) - fit.square_over_stretch_antiderivative(1.0)
+    assert np.isclose(exact, numeric, rtol=1e-9)
+    h = 1e-6
+    assert np.isclose(fit.derivative(2.0), (fit.field(2 + h) - fit.field(2 - h)) / (2 * h), rtol=1e-7)
+
+
+def test_breakdown_boundary_in_stress_plane_is_seed_eq_20(seed_membrane):
+    m = seed_membrane
+    lam = np.linspace(1, 4, 7)
+    D_B = np.sqrt(limits.breakdown_boundary_sq(m, lam))
+    assert np.allclose(m.nominal_stress(lam, D_B), limits.breakdown_stress(m, lam))
+    assert np.allclose(m.true_field(lam, D_B), m.breakdown.field(lam))
+
+
+def test_tension_boundary_has_zero_stress(seed_membrane):
+    m = seed_membrane
+    lam = np.linspace(1.01, 4, 7)
+    D_T = np.sqrt(limits.tension_boundary_sq(m, lam))
+    assert np.allclose(m.nominal_stress(lam, D_T), 0.0, atol=1e-8)
+
+
+def test_boundary_derivatives_match_finite_differences(seed_membrane):
+    m = seed_membrane
+    h = 1e-6
+    for f, df in ((limits.tension_boundary_sq, limits.tension_boundary_sq_derivative),
+                  (limits.breakdown_boundary_sq, limits.breakdown_boundary_sq_derivative)):
+        for lam in (1.3, 2.7, 3.9):
+            assert np.allclose(df(m, lam), (f(m, lam + h) - f(m, lam - h)) / (2 * h), rtol=1e-6)
+    phi = np.array([5000.0])
+    for lam in (1.3, 2.7):
+        fd = (limits.output_voltage_boundary_sq(m, lam + h, phi) - limits.output_voltage_boundary_sq(m, lam - h, phi)) / (2 * h)
+        assert np.allclose(limits.output_voltage_boundary_sq_derivative(m, lam, phi), fd, rtol=1e-6)
