@@ -1,0 +1,128 @@
+"""The `deg` command: tables, JSON, figures, exit status and start-up cost."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from degcli.cli.main import app
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+
+JSON_KEYS = {"config", "material", "states", "d_prime_event", "energy_J", "energy_density",
+             "balance_residual", "ideal_violations", "figures"}
+STATE_KEYS = {"stretch", "charge_C", "voltage_V", "nominal_stress_Pa", "true_field_V_per_m", "breakdown_field_V_per_m"}
+ENERGY_KEYS = {"stretch_work", "charging_stored", "charging_from_source", "relax_work_c_to_d",
+               "mechanical_work_d_to_a", "electrical_out_d_to_a", "harvested", "harvested_ideal"}
+
+
+def run_json(*args):
+    res = runner.invoke(app, ["cycle", "run", *args, "--json"])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
+
+
+def test_json_document_has_the_contracted_keys():
+    doc = run_json("--no-plot")
+    assert JSON_KEYS <= set(doc)
+    assert set(doc["states"]) == {"a", "b", "c", "d_prime", "d_ideal"}
+    for row in doc["states"].values():
+        assert set(row) == STATE_KEYS and all(isinstance(v, float) for v in row.values())
+    assert set(doc["energy_J"]) == ENERGY_KEYS
+    assert set(doc["energy_density"]) == {"J_per_m3", "J_per_g"}
+    assert doc["config"] == "vhb4910" and doc["material"] == "VHB 4910"
+    assert doc["states"]["c"]["charge_C"] == pytest.approx(19.8e-6, abs=5e-8)
+    assert doc["d_prime_event"] == "tension"
+    assert abs(doc["balance_residual"]) < 1e-9
+    assert doc["figures"] == []
+
+
+def test_table_and_json_agree():
+    doc = run_json("--no-plot")
+    res = runner.invoke(app, ["cycle", "run", "--no-plot"])
+    assert res.exit_code == 0
+    out = res.stdout
+    e = doc["energy_J"]
+    assert f"{e['harvested']:.6g}" in out
+    assert f"{e['stretch_work']:.6g}" in out
+    assert f"{doc['states']['d_prime']['stretch']:.4f}" in out
+    assert f"{doc['states']['c']['charge_C'] * 1e6:.3f}" in out
+    assert "tension lost" in out
+
+
+def test_explicit_config_equals_bundled_default():
+    a = run_json("--no-plot")
+    b = run_json(str(ROOT / "configs" / "vhb4910.toml"), "--no-plot")
+    assert a["energy_J"] == b["energy_J"]
+
+
+def test_figures_are_written_where_told(tmp_path):
+    doc = run_json("--out", str(tmp_path / "figs"), "--format", "svg")
+    assert [Path(f).name for f in doc["figures"]] == ["stress_stretch.svg", "voltage_charge.svg"]
+    for f in doc["figures"]:
+        assert Path(f).stat().st_size > 1000
+    assert not [p for p in (tmp_path / "figs").iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_default_out_dir_is_per_config(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["cycle", "run"])
+    assert res.exit_code == 0
+    assert (tmp_path / "deg-out" / "vhb4910" / "stress_stretch.png").exists()
+    assert "saved deg-out/vhb4910/voltage_charge.png" in res.stdout
+
+
+def test_bad_config_exits_1_with_one_line(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace("lambda_m = 4.0", "lamda_m = 4.0"))
+    res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
+    assert res.exit_code == 1
+    assert "did you mean lambda_m?" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in res.output
+
+
+def test_out_that_is_a_file_is_refused_and_kept(tmp_path):
+    f = tmp_path / "precious.txt"
+    f.write_text("keep me")
+    res = runner.invoke(app, ["cycle", "run", "--out", str(f)])
+    assert res.exit_code == 1
+    assert f.read_text() == "keep me"
+
+
+def test_infeasible_design_is_reported(tmp_path):
+    p = tmp_path / "hot.toml"
+    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace('phi_in = "1 kV"', 'phi_in = "20 kV"'))
+    res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
+    assert res.exit_code == 0
+    assert "infeasible design" in res.stdout
+    doc = run_json(str(p), "--no-plot")
+    assert doc["infeasible"] is True
+
+
+def test_fit_range_warning(tmp_path):
+    p = tmp_path / "far.toml"
+    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace("lambda_m = 4.0", "lambda_m = 5.5"))
+    res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
+    assert res.exit_code == 0
+    assert "breakdown fit holds only over [1, 5]" in res.stderr
+
+
+def test_help_imports_neither_matplotlib_nor_scipy():
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "degcli", "--help"],
+                          capture_output=True, text=True, check=True)
+    assert "cycle" in proc.stdout
+    imported = {line.split("|")[-1].strip().split(".")[0] for line in proc.stderr.splitlines() if "|" in line}
+    assert "matplotlib" not in imported and "scipy" not in imported
+
+
+def test_no_plot_never_imports_matplotlib():
+    code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
+            "r = CliRunner().invoke(app, ['cycle', 'run', '--no-plot', '--json']); "
+            "assert r.exit_code == 0, r.output; print('matplotlib' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "False"

@@ -1,0 +1,105 @@
+"""Configuration: the bundled seed, units, and one clear line for every kind of bad input."""
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from degcli.config import ConfigError, build_design, load_config, parse_config
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED_TEXT = (ROOT / "configs" / "vhb4910.toml").read_text()
+
+
+def test_bundled_config_is_the_example_config():
+    bundled = (ROOT / "degcli" / "data" / "vhb4910.toml").read_text()
+    assert bundled == SEED_TEXT
+
+
+def test_seed_values_in_si():
+    cfg, name = load_config()
+    assert name == "vhb4910"
+    assert cfg.material.mu_list == [29540.0]
+    assert cfg.material.permittivity_F_per_m == pytest.approx(4.832e-11)
+    assert (cfg.geometry.L1, cfg.geometry.L3) == (pytest.approx(0.04), pytest.approx(1e-3))
+    assert cfg.cycle.phi_in == pytest.approx(1000.0)
+    m, spec = build_design(cfg)
+    assert m.breakdown.field(1.0)[0] == pytest.approx(28.46143e6)
+
+
+def test_plain_numbers_are_si_and_relative_permittivity():
+    text = SEED_TEXT.replace('L1 = "40 mm"', "L1 = 0.04").replace(
+        'permittivity = "4.832e-11 F/m"', "relative_permittivity = 5.457")
+    cfg = parse_config(tomllib.loads(text))
+    assert cfg.geometry.L1 == 0.04
+    assert cfg.material.permittivity_F_per_m == pytest.approx(5.457 * 8.8541878128e-12)
+
+
+def test_other_models_load():
+    nh = SEED_TEXT.replace('model = "ogden"', 'model = "neo_hookean"').replace('alpha = [1.615]\n', "")
+    assert parse_config(tomllib.loads(nh)).material.model == "neo_hookean"
+    gent = SEED_TEXT.replace('model = "ogden"', 'model = "gent"').replace('alpha = [1.615]', "Jlim = 100")
+    assert parse_config(tomllib.loads(gent)).material.Jlim == 100
+
+
+BAD = [
+    ("misspelt key", ("lambda_m = 4.0", "lamda_m = 4.0"), "cycle.lamda_m: unknown key (did you mean lambda_m?)"),
+    ("misspelt table", ("[geometry]", "[geometri]"), "geometri: unknown key (did you mean geometry?)"),
+    ("wrong dimension", ('L1 = "40 mm"', 'L1 = "40 kPa"'), "geometry.L1: '40 kPa' is not a length"),
+    ("unknown unit", ('L1 = "40 mm"', 'L1 = "40 furlongz"'), "geometry.L1: '40 furlongz' is not a number"),
+    ("wrong type", ("lambda_m = 4.0", "lambda_m = true"), "cycle.lambda_m:"),
+    ("missing key", ('L3 = "1 mm"', ""), "geometry.L3: missing"),
+    ("negative modulus", ('mu = ["29.54 kPa"]', 'mu = ["-29.54 kPa"]'), "material.mu.0/alpha.0"),
+    ("unequal lists", ("alpha = [1.615]", "alpha = [1.615, 2.0]"), "lists of unequal length"),
+    ("lambda_m below lambda_min", ("lambda_m = 4.0", "lambda_m = 0.9"), "cycle.lambda_m: must exceed lambda_min"),
+    ("negative voltage", ('phi_in = "1 kV"', 'phi_in = "-1 kV"'), "cycle.phi_in: must be positive"),
+    ("phi_out below phi_in", ('# phi_out = "5 kV"', 'phi_out = "0.5 kV"'), "cycle.phi_out: must exceed phi_in"),
+    ("zero permittivity", ('permittivity = "4.832e-11 F/m"', "permittivity = 0"), "material.permittivity: must be positive"),
+    ("negative thickness", ('L3 = "1 mm"', 'L3 = "-1 mm"'), "geometry.L3: must be positive"),
+    ("breakdown not positive", ("16.4]", "-30.0]"), "material.breakdown.coefficients: the breakdown field is not positive"),
+    ("unknown model", ('model = "ogden"', 'model = "ogdn"'), "material.model: 'ogdn' is not one of"),
+    ("bad breakdown unit", ('unit = "MV/m"', 'unit = "kPa"'), "material.breakdown.unit: 'kPa' is not a unit of electric field"),
+    ("safety below one", ("breakdown_safety = 1.0", "breakdown_safety = 0.5"), "cycle.breakdown_safety: must be at least 1"),
+    ("both permittivities", ('permittivity = "4.832e-11 F/m"', 'permittivity = "4.832e-11 F/m"\nrelative_permittivity = 5'),
+     "give exactly one of permittivity or relative_permittivity"),
+    ("permittivity unit", ('permittivity = "4.832e-11 F/m"', 'permittivity = "4.8 kV"'), "'4.8 kV' is not a permittivity"),
+    ("parameter of another model", ('model = "ogden"', 'model = "gent"'), "material.alpha: not a parameter of the gent model"),
+]
+
+
+@pytest.mark.parametrize("what, edit, expected", BAD, ids=[b[0] for b in BAD])
+def test_bad_configs_give_one_clear_line(what, edit, expected):
+    old, new = edit
+    assert old in SEED_TEXT
+    with pytest.raises(ConfigError) as exc:
+        parse_config(tomllib.loads(SEED_TEXT.replace(old, new)), "design.toml")
+    msg = str(exc.value)
+    assert msg.startswith("design.toml: ")
+    assert expected in msg
+    assert "\n" not in msg
+
+
+def test_gent_needs_jlim():
+    gent = SEED_TEXT.replace('model = "ogden"', 'model = "gent"').replace("alpha = [1.615]", "")
+    with pytest.raises(ConfigError, match="material.Jlim: missing"):
+        parse_config(tomllib.loads(gent), "g.toml")
+
+
+def test_gent_film_locking_before_lambda_m():
+    gent = SEED_TEXT.replace('model = "ogden"', 'model = "gent"').replace("alpha = [1.615]", "Jlim = 10")
+    with pytest.raises(ConfigError, match="locks at stretch"):
+        parse_config(tomllib.loads(gent), "g.toml")
+
+
+def test_malformed_toml_names_line_and_column(tmp_path):
+    p = tmp_path / "broken.toml"
+    p.write_text("[cycle]\nlambda_m = = 4\n")
+    with pytest.raises(ConfigError) as exc:
+        load_config(p)
+    assert str(exc.value).startswith(f"{p}: invalid TOML")
+    assert "line 2" in str(exc.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        load_config(tmp_path / "nope.toml")

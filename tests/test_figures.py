@@ -1,0 +1,72 @@
+"""Figures are checked by what they hold: curves, labels, titles (Agg backend)."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from degcli.config import build_design, load_config  # noqa: E402
+from degcli.core.cycle import CycleSpec, run_seed_cycle  # noqa: E402
+from degcli.present import figures  # noqa: E402
+
+from conftest import make_membrane  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def seed_result():
+    cfg, _ = load_config()
+    return run_seed_cycle(*build_design(cfg))
+
+
+def _texts(ax):
+    return [t.get_text() for t in ax.texts]
+
+
+def test_stress_stretch_figure_content(seed_result):
+    fig = figures.stress_stretch_figure(seed_result, "vhb4910: harvested")
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert "cycle" in labels
+    bd = [line for line in ax.get_lines() if line.get_label().startswith("breakdown")]
+    assert len(bd) == 1 and bd[0].get_color() == "red" and bd[0].get_linestyle() == ":"
+    assert any(lab.startswith("loss of tension") for lab in labels)
+    for state in ("a", "b", "c", "d'"):
+        assert state in _texts(ax)
+    assert any(t.startswith(" d (ideal)") for t in _texts(ax))
+    assert "[kPa]" in ax.get_ylabel() and "stretch" in ax.get_xlabel()
+    assert ax.get_title() == "vhb4910: harvested"
+    # the breakdown curve is the seed's eq. 20
+    lam, s = bd[0].get_data()
+    m = seed_result.membrane
+    expected = (m.material.stress(lam) - m.permittivity_F_per_m * m.breakdown.field(lam) ** 2 / lam) / 1e3
+    assert np.allclose(s, expected)
+    # the ideal d lies far below the axes and is marked by an arrow at the edge
+    assert seed_result.nominal_stress_Pa("d_ideal")[0] / 1e3 < ax.get_ylim()[0]
+
+
+def test_voltage_charge_figure_content(seed_result):
+    fig = figures.voltage_charge_figure(seed_result, "t")
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert "cycle" in labels and "loss of tension" in labels
+    assert any(lab.startswith("breakdown") for lab in labels)
+    assert "[kV]" in ax.get_ylabel() and "[uC]" in ax.get_xlabel()
+    for state in ("a, b", "c", "d'"):
+        assert state in _texts(ax)
+    # the cycle passes through c = (Q_m, phi_in)
+    cyc = [line for line in ax.get_lines() if line.get_color() == "tab:blue"]
+    q = np.concatenate([line.get_xdata() for line in cyc])
+    v = np.concatenate([line.get_ydata() for line in cyc])
+    assert np.min(np.hypot(q - 19.79, v - 1.0)) < 1e-2
+
+
+def test_output_voltage_line_when_phi_out_is_set():
+    m = make_membrane()
+    r = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1000.0, phi_out_V=5000.0))
+    ax = figures.voltage_charge_figure(r, "t").axes[0]
+    out = [line for line in ax.get_lines() if line.get_label() == "output voltage phi_out"]
+    assert out and np.allclose(out[0].get_ydata(), 5.0)
+    ax2 = figures.stress_stretch_figure(r, "t").axes[0]
+    assert any(line.get_label().startswith("output voltage") for line in ax2.get_lines())
