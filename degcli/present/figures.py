@@ -119,7 +119,7 @@ def _label_states(ax, pts: dict[str, tuple[float, float]], offsets: dict[str, tu
                     fontsize=12, fontweight="bold", zorder=6)
 
 
-def _mark_off_axes(ax, x, y, text, axis_is_y=True):
+def _mark_off_axes(ax, x, y, text, ha="left"):
     """Mark a point outside the axes by an arrow at the edge pointing towards it (the seed's ideal d)."""
     ylo, yhi = ax.get_ylim()
     if ylo <= y <= yhi:
@@ -129,7 +129,7 @@ def _mark_off_axes(ax, x, y, text, axis_is_y=True):
     edge = ylo if y < ylo else yhi
     span = yhi - ylo
     start = edge + (0.16 * span if y < ylo else -0.16 * span)
-    ax.annotate(text, xy=(x, edge), xytext=(x, start), ha="left", va="center", fontsize=10,
+    ax.annotate(text, xy=(x, edge), xytext=(x, start), ha=ha, va="center", fontsize=10,
                 arrowprops=dict(arrowstyle="-|>", color="black", lw=1.2))
 
 
@@ -197,12 +197,12 @@ def voltage_charge_figure(result: CycleResult, title: str, i: int = 0):
            for s_lab, s in (("a, b", "a"), ("c", "c"), ("d'", "d_prime"))}
     _label_states(ax, pts, {"a, b": (6, 6), "c": (7, -4), "d'": (7, -12)})
     d_v = float(result.voltage_V("d_ideal")[i] / 1e3)
-    _mark_off_axes(ax, float(result.charge_C("d_ideal")[i] * 1e6), d_v, f" d (ideal): {d_v:.4g} kV")
+    _mark_off_axes(ax, float(result.charge_C("d_ideal")[i] * 1e6), d_v, f"d (ideal): {d_v:.4g} kV ", ha="right")
     ax.set_xlabel("charge $Q$ [uC]")
     ax.set_ylabel("voltage $\\phi$ [kV]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right", fontsize=9, framealpha=0.9)
+    ax.legend(loc="upper right", fontsize=9, framealpha=0.9)
     return fig
 
 
