@@ -22,7 +22,8 @@ def test_stress_and_field_are_free_energy_derivatives(lam, D, model):
     e_fd = (W(lam, D + hd) - W(lam, D - hd)) / (2 * hd)
     scale = abs(m.material.stress(lam)) + D**2 / (m.permittivity_F_per_m * lam**5) + 1.0
     assert np.allclose(m.nominal_stress(lam, D), s_fd, rtol=1e-6, atol=1e-7 * scale)
-    assert np.allclose(m.nominal_field(lam, D), e_fd, rtol=1e-6)
+    rounding = 1e3 * np.finfo(float).eps * np.abs(W(lam, D + hd)) / hd  # cancellation in the difference
+    assert np.allclose(m.nominal_field(lam, D), e_fd, rtol=1e-6, atol=rounding)
 
 
 def test_fields_voltage_and_capacitance(seed_membrane):

@@ -32,7 +32,7 @@ CURVE_NAMES = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE)
 EVENT_RELAXED = "relaxed"
 
 #: Points of the scan that brackets events below the top of a relaxation [-].
-DEFAULT_SCAN_POINTS = 48
+DEFAULT_SCAN_POINTS = 32
 
 
 @dataclass(frozen=True)
@@ -84,13 +84,15 @@ class BoundaryLimits:
 
 def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
     """Boundary curves D^2 [C^2/m^4], stacked on a new first axis: (tension, breakdown, output)."""
-    return np.stack(
-        [
-            limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa),
-            limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety),
-            limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V),
-        ]
-    )
+    lam = np.asarray(lam, dtype=float)
+    out = np.empty((3,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
+    out[0] = limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa)
+    out[1] = limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety)
+    if np.isnan(bounds.output_voltage_V).all():
+        out[2] = np.inf  # no output battery: skip evaluating the curve
+    else:
+        out[2] = limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V)
+    return out
 
 
 def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam):
@@ -150,7 +152,6 @@ class Relaxation:
     started_outside: the top state was already beyond a boundary (discharged at once);
     open_circuit: the leg top -> d' (charge held); boundary: the leg d' -> bottom, along
     the edge of the allowable region, ending with the discharge of what is left;
-    bottom_displacement [C/m^2]: charge per area left at the bottom before that discharge.
     """
 
     d_prime_stretch: np.ndarray
@@ -159,7 +160,6 @@ class Relaxation:
     started_outside: np.ndarray
     open_circuit: Leg
     boundary: Leg
-    bottom_displacement: np.ndarray
 
     def event_names(self):
         names = np.array(CURVE_NAMES + (EVENT_RELAXED,), dtype=object)
@@ -183,6 +183,12 @@ def relax_along_boundary(
 
     Events are bracketed by a scan of ``scan_points`` stretches (they need not be monotonic: the
     first crossing is found), then each corner of the path is refined to ``xtol`` in stretch.
+
+    Most designs meet one boundary and follow it, monotonically, to the bottom: those are
+    settled with whole-array operations. The others (curves that cross, turn back or reach
+    zero charge, or a top already beyond a boundary) walk the scan corner by corner. Which
+    way a design goes depends on that design alone, so a batch gives each design the
+    result it gets on its own.
     """
     n = np.size(lam_top)
     lam_top = np.asarray(lam_top, float).reshape(n)
@@ -190,6 +196,103 @@ def relax_along_boundary(
     D_top = np.asarray(D_top, float).reshape(n)
     eps = membrane.permittivity_F_per_m * np.ones(n)
     V0 = membrane.volume_m3 * np.ones(n)
+    idx_all = np.arange(n)
+    level = D_top**2
+
+    G = scan_points
+    frac = np.linspace(0.0, 1.0, G)[:, None]
+    nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
+    raw = _curves_sq(membrane, bounds, nodes)  # (3, G, n)
+    curve = np.maximum(raw, 0.0)
+    fmin = curve.min(axis=0)
+    lowest = curve.argmin(axis=0)
+
+    started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
+    below = fmin[1:] < level
+    has_event = below.any(axis=0)
+    k_d = np.argmax(below, axis=0) + 1  # first scan node past the event
+    simple = ~started_outside
+
+    # the open-circuit event: the lowest curve falls to the held level
+    d_lam = lam_bottom.copy()
+    event = np.full(n, -1)
+    ev = np.flatnonzero(simple & has_event)
+    if ev.size:
+        hi, lo, lv = nodes[k_d[ev] - 1, ev], nodes[k_d[ev], ev], level[ev]
+
+        def g(x, j):
+            m, b = membrane.take(ev[j]), bounds.take(ev[j])
+            return np.maximum(_curves_sq(m, b, x), 0.0).min(axis=0) - lv[j]
+
+        tiny = np.finfo(float).tiny
+        fb = np.maximum(g(hi, np.arange(ev.size)), tiny)
+        t = find_root(g, lo, hi, fb=fb, xtol=xtol)
+        c_t = np.maximum(_curves_sq(membrane.take(ev), bounds.take(ev), t), 0.0)
+        d_lam[ev] = t
+        event[ev] = np.argmin(c_t, axis=0)
+
+        # simple: the event's curve stays lowest, positive and falling (as lam falls) to the bottom
+        j = event[ev]
+        after = np.arange(G)[:, None] >= k_d[ev][None, :]
+        stays = np.all(~after | (lowest[:, ev] == j), axis=0)
+        positive = np.all(~after | (raw[j, :, ev].T >= 0.0), axis=0)
+        ok = stays & positive
+        falling = np.ones(ev.size, dtype=bool)
+        for curve_index, derivative in ((CURVE_TENSION, limits.tension_boundary_sq_derivative),
+                                        (CURVE_BREAKDOWN, limits.breakdown_boundary_sq_derivative)):
+            on = np.flatnonzero(ok & (j == curve_index))  # (the output curve always falls)
+            if on.size:
+                sel = ev[on]
+                b = bounds.take(sel)
+                arg = b.min_stress_Pa if curve_index == CURVE_TENSION else b.breakdown_safety
+                d = derivative(membrane.take(sel), nodes[:, sel], arg)
+                falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
+        simple[ev] = ok & falling
+
+    mode_top = np.full(n, FLAT)
+    mech = np.zeros((2, n))
+    elec = np.zeros((2, n))
+    fast = np.flatnonzero(simple)
+    if fast.size:
+        m, b = membrane.take(fast), bounds.take(fast)
+        lv, top, bottom, lam_d, e = level[fast], lam_top[fast], lam_bottom[fast], d_lam[fast], event[fast]
+        p_top = _potentials(m, b, mode_top[fast], lv, top)
+        p_d = _potentials(m, b, mode_top[fast], lv, lam_d)
+        mech[0, fast], elec[0, fast] = p_d[0] - p_top[0], p_d[1] - p_top[1]
+        on_curve = e >= 0
+        mode_on = np.where(on_curve, e, FLAT)
+        p_start = _potentials(m, b, mode_on, lv, lam_d)
+        p_end = _potentials(m, b, mode_on, lv, bottom)
+        mech[1, fast], elec[1, fast] = p_end[0] - p_start[0], p_end[1] - p_start[1]
+        bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
+        bottom_sq = np.where(on_curve, bottom_c[np.maximum(e, 0), np.arange(fast.size)], lv)
+        elec[1, fast] += -bottom_sq / (2.0 * eps[fast] * bottom**4)
+
+    slow = np.flatnonzero(~simple)
+    if slow.size:
+        res = _relax_corner_by_corner(membrane.take(slow), bounds.take(slow), lam_top[slow], D_top[slow],
+                                      lam_bottom[slow], scan_points, xtol)
+        d_lam[slow], event[slow], started_outside[slow] = res[0], res[1], res[2]
+        mech[:, slow], elec[:, slow] = res[3], res[4]
+
+    D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
+    open_leg = Leg("c->d'", lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0])
+    boundary_leg = Leg("d'->a", d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1])
+    return Relaxation(d_lam, D_d, event, started_outside, open_leg, boundary_leg)
+
+
+def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom,
+                            scan_points: int, xtol: float):
+    """The general relaxation: walk the scan intervals, refining every corner of the path.
+
+    Returns (d_prime_stretch, event, started_outside, mech (2, n), elec (2, n), bottom_sq), works per
+    unit reference volume.
+    """
+    n = np.size(lam_top)
+    lam_top = np.asarray(lam_top, float).reshape(n)
+    lam_bottom = np.asarray(lam_bottom, float).reshape(n)
+    D_top = np.asarray(D_top, float).reshape(n)
+    eps = membrane.permittivity_F_per_m * np.ones(n)
     idx_all = np.arange(n)
 
     G = scan_points
@@ -304,7 +407,7 @@ def relax_along_boundary(
                     cand_t[sel[better]], cand_kind[sel[better]] = t[better], 3
 
                 # zero: the tension curve reaches D = 0 (slack even when uncharged below it)
-                sel = np.flatnonzero(on & (i == CURVE_TENSION) & (raw[0, k] <= 0.0))
+                sel = np.flatnonzero(on & (i == CURVE_TENSION) & (raw[0, k] < 0.0))
                 if sel.size:
 
                     def g(x, j, sel=sel):
@@ -358,11 +461,7 @@ def relax_along_boundary(
     bottom_sq = np.where(mode == FLAT, level, bottom_c[np.maximum(mode, 0), idx_all])
     elec[1] += -bottom_sq / (2.0 * eps * lam_bottom**4)
 
-    D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
-    open_leg = Leg("c->d'", lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0])
-    bottom_D = np.sqrt(bottom_sq)
-    boundary_leg = Leg("d'->a", d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1])
-    return Relaxation(d_lam, D_d, event, started_outside, open_leg, boundary_leg, bottom_D)
+    return d_lam, event, started_outside, mech, elec, bottom_sq
 
 
 def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points=2001):

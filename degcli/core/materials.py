@@ -30,6 +30,11 @@ def _terms(lam, *params):
     return (lam, *(np.asarray(p, dtype=float) for p in params))
 
 
+def _sum_terms(x):
+    """Sum over the term axis (last); a single term needs no reduction."""
+    return x[..., 0] if x.shape[-1] == 1 else np.sum(x, axis=-1)
+
+
 # --- Ogden, N terms (the seed's convention: W = sum mu_k/alpha_k (...)) -------------
 
 
@@ -42,7 +47,8 @@ def ogden_energy(lam, mu, alpha):
     convention the small-strain shear modulus is ``sum_k mu_k alpha_k / 2``.
     """
     lam, mu, alpha = _terms(lam, mu, alpha)
-    return np.sum(mu / alpha * (2.0 * lam**alpha + lam ** (-2.0 * alpha) - 3.0), axis=-1)
+    p = lam**alpha  # one power per term: lam^(-2 alpha) = 1 / p^2
+    return _sum_terms(mu / alpha * (2.0 * p + 1.0 / (p * p) - 3.0))
 
 
 def ogden_stress(lam, mu, alpha):
@@ -51,7 +57,8 @@ def ogden_stress(lam, mu, alpha):
     ``s = sum_k mu_k (lam^(alpha_k - 1) - lam^(-2 alpha_k - 1))``
     """
     lam, mu, alpha = _terms(lam, mu, alpha)
-    return np.sum(mu * (lam ** (alpha - 1.0) - lam ** (-2.0 * alpha - 1.0)), axis=-1)
+    p = lam**alpha
+    return _sum_terms(mu * (p - 1.0 / (p * p)) / lam)
 
 
 def ogden_stress_derivative(lam, mu, alpha):
@@ -60,10 +67,9 @@ def ogden_stress_derivative(lam, mu, alpha):
     ``ds/dlam = sum_k mu_k ((alpha_k - 1) lam^(alpha_k - 2) + (2 alpha_k + 1) lam^(-2 alpha_k - 2))``
     """
     lam, mu, alpha = _terms(lam, mu, alpha)
-    return np.sum(
-        mu * ((alpha - 1.0) * lam ** (alpha - 2.0) + (2.0 * alpha + 1.0) * lam ** (-2.0 * alpha - 2.0)),
-        axis=-1,
-    )
+    p = lam**alpha
+    lam2 = lam * lam
+    return _sum_terms(mu * ((alpha - 1.0) * p + (2.0 * alpha + 1.0) / (p * p)) / lam2)
 
 
 def ogden_shear_modulus(mu, alpha):
