@@ -204,8 +204,7 @@ def relax_along_boundary(
     nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
     raw = _curves_sq(membrane, bounds, nodes)  # (3, G, n)
     curve = np.maximum(raw, 0.0)
-    fmin = curve.min(axis=0)
-    lowest = curve.argmin(axis=0)
+    fmin = np.minimum(np.minimum(curve[0], curve[1]), curve[2])
 
     started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
     below = fmin[1:] < level
@@ -234,8 +233,9 @@ def relax_along_boundary(
         # simple: the event's curve stays lowest, positive and falling (as lam falls) to the bottom
         j = event[ev]
         after = np.arange(G)[:, None] >= k_d[ev][None, :]
-        stays = np.all(~after | (lowest[:, ev] == j), axis=0)
-        positive = np.all(~after | (raw[j, :, ev].T >= 0.0), axis=0)
+        followed = raw[j, :, ev].T  # (G, designs with an event): the event's curve
+        stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, ev]), axis=0)
+        positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
         falling = np.ones(ev.size, dtype=bool)
         for curve_index, derivative in ((CURVE_TENSION, limits.tension_boundary_sq_derivative),

@@ -75,3 +75,31 @@ def breakdown_stress(membrane: Membrane, lam, safety=1.0):
     """The breakdown boundary in the stress-stretch plane, s_B = s_mech - eps (E_B/S)^2 / lam [Pa] (seed eq. 20)."""
     eb = membrane.breakdown.field(lam) / safety
     return membrane.material.stress(lam) - membrane.permittivity_F_per_m * eb**2 / lam
+
+
+# --- margins of a state (arrays broadcast) ------------------------------------------------
+
+
+def breakdown_ratio(membrane: Membrane, lam, D, safety=1.0):
+    """E_B(lam) / (safety * E): above 1 within the limit, inf with no charge [-]."""
+    E = np.abs(membrane.true_field(lam, D))
+    with np.errstate(divide="ignore"):
+        return np.where(E > 0, membrane.breakdown.field(lam) / (safety * np.where(E > 0, E, 1.0)), np.inf)
+
+
+def tension_margin(membrane: Membrane, lam, D, min_stress_Pa=0.0):
+    """s - s_min [Pa]: non-negative within the limit."""
+    return membrane.nominal_stress(lam, D) - min_stress_Pa
+
+
+def emi_ratio(membrane: Membrane, lam, D):
+    """D_EMI(lam) / D: above 1 stable under voltage control, inf with no charge, 0 where s_mech' <= 0 [-]."""
+    d2 = emi_boundary_sq(membrane, lam)
+    D = np.abs(D)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(D > 0, np.sqrt(np.maximum(d2, 0.0)) / np.where(D > 0, D, 1.0), np.inf)
+
+
+def rupture_ratio(membrane: Membrane, lam):
+    """lam_rupture / lam: above 1 within the limit, inf when the material gives none [-]."""
+    return membrane.rupture_stretch / lam
