@@ -28,10 +28,9 @@ SUMMARY_KEYS = (
 def _summarise_chunk(membrane: Membrane, spec: CycleSpec) -> dict[str, np.ndarray]:
     r = run_seed_cycle(membrane, spec)
     m, s = r.membrane, r.spec
-    bd = np.minimum(limits.breakdown_ratio(m, r.stretch["c"], r.displacement["c"], s.breakdown_safety),
-                    limits.breakdown_ratio(m, r.stretch["d_prime"], r.displacement["d_prime"], s.breakdown_safety))
-    tm = np.minimum(limits.tension_margin(m, r.stretch["c"], r.displacement["c"], s.min_stress_Pa),
-                    limits.tension_margin(m, r.stretch["d_prime"], r.displacement["d_prime"], s.min_stress_Pa))
+    # margins at c, where the charge is loaded (d' lies on the limit its event names, by construction)
+    bd = limits.breakdown_ratio(m, r.stretch["c"], r.displacement["c"], s.breakdown_safety)
+    tm = limits.tension_margin(m, r.stretch["c"], r.displacement["c"], s.min_stress_Pa)
     within = ~r.started_outside & (s.lambda_m <= m.rupture_stretch * (1 + limits.BOUNDARY_RTOL))
     return {
         "harvested_J": r.harvested_J, "d_prime_stretch": r.stretch["d_prime"],

@@ -63,3 +63,43 @@ def energy_table(doc: dict) -> Table:
     t.add_row("ideal cycle a-b-c-d harvest", f"{e['harvested_ideal']:.6g}", "J")
     t.add_row("  limits the ideal d violates", viol, "")
     return t
+
+
+def _subsample(n: int, rows: int) -> list[int]:
+    if n <= rows:
+        return list(range(n))
+    import numpy as np
+
+    return sorted(set(np.linspace(0, n - 1, rows).round().astype(int).tolist()))
+
+
+def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
+    """A readable subsample of a sweep (every design when few), the best design marked."""
+    n = len(cols["energy_J.harvested"])
+    picks = _subsample(n, rows)
+    if best is not None and best not in picks:
+        picks = sorted(picks + [best])
+    t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left")
+    for a in axes:
+        t.add_column(escape(f"{a.path} [{a.unit}]" if a.unit else a.path), justify="right")
+    per_g = any(v == v for v in cols["energy_density.J_per_g"][:1])  # not nan
+    t.add_column(escape("harvested [J]"), justify="right")
+    if per_g:
+        t.add_column(escape("[J/g]"), justify="right")
+    t.add_column("d' event")
+    t.add_column(escape("E_B/(S E) at c"), justify="right")
+    t.add_column(escape("s - s_min at c [kPa]"), justify="right")
+    t.add_column("within limits")
+    for i in picks:
+        ok = bool(cols["within_limits"][i])
+        row = [f"{cols[a.path][i]:.5g}" for a in axes]
+        row.append(f"{cols['energy_J.harvested'][i]:.5g}")
+        if per_g:
+            row.append(f"{cols['energy_density.J_per_g'][i]:.5g}")
+        row += [str(cols["d_prime_event"][i]), f"{cols['states.c.breakdown_margin'][i]:.4g}",
+                f"{cols['states.c.tension_margin_Pa'][i] / 1e3:.4g}", "[green]yes[/green]" if ok else "[red]no[/red]"]
+        style = "bold" if i == best else None
+        if i == best:
+            row[-1] += " [bold green]<- best[/bold green]"
+        t.add_row(*row, style=style)
+    return t

@@ -1,0 +1,165 @@
+"""`deg sweep`: 1-D and 2-D design sweeps on the batch engine."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .common import console, default_out_dir, fail, is_terminal, load
+from .cycle import FigureFormat
+
+
+def _refuse_overwrite(path: Path, force: bool, what: str):
+    if path.exists() and not force:
+        if path.is_dir():
+            fail(f"{what}: {path} is a folder")
+        if is_terminal() and typer.confirm(f"{path} exists. Overwrite it?", default=False, err=True):
+            return
+        fail(f"{what}: {path} exists; pass --force to overwrite it")
+
+
+def _json_value(v):
+    if isinstance(v, str):
+        return v
+    if isinstance(v, (bool,)) or type(v).__name__ == "bool_":
+        return bool(v)
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def sweep(
+    param: Annotated[str, typer.Argument(help="Parameter to sweep: lambda_m, phi_in, L3, mu, ... or a dotted path (cycle.lambda_m, material.mu.0).")],
+    start: Annotated[Optional[str], typer.Option("--from", help="First value (units allowed: \"0.5 kV\").")] = None,
+    stop: Annotated[Optional[str], typer.Option("--to", help="Last value.")] = None,
+    steps: Annotated[int, typer.Option("--steps", help="Points per axis.")] = 100,
+    log: Annotated[bool, typer.Option("--log", help="Logarithmic spacing on the first axis.")] = False,
+    param2: Annotated[Optional[str], typer.Option("--and", help="Second parameter: a 2-D grid.")] = None,
+    start2: Annotated[Optional[str], typer.Option("--from2", help="First value of the second parameter.")] = None,
+    stop2: Annotated[Optional[str], typer.Option("--to2", help="Last value of the second parameter.")] = None,
+    steps2: Annotated[Optional[int], typer.Option("--steps2", help="Points on the second axis [default: --steps].")] = None,
+    log2: Annotated[bool, typer.Option("--log2", help="Logarithmic spacing on the second axis.")] = False,
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML config (default: the bundled seed config).")] = None,
+    csv_path: Annotated[Optional[Path], typer.Option("--csv", help="Write every design to this CSV file (SI units).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --csv file.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print every design as JSON instead of tables.")] = False,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure [default: deg-out/<config name>/].")] = None,
+    fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
+    no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figure.")] = False,
+):
+    """Sweep one parameter (or two, with --and): harvest, d' event and margins for every design."""
+    cfg, name = load(config)
+    from ..config import ConfigError
+    from ..sweep import best_index, columns, make_axis, run_sweep
+
+    try:
+        axes = [make_axis(cfg, param, start, stop, steps, log)]
+        if param2 is not None:
+            axes.append(make_axis(cfg, param2, start2, stop2, steps2 or steps, log2, option_prefix="--") )
+            if axes[1].path == axes[0].path:
+                raise ConfigError(f"--and: {axes[1].path} is already the first parameter")
+        elif any(v is not None for v in (start2, stop2, steps2)):
+            raise ConfigError("--from2/--to2/--steps2 need a second parameter (--and)")
+    except ConfigError as exc:
+        fail(str(exc))
+    if csv_path is not None:
+        _refuse_overwrite(csv_path, force, "--csv")
+
+    n = 1
+    for a in axes:
+        n *= a.values.size
+    progress = None
+    bar = None
+    if not as_json and is_terminal():
+        from rich.progress import Progress
+
+        t0 = time.perf_counter()
+        bar = Progress(transient=True)
+        task = None
+
+        def progress(done):
+            nonlocal task
+            if task is None and time.perf_counter() - t0 > 0.5:
+                bar.start()
+                task = bar.add_task("designs", total=n)
+            if task is not None:
+                bar.update(task, completed=done)
+
+    try:
+        points = run_sweep(cfg, axes, progress=progress)
+    except ConfigError as exc:
+        fail(str(exc))
+    finally:
+        if bar is not None:
+            bar.stop()
+    cols = columns(points, axes)
+    best = best_index(points)
+
+    if csv_path is not None:
+        try:
+            _write_csv(csv_path, cols)
+        except OSError as exc:
+            fail(f"--csv: cannot write {csv_path} ({exc.strerror or exc})")
+
+    figures = []
+    if not no_plot:
+        from ..present.sweep_figures import save_sweep_figure
+
+        out_dir = out if out is not None else default_out_dir(name)
+        if out_dir.exists() and not out_dir.is_dir():
+            fail(f"--out: {out_dir} exists and is not a folder")
+        try:
+            figures.append(str(save_sweep_figure(axes, points, best, name, out_dir, fmt.value)))
+        except OSError as exc:
+            fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
+
+    if as_json:
+        doc = {
+            "config": name, "parameters": [a.path for a in axes], "shape": [a.values.size for a in axes],
+            "best": None if best is None else {k: _json_value(v[best]) for k, v in cols.items()},
+            "points": [{k: _json_value(v[i]) for k, v in cols.items()} for i in range(n)],
+            "figures": figures,
+        }
+        typer.echo(json.dumps(doc))
+        return
+    from ..present.tables import sweep_table
+
+    con = console()
+    shape = " x ".join(str(a.values.size) for a in axes)
+    con.print(f"[bold]{name}[/bold]: sweep of {', '.join(a.path for a in axes)} ({shape} = {n} designs)")
+    con.print(sweep_table(axes, cols, best))
+    if best is None:
+        con.print("[red]no design of the sweep is within limits[/red]")
+    else:
+        where = ", ".join(f"{a.path} = {cols[a.path][best]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in axes)
+        con.print(f"[bold green]best[/bold green]: {where} harvests {cols['energy_J.harvested'][best]:.6g} J "
+                  f"per cycle (d' by {cols['d_prime_event'][best]})")
+    if csv_path is not None:
+        con.print(f"wrote {csv_path} ({n} rows)")
+    for f in figures:
+        con.print(f"saved {f}")
+
+
+def _write_csv(path: Path, cols: dict):
+    import os
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            names = list(cols)
+            w.writerow(names)
+            arrays = [cols[k] for k in names]
+            for i in range(len(arrays[0])):
+                w.writerow([a[i] if isinstance(a[i], str) else repr(a[i].item()) for a in arrays])
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)

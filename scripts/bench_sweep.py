@@ -1,0 +1,77 @@
+"""Benchmark of the batch cycle engine against a Python loop of the scalar path.
+
+Runs, in one process on the seed config: the batch engine on an N x N (lambda_m, phi_in) grid;
+a loop of the scalar path (`deg cycle run`'s code, one design at a time) on a random sample of
+the same designs; and compares the two. Ends with one line:
+
+    bench_sweep: batch=<designs/s> scalar=<designs/s> speedup=<x> max_rel_diff=<x> peak_MB=<x>
+
+Usage: python scripts/bench_sweep.py [--steps N] [--sample M]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+
+import numpy as np
+
+from degcli.config import build_design, load_config
+from degcli.core.cycle import run_seed_cycle
+from degcli.sweep import make_axis, run_sweep
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1000, help="grid points per axis (N x N designs)")
+    ap.add_argument("--sample", type=int, default=1000, help="designs run one at a time by the scalar path")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    cfg, _ = load_config()
+    axes = [make_axis(cfg, "lambda_m", steps=args.steps),
+            make_axis(cfg, "phi_in", "0.5 kV", "6 kV", steps=args.steps)]
+    n = args.steps**2
+
+    t0 = time.perf_counter()
+    points = run_sweep(cfg, axes)
+    t_batch = time.perf_counter() - t0
+    batch_rate = n / t_batch
+
+    rng = np.random.default_rng(args.seed)
+    sample = rng.choice(n, size=min(args.sample, n), replace=False)
+    harvested = np.empty(sample.size)
+    d_stretch = np.empty(sample.size)
+    events = []
+    t0 = time.perf_counter()
+    for k, i in enumerate(sample):
+        membrane, spec = build_design(cfg, 1, {a.path: points[a.path][i] for a in axes})
+        r = run_seed_cycle(membrane, spec)
+        harvested[k] = r.harvested_J[0]
+        d_stretch[k] = r.stretch["d_prime"][0]
+        events.append(int(r.event[0]))
+    t_scalar = time.perf_counter() - t0
+    scalar_rate = sample.size / t_scalar
+
+    def rel(a, b):
+        return np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)) if a.size else 0.0
+
+    max_rel = max(rel(points["harvested_J"][sample], harvested), rel(points["d_prime_stretch"][sample], d_stretch))
+    events_equal = bool(np.all(points["event"][sample] == np.array(events)))
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    if sys.platform == "darwin":
+        peak_mb /= 1024.0
+    residual = float(np.max(np.abs(points["balance_residual"])))
+
+    print(f"grid {args.steps} x {args.steps} = {n} designs: batch {t_batch:.3f} s ({batch_rate:,.0f} designs/s)")
+    print(f"scalar path, {sample.size} designs one at a time: {t_scalar:.3f} s ({scalar_rate:,.0f} designs/s)")
+    print(f"events identical on the sample: {events_equal}; worst energy-balance residual of the grid: {residual:.2e}")
+    print(f"bench_sweep: batch={batch_rate:.0f} scalar={scalar_rate:.0f} speedup={batch_rate / scalar_rate:.1f} "
+          f"max_rel_diff={max_rel:.3g} peak_MB={peak_mb:.0f}")
+    return 0 if events_equal else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""Sweeps: batch == scalar, closure at every point, CSV/JSON shape, bad parameters and ranges."""
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from degcli.cli.main import app
+from degcli.config import ConfigError, build_design, load_config
+from degcli.core.batch import summarise_cycles
+from degcli.core.cycle import run_seed_cycle
+from degcli.sweep import check_axes, make_axis, resolve_parameter, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+CFG, _ = load_config()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(1.2, 5.0), st.floats(100.0, 9000.0), st.floats(0.3e-3, 3e-3),
+                          st.one_of(st.none(), st.floats(1.1, 8.0))), min_size=1, max_size=12))
+def test_batch_equals_scalar_on_random_designs(designs):
+    lam, phi, L3, out = (np.array([d[i] if d[i] is not None else np.nan for d in designs]) for i in range(4))
+    phi_out = phi * out
+    overrides = {"cycle.lambda_m": lam, "cycle.phi_in": phi, "geometry.L3": L3, "cycle.phi_out": phi_out}
+    m, s = build_design(CFG, lam.size, overrides)
+    batch = summarise_cycles(m, s, chunk=5)  # several chunks, several threads
+    for i in range(lam.size):
+        one = run_seed_cycle(*build_design(CFG, 1, {k: v[i] for k, v in overrides.items()}))
+        assert one.harvested_J[0] == pytest.approx(batch["harvested_J"][i], rel=1e-9, abs=0)
+        assert one.stretch["d_prime"][0] == pytest.approx(batch["d_prime_stretch"][i], rel=1e-9)
+        assert one.event[0] == batch["event"][i]
+
+
+def test_energy_closes_at_every_point_of_a_2d_sweep():
+    axes = [make_axis(CFG, "lambda_m", steps=30), make_axis(CFG, "phi_in", "0.2 kV", "9 kV", steps=30)]
+    points = run_sweep(CFG, axes)
+    assert points["harvested_J"].size == 900
+    assert np.max(np.abs(points["balance_residual"])) < 1e-9
+    assert points["infeasible"].any() and (~points["infeasible"]).any()
+
+
+def test_parameter_names_and_aliases():
+    assert resolve_parameter(CFG, "lambda_m") == "cycle.lambda_m"
+    assert resolve_parameter(CFG, "L3") == "geometry.L3"
+    assert resolve_parameter(CFG, "mu") == "material.mu.0"
+    assert resolve_parameter(CFG, "material.breakdown.coefficients.3") == "material.breakdown.coefficients.3"
+    with pytest.raises(ConfigError, match="did you mean lambda_m"):
+        resolve_parameter(CFG, "lamda_m")
+
+
+def test_default_lambda_m_range_ends_at_the_fit_range():
+    ax = make_axis(CFG, "lambda_m")
+    assert ax.values[0] > CFG.cycle.lambda_min and ax.values[-1] == 5.0
+
+
+def test_values_with_units_and_log_spacing():
+    ax = make_axis(CFG, "phi_in", "0.5 kV", "6 kV", steps=5, log=True)
+    assert ax.values[0] == pytest.approx(500.0) and ax.values[-1] == pytest.approx(6000.0)
+    assert np.allclose(np.diff(np.log(ax.values)), np.log(12) / 4)
+    with pytest.raises(ConfigError, match="is not a voltage"):
+        make_axis(CFG, "phi_in", "0.5 mm", "6 kV")
+
+
+@pytest.mark.parametrize("param, lo, hi, expected", [
+    ("lambda_m", "0.5", "4", "must exceed lambda_min"),
+    ("phi_in", "-1 kV", "2 kV", "must be positive"),
+    ("L3", "-1 mm", "1 mm", "must be positive"),
+])
+def test_ranges_leaving_the_valid_domain_are_refused(param, lo, hi, expected):
+    with pytest.raises(ConfigError, match=expected):
+        check_axes(CFG, [make_axis(CFG, param, lo, hi, steps=3)])
+    res = runner.invoke(app, ["sweep", param, "--from", lo, "--to", hi, "--no-plot"])
+    assert res.exit_code == 1 and expected in res.stderr and "Traceback" not in res.output
+
+
+def test_cli_bad_parameter_name():
+    res = runner.invoke(app, ["sweep", "phi_inn", "--no-plot"])
+    assert res.exit_code == 1
+    assert "did you mean phi_in?" in res.stderr
+
+
+def test_cli_2d_csv_has_every_design(tmp_path):
+    out = tmp_path / "grid.csv"
+    res = runner.invoke(app, ["sweep", "lambda_m", "--from", "1.5", "--to", "5", "--and", "phi_in",
+                              "--from2", "0.5 kV", "--to2", "6 kV", "--steps", "7", "--steps2", "5",
+                              "--csv", str(out), "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 35
+    assert {"cycle.lambda_m", "cycle.phi_in", "energy_J.harvested", "d_prime_event",
+            "states.d_prime.stretch", "balance_residual", "within_limits"} <= set(rows[0])
+    assert (tmp_path / "sweep_cycle-lambda_m_cycle-phi_in.png").exists()
+    assert "best" in res.stdout
+    # an existing file is not overwritten without --force
+    before = out.read_text()
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "3", "--csv", str(out), "--no-plot"])
+    assert res.exit_code == 1 and "--force" in res.stderr and out.read_text() == before
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "3", "--csv", str(out), "--no-plot", "--force"])
+    assert res.exit_code == 0 and len(list(csv.DictReader(out.open()))) == 3
+
+
+def test_cli_json_matches_the_cycle_command(tmp_path):
+    res = runner.invoke(app, ["sweep", "lambda_m", "--from", "3", "--to", "4", "--steps", "3", "--json", "--no-plot"])
+    assert res.exit_code == 0
+    doc = json.loads(res.stdout)
+    assert doc["shape"] == [3] and len(doc["points"]) == 3
+    at4 = doc["points"][-1]
+    cyc = json.loads(runner.invoke(app, ["cycle", "run", "--json", "--no-plot"]).stdout)
+    assert at4["energy_J.harvested"] == pytest.approx(cyc["energy_J"]["harvested"], rel=1e-12)
+    assert at4["d_prime_event"] == cyc["d_prime_event"]
+    assert at4["states.d_prime.stretch"] == pytest.approx(cyc["states"]["d_prime"]["stretch"], rel=1e-12)
+
+
+def test_sweep_figure_content():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from degcli.present.sweep_figures import sweep_1d_figure, sweep_2d_figure
+    from degcli.sweep import best_index
+
+    ax1 = make_axis(CFG, "phi_in", "0.5 kV", "8 kV", steps=40)
+    pts = run_sweep(CFG, [ax1])
+    fig = sweep_1d_figure(ax1, pts, best_index(pts), "t")
+    labels = [c.get_label() for c in fig.axes[0].collections]
+    assert "d' by tension" in labels and "infeasible (c beyond a limit)" in labels
+    assert any(lab.startswith("best:") for lab in labels)
+    assert fig.axes[1].get_xlabel() == "cycle.phi_in [V]"
+    axes2 = [make_axis(CFG, "lambda_m", steps=12), make_axis(CFG, "phi_in", "0.5 kV", "8 kV", steps=10)]
+    pts2 = run_sweep(CFG, axes2)
+    fig2 = sweep_2d_figure(axes2, pts2, best_index(pts2), "t")
+    legend = [t.get_text() for t in fig2.axes[0].get_legend().get_texts()]
+    assert any(t.startswith("edge of the feasible designs") for t in legend)
+    assert any(t.startswith("best:") for t in legend)
+
+
+def test_bench_script_runs_on_a_small_grid(capsys):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import bench_sweep
+    finally:
+        sys.path.pop(0)
+    assert bench_sweep.main(["--steps", "12", "--sample", "10"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("bench_sweep: batch=") and "max_rel_diff=" in last and "peak_MB=" in last
