@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from . import cycle, sweep
+from . import cycle, limits, sweep
 
 app = typer.Typer(
     name="deg",
@@ -14,6 +14,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(cycle.app, name="cycle")
+app.command("limits")(limits.limits)
 app.command("sweep")(sweep.sweep)
 
 

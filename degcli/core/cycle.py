@@ -24,6 +24,7 @@ from .legs import (
     Leg,
     charge_at_fixed_stretch,
     relax_along_boundary,
+    boundary_path,
     stretch_at_fixed_charge,
 )
 from .membrane import Membrane
@@ -210,3 +211,20 @@ def run_seed_cycle(membrane: Membrane, spec: CycleSpec, scan_points: int = DEFAU
     displacement = {"a": zero, "b": zero, "c": D_m, "d_prime": relax.d_prime_displacement, "d_ideal": D_m}
     return CycleResult(membrane, spec, stretch, displacement, (ab, bc, relax.open_circuit, relax.boundary),
                        relax.event, relax.started_outside)
+
+
+def sample_legs(result: CycleResult, i: int = 0, points: int = 400) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The legs of design i sampled as (stretch, displacement) arrays, keyed by leg name."""
+    one = np.array([i])
+    m, spec = result.membrane.take(one), result.spec.take(one)
+    lam_a, lam_m = float(spec.lambda_min[0]), float(spec.lambda_m[0])
+    D_m = float(result.displacement["c"][i])
+    lam_d = float(result.stretch["d_prime"][i])
+    ab = np.linspace(lam_a, lam_m, points), np.zeros(points)
+    bc = np.full(points, lam_m), np.linspace(0.0, D_m, points)
+    cd = np.linspace(lam_m, lam_d, points), np.full(points, D_m)
+    lam, D = boundary_path(m, spec.bounds, lam_d, D_m, lam_a, points=4 * points)
+    # the last charge is discharged at lambda_min
+    lam = np.concatenate([lam, [lam_a]])
+    D = np.concatenate([D, [0.0]])
+    return {"a->b": ab, "b->c": bc, "c->d'": cd, "d'->a": (lam, D)}

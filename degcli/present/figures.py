@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from ..core import limits
-from ..core.cycle import CycleResult
-from ..core.legs import boundary_path
+from ..core.cycle import CycleResult, sample_legs
 from ..core.membrane import Membrane
 
 BREAKDOWN_STYLE = dict(color="red", linestyle=":", linewidth=2.0)
 TENSION_STYLE = dict(color="0.35", linestyle="--", linewidth=1.2)
 OUTPUT_STYLE = dict(color="tab:purple", linestyle="-.", linewidth=1.2)
 EMI_STYLE = dict(color="tab:orange", linestyle="--", linewidth=1.2)
+RUPTURE_STYLE = dict(color="tab:brown", linestyle=(0, (5, 2, 1, 2)), linewidth=1.4)
 CYCLE_STYLE = dict(color="tab:blue", linewidth=2.2)
 
 
@@ -36,22 +36,6 @@ def _pyplot():
 def _scalar(membrane: Membrane, spec, i=0):
     """Design i of a batch, as a batch of one."""
     return membrane.take(np.array([i])), spec.take(np.array([i]))
-
-
-def cycle_path(result: CycleResult, i: int = 0, points: int = 400) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The legs of design i sampled as (stretch, displacement) arrays, keyed by leg name."""
-    m, spec = _scalar(result.membrane, result.spec, i)
-    lam_a, lam_m = float(spec.lambda_min[0]), float(spec.lambda_m[0])
-    D_m = float(result.displacement["c"][i])
-    lam_d = float(result.stretch["d_prime"][i])
-    ab = np.linspace(lam_a, lam_m, points), np.zeros(points)
-    bc = np.full(points, lam_m), np.linspace(0.0, D_m, points)
-    cd = np.linspace(lam_m, lam_d, points), np.full(points, D_m)
-    lam, D = boundary_path(m, spec.bounds, lam_d, D_m, lam_a, points=4 * points)
-    # the last charge is discharged at lambda_min
-    lam = np.concatenate([lam, [lam_a]])
-    D = np.concatenate([D, [0.0]])
-    return {"a->b": ab, "b->c": bc, "c->d'": cd, "d'->a": (lam, D)}
 
 
 # --- limit curves, shared by all figures ---------------------------------------------------
@@ -73,8 +57,9 @@ def _safety_suffix(spec):
     return "" if s == 1 else f" / {s:g}"
 
 
-def draw_limits_stress(ax, membrane: Membrane, spec, lam):
-    """Breakdown (red dotted, the seed's eq. 20) and loss-of-tension lines in the stress-stretch plane [kPa]."""
+def draw_limits_stress(ax, membrane: Membrane, spec, lam, instability=False, rupture=False):
+    """Limit curves in the stress-stretch plane [kPa]: breakdown (red dotted, the seed's eq. 20),
+    loss of tension, output voltage; optionally EMI (dashed) and the rupture stretch."""
     s_b = limits.breakdown_stress(membrane, lam, spec.breakdown_safety)
     ax.plot(lam, s_b / 1e3, label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
     s_min = float(np.ravel(spec.min_stress_Pa)[0])
@@ -82,19 +67,94 @@ def draw_limits_stress(ax, membrane: Membrane, spec, lam):
     if not np.isnan(spec.phi_out_V).all():
         D = membrane.displacement_at_voltage(lam, spec.phi_out_V)
         ax.plot(lam, membrane.nominal_stress(lam, D) / 1e3, label="output voltage, phi = phi_out", **OUTPUT_STYLE)
+    if instability:
+        D = np.sqrt(np.maximum(limits.emi_boundary_sq(membrane, lam), 0.0))
+        ax.plot(lam, membrane.nominal_stress(lam, D) / 1e3, label="instability (EMI), voltage control", **EMI_STYLE)
+    lam_r = float(np.ravel(membrane.rupture_stretch)[0])
+    if rupture and np.isfinite(lam_r):
+        ax.axvline(lam_r, label=f"rupture, stretch {lam_r:g}", **RUPTURE_STYLE)
 
 
-def draw_limits_voltage(ax, membrane: Membrane, spec, lam):
+def draw_limits_voltage(ax, membrane: Membrane, spec, lam, instability=False, rupture=False):
     """The same limits mapped into the voltage-charge plane [uC, kV]."""
     styles = {limits.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
               limits.TENSION: (TENSION_STYLE, "loss of tension")}
-    for name, D in limit_curves(membrane, spec, lam).items():
+    curves = limit_curves(membrane, spec, lam)
+    if instability:
+        curves[limits.INSTABILITY] = np.sqrt(np.maximum(limits.emi_boundary_sq(membrane, lam), 0.0))
+        styles[limits.INSTABILITY] = (EMI_STYLE, "instability (EMI), voltage control")
+    for name, D in curves.items():
         if name == limits.OUTPUT_VOLTAGE:
             continue
         style, label = styles[name]
         ax.plot(membrane.charge(D) * 1e6, membrane.voltage(lam, D) / 1e3, label=label, **style)
     if not np.isnan(spec.phi_out_V).all():
         ax.axhline(float(np.ravel(spec.phi_out_V)[0]) / 1e3, label="output voltage phi_out", **OUTPUT_STYLE)
+    lam_r = float(np.ravel(membrane.rupture_stretch)[0])
+    if rupture and np.isfinite(lam_r):
+        q = np.array([0.0, 1e3])  # the capacitor line at the rupture stretch, phi = Q / C(lam_r)
+        ax.plot(q, q * 1e-6 / float(membrane.capacitance(lam_r)[0]) / 1e3, label=f"rupture, stretch {lam_r:g}",
+                **RUPTURE_STYLE)
+
+
+def allowable_displacement(membrane: Membrane, spec, lam, force_control=False):
+    """The largest allowable D at each stretch [C/m^2] (0 where even no charge is allowed)."""
+    D2 = np.minimum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa),
+                    limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety))
+    D2 = np.minimum(D2, limits.output_voltage_boundary_sq(membrane, lam, spec.phi_out_V))
+    if force_control:
+        D2 = np.minimum(D2, limits.emi_boundary_sq(membrane, lam))
+    D = np.sqrt(np.maximum(D2, 0.0))
+    return np.where(lam <= np.ravel(membrane.rupture_stretch)[0], D, 0.0)
+
+
+def region_figure(result: CycleResult, title: str, force_control=False, i: int = 0):
+    """The allowable-state region in both planes, every limit labelled, the cycle over it."""
+    plt = _pyplot()
+    m, spec = _scalar(result.membrane, result.spec, i)
+    lo = float(spec.lambda_min[0])
+    hi = max(float(spec.lambda_m[0]), min(m.breakdown.stretch_range[1], 2 * float(spec.lambda_m[0])))
+    lam_r = float(np.ravel(m.rupture_stretch)[0])
+    if np.isfinite(lam_r):
+        hi = max(hi, 1.05 * lam_r)
+    top = float(np.ravel(m.material.max_stretch())[0])
+    hi = min(hi, 0.999 * top)
+    lam = np.linspace(lo, hi, 600)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13.5, 6.2), layout="constrained")
+    D_allow = allowable_displacement(m, spec, lam, force_control)
+    region = "allowable states" + (" (force control: EMI included)" if force_control else "")
+    # stress-stretch plane: between the charged edge and the uncharged curve
+    s_free = m.material.stress(lam) / 1e3
+    s_edge = m.nominal_stress(lam, D_allow) / 1e3
+    ok = s_free >= float(spec.min_stress_Pa[0]) / 1e3
+    ax1.fill_between(lam, s_edge, s_free, where=ok, color="tab:green", alpha=0.15, label=region)
+    draw_limits_stress(ax1, m, spec, lam, instability=True, rupture=True)
+    # voltage-charge plane: star-shaped from the origin to the edge
+    q_edge, v_edge = m.charge(D_allow) * 1e6, m.voltage(lam, D_allow) / 1e3
+    ax2.fill(np.concatenate([[0.0], q_edge, [0.0]]), np.concatenate([[0.0], v_edge, [0.0]]),
+             color="tab:green", alpha=0.15, label=region)
+    draw_limits_voltage(ax2, m, spec, lam, instability=True, rupture=True)
+    path = sample_legs(result, i)
+    for k, (lam_p, D_p) in enumerate(path.values()):
+        ax1.plot(lam_p, m.nominal_stress(lam_p, D_p) / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+        ax2.plot(m.charge(D_p) * 1e6, m.voltage(lam_p, D_p) / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+    s_cyc = np.concatenate([m.nominal_stress(a, b) for a, b in path.values()]) / 1e3
+    span = float(np.max(s_free) - min(np.min(s_cyc), 0.0))
+    ax1.set_ylim(min(np.min(s_cyc), 0.0) - 0.6 * span, float(np.max(s_free)) + 0.08 * span)
+    q_all = np.concatenate([q_edge] + [m.charge(b) * 1e6 for _, b in path.values()])
+    v_all = np.concatenate([v_edge] + [m.voltage(a, b) / 1e3 for a, b in path.values()])
+    ax2.set_xlim(0, 1.05 * float(np.max(q_all)))
+    ax2.set_ylim(0, 1.12 * float(np.max(v_all)))
+    ax1.set_xlabel("stretch $\\lambda$ [-]")
+    ax1.set_ylabel("nominal stress $s$ [kPa]")
+    ax2.set_xlabel("charge $Q$ [uC]")
+    ax2.set_ylabel("voltage $\\phi$ [kV]")
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+    handles, labels = ax1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=9)
+    fig.suptitle(title)
+    return fig
 
 
 # --- the cycle figures ---------------------------------------------------------------------
@@ -137,7 +197,7 @@ def stress_stretch_figure(result: CycleResult, title: str, i: int = 0):
     """Nominal stress [kPa] vs stretch: the cycle, its states, the limit curves and the ideal d."""
     plt = _pyplot()
     m, spec = _scalar(result.membrane, result.spec, i)
-    path = cycle_path(result, i)
+    path = sample_legs(result, i)
     fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
     s_all = []
     for k, (name, (lam, D)) in enumerate(path.items()):
@@ -176,7 +236,7 @@ def voltage_charge_figure(result: CycleResult, title: str, i: int = 0):
     """Voltage [kV] vs charge [uC]: the cycle, its states and the limit curves in that plane."""
     plt = _pyplot()
     m, spec = _scalar(result.membrane, result.spec, i)
-    path = cycle_path(result, i)
+    path = sample_legs(result, i)
     fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
     q_all, v_all = [], []
     for k, (name, (lam, D)) in enumerate(path.items()):

@@ -75,3 +75,65 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         "warnings": fit_range_warnings(result, i),
         "figures": list(figures or []),
     }
+
+
+def _num(x):
+    """A JSON number; null for infinite or undefined values (no charge, no rupture stretch)."""
+    x = float(np.ravel(x)[0]) if np.ndim(x) else float(x)
+    return x if math.isfinite(x) else None
+
+
+def _margin_row(mg, binding, i=0) -> dict:
+    def pick(a):
+        return np.ravel(a)[i] if np.ndim(a) else a
+
+    return {
+        "breakdown_ratio": _num(pick(mg.breakdown_ratio)),
+        "tension_margin_Pa": _num(pick(mg.tension_margin_Pa)),
+        "emi_ratio": _num(pick(mg.emi_ratio)),
+        "rupture_ratio": _num(pick(mg.rupture_ratio)),
+        "in_fit_range": bool(pick(mg.in_fit_range)),
+        "binding": str(binding),
+        "slack": {k: _num(pick(v)) for k, v in mg.slack.items()},
+    }
+
+
+def limits_document(result: CycleResult, config_name: str, force_control: bool, i: int = 0,
+                    figures: list[str] | None = None) -> dict:
+    """The JSON document of ``deg limits --json`` (SI units; null = infinite)."""
+    from ..core import margins
+
+    one = np.array([i])
+    m, spec = result.membrane.take(one), result.spec.take(one)
+    states = {}
+    for s in ("a", "b", "c", "d_prime"):
+        mg = margins.state_margins(m, result.stretch[s][one], result.displacement[s][one],
+                                   spec.breakdown_safety, spec.min_stress_Pa)
+        row = _margin_row(mg, mg.binding(force_control)[0])
+        row["stretch"] = _f(result.stretch[s], i)
+        states[s] = row
+    legs = {}
+    for name, lw in margins.leg_worst(result, i, force_control).items():
+        legs[margins.LEG_KEYS[name]] = {"worst": _margin_row(lw.worst, lw.binding), "at_stretch": lw.at_stretch}
+    w = margins.operating_window(result, i, force_control)
+    p = margins.pull_in(m)
+    viol = margins.violations(result, i, force_control)
+    return {
+        "config": config_name,
+        "mechanical_control": "force" if force_control else "stretch",
+        "d_prime_event": str(result.event_names()[i]),
+        "states": states,
+        "legs": legs,
+        "window": {"phi_in_max_V": w.phi_in_max_V, "charge_max_C": w.charge_max_C, "binding": w.binding,
+                   "phi_in_max_breakdown_V": w.phi_in_max_breakdown_V,
+                   "phi_in_max_tension_V": w.phi_in_max_tension_V,
+                   "phi_in_max_instability_V": w.phi_in_max_instability_V,
+                   "phi_in_V": _f(result.spec.phi_in_V, i), "charge_C": _f(result.charge_C("c"), i),
+                   "fraction_used": w.fraction_used},
+        "pull_in": {"stretch": _num(p.stretch), "voltage_V": _num(p.voltage_V),
+                    "snap_stretch": _num(p.snap_stretch), "snap_voltage_V": _num(p.snap_voltage_V)},
+        "violations": viol,
+        "within_limits": not viol,
+        "warnings": fit_range_warnings(result, i),
+        "figures": list(figures or []),
+    }

@@ -103,3 +103,70 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
             row[-1] += " [bold green]<- best[/bold green]"
         t.add_row(*row, style=style)
     return t
+
+
+LIMIT_WORDS = {"breakdown": "breakdown", "tension": "tension", "instability": "instability (EMI)",
+               "rupture": "rupture"}
+
+
+def _kpa(pa):
+    """A stress in kPa; rounding-level values on a boundary (under a micropascal) shown as 0."""
+    return "0" if abs(pa) < 1e-6 else f"{pa / 1e3:.4g}"
+
+
+def _ratio(x):
+    return "inf" if x is None else f"{x:.4g}"
+
+
+def _colour(slack, warn, counts=True):
+    if slack is None:
+        return "green"
+    if slack < -1e-9:
+        return "red" if counts else "magenta"
+    return "yellow" if slack <= warn else "green"
+
+
+def limits_table(doc: dict, warn: float) -> Table:
+    """Margins at each state and the worst along each leg, coloured by how close they are."""
+    force = doc["mechanical_control"] == "force"
+    t = Table(title="Margins (ratios: above 1 is within the limit)", title_justify="left",
+              caption="leg rows: the worst of each margin along the leg; stretch: where the binding one is worst. "
+                      + ("" if force else "EMI is shown (magenta when beyond) but cannot fail a stretch-controlled design."),
+              caption_justify="left")
+    for col in ("where", "stretch", "breakdown E_B/(S E)", "tension s - s_min [kPa]", "EMI D_EMI/D",
+                "rupture", "in fit range", "binds"):
+        t.add_column(escape(col), justify="left" if col in ("where", "binds") else "right", no_wrap=col == "where")
+    rows = [(STATE_LABELS[k], v, v["stretch"]) for k, v in doc["states"].items()]
+    leg_labels = {"a_b": "a -> b", "b_c": "b -> c", "c_d_prime": "c -> d'", "d_prime_a": "d' -> a"}
+    rows += [(f"{leg_labels[k]} (worst)", v["worst"], v["at_stretch"]) for k, v in doc["legs"].items()]
+    for label, r, lam in rows:
+        sl = r["slack"]
+        cells = [
+            f"[{_colour(sl['breakdown'], warn)}]{_ratio(r['breakdown_ratio'])}[/]",
+            f"[{_colour(sl['tension'], warn)}]{_kpa(r['tension_margin_Pa'])}[/]",
+            f"[{_colour(sl['instability'], warn, counts=force)}]{_ratio(r['emi_ratio'])}[/]",
+            f"[{_colour(sl['rupture'], warn)}]{_ratio(r['rupture_ratio'])}[/]",
+            "yes" if r["in_fit_range"] else "[yellow]no[/yellow]",
+        ]
+        b = r["binding"]
+        t.add_row(label, f"{lam:.4f}", *cells, f"[{_colour(sl[b], warn)}]{LIMIT_WORDS[b]}[/]")
+    return t
+
+
+def window_table(doc: dict) -> Table:
+    w = doc["window"]
+    t = Table(title="Operating window at lambda_m (state c)", title_justify="left")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    rows = [
+        ("largest phi_in before breakdown [kV]", f"{w['phi_in_max_breakdown_V'] / 1e3:.4g}"),
+        ("largest phi_in before loss of tension [kV]", f"{w['phi_in_max_tension_V'] / 1e3:.4g}"),
+        ("phi_in at the EMI limit (voltage control) [kV]", f"{w['phi_in_max_instability_V'] / 1e3:.4g}"),
+        ("binding limit", LIMIT_WORDS[w["binding"]]),
+        ("largest charge Q_m [uC]", f"{w['charge_max_C'] * 1e6:.4g}"),
+        ("configured phi_in [kV] / Q_m [uC]", f"{w['phi_in_V'] / 1e3:.4g} / {w['charge_C'] * 1e6:.4g}"),
+        ("configured phi_in as a fraction of the largest", f"{w['fraction_used']:.3g}"),
+    ]
+    for r in rows:
+        t.add_row(escape(r[0]), r[1])
+    return t

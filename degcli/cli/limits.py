@@ -1,0 +1,89 @@
+"""`deg limits`: the failure envelope of a design and every margin."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .common import CONFIG_HELP, console, default_out_dir, fail, load, warn
+from .cycle import FigureFormat
+
+EXIT_VIOLATION = 3
+
+
+def limits(
+    config: Annotated[Optional[Path], typer.Argument(help=CONFIG_HELP, show_default=False)] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units; null = infinite).")] = False,
+    plot: Annotated[bool, typer.Option("--plot", help="Save the allowable-state region with the cycle over it.")] = False,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure [default: deg-out/<config name>/].")] = None,
+    fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
+    warn_margin: Annotated[float, typer.Option("--warn-margin", help="Slack (ratio - 1) under which a margin shows yellow.")] = 0.1,
+):
+    """Breakdown, tension, instability and rupture margins of the configured cycle.
+
+    Exit status: 0 within all limits, 3 when the cycle violates a limit, 1 for bad input.
+    """
+    cfg, name = load(config)
+    if warn_margin < 0:
+        fail(f"--warn-margin: must not be negative, got {warn_margin:g}")
+    from ..config import build_design
+    from ..core.cycle import run_seed_cycle
+    from ..present.report import limits_document
+
+    force = cfg.cycle.mechanical_control == "force"
+    result = run_seed_cycle(*build_design(cfg))
+    figures = []
+    if plot:
+        from ..present.figures import region_figure, save_figure
+
+        out_dir = out if out is not None else default_out_dir(name)
+        if out_dir.exists() and not out_dir.is_dir():
+            fail(f"--out: {out_dir} exists and is not a folder")
+        title = f"{name}: allowable states ({cfg.cycle.mechanical_control} control) and the cycle"
+        try:
+            figures.append(str(save_figure(region_figure(result, title, force), out_dir / f"limits_region.{fmt.value}")))
+        except OSError as exc:
+            fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
+    doc = limits_document(result, name, force, figures=figures)
+    code = 0 if doc["within_limits"] else EXIT_VIOLATION
+    if as_json:
+        typer.echo(json.dumps(doc, indent=2))
+        raise typer.Exit(code)
+
+    from ..present.tables import limits_table, window_table
+
+    con = console()
+    control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
+               if force else "stretch control: the driver imposes the stretch, so instability (EMI) is "
+               "reported but does not fail a design")
+    con.print(f"[bold]{name}[/bold]: {cfg.material.name}; {control}")
+    con.print(limits_table(doc, warn_margin))
+    con.print(window_table(doc))
+    w = doc["window"]
+    con.print(f"At lambda_m = {cfg.cycle.lambda_m:g}, phi_in = {w['phi_in_V'] / 1e3:.4g} kV loads "
+              f"Q_m = {w['charge_C'] * 1e6:.4g} uC; the film can take up to {w['charge_max_C'] * 1e6:.4g} uC "
+              f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding']}.")
+    p = doc["pull_in"]
+    if p["stretch"] is None:
+        con.print("free membrane: no pull-in in the stretch range searched")
+    else:
+        msg = (f"free membrane (s = 0, voltage control): pull-in at stretch {p['stretch']:.4f}, "
+               f"{p['voltage_V'] / 1e3:.4g} kV")
+        if p["snap_stretch"] is not None:
+            msg += (f"; it stiffens again and snaps through to the local minimum at stretch "
+                    f"{p['snap_stretch']:.4f}, {p['snap_voltage_V'] / 1e3:.4g} kV")
+        con.print(msg)
+    for wmsg in doc["warnings"]:
+        warn(wmsg)
+    if doc["within_limits"]:
+        con.print("[bold green]verdict: the cycle is within all limits[/bold green]")
+    else:
+        con.print(f"[bold red]verdict: the cycle violates {doc['violations'][0]}[/bold red]"
+                  + (f" (and {len(doc['violations']) - 1} more: " + "; ".join(doc["violations"][1:]) + ")"
+                     if len(doc["violations"]) > 1 else ""))
+    for f in figures:
+        con.print(f"saved {f}")
+    raise typer.Exit(code)
