@@ -215,7 +215,9 @@ def violations(result: CycleResult, i: int = 0, force_control: bool = False) -> 
             for n in names:
                 if violated(lw.worst.slack[n]) and n not in seen:
                     seen.add(n)
-                    sl = state_margins(m, *sample_legs(result, i)[key], spec.breakdown_safety, spec.min_stress_Pa)
-                    k = int(np.argmin(sl.slack[n][:-1] if key == "d'->a" else sl.slack[n]))
-                    found.append(f"{n} along {key} (first worst at stretch {float(sl.stretch[k]):.4g})")
+                    lam, D = sample_legs(result, i)[key]
+                    sl = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+                    k = int(np.argmax(violated(sl.slack[n])))  # samples run in the leg's direction
+                    q = float(m.charge(D[k])[0]) * 1e6
+                    found.append(f"{n} along {key} (from stretch {float(lam[k]):.4g}, Q = {q:.4g} uC)")
     return found

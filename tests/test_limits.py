@@ -1,0 +1,169 @@
+"""deg limits: pull-in, EMI, the operating window, violations and exit status."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from degcli.cli.main import app
+from degcli.config import build_design, load_config
+from degcli.core import limits, margins
+from degcli.core.cycle import CycleSpec, run_seed_cycle
+
+from conftest import make_membrane
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED_TEXT = (ROOT / "configs" / "vhb4910.toml").read_text()
+runner = CliRunner()
+
+
+def test_neo_hookean_pull_in_is_zhao_and_suo():
+    mu, eps, L3 = 1e5, 4e-11, 1e-3
+    m = make_membrane("neo_hookean", {"mu": mu}, eps=eps, L=(0.04, 0.04, L3))
+    p = margins.pull_in(m)
+    assert p.stretch == pytest.approx(2 ** (1 / 3), rel=1e-10)
+    assert p.voltage_V / L3 * np.sqrt(eps / mu) == pytest.approx(0.6874, abs=5e-5)
+    assert np.isnan(p.snap_stretch)  # neo-Hookean never stiffens back
+
+
+@settings(max_examples=40, deadline=None)
+@given(model=st.sampled_from(["ogden", "neo_hookean", "gent"]), mu=st.floats(1e3, 1e6),
+       alpha=st.floats(0.5, 3.0), Jlim=st.floats(20.0, 200.0))
+def test_emi_criterion_is_the_voltage_peak_on_the_tension_curve(model, mu, alpha, Jlim):
+    params = {"ogden": {"mu": [mu], "alpha": [alpha]}, "neo_hookean": {"mu": mu},
+              "gent": {"mu": mu, "Jlim": Jlim}}[model]
+    m = make_membrane(model, params)
+    p = margins.pull_in(m)
+    if np.isnan(p.stretch):  # e.g. Ogden with alpha >= 3 stiffens too fast to pull in
+        return
+    lam = p.stretch
+    # EMI boundary and tension boundary meet at the peak ...
+    assert limits.emi_boundary_sq(m, lam)[0] == pytest.approx(limits.tension_boundary_sq(m, lam)[0], rel=1e-8)
+    # ... which is a local maximum of the free membrane's voltage
+    h = 1e-4 * lam
+    v = margins.free_membrane_voltage(m, np.array([lam - h, lam, lam + h]))
+    assert v[1] >= v[0] and v[1] >= v[2]
+    assert margins.free_membrane_voltage(m, lam)[0] == pytest.approx(p.voltage_V, rel=1e-12)
+
+
+def test_gent_snaps_through_after_pull_in():
+    m = make_membrane("gent", {"mu": 1e5, "Jlim": 50.0})
+    p = margins.pull_in(m)
+    assert p.snap_stretch > p.stretch and p.snap_voltage_V < p.voltage_V
+    v = margins.free_membrane_voltage(m, np.linspace(p.stretch, p.snap_stretch, 50))
+    assert np.all(v >= p.snap_voltage_V * (1 - 1e-12)) and np.all(v <= p.voltage_V * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("safety", [1.0, 2.0])
+def test_window_edge_is_where_c_reaches_the_binding_limit(safety):
+    m = make_membrane()
+    r = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1000.0, breakdown_safety=safety))
+    w = margins.operating_window(r)
+    assert w.binding == ("tension" if safety == 1.0 else "breakdown")
+    edge = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=w.phi_in_max_V, breakdown_safety=safety))
+    lam, D = edge.stretch["c"], edge.displacement["c"]
+    if w.binding == "tension":
+        assert abs(edge.nominal_stress_Pa("c")[0]) < 1e-9 * m.material.stress(4.0)[0]
+    else:
+        assert m.true_field(lam, D)[0] == pytest.approx(m.breakdown.field(4.0)[0] / safety, rel=1e-12)
+    assert not edge.started_outside[0]  # on the edge is within
+    assert margins.violations(edge) == []
+    assert w.charge_max_C == pytest.approx(edge.charge_C("c")[0], rel=1e-12)
+    # a little more and c is beyond it
+    over = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1.001 * w.phi_in_max_V, breakdown_safety=safety))
+    assert over.started_outside[0]
+    assert margins.violations(over)[0].startswith(f"{w.binding} along b->c")
+
+
+def test_seed_section_3_1():
+    cfg, _ = load_config()
+    r = run_seed_cycle(*build_design(cfg))
+    w = margins.operating_window(r)
+    assert r.charge_C("c")[0] == pytest.approx(19.79e-6, rel=1e-3)
+    assert w.binding == "tension"
+    assert w.charge_max_C > 4 * r.charge_C("c")[0]
+    assert margins.violations(r) == []
+    res = runner.invoke(app, ["limits"])
+    assert res.exit_code == 0
+    out = " ".join(res.stdout.split())
+    assert "loads Q_m = 19.79 uC" in out and "93.63 uC (4.731 kV) before tension" in out
+    assert "within all limits" in out
+
+
+def _write(tmp_path, name, edits):
+    text = SEED_TEXT
+    for old, new in edits:
+        assert old in text
+        text = text.replace(old, new)
+    p = tmp_path / f"{name}.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("name, edits, limit", [
+    ("breakdown", [("breakdown_safety = 1.0", "breakdown_safety = 2.0"), ('phi_in = "1 kV"', 'phi_in = "3 kV"')],
+     "breakdown along b->c"),
+    ("tension", [('phi_in = "1 kV"', 'phi_in = "5 kV"')], "tension along b->c"),
+    ("slack", [('min_stress = "0 Pa"', 'min_stress = "5 kPa"')], "tension at a"),
+    ("instability", [('min_stress = "0 Pa"', 'min_stress = "0 Pa"\nmechanical_control = "force"')],
+     "instability along c->d'"),
+    ("rupture", [("# rupture_stretch = 6.0", "rupture_stretch = 3.5")], "rupture along a->b"),
+])
+def test_each_limit_violated_in_turn(tmp_path, name, edits, limit):
+    p = _write(tmp_path, name, edits)
+    res = runner.invoke(app, ["limits", str(p), "--json"])
+    assert res.exit_code == 3, res.output
+    doc = json.loads(res.stdout)
+    assert doc["within_limits"] is False
+    assert doc["violations"][0].startswith(limit)
+    res = runner.invoke(app, ["limits", str(p)])
+    assert res.exit_code == 3 and "verdict: the cycle violates" in res.stdout
+
+
+def test_instability_does_not_fail_under_stretch_control(tmp_path):
+    doc = json.loads(runner.invoke(app, ["limits", "--json"]).stdout)
+    assert doc["mechanical_control"] == "stretch"
+    assert doc["legs"]["d_prime_a"]["worst"]["emi_ratio"] < 1  # reported ...
+    assert doc["within_limits"] is True  # ... but not a failure
+
+
+def test_json_keys_and_boundary_states_are_within():
+    res = runner.invoke(app, ["limits", "--json"])
+    doc = json.loads(res.stdout)
+    assert set(doc["states"]) == {"a", "b", "c", "d_prime"}
+    for row in doc["states"].values():
+        assert {"breakdown_ratio", "tension_margin_Pa", "emi_ratio", "rupture_ratio", "in_fit_range",
+                "binding"} <= set(row)
+    assert set(doc["legs"]) == {"a_b", "b_c", "c_d_prime", "d_prime_a"}
+    assert all({"worst", "at_stretch"} <= set(v) for v in doc["legs"].values())
+    assert {"phi_in_max_V", "charge_max_C", "binding"} <= set(doc["window"])
+    assert set(doc["pull_in"]) == {"stretch", "voltage_V", "snap_stretch", "snap_voltage_V"}
+    # d' and the d'->a path lie on the tension boundary: rounding does not make them violations
+    assert abs(doc["states"]["d_prime"]["tension_margin_Pa"]) < 1e-6
+    assert doc["states"]["a"]["breakdown_ratio"] is None  # no charge: infinitely far
+
+
+def test_region_figure_content(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from degcli.present.figures import region_figure
+
+    p = _write(tmp_path, "r", [("# rupture_stretch = 6.0", "rupture_stretch = 4.5"),
+                               ('# phi_out = "5 kV"', 'phi_out = "8 kV"')])
+    cfg, _ = load_config(p)
+    r = run_seed_cycle(*build_design(cfg))
+    fig = region_figure(r, "t")
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    for want in ("allowable states", "breakdown, E = E_B", "loss of tension, s = 0 kPa",
+                 "instability (EMI), voltage control", "rupture, stretch 4.5", "cycle", "output voltage, phi = phi_out"):
+        assert want in labels
+    ax1, ax2 = fig.axes[:2]
+    emi = [line for line in ax1.get_lines() if line.get_label().startswith("instability")][0]
+    assert emi.get_linestyle() == "--"
+    res = runner.invoke(app, ["limits", str(p), "--plot", "--out", str(tmp_path)])
+    assert (tmp_path / "limits_region.png").exists() and res.exit_code in (0, 3)
