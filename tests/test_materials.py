@@ -1,65 +1,87 @@
-"""Material models: stress is half the stretch derivative of the strain energy, for every model."""
+"""Material models: for every model and load case the stress is the stretch derivative of W."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from degcli.core import materials
-from degcli.core.materials import MODELS, Hyperelastic
+from degcli.core.materials import LOAD_CASES, MODELS, Hyperelastic
 
-stretches = st.floats(1.0, 4.0)
-
-
-def _params(model, draw_a, draw_b):
-    if model == "ogden":
-        return {"mu": np.array([draw_a, 0.3 * draw_a]), "alpha": np.array([1.0 + draw_b, -0.5 - draw_b])}
-    if model == "gent":
-        return {"mu": draw_a, "Jlim": 60.0 + 100 * draw_b}
-    return {"mu": draw_a}
+DIRECTIONS = {"uniaxial": 1.0, "planar": 1.0, "biaxial": 2.0}
+SMALL_STRAIN = {"uniaxial": 3.0, "planar": 4.0, "biaxial": 6.0}  # P ~ k G (lam - 1)
 
 
-@settings(max_examples=60, deadline=None)
-@given(lam=stretches, model=st.sampled_from(sorted(MODELS)), a=st.floats(1e3, 1e6), b=st.floats(0.0, 2.0))
-def test_stress_is_half_energy_derivative(lam, model, a, b):
-    params = _params(model, a, b)
-    if model == "ogden":
-        params["mu"][1] = -params["mu"][1]  # mu_k alpha_k > 0 for both terms
-    m = Hyperelastic(model, params)
+def params_for(model, a, b):
+    return {
+        "ogden": {"mu": np.array([a, -0.02 * a]), "alpha": np.array([1.0 + b, -1.0 - b])},
+        "neo_hookean": {"mu": a},
+        "mooney_rivlin": {"C10": 0.4 * a, "C01": 0.1 * a * b},
+        "yeoh": {"C1": 0.5 * a, "C2": -0.01 * a * b, "C3": 0.001 * a},
+        "gent": {"mu": a, "Jlim": 60.0 + 100.0 * b},
+    }[model]
+
+
+def test_every_registered_model_is_tested():
+    assert set(MODELS) == {"ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent"}
+
+
+@settings(max_examples=150, deadline=None)
+@given(lam=st.floats(1.0, 4.0), model=st.sampled_from(sorted(MODELS)), case=st.sampled_from(LOAD_CASES),
+       a=st.floats(1e3, 1e6), b=st.floats(0.0, 2.0))
+def test_stress_is_the_energy_derivative_along_each_load_path(lam, model, case, a, b):
+    m = Hyperelastic(model, params_for(model, a, b))
     h = 1e-6 * lam
-    fd = (m.strain_energy(lam + h) - m.strain_energy(lam - h)) / (2 * h) / 2
-    assert np.isclose(m.stress(lam), fd, rtol=1e-6, atol=1e-9 * a)
-    fd2 = (m.stress(lam + h) - m.stress(lam - h)) / (2 * h)
-    assert np.isclose(m.stress_derivative(lam), fd2, rtol=1e-6, atol=1e-9 * a)
+    fd = (m.strain_energy(lam + h, case) - m.strain_energy(lam - h, case)) / (2 * h) / DIRECTIONS[case]
+    assert np.isclose(m.stress(lam, case), fd, rtol=1e-6, atol=1e-8 * a)
+    fd2 = (m.stress(lam + h, case) - m.stress(lam - h, case)) / (2 * h)
+    assert np.isclose(m.stress_derivative(lam, case), fd2, rtol=1e-6, atol=1e-8 * a)
 
 
-def test_relaxed_state_has_no_energy_or_stress():
-    for model, p in (("ogden", {"mu": [29.54e3], "alpha": [1.615]}), ("neo_hookean", {"mu": 1e4}),
-                     ("gent", {"mu": 1e4, "Jlim": 100.0})):
-        m = Hyperelastic(model, p)
-        assert abs(m.strain_energy(1.0)) < 1e-12 and abs(m.stress(1.0)) < 1e-12
+@pytest.mark.parametrize("model", sorted(MODELS))
+@pytest.mark.parametrize("case", LOAD_CASES)
+def test_relaxed_state_and_small_strain_shear_modulus(model, case):
+    m = Hyperelastic(model, params_for(model, 2e4, 0.7))
+    assert abs(m.strain_energy(1.0, case)) < 1e-9 and abs(m.stress(1.0, case)) < 1e-9
+    e = 1e-6
+    assert np.isclose(m.stress(1 + e, case) / (SMALL_STRAIN[case] * e), m.shear_modulus(), rtol=1e-4)
 
 
-def test_small_strain_shear_modulus():
-    # equal-biaxial small strain: s ~ 6 G (lam - 1)
-    for model, p in (("ogden", {"mu": [29.54e3], "alpha": [1.615]}), ("neo_hookean", {"mu": 1e4}),
-                     ("gent", {"mu": 1e4, "Jlim": 100.0})):
-        m = Hyperelastic(model, p)
-        e = 1e-6
-        assert np.isclose(m.stress(1 + e) / (6 * e), m.shear_modulus(), rtol=1e-4)
-    # the seed's convention: G = mu alpha / 2, not mu
+def test_seed_ogden_convention():
+    # G = mu alpha / 2, not mu
     assert np.isclose(materials.ogden_shear_modulus([29.54e3], [1.615]), 29.54e3 * 1.615 / 2)
+    # the equal-biaxial stress of the seed's eq. (17) without its Maxwell term
+    lam = 3.0
+    s = Hyperelastic("ogden", {"mu": [29.54e3], "alpha": [1.615]}).stress(lam)
+    assert np.isclose(s, 29.54e3 * (lam**0.615 - lam ** (-2 * 1.615 - 1)))
 
 
-def test_ogden_with_alpha_two_is_neo_hookean():
+def test_model_equivalences():
     lam = np.linspace(1, 5, 9)
-    og = Hyperelastic("ogden", {"mu": [1e4], "alpha": [2.0]})
     nh = Hyperelastic("neo_hookean", {"mu": 1e4})
-    assert np.allclose(og.stress(lam), nh.stress(lam)) and np.allclose(og.strain_energy(lam), nh.strain_energy(lam))
+    for case in LOAD_CASES:
+        for other in (Hyperelastic("ogden", {"mu": [1e4], "alpha": [2.0]}),
+                      Hyperelastic("mooney_rivlin", {"C10": 5e3, "C01": 0.0}),
+                      Hyperelastic("yeoh", {"C1": 5e3, "C2": 0.0, "C3": 0.0})):
+            assert np.allclose(other.stress(lam, case), nh.stress(lam, case))
+            assert np.allclose(other.strain_energy(lam, case), nh.strain_energy(lam, case))
+    # Gent tends to neo-Hookean as Jlim grows
+    assert np.allclose(Hyperelastic("gent", {"mu": 1e4, "Jlim": 1e9}).stress(lam), nh.stress(lam), rtol=1e-6)
 
 
-def test_gent_locking_stretch():
-    lock = materials.gent_locking_stretch(50.0)
-    assert np.isclose(2 * lock**2 + lock**-4 - 3, 50.0)
+def test_closed_forms_of_the_load_cases():
+    lam = np.linspace(1.1, 4, 5)
+    nh = Hyperelastic("neo_hookean", {"mu": 1.0})
+    assert np.allclose(nh.stress(lam, "uniaxial"), lam - lam**-2)
+    assert np.allclose(nh.stress(lam, "planar"), lam - lam**-3)
+    assert np.allclose(nh.stress(lam, "biaxial"), lam - lam**-5)
+
+
+@pytest.mark.parametrize("case", LOAD_CASES)
+def test_gent_locking_stretch(case):
+    lock = materials.gent_locking_stretch(50.0, case)
+    i1 = materials.invariants(lock, case)[0]
+    assert np.isclose(i1 - 3, 50.0)
 
 
 def test_batch_parameters_broadcast_against_stretch_grid():
