@@ -78,15 +78,24 @@ class BreakdownConfig(_Strict):
         return 1.0 if self.unit.strip() == "V/m" else parse_quantity(f"1 {self.unit}", "electric field")
 
 
+MODEL_NAMES = ("ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent")
+
+
 class MaterialConfig(_Strict):
     """The film: hyperelastic model, permittivity, breakdown law, optional density and rupture stretch."""
 
     name: str = "unnamed material"
     source: str | None = None
-    model: Literal["ogden", "neo_hookean", "gent"]
-    mu: Pressure | list[Pressure]
+    added: str | None = None
+    model: Literal["ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent"]
+    mu: Pressure | list[Pressure] | None = None
     alpha: list[Number] | None = None
     Jlim: Number | None = None
+    C10: Pressure | None = None
+    C01: Pressure | None = None
+    C1: Pressure | None = None
+    C2: Pressure | None = None
+    C3: Pressure | None = None
     permittivity: Permittivity | None = None
     relative_permittivity: Number | None = None
     density: Density | None = None
@@ -95,32 +104,39 @@ class MaterialConfig(_Strict):
 
     @model_validator(mode="after")
     def _check(self):
-        mu = self.mu if isinstance(self.mu, list) else [self.mu]
+        from .core.materials import MODELS
+
+        spec = MODELS[self.model]
+        given = [p for p in MODEL_PARAMETERS if getattr(self, p) is not None]
+        for p in given:
+            if p not in spec.parameters:
+                raise ValueError(f"{p}: not a parameter of the {self.model} model "
+                                 f"(it takes {', '.join(spec.parameters)})")
+        for p in spec.parameters:
+            if getattr(self, p) is None:
+                kind = "lists " if spec.term_parameters else ""
+                raise ValueError(f"{p}: missing (the {self.model} model needs {kind}{' and '.join(spec.parameters)})")
         if self.model == "ogden":
-            if self.alpha is None:
-                raise ValueError("alpha: missing (the Ogden model needs lists mu and alpha)")
+            mu = self.mu_list
             if len(mu) != len(self.alpha) or not mu:
                 raise ValueError(f"mu/alpha: lists of unequal length ({len(mu)} and {len(self.alpha)})")
             for k, (m, a) in enumerate(zip(mu, self.alpha)):
                 if a == 0 or m * a <= 0:
                     raise ValueError(f"mu.{k}/alpha.{k}: each Ogden term needs mu*alpha > 0 "
                                      f"(got mu={m:g} Pa, alpha={a:g})")
-            if self.Jlim is not None:
-                raise ValueError("Jlim: not a parameter of the ogden model")
-        else:
-            if len(mu) != 1:
-                raise ValueError(f"mu: the {self.model} model takes one shear modulus, got {len(mu)}")
-            if mu[0] <= 0:
-                raise ValueError(f"mu: must be positive, got {mu[0]:g} Pa")
-            if self.alpha is not None:
-                raise ValueError(f"alpha: not a parameter of the {self.model} model")
-            if self.model == "gent":
-                if self.Jlim is None:
-                    raise ValueError("Jlim: missing (the Gent model needs mu and Jlim)")
-                if self.Jlim <= 0:
-                    raise ValueError(f"Jlim: must be positive, got {self.Jlim:g}")
-            elif self.Jlim is not None:
-                raise ValueError(f"Jlim: not a parameter of the {self.model} model")
+        elif self.model in ("neo_hookean", "gent"):
+            if len(self.mu_list) != 1:
+                raise ValueError(f"mu: the {self.model} model takes one shear modulus, got {len(self.mu_list)}")
+            if self.mu_list[0] <= 0:
+                raise ValueError(f"mu: must be positive, got {self.mu_list[0]:g} Pa")
+            if self.model == "gent" and self.Jlim <= 0:
+                raise ValueError(f"Jlim: must be positive, got {self.Jlim:g}")
+        elif self.model == "mooney_rivlin":
+            if self.C10 + self.C01 <= 0:
+                raise ValueError(f"C10/C01: the shear modulus 2 (C10 + C01) must be positive, got "
+                                 f"{2 * (self.C10 + self.C01):g} Pa")
+        elif self.model == "yeoh" and self.C1 <= 0:
+            raise ValueError(f"C1: must be positive (the shear modulus is 2 C1), got {self.C1:g} Pa")
         if (self.permittivity is None) == (self.relative_permittivity is None):
             raise ValueError("permittivity: give exactly one of permittivity or relative_permittivity")
         if self.permittivity is not None and self.permittivity <= 0:
@@ -135,6 +151,8 @@ class MaterialConfig(_Strict):
 
     @property
     def mu_list(self) -> list[float]:
+        if self.mu is None:
+            return []
         return self.mu if isinstance(self.mu, list) else [self.mu]
 
     @property
@@ -142,6 +160,20 @@ class MaterialConfig(_Strict):
         if self.permittivity is not None:
             return self.permittivity
         return self.relative_permittivity * VACUUM_PERMITTIVITY_F_PER_M
+
+    def hyperelastic_parameters(self) -> dict[str, float | list[float]]:
+        """The model's parameters (SI): lists for term parameters, floats otherwise."""
+        from .core.materials import MODELS
+
+        spec = MODELS[self.model]
+        out = {}
+        for p in spec.parameters:
+            v = self.mu_list if p == "mu" else getattr(self, p)
+            out[p] = list(v) if p in spec.term_parameters else (v[0] if isinstance(v, list) else v)
+        return out
+
+
+MODEL_PARAMETERS = ("mu", "alpha", "Jlim", "C10", "C01", "C1", "C2", "C3")
 
 
 class GeometryConfig(_Strict):
@@ -210,6 +242,17 @@ def check_design_domain(cfg: DegConfig, lambda_m=None, lambda_min=None) -> None:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is not positive at stretch "
             f"{lam[bad[0]]:.4g}, inside the stretches the cycle visits [{lo:g}, {hi:g}]")
+    from .core.materials import Hyperelastic
+
+    taut = lam[lam > 1.0]
+    if taut.size:
+        mat = Hyperelastic(cfg.material.model, cfg.material.hyperelastic_parameters())
+        with np.errstate(all="ignore"):
+            s = mat.stress(taut)
+        bad = np.flatnonzero(~(s > 0))
+        if bad.size and cfg.material.model != "gent":
+            raise ValueError(f"material: the {cfg.material.model} model's equal-biaxial stress is not positive at "
+                             f"stretch {taut[bad[0]]:.4g} (a stretched film must pull back); check its parameters")
     if cfg.material.model == "gent":
         from .core.materials import gent_locking_stretch
 
@@ -341,14 +384,15 @@ def build_design(cfg: DegConfig, n: int = 1, overrides: dict | None = None):
         return np.broadcast_to(np.asarray(values[key], float), (n,)).copy()
 
     m = cfg.material
-    K = len(m.mu_list)
-    if m.model == "ogden":
-        params = {"mu": np.stack([col(f"material.mu.{k}") for k in range(K)], axis=-1),
-                  "alpha": np.stack([col(f"material.alpha.{k}") for k in range(K)], axis=-1)}
-    elif m.model == "gent":
-        params = {"mu": col("material.mu.0"), "Jlim": col("material.Jlim")}
-    else:
-        params = {"mu": col("material.mu.0")}
+    from .core.materials import MODELS
+
+    spec_m = MODELS[m.model]
+    params = {}
+    for p, v in m.hyperelastic_parameters().items():
+        if p in spec_m.term_parameters:
+            params[p] = np.stack([col(f"material.{p}.{k}") for k in range(len(v))], axis=-1)
+        else:
+            params[p] = col(parameter_path(p))
     P = len(m.breakdown.coefficients)
     coeffs = np.stack([col(f"material.breakdown.coefficients.{k}") for k in range(P)], axis=-1)
     membrane = Membrane(
@@ -366,16 +410,21 @@ def build_design(cfg: DegConfig, n: int = 1, overrides: dict | None = None):
     return membrane, spec
 
 
+def parameter_path(name: str) -> str:
+    """The dotted path of a scalar model parameter (mu keeps its list form, material.mu.0)."""
+    return "material.mu.0" if name == "mu" else f"material.{name}"
+
+
 def design_values(cfg: DegConfig) -> dict[str, float]:
     """Every numeric parameter of a config by its dotted path, in SI (nan: unset, inf: no rupture)."""
     m, g, c = cfg.material, cfg.geometry, cfg.cycle
     out: dict[str, float] = {}
-    for k, v in enumerate(m.mu_list):
-        out[f"material.mu.{k}"] = v
-    for k, v in enumerate(m.alpha or []):
-        out[f"material.alpha.{k}"] = v
-    if m.Jlim is not None:
-        out["material.Jlim"] = m.Jlim
+    for p, v in m.hyperelastic_parameters().items():
+        if isinstance(v, list):
+            for k, x in enumerate(v):
+                out[f"material.{p}.{k}"] = x
+        else:
+            out[parameter_path(p)] = v
     out["material.permittivity"] = m.permittivity_F_per_m
     out["material.density"] = math.nan if m.density is None else m.density
     out["material.rupture_stretch"] = math.inf if m.rupture_stretch is None else m.rupture_stretch

@@ -24,6 +24,8 @@ def make_membrane(model="ogden", params=None, eps=SEED_EPS, breakdown_MV=SEED_BR
         params = {"mu": [29.54e3], "alpha": [1.615]}
     if model == "ogden":
         p = {k: np.tile(np.asarray(v, float), (n, 1)) for k, v in params.items()}
+    elif params is None:
+        raise ValueError("params needed")
     else:
         p = {k: np.full(n, float(v)) for k, v in params.items()}
     coeffs = np.tile(np.asarray(breakdown_MV, float) * 1e6, (n, 1))

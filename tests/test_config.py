@@ -35,6 +35,30 @@ def test_plain_numbers_are_si_and_relative_permittivity():
     assert cfg.material.permittivity_F_per_m == pytest.approx(5.457 * 8.8541878128e-12)
 
 
+@pytest.mark.parametrize("model, block", [
+    ("mooney_rivlin", 'C10 = "10 kPa"\nC01 = "2 kPa"'),
+    ("yeoh", 'C1 = "10 kPa"\nC2 = "-0.1 kPa"\nC3 = "0.005 kPa"'),
+])
+def test_invariant_models_load_and_run(model, block):
+    from degcli.core.cycle import run_seed_cycle
+
+    text = SEED_TEXT.replace('model = "ogden"', f'model = "{model}"').replace(
+        'mu = ["29.54 kPa"]              # lists of equal length, one entry per term\nalpha = [1.615]', block)
+    cfg = parse_config(tomllib.loads(text))
+    r = run_seed_cycle(*build_design(cfg))
+    assert abs(r.balance_residual[0]) < 1e-12 and r.harvested_J[0] > 0
+    with pytest.raises(ConfigError, match="not a parameter of the"):
+        parse_config(tomllib.loads(text.replace("[material.breakdown]", 'alpha = [2.0]\n[material.breakdown]')))
+
+
+def test_model_whose_stress_turns_negative_is_refused():
+    text = SEED_TEXT.replace('model = "ogden"', 'model = "yeoh"').replace(
+        'mu = ["29.54 kPa"]              # lists of equal length, one entry per term\nalpha = [1.615]',
+        'C1 = "10 kPa"\nC2 = "-2 kPa"\nC3 = "0 kPa"')
+    with pytest.raises(ConfigError, match="stress is not positive at stretch"):
+        parse_config(tomllib.loads(text), "y.toml")
+
+
 def test_other_models_load():
     nh = SEED_TEXT.replace('model = "ogden"', 'model = "neo_hookean"').replace('alpha = [1.615]\n', "")
     assert parse_config(tomllib.loads(nh)).material.model == "neo_hookean"

@@ -71,7 +71,7 @@ def test_energies_match_brute_force_quadrature(seed_membrane, phi_in, phi_out):
 
 
 designs = st.fixed_dictionaries({
-    "model": st.sampled_from(["ogden", "ogden2", "neo_hookean", "gent"]),
+    "model": st.sampled_from(["ogden", "ogden2", "neo_hookean", "gent", "mooney_rivlin", "yeoh"]),
     "lambda_m": st.floats(1.3, 5.0),
     "lambda_min": st.floats(1.0, 1.2),
     "phi_in": st.floats(50.0, 20000.0),
@@ -85,6 +85,8 @@ PARAMS = {
     "ogden2": ("ogden", {"mu": [20e3, -2e3], "alpha": [1.5, -2.0]}),
     "neo_hookean": ("neo_hookean", {"mu": 2e4}),
     "gent": ("gent", {"mu": 2e4, "Jlim": 120.0}),
+    "mooney_rivlin": ("mooney_rivlin", {"C10": 8e3, "C01": 1.5e3}),
+    "yeoh": ("yeoh", {"C1": 9e3, "C2": -60.0, "C3": 2.0}),
 }
 
 
