@@ -325,7 +325,11 @@ def _describe_all(exc: ValidationError) -> str:
 
 
 def parse_config(data: dict, source: str = "<config>") -> DegConfig:
-    """Validate a config dict; raise ConfigError with one line ``source: key: problem``."""
+    """Validate a config dict (a material preset expanded); raise ConfigError with one line
+    ``source: key: problem``."""
+    from .presets import apply_preset
+
+    data = apply_preset(data, source)
     try:
         return DegConfig.model_validate(data)
     except ValidationError as exc:

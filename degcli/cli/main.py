@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from . import cycle, limits, sweep
+from . import cycle, limits, materials, sweep
 
 app = typer.Typer(
     name="deg",
@@ -15,6 +15,7 @@ app = typer.Typer(
 )
 app.add_typer(cycle.app, name="cycle")
 app.command("limits")(limits.limits)
+app.add_typer(materials.app, name="materials")
 app.command("sweep")(sweep.sweep)
 
 

@@ -1,0 +1,45 @@
+"""`deg materials`: the bundled material parameter sets."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from .common import console, fail
+
+app = typer.Typer(help="Bundled material parameter sets (use one with [material] preset = NAME).",
+                  invoke_without_command=True)
+
+
+@app.callback()
+def materials(ctx: typer.Context):
+    """List the bundled material parameter sets."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from rich.table import Table
+
+    from ..presets import preset_material, preset_names
+
+    t = Table(title="Bundled materials", title_justify="left")
+    for col in ("name", "material", "model", "added", "source"):
+        t.add_column(col, overflow="fold")
+    for name in preset_names():
+        m = preset_material(name)
+        t.add_row(name, m.get("name", ""), m.get("model", ""), m.get("added", ""), m.get("source", ""))
+    console().print(t)
+    from rich.markup import escape
+
+    console().print(escape('use one in a config with [material] preset = "NAME"; keys beside it override it'))
+
+
+@app.command("show")
+def show(name: Annotated[str, typer.Argument(help="Name of the set, as listed by `deg materials`.")]):
+    """Print one set as TOML, ready to paste into a config."""
+    from ..config import ConfigError
+    from ..presets import preset_text
+
+    try:
+        typer.echo(preset_text(name), nl=False)
+    except ConfigError as exc:
+        fail(str(exc))

@@ -1,0 +1,72 @@
+"""The bundled material library and presets in configs."""
+
+import tomllib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from degcli.cli.main import app
+from degcli.config import ConfigError, load_config, parse_config
+from degcli.presets import preset_material, preset_names
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = tomllib.loads((ROOT / "configs" / "vhb4910.toml").read_text())
+runner = CliRunner()
+
+PRESET_CONFIG = """
+[material]
+preset = "vhb4910"
+{extra}
+[geometry]
+L1 = "40 mm"
+L2 = "40 mm"
+L3 = "1 mm"
+[cycle]
+lambda_m = 4.0
+phi_in = "1 kV"
+"""
+
+
+def test_every_preset_has_its_source_and_date_and_validates():
+    assert "vhb4910" in preset_names()
+    for name in preset_names():
+        m = preset_material(name)
+        assert m.get("source") and m.get("added")
+        parse_config({"material": m, "geometry": SEED["geometry"], "cycle": SEED["cycle"]}, name)
+
+
+def test_preset_config_equals_the_seed(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text(PRESET_CONFIG.format(extra=""))
+    cfg, _ = load_config(p)
+    seed, _ = load_config()
+    assert cfg.material.mu_list == seed.material.mu_list and cfg.material.alpha == seed.material.alpha
+    assert cfg.material.breakdown == seed.material.breakdown
+
+
+def test_keys_beside_a_preset_override_it(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text(PRESET_CONFIG.format(extra='density = "960 kg/m^3"\nmodel = "neo_hookean"\nmu = "20 kPa"'))
+    cfg, _ = load_config(p)
+    assert cfg.material.model == "neo_hookean" and cfg.material.mu_list == [20000.0]
+    assert cfg.material.alpha is None  # the preset's Ogden parameters do not carry over
+    assert cfg.material.density == 960.0
+    assert cfg.material.permittivity == pytest.approx(4.832e-11)
+
+
+def test_unknown_preset(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text(PRESET_CONFIG.format(extra="").replace("vhb4910", "vhb491"))
+    with pytest.raises(ConfigError, match=r"material.preset: unknown material preset 'vhb491' \(did you mean vhb4910\?\)"):
+        load_config(p)
+
+
+def test_materials_commands():
+    res = runner.invoke(app, ["materials"])
+    assert res.exit_code == 0 and "vhb4910" in res.stdout and "[material] preset" in res.stdout
+    res = runner.invoke(app, ["materials", "show", "vhb4910"])
+    assert res.exit_code == 0
+    assert tomllib.loads(res.stdout)["material"]["alpha"] == [1.615]
+    res = runner.invoke(app, ["materials", "show", "nope"])
+    assert res.exit_code == 1 and "unknown material preset" in res.stderr
