@@ -15,6 +15,9 @@ SI_UNITS = {
     "permittivity": "F/m",
     "electric field": "V/m",
     "density": "kg/m^3",
+    "force": "N",
+    "capacitance": "F",
+    "area": "m^2",
     "dimensionless": "",
 }
 

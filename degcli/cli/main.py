@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from . import cycle, limits, materials, sweep
+from . import cycle, fit, limits, materials, sweep
 
 app = typer.Typer(
     name="deg",
@@ -16,6 +16,7 @@ app = typer.Typer(
 app.add_typer(cycle.app, name="cycle")
 app.command("limits")(limits.limits)
 app.add_typer(materials.app, name="materials")
+app.add_typer(fit.app, name="fit")
 app.command("sweep")(sweep.sweep)
 
 

@@ -170,3 +170,21 @@ def window_table(doc: dict) -> Table:
     for r in rows:
         t.add_row(escape(r[0]), r[1])
     return t
+
+
+def fit_table(title: str, rows, extra) -> Table:
+    """Fitted parameters with standard errors, then goodness-of-fit lines."""
+    t = Table(title=escape(title), title_justify="left")
+    t.add_column("parameter")
+    t.add_column("value", justify="right")
+    t.add_column("std. error", justify="right")
+    t.add_column("rel. error", justify="right")
+    t.add_column("unit")
+    for name, value, err, unit in rows:
+        rel = abs(err / value) if value else float("inf")
+        colour = "red" if rel > 0.5 else ("yellow" if rel > 0.1 else "green")
+        t.add_row(escape(name), f"{value:.6g}", f"{err:.3g}", f"[{colour}]{rel:.2%}[/]", escape(unit))
+    t.add_section()
+    for name, text in extra:
+        t.add_row(escape(name), escape(text), "", "", "")
+    return t

@@ -1,0 +1,1 @@
+"""Fitting material parameters from test data: tensile curves, breakdown fields, capacitance."""
