@@ -147,6 +147,9 @@ def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", rel
     s2 = 2.0 * res.cost / dof
     J = res.jac
     cov = s2 * np.linalg.pinv(J.T @ J)
+    norms = np.linalg.norm(J, axis=0)
+    sv = np.linalg.svd(J / np.where(norms > 0, norms, 1.0), compute_uv=False)
+    rank_deficient = bool(sv.size and (sv[-1] < 1e-4 * sv[0] or np.any(norms == 0)))  # FD Jacobian: ~1e-8 noise
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     if model == "ogden":
         stderr = {"mu": list(se[0::2]), "alpha": list(se[1::2])}
@@ -160,6 +163,9 @@ def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", rel
     ss_tot = float(np.sum((P - P.mean()) ** 2))
     out = FitResult(model, parameters, stderr, 1.0 - ss_res / ss_tot if ss_tot > 0 else np.nan,
                     float(np.sqrt(ss_res / n)), float(mat.shear_modulus()), case, lam, P)
+    if rank_deficient:
+        out.warnings.append(f"this {case} data cannot separate the {model} parameters (the fit's Jacobian is "
+                            "rank-deficient): their standard errors are meaningless; fit another load case too")
     out.warnings += _warnings(out)
     return out
 

@@ -1,0 +1,214 @@
+"""deg fit: parameter recovery on synthetic data, writing configs in place, and bad data."""
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from degcli.cli.main import app
+from degcli.core.materials import Hyperelastic
+from degcli.fit.dielectric import fit_breakdown, fit_permittivity
+from degcli.fit.tensile import fit_tensile
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "configs" / "data"
+runner = CliRunner()
+
+SEED = {"mu": [29.54e3], "alpha": [1.615]}
+
+
+def synthetic(model, params, lam, noise, seed, case="uniaxial"):
+    m = Hyperelastic(model, {k: np.asarray(v, float) for k, v in params.items()})
+    P = m.stress(lam, case)
+    return P * (1 + noise * np.random.default_rng(seed).standard_normal(lam.size))
+
+
+def within(fit, truth, names):
+    for name in names:
+        base, _, k = name.partition(".")
+        got = fit.parameters[base][int(k)] if k else fit.parameters[base]
+        err = fit.stderr[base][int(k)] if k else fit.stderr[base]
+        true = truth[base][int(k)] if k else truth[base]
+        assert abs(got - true) <= 3 * err, (name, got, true, err)
+        assert abs(got - true) <= 0.05 * abs(true), (name, got, true)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_seed_ogden_recovered_from_noisy_uniaxial_data(seed):
+    lam = np.linspace(1.1, 5.0, 30)
+    fit = fit_tensile(lam, synthetic("ogden", SEED, lam, 0.02, seed), "ogden", 1, "uniaxial", relative=True)
+    within(fit, SEED, ["mu.0", "alpha.0"])
+    assert fit.r2 > 0.99 and not fit.warnings
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_gent_recovered_from_noisy_uniaxial_data(seed):
+    truth = {"mu": 2.5e4, "Jlim": 60.0}
+    lam = np.linspace(1.1, 5.0, 30)
+    fit = fit_tensile(lam, synthetic("gent", truth, lam, 0.02, seed), "gent", 1, "uniaxial", relative=True)
+    within(fit, truth, ["mu", "Jlim"])
+
+
+def test_two_term_ogden_first_term_recovered_second_flagged():
+    # a soft term and a stiffening one. Uniaxial data cannot tell a (1 Pa, 8) second term from a
+    # (-1 Pa, -16) one (lam^(-alpha/2 - 1) stiffens too), so only the first term is determined;
+    # whichever second term is found, the curve is the true one within the noise
+    truth = {"mu": [25e3, 1.0], "alpha": [1.3, 8.0]}
+    lam = np.linspace(1.1, 6.0, 30)
+    fit = fit_tensile(lam, synthetic("ogden", truth, lam, 0.02, 1), "ogden", 2, "uniaxial", relative=True)
+    within(fit, truth, ["mu.0", "alpha.0"])
+    exact = synthetic("ogden", truth, lam, 0.0, 0)
+    assert np.max(np.abs(fit.predict(lam) / exact - 1)) < 0.03
+
+
+@pytest.mark.parametrize("model, truth, terms", [
+    ("ogden", SEED, 1),
+    ("ogden", {"mu": [25e3, 1.0], "alpha": [1.3, 8.0]}, 2),
+    ("gent", {"mu": 2.5e4, "Jlim": 60.0}, 1),
+    ("neo_hookean", {"mu": 2.2e4}, 1),
+    ("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, 1),
+    ("yeoh", {"C1": 1e4, "C2": -50.0, "C3": 2.0}, 1),
+])
+@pytest.mark.parametrize("case", ["uniaxial", "planar", "biaxial"])
+def test_noiseless_data_recovered_to_1e_6(model, truth, terms, case):
+    if terms == 2 and case != "uniaxial":
+        pytest.skip("one load case is enough for the slow two-term fit")
+    if model == "mooney_rivlin" and case == "planar":
+        pytest.skip("in pure shear I1 = I2: only C10 + C01 is determined (see the rank test)")
+    lam = np.linspace(1.1, 5.0 if model != "gent" or case == "uniaxial" else 3.5, 30)
+    fit = fit_tensile(lam, synthetic(model, truth, lam, 0.0, 0, case), model, terms, case)
+    for name, v in truth.items():
+        got = np.atleast_1d(fit.parameters[name])
+        assert np.allclose(got, np.atleast_1d(v), rtol=1e-6, atol=0), (name, got, v)
+
+
+def test_mooney_rivlin_in_pure_shear_is_flagged_as_undetermined():
+    lam = np.linspace(1.1, 5.0, 30)
+    fit = fit_tensile(lam, synthetic("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, lam, 0.0, 0, "planar"),
+                      "mooney_rivlin", 1, "planar")
+    assert fit.parameters["C10"] + fit.parameters["C01"] == pytest.approx(1.2e4, rel=1e-9)
+    assert any("cannot separate" in w for w in fit.warnings)
+
+
+def test_breakdown_and_permittivity_fits():
+    lam = np.linspace(1.0, 5.0, 17)
+    coeffs = np.array([-0.16667, 2.5257, 9.7024, 16.4]) * 1e6
+    fit = fit_breakdown(lam, np.polyval(coeffs, lam), 3)
+    assert np.allclose(fit.coefficients_V_per_m, coeffs, rtol=1e-9)
+    assert fit.stretch_range == (1.0, 5.0) and not fit.warnings
+    falling = fit_breakdown(lam, 100e6 - 15e6 * lam, 1)
+    assert any("decreases" in w for w in falling.warnings)
+    negative = fit_breakdown(lam, 30e6 - 10e6 * lam, 1)
+    assert any("not positive" in w for w in negative.warnings)
+    C = 4.832e-11 * lam**4 * 1600e-6 / 1e-3
+    p = fit_permittivity(C, 1600e-6, 1e-3, lam)
+    assert p.permittivity_F_per_m == pytest.approx(4.832e-11, rel=1e-12)
+    assert p.relative_permittivity == pytest.approx(4.832e-11 / 8.8541878128e-12)
+
+
+def test_force_displacement_columns_give_the_same_fit(tmp_path):
+    a = json.loads(runner.invoke(app, ["fit", "tensile", str(DATA / "synthetic_vhb4910_force.csv"), "--columns",
+                                       "displacement_mm,force_N", "--gauge-length", "20 mm", "--width", "10 mm",
+                                       "--thickness", "1 mm", "--relative", "--json"]).stdout)
+    assert a["model"] == "ogden"
+    assert a["parameters"]["mu"][0] == pytest.approx(29.54e3, rel=0.05)
+    assert a["parameters"]["alpha"][0] == pytest.approx(1.615, rel=0.05)
+    assert {"model", "parameters", "stderr", "r2", "rmse_Pa", "shear_modulus_Pa"} <= set(a)
+
+
+def test_four_commands_from_raw_data_to_a_cycle(tmp_path):
+    cfg = tmp_path / "film.toml"
+    cmds = [
+        ["fit", "tensile", str(DATA / "synthetic_vhb4910_uniaxial.csv"), "--model", "ogden", "--relative", "--write", str(cfg)],
+        ["fit", "breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"), "--degree", "3", "--write", str(cfg)],
+        ["fit", "permittivity", str(DATA / "synthetic_vhb4910_capacitance.csv"), "--area", "1600 mm^2",
+         "--thickness", "1 mm", "--write", str(cfg)],
+    ]
+    for cmd in cmds:
+        res = runner.invoke(app, cmd)
+        assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    seed = json.loads(runner.invoke(app, ["cycle", "run", "--json", "--no-plot"]).stdout)
+    # the fitted film is the seed's film, within the noise of its synthetic data
+    assert doc["energy_J"]["harvested"] == pytest.approx(seed["energy_J"]["harvested"], rel=0.05)
+    text = cfg.read_text()
+    assert "# deg configuration" in text  # the template's comments are kept
+    assert (tmp_path / "film.toml.bak").exists() and (tmp_path / "film.toml.bak.1").exists()
+
+
+def test_write_replaces_another_models_parameters_and_keeps_the_rest(tmp_path):
+    cfg = tmp_path / "c.toml"
+    original = (ROOT / "configs" / "vhb4910.toml").read_text()
+    cfg.write_text(original)
+    res = runner.invoke(app, ["fit", "tensile", str(DATA / "synthetic_vhb4910_uniaxial.csv"), "--model", "gent",
+                              "--write", str(cfg)])
+    assert res.exit_code == 0, res.output
+    data = tomllib.loads(cfg.read_text())
+    assert data["material"]["model"] == "gent" and "alpha" not in data["material"]
+    assert isinstance(data["material"]["mu"], str) and data["material"]["Jlim"] > 0
+    assert data["cycle"] == tomllib.loads(original)["cycle"]
+    assert "# where the fit holds; deg warns outside it" in cfg.read_text()
+    assert (tmp_path / "c.toml.bak").read_text() == original
+
+
+def test_write_never_touches_a_file_that_does_not_parse(tmp_path):
+    cfg = tmp_path / "broken.toml"
+    cfg.write_text("[material\nmodel = 'ogden'\n")
+    res = runner.invoke(app, ["fit", "breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"), "--write", str(cfg)])
+    assert res.exit_code == 1 and "invalid TOML" in res.stderr and "nothing written" in res.stderr
+    assert cfg.read_text() == "[material\nmodel = 'ogden'\n"
+    assert not list(tmp_path.glob("*.bak*"))
+
+
+@pytest.mark.parametrize("content, expected", [
+    ("stretch,strain\n1.1,2\n1.2,3\n1.3,4\n", "no column 'stress'"),
+    ("stretch,stress\n1.1,2\n", "1 data points cannot determine 2 parameters"),
+    ("stretch,stress\n1.1,2\n1.2,abc\n1.3,4\n1.4,5\n", "line 3, column 'stress': 'abc' is not a number"),
+    ("# comment\nstretch,stress\n1.1,2\n0.9,3\n1.3,4\n1.4,5\n", "line 4: stretch 0.9 is below 1"),
+    ("stretch,stress\n1.1,2\n1.2,nan\n1.3,4\n1.4,5\n", "line 3, column 'stress': 'nan' is not a finite number"),
+    ("stretch,stress_furlong\n1.1,2\n1.2,3\n1.3,4\n", "'furlong' is not a unit of pressure"),
+    ("stretch,stress\n", "a header but no data rows"),
+])
+def test_bad_tensile_data(tmp_path, content, expected):
+    p = tmp_path / "d.csv"
+    p.write_text(content)
+    res = runner.invoke(app, ["fit", "tensile", str(p)])
+    assert res.exit_code == 1, res.output
+    assert expected in res.stderr and "Traceback" not in res.output
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_units_in_headers(tmp_path):
+    lam = np.linspace(1.1, 4, 12)
+    P = synthetic("neo_hookean", {"mu": 2e4}, lam, 0.0, 0)
+    p = tmp_path / "mpa.csv"
+    p.write_text("stretch,stress_MPa\n" + "\n".join(f"{float(a)!r},{float(b) / 1e6!r}" for a, b in zip(lam, P)))
+    doc = json.loads(runner.invoke(app, ["fit", "tensile", str(p), "--model", "neo_hookean", "--json"]).stdout)
+    assert doc["parameters"]["mu"] == pytest.approx(2e4, rel=1e-9)
+    assert doc["shear_modulus_Pa"] == pytest.approx(2e4, rel=1e-9)
+
+
+def test_fit_plots_hold_data_fit_and_residuals(tmp_path):
+    res = runner.invoke(app, ["fit", "tensile", str(DATA / "synthetic_vhb4910_uniaxial.csv"), "--plot",
+                              "--out", str(tmp_path)])
+    assert res.exit_code == 0 and (tmp_path / "fit_tensile_ogden.png").exists()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from degcli.present.fit_figures import tensile_figure
+
+    lam = np.linspace(1.1, 5.0, 30)
+    fig = tensile_figure(fit_tensile(lam, synthetic("ogden", SEED, lam, 0.02, 0)), "t")
+    labels = [line.get_label() for ax in fig.axes for line in ax.get_lines()]
+    assert "data" in labels and any(lab.startswith("ogden fit") for lab in labels) and "data - fit" in labels
+
+
+def test_shipped_example_data_is_labelled_synthetic():
+    for p in DATA.glob("*.csv"):
+        assert p.name.startswith("synthetic_")
+        assert p.read_text().startswith("# SYNTHETIC data, not measured")
