@@ -34,6 +34,14 @@ def default_out_dir(name: str) -> Path:
     return Path("deg-out") / name
 
 
+def out_dir_for(out: Path | None, name: str) -> Path:
+    """The figure folder: --out, or deg-out/<config name>/; exit 1 if it is a file."""
+    out_dir = out if out is not None else default_out_dir(name)
+    if out_dir.exists() and not out_dir.is_dir():
+        fail(f"--out: {out_dir} exists and is not a folder")
+    return out_dir
+
+
 def console():
     from rich.console import Console
 

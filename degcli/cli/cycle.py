@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, default_out_dir, fail, load, warn
+from .common import CONFIG_HELP, console, out_dir_for, fail, load, warn
 
 app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True)
 
@@ -41,9 +41,7 @@ def run(
     if not no_plot:
         from ..present.figures import save_cycle_figures
 
-        out_dir = out if out is not None else default_out_dir(name)
-        if out_dir.exists() and not out_dir.is_dir():
-            fail(f"--out: {out_dir} exists and is not a folder")
+        out_dir = out_dir_for(out, name)
         try:
             figures = [str(p) for p in save_cycle_figures(result, name, out_dir, fmt.value)]
         except OSError as exc:

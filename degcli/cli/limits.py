@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, default_out_dir, fail, load, warn
+from .common import CONFIG_HELP, console, out_dir_for, fail, load, warn
 from .cycle import FigureFormat
 
 EXIT_VIOLATION = 3
@@ -39,9 +39,7 @@ def limits(
     if plot:
         from ..present.figures import region_figure, save_figure
 
-        out_dir = out if out is not None else default_out_dir(name)
-        if out_dir.exists() and not out_dir.is_dir():
-            fail(f"--out: {out_dir} exists and is not a folder")
+        out_dir = out_dir_for(out, name)
         title = f"{name}: allowable states ({cfg.cycle.mechanical_control} control) and the cycle"
         try:
             figures.append(str(save_figure(region_figure(result, title, force), out_dir / f"limits_region.{fmt.value}")))

@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, default_out_dir, fail, is_terminal, load
+from .common import console, out_dir_for, fail, is_terminal, load
 from .cycle import FigureFormat
 
 
@@ -110,9 +110,7 @@ def sweep(
     if not no_plot:
         from ..present.sweep_figures import save_sweep_figure
 
-        out_dir = out if out is not None else default_out_dir(name)
-        if out_dir.exists() and not out_dir.is_dir():
-            fail(f"--out: {out_dir} exists and is not a folder")
+        out_dir = out_dir_for(out, name)
         try:
             figures.append(str(save_sweep_figure(axes, points, best, name, out_dir, fmt.value)))
         except OSError as exc:

@@ -21,38 +21,33 @@ def _two_panels(title, xlabel, ylabel, rlabel):
     return fig, ax, axr
 
 
-def tensile_figure(fit, title):
-    fig, ax, axr = _two_panels(title, "stretch $\\lambda$ [-]", "nominal stress [kPa]", "residual [kPa]")
-    grid = np.linspace(min(1.0, fit.stretch.min()), fit.stretch.max(), 400)
-    ax.plot(fit.stretch, fit.stress_Pa / 1e3, "o", color="black", markersize=4, label="data")
-    ax.plot(grid, fit.predict(grid) / 1e3, color="tab:blue", linewidth=2,
-            label=f"{fit.model} fit, R$^2$ = {fit.r2:.4f}")
-    axr.plot(fit.stretch, (fit.stress_Pa - fit.predict(fit.stretch)) / 1e3, "o", color="tab:blue", markersize=4,
-             label="data - fit")
+def _data_and_fit(title, xlabel, ylabel, rlabel, x, y, grid, predict, scale, colour, fit_label, linestyle="-"):
+    """Data points and a fitted curve, the residuals below; values divided by scale for display."""
+    fig, ax, axr = _two_panels(title, xlabel, ylabel, rlabel)
+    ax.plot(x, y / scale, "o", color="black", markersize=4, label="data")
+    ax.plot(grid, predict(grid) / scale, color=colour, linestyle=linestyle, linewidth=2, label=fit_label)
+    axr.plot(x, (y - predict(x)) / scale, "o", color=colour, markersize=4, label="data - fit")
     ax.legend(loc="upper left", fontsize=9)
     return fig
+
+
+def tensile_figure(fit, title):
+    grid = np.linspace(min(1.0, fit.stretch.min()), fit.stretch.max(), 400)
+    return _data_and_fit(title, "stretch $\\lambda$ [-]", "nominal stress [kPa]", "residual [kPa]",
+                         fit.stretch, fit.stress_Pa, grid, fit.predict, 1e3, "tab:blue",
+                         f"{fit.model} fit, R$^2$ = {fit.r2:.4f}")
 
 
 def breakdown_figure(fit, title):
-    fig, ax, axr = _two_panels(title, "stretch $\\lambda$ [-]", "true breakdown field [MV/m]", "residual [MV/m]")
     grid = np.linspace(fit.stretch.min(), fit.stretch.max(), 400)
-    ax.plot(fit.stretch, fit.field_V_per_m / 1e6, "o", color="black", markersize=4, label="data")
-    ax.plot(grid, fit.predict(grid) / 1e6, color="red", linestyle=":", linewidth=2,
-            label=f"polynomial fit, R$^2$ = {fit.r2:.4f}")
-    axr.plot(fit.stretch, (fit.field_V_per_m - fit.predict(fit.stretch)) / 1e6, "o", color="red", markersize=4,
-             label="data - fit")
-    ax.legend(loc="upper left", fontsize=9)
-    return fig
+    return _data_and_fit(title, "stretch $\\lambda$ [-]", "true breakdown field [MV/m]", "residual [MV/m]",
+                         fit.stretch, fit.field_V_per_m, grid, fit.predict, 1e6, "red",
+                         f"polynomial fit, R$^2$ = {fit.r2:.4f}", linestyle=":")
 
 
 def permittivity_figure(fit, title):
-    fig, ax, axr = _two_panels(title, "$\\lambda^4 A_0 / L_3$ [m]", "capacitance [pF]", "residual [pF]")
     x = fit.geometric_factor_m
     grid = np.linspace(0.0, x.max() * 1.05, 50)
-    ax.plot(x, fit.capacitance_F * 1e12, "o", color="black", markersize=4, label="data")
-    ax.plot(grid, fit.permittivity_F_per_m * grid * 1e12, color="tab:green", linewidth=2,
-            label=f"C = eps x, eps_r = {fit.relative_permittivity:.4g}")
-    axr.plot(x, (fit.capacitance_F - fit.permittivity_F_per_m * x) * 1e12, "o", color="tab:green", markersize=4,
-             label="data - fit")
-    ax.legend(loc="upper left", fontsize=9)
-    return fig
+    return _data_and_fit(title, "$\\lambda^4 A_0 / L_3$ [m]", "capacitance [pF]", "residual [pF]",
+                         x, fit.capacitance_F, grid, lambda g: fit.permittivity_F_per_m * g, 1e-12, "tab:green",
+                         f"C = eps x, eps_r = {fit.relative_permittivity:.4g}")
