@@ -66,6 +66,30 @@ def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Le
     return Leg(name, lam, D_start, lam, D_end, np.zeros_like(elec), elec)
 
 
+def stretch_at_fixed_voltage(name, membrane: Membrane, lam_start, lam_end, voltage_V) -> Leg:
+    """Stretch or relax connected to a battery (phi fixed, D = k lam^4, k = eps phi / L3), closed forms:
+    mechanical ``V0 [dW_mech - k^2 d(lam^4) / (2 eps)]``, electrical ``V0 (phi / L3) k d(lam^4)``."""
+    eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
+    k = eps * voltage_V / membrane.L3_m
+    d4 = lam_end**4 - lam_start**4
+    m = membrane.material
+    mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - k**2 * d4 / (2.0 * eps))
+    elec = V0 * voltage_V / membrane.L3_m * k * d4
+    return Leg(name, lam_start, k * lam_start**4, lam_end, k * lam_end**4, mech, elec)
+
+
+def stretch_at_fixed_true_field(name, membrane: Membrane, lam_start, lam_end, field_V_per_m) -> Leg:
+    """Stretch or relax at a fixed true field E (D = eps lam^2 E), closed forms:
+    mechanical ``V0 [dW_mech - 2 eps E^2 d(ln lam)]``, electrical ``V0 2 eps E^2 d(ln lam)``."""
+    eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
+    dlog = np.log(lam_end) - np.log(lam_start)
+    m = membrane.material
+    mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - 2.0 * eps * field_V_per_m**2 * dlog)
+    elec = V0 * 2.0 * eps * field_V_per_m**2 * dlog
+    return Leg(name, lam_start, eps * lam_start**2 * field_V_per_m, lam_end, eps * lam_end**2 * field_V_per_m,
+               mech, elec)
+
+
 @dataclass(frozen=True)
 class BoundaryLimits:
     """The boundaries a relaxation must respect, per design.
