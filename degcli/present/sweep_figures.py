@@ -74,9 +74,15 @@ def sweep_2d_figure(axes, points, best, title):
         ax.contourf(X, Y, (~ok).T.astype(float), levels=[0.5, 1.5], colors="none", hatches=["//"])
         ax.contour(X, Y, (~ok).T.astype(float), levels=[0.5], colors="black", linewidths=1.2)
         ax.plot([], [], color="black", label="edge of the feasible designs (hatched: c beyond a limit)")
-    if len(np.unique(ev[ok])) > 1:
-        ax.contour(X, Y, np.where(ok, ev, np.nan).T, levels=np.arange(-0.5, 3.0, 1.0), colors="white",
-                   linewidths=1.0, linestyles="--")
+    present = [c for c in np.unique(ev[ok])]
+    if len(present) > 1:
+        for code in present:  # one indicator contour per event: shared edges coincide
+            inside = np.where(ok, ev == code, np.nan).astype(float)
+            ax.contour(X, Y, inside.T, levels=[0.5], colors="white", linewidths=1.2, linestyles="--")
+            i, j = np.nonzero((ev == code) & ok)
+            name = EVENT_NAMES[-1] if code < 0 else EVENT_NAMES[int(code)]
+            ax.text(np.median(X[i]), np.median(Y[j]), f"d' by {name}", color="white", fontsize=9,
+                    ha="center", va="center", fontweight="bold")
         ax.plot([], [], color="white", linestyle="--", label="boundary between d' events")
     if best is not None:
         i, j = np.unravel_index(best, shape)

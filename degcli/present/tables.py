@@ -86,7 +86,7 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
     t.add_column(escape("harvested [J]"), justify="right")
     if per_g:
         t.add_column(escape("[J/g]"), justify="right")
-    t.add_column("d' event")
+    t.add_column("d' event", min_width=14, no_wrap=True)
     t.add_column(escape("E_B/(S E) at c"), justify="right")
     t.add_column(escape("s - s_min at c [kPa]"), justify="right")
     t.add_column("within limits")
