@@ -5,7 +5,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from degcli.core import limits
 from degcli.core.cycle import CycleSpec, run_seed_cycle
 from degcli.core.legs import boundary_path
 

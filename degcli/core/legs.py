@@ -220,7 +220,6 @@ def relax_along_boundary(
     D_top = np.asarray(D_top, float).reshape(n)
     eps = membrane.permittivity_F_per_m * np.ones(n)
     V0 = membrane.volume_m3 * np.ones(n)
-    idx_all = np.arange(n)
     level = D_top**2
 
     G = scan_points

@@ -200,7 +200,7 @@ def stress_stretch_figure(result: CycleResult, title: str, i: int = 0):
     path = sample_legs(result, i)
     fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
     s_all = []
-    for k, (name, (lam, D)) in enumerate(path.items()):
+    for k, (lam, D) in enumerate(path.values()):
         s = m.nominal_stress(lam, D) / 1e3
         s_all.append(s)
         ax.plot(lam, s, label="cycle" if k == 0 else None, **CYCLE_STYLE)
@@ -239,7 +239,7 @@ def voltage_charge_figure(result: CycleResult, title: str, i: int = 0):
     path = sample_legs(result, i)
     fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
     q_all, v_all = [], []
-    for k, (name, (lam, D)) in enumerate(path.items()):
+    for k, (lam, D) in enumerate(path.values()):
         q, v = m.charge(D) * 1e6, m.voltage(lam, D) / 1e3
         q_all.append(q)
         v_all.append(v)
