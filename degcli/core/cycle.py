@@ -175,25 +175,6 @@ class CycleResult:
     def breakdown_field_V_per_m(self, state):
         return self.membrane.breakdown.field(self.stretch[state])
 
-    def ideal_violations(self):
-        """Per design, the list of limits the ideal state d violates (names of limits)."""
-        lam, D = self.stretch["d_ideal"], self.displacement["d_ideal"]
-        tol = limits.BOUNDARY_RTOL
-        m, spec = self.membrane, self.spec
-        tension = m.nominal_stress(lam, D) < spec.min_stress_Pa - tol * np.abs(m.material.stress(lam) + 1.0)
-        E, EB = m.true_field(lam, D), m.breakdown.field(lam) / spec.breakdown_safety
-        breakdown = E > EB * (1.0 + tol)
-        phi = m.voltage(lam, D)
-        output = ~np.isnan(spec.phi_out_V) & (phi > spec.phi_out_V * (1.0 + tol))
-        rupture = lam > m.rupture_stretch * (1.0 + tol)
-        out = []
-        for i in range(self.size):
-            v = [name for name, flag in ((limits.TENSION, tension), (limits.BREAKDOWN, breakdown),
-                                         (limits.OUTPUT_VOLTAGE, output), (limits.RUPTURE, rupture))
-                 if np.ravel(flag)[i]]
-            out.append(v)
-        return out
-
 
 def run_seed_cycle(membrane: Membrane, spec: CycleSpec, scan_points: int = DEFAULT_SCAN_POINTS) -> CycleResult:
     """Compute the seed's cycle for every design of a batch (membrane and spec broadcast to (n,))."""

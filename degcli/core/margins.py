@@ -167,12 +167,16 @@ class LegWorst:
     binding: str
 
 
-def leg_worst(result: CycleResult, i: int = 0, force_control: bool = False, points: int = 400) -> dict[str, LegWorst]:
-    """For each leg of design i, the worst value of every margin along it (sampled densely)."""
+def leg_worst(result: CycleResult, i: int = 0, force_control: bool = False,
+              samples: dict | None = None) -> dict[str, LegWorst]:
+    """For each leg of design i, the worst value of every margin along it.
+
+    samples: the legs sampled by :func:`sample_legs`, when already computed.
+    """
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
     out = {}
-    for name, (lam, D) in sample_legs(result, i, points).items():
+    for name, (lam, D) in (samples if samples is not None else sample_legs(result, i)).items():
         if name == "d'->a":
             lam, D = lam[:-1], D[:-1]  # the last sample is the discharge at a (state a itself)
         mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
@@ -191,15 +195,35 @@ def leg_worst(result: CycleResult, i: int = 0, force_control: bool = False, poin
     return out
 
 
-def violations(result: CycleResult, i: int = 0, force_control: bool = False) -> list[str]:
-    """Every limit the cycle violates, in the order the cycle meets them, as sentences."""
+def ideal_violations(result: CycleResult, i: int = 0) -> list[str]:
+    """The limits that the seed's ideal state d (c relaxed to lambda_min at fixed charge) violates."""
+    one = np.array([i])
+    m, spec = result.membrane.take(one), result.spec.take(one)
+    lam, D = result.stretch["d_ideal"][one], result.displacement["d_ideal"][one]
+    mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+    out = [n for n in (limits.TENSION, limits.BREAKDOWN) if violated(mg.slack[n][0])]
+    phi_out = float(spec.phi_out_V[0])
+    if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):
+        out.append(limits.OUTPUT_VOLTAGE)
+    if violated(mg.slack[limits.RUPTURE][0]):
+        out.append(limits.RUPTURE)
+    return out
+
+
+def violations(result: CycleResult, i: int = 0, force_control: bool = False,
+               legs: dict[str, LegWorst] | None = None, samples: dict | None = None) -> list[str]:
+    """Every limit the cycle violates, in the order the cycle meets them, as sentences.
+
+    legs, samples: :func:`leg_worst` and :func:`sample_legs` of this design, when already computed.
+    """
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
     found: list[str] = []
     seen = set()
     names = [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
     states = {"a": "a", "b": "b", "c": "c", "d_prime": "d'"}
-    legs = leg_worst(result, i, force_control)
+    samples = samples if samples is not None else sample_legs(result, i)
+    legs = legs if legs is not None else leg_worst(result, i, force_control, samples=samples)
     order = [("state", "a"), ("leg", "a->b"), ("state", "b"), ("leg", "b->c"), ("state", "c"),
              ("leg", "c->d'"), ("state", "d_prime"), ("leg", "d'->a")]
     for kind, key in order:
@@ -215,7 +239,7 @@ def violations(result: CycleResult, i: int = 0, force_control: bool = False) -> 
             for n in names:
                 if violated(lw.worst.slack[n]) and n not in seen:
                     seen.add(n)
-                    lam, D = sample_legs(result, i)[key]
+                    lam, D = samples[key]
                     sl = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
                     k = int(np.argmax(violated(sl.slack[n])))  # samples run in the leg's direction
                     q = float(m.charge(D[k])[0]) * 1e6

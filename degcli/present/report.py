@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from ..core.cycle import STATE_NAMES, CycleResult
+from ..core.cycle import STATE_NAMES, CycleResult, sample_legs
+from ..core.margins import ideal_violations
 
 
 def _f(x, i=0) -> float:
@@ -71,7 +72,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         },
         "harvest_to_stretch_work": _f(result.harvest_to_stretch_work, i),
         "balance_residual": _f(result.balance_residual, i),
-        "ideal_violations": result.ideal_violations()[i],
+        "ideal_violations": ideal_violations(result, i),
         "warnings": fit_range_warnings(result, i),
         "figures": list(figures or []),
     }
@@ -112,12 +113,13 @@ def limits_document(result: CycleResult, config_name: str, force_control: bool, 
         row = _margin_row(mg, mg.binding(force_control)[0])
         row["stretch"] = _f(result.stretch[s], i)
         states[s] = row
-    legs = {}
-    for name, lw in margins.leg_worst(result, i, force_control).items():
-        legs[margins.LEG_KEYS[name]] = {"worst": _margin_row(lw.worst, lw.binding), "at_stretch": lw.at_stretch}
+    samples = sample_legs(result, i)
+    worst = margins.leg_worst(result, i, force_control, samples=samples)
+    legs = {margins.LEG_KEYS[name]: {"worst": _margin_row(lw.worst, lw.binding), "at_stretch": lw.at_stretch}
+            for name, lw in worst.items()}
     w = margins.operating_window(result, i, force_control)
     p = margins.pull_in(m)
-    viol = margins.violations(result, i, force_control)
+    viol = margins.violations(result, i, force_control, legs=worst, samples=samples)
     return {
         "config": config_name,
         "mechanical_control": "force" if force_control else "stretch",
