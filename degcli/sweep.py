@@ -131,18 +131,19 @@ class Axis:
 
 
 def make_axis(cfg: DegConfig, name: str, start=None, stop=None, steps: int = 100, log: bool = False,
-              option_prefix: str = "--") -> Axis:
+              option_suffix: str = "") -> Axis:
+    """One axis of a sweep; option_suffix names the command-line options in messages ("2": --from2)."""
     path = resolve_parameter(cfg, name)
     lo, hi = default_range(cfg, path)
     if start is not None:
-        lo = parse_value(path, start, f"{option_prefix}from")
+        lo = parse_value(path, start, f"--from{option_suffix}")
     if stop is not None:
-        hi = parse_value(path, stop, f"{option_prefix}to")
+        hi = parse_value(path, stop, f"--to{option_suffix}")
     if steps < 2:
-        raise ConfigError(f"--steps: need at least 2 points per axis, got {steps}")
+        raise ConfigError(f"--steps{option_suffix}: need at least 2 points per axis, got {steps}")
     if log:
         if lo <= 0 or hi <= 0:
-            raise ConfigError(f"--log: a logarithmic range needs positive ends, got {lo:g} to {hi:g} for {path}")
+            raise ConfigError(f"--log{option_suffix}: a logarithmic range needs positive ends, got {lo:g} to {hi:g} for {path}")
         values = np.geomspace(lo, hi, steps)
     else:
         values = np.linspace(lo, hi, steps)

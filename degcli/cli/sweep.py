@@ -60,7 +60,7 @@ def sweep(
     try:
         axes = [make_axis(cfg, param, start, stop, steps, log)]
         if param2 is not None:
-            axes.append(make_axis(cfg, param2, start2, stop2, steps2 or steps, log2, option_prefix="--") )
+            axes.append(make_axis(cfg, param2, start2, stop2, steps2 or steps, log2, option_suffix="2"))
             if axes[1].path == axes[0].path:
                 raise ConfigError(f"--and: {axes[1].path} is already the first parameter")
         elif any(v is not None for v in (start2, stop2, steps2)):
