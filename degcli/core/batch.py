@@ -16,7 +16,7 @@ from . import limits
 from .cycle import CycleSpec, run_seed_cycle
 from .membrane import Membrane
 
-DEFAULT_CHUNK = 4096
+DEFAULT_CHUNK = 16384
 
 #: Per-design summary arrays returned by :func:`summarise_cycles` (SI units).
 SUMMARY_KEYS = (

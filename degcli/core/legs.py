@@ -260,16 +260,19 @@ def relax_along_boundary(
         stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, ev]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
-        falling = np.ones(ev.size, dtype=bool)
-        for curve_index, derivative in ((CURVE_TENSION, limits.tension_boundary_sq_derivative),
-                                        (CURVE_BREAKDOWN, limits.breakdown_boundary_sq_derivative)):
-            on = np.flatnonzero(ok & (j == curve_index))  # (the output curve always falls)
-            if on.size:
-                sel = ev[on]
-                b = bounds.take(sel)
-                arg = b.min_stress_Pa if curve_index == CURVE_TENSION else b.breakdown_safety
-                d = derivative(membrane.take(sel), nodes[:, sel], arg)
-                falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
+        falling = np.ones(ev.size, dtype=bool)  # (the output curve always falls)
+        on = np.flatnonzero(ok & (j == CURVE_TENSION))
+        if on.size:
+            sel, lam_n = ev[on], nodes[:, ev[on]]
+            # d(D_T^2)/dlam = 5 D_T^2 / lam + eps lam^5 s_mech', reusing D_T^2 from the scan
+            d = 5.0 * followed[:, on] / lam_n + eps[sel] * lam_n**5 * membrane.take(sel).material.stress_derivative(lam_n)
+            falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
+        on = np.flatnonzero(ok & (j == CURVE_BREAKDOWN))
+        if on.size:
+            sel = ev[on]
+            d = limits.breakdown_boundary_sq_derivative(membrane.take(sel), nodes[:, sel],
+                                                        bounds.take(sel).breakdown_safety)
+            falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
         simple[ev] = ok & falling
 
     mode_top = np.full(n, FLAT)
