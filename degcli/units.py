@@ -35,6 +35,17 @@ def _registry():
 
 def parse_quantity(value, dimension: str) -> float:
     """Convert ``value`` (number in SI, or a string with units) to a float in the SI unit of ``dimension``."""
+    if isinstance(value, str):
+        return _parse_string(value, dimension)
+    return _parse(value, dimension)
+
+
+@lru_cache(maxsize=1024)
+def _parse_string(value: str, dimension: str) -> float:
+    return _parse(value, dimension)  # strings recur (units of every design of a sweep): parse once
+
+
+def _parse(value, dimension: str) -> float:
     if isinstance(value, bool):
         raise UnitError(f"expected a number or a value with units, got {value!r}")
     if isinstance(value, (int, float)):

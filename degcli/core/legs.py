@@ -242,8 +242,13 @@ def relax_along_boundary(
     if ev.size:
         hi, lo, lv = nodes[k_d[ev] - 1, ev], nodes[k_d[ev], ev], level[ev]
 
+        whole = ev.size == n  # every design has an event: no need to take subsets while all are active
+
         def g(x, j):
-            m, b = membrane.take(ev[j]), bounds.take(ev[j])
+            if whole and j.size == n:
+                m, b = membrane, bounds
+            else:
+                m, b = membrane.take(ev[j]), bounds.take(ev[j])
             return np.maximum(_curves_sq(m, b, x), 0.0).min(axis=0) - lv[j]
 
         tiny = np.finfo(float).tiny
