@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -151,12 +150,13 @@ def _write_csv(path: Path, cols: dict):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
     try:
         with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            names = list(cols)
-            w.writerow(names)
-            arrays = [cols[k] for k in names]
-            for i in range(len(arrays[0])):
-                w.writerow([a[i] if isinstance(a[i], str) else repr(a[i].item()) for a in arrays])
+            fh.write(",".join(cols) + "\n")
+            # numbers at full precision (repr) and event names: no cell needs quoting, so rows are
+            # joined directly, in blocks (csv.writer takes ~8 s per million rows of this width)
+            n = len(next(iter(cols.values())))
+            for start in range(0, n, 100_000):
+                texts = [[str(x) for x in a[start:start + 100_000].tolist()] for a in cols.values()]
+                fh.write("\n".join(map(",".join, zip(*texts))) + "\n")
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -15,7 +15,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from . import limits
 from .legs import (
     CURVE_NAMES,
     DEFAULT_SCAN_POINTS,
