@@ -23,7 +23,7 @@ class FigureFormat(str, Enum):
 @app.command("run")
 def run(
     config: Annotated[Optional[Path], typer.Argument(help=CONFIG_HELP, show_default=False)] = None,
-    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figures [default: deg-out/<config name>/].")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figures (default: deg-out/<config name>/).")] = None,
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figures (matplotlib is not imported).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units) instead of tables.")] = False,

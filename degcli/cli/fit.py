@@ -38,7 +38,7 @@ WriteOpt = Annotated[Optional[Path], typer.Option(
                     "created from the seed config when missing).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units) instead of tables.")]
 PlotOpt = Annotated[bool, typer.Option("--plot", help="Save data vs fit with residuals.")]
-OutOpt = Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure [default: deg-out/fit/].")]
+OutOpt = Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure (default: deg-out/fit/).")]
 FmtOpt = Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")]
 
 

@@ -18,7 +18,7 @@ def limits(
     config: Annotated[Optional[Path], typer.Argument(help=CONFIG_HELP, show_default=False)] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units; null = infinite).")] = False,
     plot: Annotated[bool, typer.Option("--plot", help="Save the allowable-state region with the cycle over it.")] = False,
-    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure [default: deg-out/<config name>/].")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure (default: deg-out/<config name>/).")] = None,
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     warn_margin: Annotated[float, typer.Option("--warn-margin", help="Slack (ratio - 1) under which a margin shows yellow.")] = 0.1,
 ):

@@ -8,7 +8,7 @@ import typer
 
 from .common import console, fail
 
-app = typer.Typer(help="Bundled material parameter sets (use one with [material] preset = NAME).",
+app = typer.Typer(help="Bundled material parameter sets (use one in a config with material.preset = NAME).",
                   invoke_without_command=True)
 
 
