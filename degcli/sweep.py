@@ -209,11 +209,10 @@ def best_index(points: dict[str, np.ndarray]) -> int | None:
 
 def columns(points: dict[str, np.ndarray], axes: list[Axis]) -> dict[str, np.ndarray]:
     """The sweep's output columns in order: the swept parameters, then :data:`COLUMNS`."""
-    from .core.cycle import EVENT_NAMES
+    from .core.legs import event_names
 
-    names = np.array(EVENT_NAMES, dtype=object)
     out = {a.path: points[a.path] for a in axes}
     for col, key in COLUMNS.items():
         v = points[key]
-        out[col] = names[np.where(v < 0, len(EVENT_NAMES) - 1, v)] if key == "event" else v
+        out[col] = event_names(v) if key == "event" else v
     return out

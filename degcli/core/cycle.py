@@ -16,12 +16,11 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .legs import (
-    CURVE_NAMES,
     DEFAULT_SCAN_POINTS,
-    EVENT_RELAXED,
     BoundaryLimits,
     Leg,
     charge_at_fixed_stretch,
+    event_names,
     relax_along_boundary,
     boundary_path,
     stretch_at_fixed_charge,
@@ -29,7 +28,6 @@ from .legs import (
 from .membrane import Membrane
 
 STATE_NAMES = ("a", "b", "c", "d_prime", "d_ideal")
-EVENT_NAMES = CURVE_NAMES + (EVENT_RELAXED,)
 
 
 @dataclass(frozen=True)
@@ -67,7 +65,7 @@ class CycleResult:
 
     stretch, displacement: dict state name -> array ([-], [C/m^2]).
     legs: the four legs a->b, b->c, c->d', d'->a.
-    event: index into EVENT_NAMES of what ended c->d'.
+    event: event code of what ended c->d' (see legs.event_names).
     started_outside: state c already lies beyond a limit (an infeasible design).
     """
 
@@ -157,7 +155,7 @@ class CycleResult:
 
     # --- states -------------------------------------------------------------------
     def event_names(self):
-        return np.array(EVENT_NAMES, dtype=object)[np.where(self.event < 0, len(CURVE_NAMES), self.event)]
+        return event_names(self.event)
 
     def charge_C(self, state):
         return self.membrane.charge(self.displacement[state])

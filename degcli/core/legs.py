@@ -30,6 +30,14 @@ CURVE_BREAKDOWN = 1
 CURVE_OUTPUT = 2
 CURVE_NAMES = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE)
 EVENT_RELAXED = "relaxed"
+#: what can end an open-circuit relaxation; event code k names EVENT_NAMES[k], -1 is "relaxed"
+EVENT_NAMES = CURVE_NAMES + (EVENT_RELAXED,)
+
+
+def event_names(codes) -> np.ndarray:
+    """Names of event codes (index into CURVE_NAMES, -1: relaxed), as an object array."""
+    codes = np.asarray(codes)
+    return np.array(EVENT_NAMES, dtype=object)[np.where(codes < 0, len(CURVE_NAMES), codes)]
 
 #: Points of the scan that brackets events below the top of a relaxation [-].
 DEFAULT_SCAN_POINTS = 32
@@ -184,10 +192,6 @@ class Relaxation:
     started_outside: np.ndarray
     open_circuit: Leg
     boundary: Leg
-
-    def event_names(self):
-        names = np.array(CURVE_NAMES + (EVENT_RELAXED,), dtype=object)
-        return names[np.where(self.event < 0, len(CURVE_NAMES), self.event)]
 
 
 def relax_along_boundary(

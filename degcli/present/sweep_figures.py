@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.cycle import EVENT_NAMES
+from ..core.legs import EVENT_NAMES, event_names
 from .figures import _pyplot, save_figure
 
 EVENT_COLOURS = {"tension": "tab:blue", "breakdown": "tab:red", "output_voltage": "tab:purple",
@@ -80,7 +80,7 @@ def sweep_2d_figure(axes, points, best, title):
             inside = np.where(ok, ev == code, np.nan).astype(float)
             ax.contour(X, Y, inside.T, levels=[0.5], colors="white", linewidths=1.2, linestyles="--")
             i, j = np.nonzero((ev == code) & ok)
-            name = EVENT_NAMES[-1] if code < 0 else EVENT_NAMES[int(code)]
+            name = event_names(code)
             ax.text(np.median(X[i]), np.median(Y[j]), f"d' by {name}", color="white", fontsize=9,
                     ha="center", va="center", fontweight="bold")
         ax.plot([], [], color="white", linestyle="--", label="boundary between d' events")
