@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -97,10 +96,6 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
         con.print(f"saved {f}")
 
 
-def _num(x):
-    return float(x) if math.isfinite(float(x)) else None
-
-
 @app.command("tensile")
 def tensile(
     data: Annotated[Path, typer.Argument(help="CSV: stretch,stress (stress_kPa, stress_MPa), or force-displacement with --columns.")],
@@ -121,6 +116,7 @@ def tensile(
     from ..fit.data import read_columns, require_points
     from ..fit.tensile import fit_tensile
     from ..fit.toml_block import block_text, hyperelastic_remove, material_updates
+    from ..present.report import json_value
 
     if terms < 1:
         fail(f"--terms: need at least 1, got {terms}")
@@ -157,7 +153,7 @@ def tensile(
     fit = fit_tensile(stretch, stress, model.value, terms, mode.value, relative)
     updates = material_updates(fit.model, fit.parameters)
     toml_text = block_text("material", updates)
-    doc = {"model": fit.model, "parameters": fit.parameters, "stderr": fit.stderr, "r2": _num(fit.r2),
+    doc = {"model": fit.model, "parameters": fit.parameters, "stderr": fit.stderr, "r2": json_value(fit.r2),
            "rmse_Pa": fit.rmse_Pa, "shear_modulus_Pa": fit.shear_modulus_Pa, "load_case": fit.case,
            "points": int(stretch.size), "warnings": fit.warnings}
     from ..present.tables import fit_table
@@ -194,6 +190,7 @@ def breakdown(
     from ..fit.data import read_columns, require_points
     from ..fit.dielectric import fit_breakdown
     from ..fit.toml_block import block_text, breakdown_updates
+    from ..present.report import json_value
 
     if degree < 0:
         fail(f"--degree: must not be negative, got {degree}")
@@ -211,7 +208,7 @@ def breakdown(
     toml_text = block_text("material.breakdown", updates)
     doc = {"model": "breakdown_polynomial",
            "parameters": {"coefficients": fit.coefficients_V_per_m, "stretch_range": list(fit.stretch_range)},
-           "stderr": {"coefficients": fit.stderr_V_per_m}, "r2": _num(fit.r2), "rmse_V_per_m": fit.rmse_V_per_m,
+           "stderr": {"coefficients": fit.stderr_V_per_m}, "r2": json_value(fit.r2), "rmse_V_per_m": fit.rmse_V_per_m,
            "points": int(lam.size), "warnings": fit.warnings}
     from ..present.tables import fit_table
 
@@ -243,6 +240,7 @@ def permittivity(
     from ..fit.data import read_columns, require_points
     from ..fit.dielectric import fit_permittivity
     from ..fit.toml_block import block_text, permittivity_updates
+    from ..present.report import json_value
 
     A = _quantity(area, "area", "--area")
     L3 = _quantity(thickness, "length", "--thickness")
@@ -266,7 +264,7 @@ def permittivity(
     doc = {"model": "permittivity",
            "parameters": {"permittivity": fit.permittivity_F_per_m, "relative_permittivity": fit.relative_permittivity},
            "stderr": {"permittivity": fit.stderr_F_per_m, "relative_permittivity": fit.relative_stderr},
-           "r2": _num(fit.r2) if lam is not None else None, "rmse_F": fit.rmse_F, "points": int(C.size),
+           "r2": json_value(fit.r2) if lam is not None else None, "rmse_F": fit.rmse_F, "points": int(C.size),
            "warnings": warnings}
     from ..present.tables import fit_table
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 from typing import Annotated, Optional
@@ -21,15 +20,6 @@ def _refuse_overwrite(path: Path, force: bool, what: str):
         if is_terminal() and typer.confirm(f"{path} exists. Overwrite it?", default=False, err=True):
             return
         fail(f"{what}: {path} exists; pass --force to overwrite it")
-
-
-def _json_value(v):
-    if isinstance(v, str):
-        return v
-    if isinstance(v, (bool,)) or type(v).__name__ == "bool_":
-        return bool(v)
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def sweep(
@@ -54,6 +44,7 @@ def sweep(
     """Sweep one parameter (or two, with --and): harvest, d' event and margins for every design."""
     cfg, name = load(config)
     from ..config import ConfigError
+    from ..present.report import json_value
     from ..sweep import best_index, columns, make_axis, run_sweep
 
     try:
@@ -118,8 +109,8 @@ def sweep(
     if as_json:
         doc = {
             "config": name, "parameters": [a.path for a in axes], "shape": [a.values.size for a in axes],
-            "best": None if best is None else {k: _json_value(v[best]) for k, v in cols.items()},
-            "points": [{k: _json_value(v[i]) for k, v in cols.items()} for i in range(n)],
+            "best": None if best is None else {k: json_value(v[best]) for k, v in cols.items()},
+            "points": [{k: json_value(v[i]) for k, v in cols.items()} for i in range(n)],
             "figures": figures,
         }
         typer.echo(json.dumps(doc))

@@ -78,8 +78,13 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
     }
 
 
-def _num(x):
-    """A JSON number; null for infinite or undefined values (no charge, no rupture stretch)."""
+def json_value(x):
+    """A JSON value: strings and booleans as they are, numbers as floats (the first element of an
+    array); null for infinite or undefined numbers (no charge, no rupture stretch, no density)."""
+    if isinstance(x, str):
+        return x
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
     x = float(np.ravel(x)[0]) if np.ndim(x) else float(x)
     return x if math.isfinite(x) else None
 
@@ -89,13 +94,13 @@ def _margin_row(mg, binding, i=0) -> dict:
         return np.ravel(a)[i] if np.ndim(a) else a
 
     return {
-        "breakdown_ratio": _num(pick(mg.breakdown_ratio)),
-        "tension_margin_Pa": _num(pick(mg.tension_margin_Pa)),
-        "emi_ratio": _num(pick(mg.emi_ratio)),
-        "rupture_ratio": _num(pick(mg.rupture_ratio)),
+        "breakdown_ratio": json_value(pick(mg.breakdown_ratio)),
+        "tension_margin_Pa": json_value(pick(mg.tension_margin_Pa)),
+        "emi_ratio": json_value(pick(mg.emi_ratio)),
+        "rupture_ratio": json_value(pick(mg.rupture_ratio)),
         "in_fit_range": bool(pick(mg.in_fit_range)),
         "binding": str(binding),
-        "slack": {k: _num(pick(v)) for k, v in mg.slack.items()},
+        "slack": {k: json_value(pick(v)) for k, v in mg.slack.items()},
     }
 
 
@@ -132,8 +137,8 @@ def limits_document(result: CycleResult, config_name: str, force_control: bool, 
                    "phi_in_max_instability_V": w.phi_in_max_instability_V,
                    "phi_in_V": _f(result.spec.phi_in_V, i), "charge_C": _f(result.charge_C("c"), i),
                    "fraction_used": w.fraction_used},
-        "pull_in": {"stretch": _num(p.stretch), "voltage_V": _num(p.voltage_V),
-                    "snap_stretch": _num(p.snap_stretch), "snap_voltage_V": _num(p.snap_voltage_V)},
+        "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),
+                    "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V)},
         "violations": viol,
         "within_limits": not viol,
         "warnings": fit_range_warnings(result, i),
