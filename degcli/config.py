@@ -230,11 +230,11 @@ class DegConfig(_Strict):
         return self
 
 
-def check_design_domain(cfg: DegConfig, lambda_m=None, lambda_min=None) -> None:
+def check_design_domain(cfg: DegConfig) -> None:
     """Raise ValueError (key: message) when the breakdown field is not positive over the stretches
-    the cycle visits, or a Gent film would lock before lambda_m."""
-    lo = cfg.cycle.lambda_min if lambda_min is None else lambda_min
-    hi = cfg.cycle.lambda_m if lambda_m is None else lambda_m
+    the cycle visits, the film's stress is not positive when stretched, or a Gent film would lock
+    before lambda_m."""
+    lo, hi = cfg.cycle.lambda_min, cfg.cycle.lambda_m
     lam = np.linspace(lo, hi, 512)
     eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), lam)
     bad = np.flatnonzero(eb <= 0)

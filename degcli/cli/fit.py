@@ -127,9 +127,9 @@ def tensile(
             names = [c.strip() for c in columns.split(",")]
             if len(names) != 2:
                 fail(f"--columns: give two columns, displacement then force (got {columns!r})")
-            from ..fit.data import _split
+            from ..fit.data import split_header
 
-            (disp, _), (force, _) = _split(names[0]), _split(names[1])
+            (disp, _), (force, _) = split_header(names[0]), split_header(names[1])
             L0 = _quantity(gauge_length, "length", "--gauge-length")
             w = _quantity(width, "length", "--width")
             t = _quantity(thickness, "length", "--thickness")

@@ -28,7 +28,7 @@ class Column:
     values: np.ndarray  # SI
 
 
-def _split(header: str) -> tuple[str, str]:
+def split_header(header: str) -> tuple[str, str]:
     header = header.strip()
     if "_" in header:
         base, unit = header.split("_", 1)
@@ -59,7 +59,7 @@ def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | 
     line_no = [n for n, _ in lines][1:]
     found = {}
     for j, cell in enumerate(header):
-        base, unit = _split(cell)
+        base, unit = split_header(cell)
         if base in wanted_all:
             if base in found:
                 raise DataError(f"{path}: two columns for {base!r} ({header[found[base][0]]!r} and {cell!r})")
