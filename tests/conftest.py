@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,20 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from degcli.core.breakdown import BreakdownFit  # noqa: E402
 from degcli.core.materials import Hyperelastic  # noqa: E402
 from degcli.core.membrane import Membrane  # noqa: E402
+
+SEED_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "vhb4910.toml"
+
+
+def write_seed_config(tmp_path, name, edits):
+    """The seed config with text edits (old, new) applied, written to tmp_path/name.toml."""
+    text = SEED_CONFIG.read_text()
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new)
+    p = tmp_path / f"{name}.toml"
+    p.write_text(text)
+    return p
+
 
 SEED_BREAKDOWN_MV = [-0.16667, 2.5257, 9.7024, 16.4]
 SEED_EPS = 4.832e-11

@@ -10,6 +10,8 @@ from typer.testing import CliRunner
 
 from degcli.cli.main import app
 
+from conftest import write_seed_config
+
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
@@ -77,8 +79,7 @@ def test_default_out_dir_is_per_config(tmp_path, monkeypatch):
 
 
 def test_bad_config_exits_1_with_one_line(tmp_path):
-    p = tmp_path / "bad.toml"
-    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace("lambda_m = 4.0", "lamda_m = 4.0"))
+    p = write_seed_config(tmp_path, "bad", [("lambda_m = 4.0", "lamda_m = 4.0")])
     res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
     assert res.exit_code == 1
     assert "did you mean lambda_m?" in res.stderr
@@ -95,8 +96,7 @@ def test_out_that_is_a_file_is_refused_and_kept(tmp_path):
 
 
 def test_infeasible_design_is_reported(tmp_path):
-    p = tmp_path / "hot.toml"
-    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace('phi_in = "1 kV"', 'phi_in = "20 kV"'))
+    p = write_seed_config(tmp_path, "hot", [('phi_in = "1 kV"', 'phi_in = "20 kV"')])
     res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
     assert res.exit_code == 0
     assert "infeasible design" in res.stdout
@@ -105,8 +105,7 @@ def test_infeasible_design_is_reported(tmp_path):
 
 
 def test_fit_range_warning(tmp_path):
-    p = tmp_path / "far.toml"
-    p.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace("lambda_m = 4.0", "lambda_m = 5.5"))
+    p = write_seed_config(tmp_path, "far", [("lambda_m = 4.0", "lambda_m = 5.5")])
     res = runner.invoke(app, ["cycle", "run", str(p), "--no-plot"])
     assert res.exit_code == 0
     assert "breakdown fit holds only over [1, 5]" in res.stderr

@@ -14,10 +14,9 @@ from degcli.config import build_design, load_config
 from degcli.core import limits, margins
 from degcli.core.cycle import CycleSpec, run_seed_cycle
 
-from conftest import make_membrane
+from conftest import make_membrane, write_seed_config
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED_TEXT = (ROOT / "configs" / "vhb4910.toml").read_text()
 runner = CliRunner()
 
 
@@ -94,16 +93,6 @@ def test_seed_section_3_1():
     assert "within all limits" in out
 
 
-def _write(tmp_path, name, edits):
-    text = SEED_TEXT
-    for old, new in edits:
-        assert old in text
-        text = text.replace(old, new)
-    p = tmp_path / f"{name}.toml"
-    p.write_text(text)
-    return p
-
-
 @pytest.mark.parametrize("name, edits, limit", [
     ("breakdown", [("breakdown_safety = 1.0", "breakdown_safety = 2.0"), ('phi_in = "1 kV"', 'phi_in = "3 kV"')],
      "breakdown along b->c"),
@@ -114,7 +103,7 @@ def _write(tmp_path, name, edits):
     ("rupture", [("# rupture_stretch = 6.0", "rupture_stretch = 3.5")], "rupture along a->b"),
 ])
 def test_each_limit_violated_in_turn(tmp_path, name, edits, limit):
-    p = _write(tmp_path, name, edits)
+    p = write_seed_config(tmp_path, name, edits)
     res = runner.invoke(app, ["limits", str(p), "--json"])
     assert res.exit_code == 3, res.output
     doc = json.loads(res.stdout)
@@ -153,7 +142,7 @@ def test_region_figure_content(tmp_path):
     matplotlib.use("Agg")
     from degcli.present.figures import region_figure
 
-    p = _write(tmp_path, "r", [("# rupture_stretch = 6.0", "rupture_stretch = 4.5"),
+    p = write_seed_config(tmp_path, "r", [("# rupture_stretch = 6.0", "rupture_stretch = 4.5"),
                                ('# phi_out = "5 kV"', 'phi_out = "8 kV"')])
     cfg, _ = load_config(p)
     r = run_seed_cycle(*build_design(cfg))
