@@ -1,7 +1,6 @@
 """deg limits: pull-in, EMI, the operating window, violations and exit status."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ from degcli.core.cycle import CycleSpec, run_seed_cycle
 
 from conftest import make_membrane, write_seed_config
 
-ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
 
