@@ -306,7 +306,7 @@ def relax_along_boundary(
     slow = np.flatnonzero(~simple)
     if slow.size:
         res = _relax_corner_by_corner(membrane.take(slow), bounds.take(slow), lam_top[slow], D_top[slow],
-                                      lam_bottom[slow], scan_points, xtol)
+                                      lam_bottom[slow], nodes[:, slow], raw[:, :, slow], xtol)
         d_lam[slow], event[slow], started_outside[slow] = res[0], res[1], res[2]
         mech[:, slow], elec[:, slow] = res[3], res[4]
 
@@ -317,8 +317,10 @@ def relax_along_boundary(
 
 
 def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom,
-                            scan_points: int, xtol: float):
+                            nodes, raw, xtol: float):
     """The general relaxation: walk the scan intervals, refining every corner of the path.
+
+    nodes (G, n) and raw (3, G, n): the scan stretches and the boundary curves D^2 on them.
 
     Returns (d_prime_stretch, event, started_outside, mech (2, n), elec (2, n), bottom_sq), works per
     unit reference volume.
@@ -330,10 +332,7 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
     eps = membrane.permittivity_F_per_m * np.ones(n)
     idx_all = np.arange(n)
 
-    G = scan_points
-    frac = np.linspace(0.0, 1.0, G)[:, None]
-    nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
-    raw = _curves_sq(membrane, bounds, nodes)  # (3, G, n)
+    G = nodes.shape[0]
     dcurve = _curves_sq_derivative(membrane, bounds, nodes)
     curve = np.maximum(raw, 0.0)
     fmin = curve.min(axis=0)
