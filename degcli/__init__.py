@@ -1,3 +1,40 @@
-"""deg: design dielectric elastomer generator (DEG) cycles."""
+"""deg: design dielectric elastomer generator (DEG) cycles.
+
+The public API (docs/api.md)::
+
+    import degcli as deg
+    design = deg.load()                  # the bundled seed config, or deg.load("design.toml")
+    deg.run_cycle(design).harvested_J
+    deg.check_limits(design).within_limits
+    deg.sweep(design, "lambda_m", 1.5, 5.0, steps=200).to_pandas()
+    deg.figures.stress_stretch(deg.run_cycle(design).result, ax=ax)
+
+Names are imported on first use, so ``import degcli`` (and ``deg --help``) stays fast.
+"""
 
 __version__ = "0.1.0"
+
+_API = {
+    "load": ("degcli.api", "load"),
+    "run_cycle": ("degcli.api", "run_cycle"),
+    "check_limits": ("degcli.api", "check_limits"),
+    "sweep": ("degcli.api", "sweep"),
+    "CycleRun": ("degcli.api", "CycleRun"),
+    "LimitsReport": ("degcli.api", "LimitsReport"),
+    "SweepResult": ("degcli.api", "SweepResult"),
+    "Design": ("degcli.design", "Design"),
+    "ConfigError": ("degcli.config", "ConfigError"),
+    "figures": ("degcli.present.plots", None),
+}
+
+__all__ = list(_API)
+
+
+def __getattr__(name):
+    if name not in _API:
+        raise AttributeError(f"module 'degcli' has no attribute {name!r}")
+    import importlib
+
+    module, attr = _API[name]
+    mod = importlib.import_module(module)
+    return mod if attr is None else getattr(mod, attr)

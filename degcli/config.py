@@ -14,6 +14,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -28,7 +29,24 @@ BUNDLED_CONFIG = "vhb4910.toml"
 
 
 class ConfigError(Exception):
-    """A configuration that cannot be used; ``str()`` is the one-line message for the user."""
+    """A configuration that cannot be used; ``str()`` is the one-line message for the user.
+
+    detail: the message without the name of the file it is about.
+    """
+
+    def __init__(self, message: str, detail: str | None = None):
+        super().__init__(message)
+        self.detail = message if detail is None else detail
+
+
+@dataclass(frozen=True)
+class Dim:
+    """Marks a config value as a quantity: its dimension (a key of units.SI_UNITS), the SI value
+    that stands for "unset" in the core, and whether it is a design parameter (sweeps, replace)."""
+
+    dimension: str
+    unset: float = math.nan
+    parameter: bool = True
 
 
 def _si(dimension: str):
@@ -43,12 +61,31 @@ def _si(dimension: str):
     return BeforeValidator(convert)
 
 
-Length = Annotated[float, _si("length")]
-Pressure = Annotated[float, _si("pressure")]
-Voltage = Annotated[float, _si("voltage")]
-Permittivity = Annotated[float, _si("permittivity")]
-Density = Annotated[float, _si("density")]
-Number = Annotated[float, _si("dimensionless")]
+def quantity(dimension: str, **dim):
+    """A float config value of a dimension: a plain number (SI) or a string with units."""
+    return Annotated[float, Dim(dimension, **dim), _si(dimension)]
+
+
+Length = quantity("length")
+Pressure = quantity("pressure")
+Voltage = quantity("voltage")
+Permittivity = quantity("permittivity")
+Density = quantity("density")
+Number = quantity("dimensionless")
+
+
+def field_dim(model: type[BaseModel], name: str) -> Dim | None:
+    """The Dim marker of a config field (also inside ``X | None``), or None when it is not a quantity."""
+    import typing
+
+    field = model.model_fields[name]
+    found = [m for m in field.metadata if isinstance(m, Dim)]
+    todo = [field.annotation]
+    while todo and not found:
+        ann = todo.pop()
+        found = [m for m in getattr(ann, "__metadata__", ()) if isinstance(m, Dim)]
+        todo += list(typing.get_args(ann))
+    return found[0] if found else None
 
 
 class _Strict(BaseModel):
@@ -78,65 +115,91 @@ class BreakdownConfig(_Strict):
         return 1.0 if self.unit.strip() == "V/m" else parse_quantity(f"1 {self.unit}", "electric field")
 
 
-MODEL_NAMES = ("ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent")
+def model_names() -> tuple[str, ...]:
+    """The registered hyperelastic models."""
+    from .core.materials import MODELS
+
+    return tuple(MODELS)
+
+
+def parameter_names() -> set[str]:
+    """Every parameter name of every registered model (keys of [material] that a model reads)."""
+    from .core.materials import MODELS
+
+    return {p.name for m in MODELS.values() for p in m.parameters}
+
+
+def _model_parameters(model: str, given: dict) -> dict:
+    """The model's parameters from the [material] keys, in SI: lists for term parameters."""
+    from .core.materials import MODELS
+
+    spec = MODELS[model]
+    for key in given:
+        if key not in spec.names:
+            raise ValueError(f"{key}: not a parameter of the {model} model (it takes {', '.join(spec.names)})")
+    out = {}
+    for p in spec.parameters:
+        if p.name not in given:
+            kind = "lists " if spec.has_terms else ""
+            raise ValueError(f"{p.name}: missing (the {model} model needs {kind}{' and '.join(spec.names)})")
+        raw = given[p.name]
+        values = raw if isinstance(raw, list) else [raw]
+        if not p.per_term and len(values) != 1:
+            raise ValueError(f"{p.name}: the {model} model takes one value, got a list of {len(values)}")
+        si = []
+        for k, v in enumerate(values):
+            key = f"{p.name}.{k}" if isinstance(raw, list) else p.name
+            if isinstance(v, (list, dict)):
+                raise ValueError(f"{key}: expected a number or a value with units, got {v!r}")
+            try:
+                si.append(parse_quantity(v, p.dimension))
+            except UnitError as exc:
+                raise ValueError(f"{key}: {exc}") from None
+        out[p.name] = si if p.per_term else si[0]
+    problem = spec.validate(out)
+    if problem:
+        raise ValueError(problem)
+    return out
 
 
 class MaterialConfig(_Strict):
-    """The film: hyperelastic model, permittivity, breakdown law, optional density and rupture stretch."""
+    """The film: hyperelastic model, permittivity, breakdown law, optional density and rupture stretch.
+
+    The model's parameters (``mu``, ``alpha``, ``C10``, ...) are declared by the model registry
+    (``core.materials.MODELS``) and collected into ``parameters`` (SI; lists for term parameters).
+    """
 
     name: str = "unnamed material"
     source: str | None = None
     added: str | None = None
-    model: Literal["ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent"]
-    mu: Pressure | list[Pressure] | None = None
-    alpha: list[Number] | None = None
-    Jlim: Number | None = None
-    C10: Pressure | None = None
-    C01: Pressure | None = None
-    C1: Pressure | None = None
-    C2: Pressure | None = None
-    C3: Pressure | None = None
+    model: str
+    parameters: dict[str, float | list[float]] = Field(default_factory=dict)
     permittivity: Permittivity | None = None
-    relative_permittivity: Number | None = None
+    relative_permittivity: Annotated[float, Dim("dimensionless", parameter=False), _si("dimensionless")] | None = None
     density: Density | None = None
-    rupture_stretch: Number | None = None
+    rupture_stretch: Annotated[float, Dim("dimensionless", unset=math.inf), _si("dimensionless")] | None = None
     breakdown: BreakdownConfig
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect_parameters(cls, data):
+        if not isinstance(data, dict):
+            return data
+        if "parameters" in data:
+            raise ValueError("parameters: unknown key (give the model's parameters directly, e.g. mu = ...)")
+        names = parameter_names()
+        given = {k: v for k, v in data.items() if k in names}
+        rest = {k: v for k, v in data.items() if k not in names}
+        model = data.get("model")
+        if model is None:
+            return rest  # "model: missing" follows
+        if model not in model_names():
+            expected = ", ".join(repr(m) for m in model_names())
+            raise ValueError(f"model: {model!r} is not one of {expected}")
+        return {**rest, "parameters": _model_parameters(model, given)}
 
     @model_validator(mode="after")
     def _check(self):
-        from .core.materials import MODELS
-
-        spec = MODELS[self.model]
-        given = [p for p in MODEL_PARAMETERS if getattr(self, p) is not None]
-        for p in given:
-            if p not in spec.parameters:
-                raise ValueError(f"{p}: not a parameter of the {self.model} model "
-                                 f"(it takes {', '.join(spec.parameters)})")
-        for p in spec.parameters:
-            if getattr(self, p) is None:
-                kind = "lists " if spec.term_parameters else ""
-                raise ValueError(f"{p}: missing (the {self.model} model needs {kind}{' and '.join(spec.parameters)})")
-        if self.model == "ogden":
-            mu = self.mu_list
-            if len(mu) != len(self.alpha) or not mu:
-                raise ValueError(f"mu/alpha: lists of unequal length ({len(mu)} and {len(self.alpha)})")
-            for k, (m, a) in enumerate(zip(mu, self.alpha)):
-                if a == 0 or m * a <= 0:
-                    raise ValueError(f"mu.{k}/alpha.{k}: each Ogden term needs mu*alpha > 0 "
-                                     f"(got mu={m:g} Pa, alpha={a:g})")
-        elif self.model in ("neo_hookean", "gent"):
-            if len(self.mu_list) != 1:
-                raise ValueError(f"mu: the {self.model} model takes one shear modulus, got {len(self.mu_list)}")
-            if self.mu_list[0] <= 0:
-                raise ValueError(f"mu: must be positive, got {self.mu_list[0]:g} Pa")
-            if self.model == "gent" and self.Jlim <= 0:
-                raise ValueError(f"Jlim: must be positive, got {self.Jlim:g}")
-        elif self.model == "mooney_rivlin":
-            if self.C10 + self.C01 <= 0:
-                raise ValueError(f"C10/C01: the shear modulus 2 (C10 + C01) must be positive, got "
-                                 f"{2 * (self.C10 + self.C01):g} Pa")
-        elif self.model == "yeoh" and self.C1 <= 0:
-            raise ValueError(f"C1: must be positive (the shear modulus is 2 C1), got {self.C1:g} Pa")
         if (self.permittivity is None) == (self.relative_permittivity is None):
             raise ValueError("permittivity: give exactly one of permittivity or relative_permittivity")
         if self.permittivity is not None and self.permittivity <= 0:
@@ -150,30 +213,10 @@ class MaterialConfig(_Strict):
         return self
 
     @property
-    def mu_list(self) -> list[float]:
-        if self.mu is None:
-            return []
-        return self.mu if isinstance(self.mu, list) else [self.mu]
-
-    @property
     def permittivity_F_per_m(self) -> float:
         if self.permittivity is not None:
             return self.permittivity
         return self.relative_permittivity * VACUUM_PERMITTIVITY_F_PER_M
-
-    def hyperelastic_parameters(self) -> dict[str, float | list[float]]:
-        """The model's parameters (SI): lists for term parameters, floats otherwise."""
-        from .core.materials import MODELS
-
-        spec = MODELS[self.model]
-        out = {}
-        for p in spec.parameters:
-            v = self.mu_list if p == "mu" else getattr(self, p)
-            out[p] = list(v) if p in spec.term_parameters else (v[0] if isinstance(v, list) else v)
-        return out
-
-
-MODEL_PARAMETERS = ("mu", "alpha", "Jlim", "C10", "C01", "C1", "C2", "C3")
 
 
 class GeometryConfig(_Strict):
@@ -191,9 +234,16 @@ class GeometryConfig(_Strict):
         return self
 
 
-class CycleConfig(_Strict):
-    """The seed's cycle: stretch to lambda_m, prime at phi_in, relax; optional phi_out."""
+def shape_names() -> tuple[str, ...]:
+    from .core.cycles import SHAPES
 
+    return tuple(SHAPES)
+
+
+class CycleConfig(_Strict):
+    """The cycle: its shape (default: the seed's), stretch to lambda_m, prime at phi_in, relax; optional phi_out."""
+
+    shape: str = "seed"
     lambda_m: Number
     lambda_min: Number = 1.0
     phi_in: Voltage
@@ -204,6 +254,8 @@ class CycleConfig(_Strict):
 
     @model_validator(mode="after")
     def _check(self):
+        if self.shape not in shape_names():
+            raise ValueError(f"shape: {self.shape!r} is not one of {', '.join(map(repr, shape_names()))}")
         if self.lambda_min <= 0:
             raise ValueError(f"lambda_min: must be positive, got {self.lambda_min:g}")
         if self.lambda_m <= self.lambda_min:
@@ -232,8 +284,10 @@ class DegConfig(_Strict):
 
 def check_design_domain(cfg: DegConfig) -> None:
     """Raise ValueError (key: message) when the breakdown field is not positive over the stretches
-    the cycle visits, the film's stress is not positive when stretched, or a Gent film would lock
-    before lambda_m."""
+    the cycle visits, the film's stress is not positive when stretched, or the model is undefined
+    (e.g. a Gent film locks) before lambda_m."""
+    from .core.materials import Hyperelastic
+
     lo, hi = cfg.cycle.lambda_min, cfg.cycle.lambda_m
     lam = np.linspace(lo, hi, 512)
     eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), lam)
@@ -242,24 +296,21 @@ def check_design_domain(cfg: DegConfig) -> None:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is not positive at stretch "
             f"{lam[bad[0]]:.4g}, inside the stretches the cycle visits [{lo:g}, {hi:g}]")
-    from .core.materials import Hyperelastic
-
+    m = cfg.material
+    mat = Hyperelastic(m.model, m.parameters)
+    lock = float(np.ravel(mat.max_stretch())[0])
+    if hi >= lock:
+        detail = ", ".join(f"{k}={v:g}" for k, v in m.parameters.items() if not isinstance(v, list))
+        raise ValueError(f"cycle.lambda_m: the {m.model} film locks at stretch {lock:.4g} ({detail}); "
+                         f"lambda_m={hi:g} is beyond it")
     taut = lam[lam > 1.0]
     if taut.size:
-        mat = Hyperelastic(cfg.material.model, cfg.material.hyperelastic_parameters())
         with np.errstate(all="ignore"):
             s = mat.stress(taut)
         bad = np.flatnonzero(~(s > 0))
-        if bad.size and cfg.material.model != "gent":
-            raise ValueError(f"material: the {cfg.material.model} model's equal-biaxial stress is not positive at "
+        if bad.size:
+            raise ValueError(f"material: the {m.model} model's equal-biaxial stress is not positive at "
                              f"stretch {taut[bad[0]]:.4g} (a stretched film must pull back); check its parameters")
-    if cfg.material.model == "gent":
-        from .core.materials import gent_locking_stretch
-
-        lock = float(gent_locking_stretch(cfg.material.Jlim))
-        if hi >= lock:
-            raise ValueError(f"cycle.lambda_m: the Gent film locks at stretch {lock:.4g} (Jlim="
-                             f"{cfg.material.Jlim:g}); lambda_m={hi:g} is beyond it")
 
 
 # --- loading and error messages -------------------------------------------------------
@@ -277,7 +328,10 @@ def _known_keys(model: type[BaseModel], loc: tuple) -> list[str]:
             current = ann
         else:
             return []
-    return list(current.model_fields)
+    known = [k for k in current.model_fields if k != "parameters"]
+    if current is MaterialConfig:
+        known += sorted(parameter_names())
+    return known
 
 
 def _describe(error: dict) -> str:
@@ -333,13 +387,14 @@ def parse_config(data: dict, source: str = "<config>") -> DegConfig:
     try:
         return DegConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {_describe_all(exc)}") from None
+        detail = _describe_all(exc)
+        raise ConfigError(f"{source}: {detail}", detail) from None
 
 
-def load_config(path: str | Path | None = None) -> tuple[DegConfig, str]:
-    """Read and validate a TOML config; no path: the bundled seed config.
+def read_config(path: str | Path | None = None) -> tuple[dict, str, str]:
+    """Read a TOML config without validating it; no path: the bundled seed config.
 
-    Returns the config and its name (the file's stem).
+    Returns (data, name, source): the table, the file's stem and how messages name the file.
     """
     if path is None:
         text = resources.files("degcli.data").joinpath(BUNDLED_CONFIG).read_text(encoding="utf-8")
@@ -361,83 +416,10 @@ def load_config(path: str | Path | None = None) -> tuple[DegConfig, str]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    return data, name, source
+
+
+def load_config(path: str | Path | None = None) -> tuple[DegConfig, str]:
+    """Read and validate a TOML config; no path: the bundled seed config. Returns (config, name)."""
+    data, name, source = read_config(path)
     return parse_config(data, source), name
-
-
-# --- bridge to the core -----------------------------------------------------------------
-
-
-def build_design(cfg: DegConfig, n: int = 1, overrides: dict | None = None):
-    """Core objects for a batch of n designs: (Membrane, CycleSpec).
-
-    overrides maps parameter paths (see :data:`PARAMETER_PATHS`) to arrays of shape (n,) in SI
-    units (breakdown coefficients in the config's unit), replacing the config's values.
-    """
-    from .core.breakdown import BreakdownFit
-    from .core.cycle import CycleSpec
-    from .core.materials import Hyperelastic
-    from .core.membrane import Membrane
-
-    values = design_values(cfg)
-    for key, val in (overrides or {}).items():
-        if key not in values:
-            raise KeyError(key)
-        values[key] = val
-
-    def col(key):
-        return np.broadcast_to(np.asarray(values[key], float), (n,)).copy()
-
-    m = cfg.material
-    from .core.materials import MODELS
-
-    spec_m = MODELS[m.model]
-    params = {}
-    for p, v in m.hyperelastic_parameters().items():
-        if p in spec_m.term_parameters:
-            params[p] = np.stack([col(f"material.{p}.{k}") for k in range(len(v))], axis=-1)
-        else:
-            params[p] = col(parameter_path(p))
-    P = len(m.breakdown.coefficients)
-    coeffs = np.stack([col(f"material.breakdown.coefficients.{k}") for k in range(P)], axis=-1)
-    membrane = Membrane(
-        material=Hyperelastic(m.model, params),
-        permittivity_F_per_m=col("material.permittivity"),
-        breakdown=BreakdownFit(coeffs * m.breakdown.scale_to_V_per_m, tuple(m.breakdown.stretch_range)),
-        L1_m=col("geometry.L1"), L2_m=col("geometry.L2"), L3_m=col("geometry.L3"),
-        density_kg_per_m3=col("material.density"), rupture_stretch=col("material.rupture_stretch"),
-    )
-    spec = CycleSpec(
-        lambda_m=col("cycle.lambda_m"), phi_in_V=col("cycle.phi_in"), lambda_min=col("cycle.lambda_min"),
-        phi_out_V=col("cycle.phi_out"), breakdown_safety=col("cycle.breakdown_safety"),
-        min_stress_Pa=col("cycle.min_stress"),
-    )
-    return membrane, spec
-
-
-def parameter_path(name: str) -> str:
-    """The dotted path of a scalar model parameter (mu keeps its list form, material.mu.0)."""
-    return "material.mu.0" if name == "mu" else f"material.{name}"
-
-
-def design_values(cfg: DegConfig) -> dict[str, float]:
-    """Every numeric parameter of a config by its dotted path, in SI (nan: unset, inf: no rupture)."""
-    m, g, c = cfg.material, cfg.geometry, cfg.cycle
-    out: dict[str, float] = {}
-    for p, v in m.hyperelastic_parameters().items():
-        if isinstance(v, list):
-            for k, x in enumerate(v):
-                out[f"material.{p}.{k}"] = x
-        else:
-            out[parameter_path(p)] = v
-    out["material.permittivity"] = m.permittivity_F_per_m
-    out["material.density"] = math.nan if m.density is None else m.density
-    out["material.rupture_stretch"] = math.inf if m.rupture_stretch is None else m.rupture_stretch
-    for k, v in enumerate(m.breakdown.coefficients):
-        out[f"material.breakdown.coefficients.{k}"] = v
-    out.update({"geometry.L1": g.L1, "geometry.L2": g.L2, "geometry.L3": g.L3})
-    out.update({
-        "cycle.lambda_m": c.lambda_m, "cycle.lambda_min": c.lambda_min, "cycle.phi_in": c.phi_in,
-        "cycle.phi_out": math.nan if c.phi_out is None else c.phi_out,
-        "cycle.breakdown_safety": c.breakdown_safety, "cycle.min_stress": c.min_stress,
-    })
-    return out

@@ -56,7 +56,8 @@ def apply_preset(data: dict, source: str) -> dict:
     own = {k: v for k, v in material.items() if k != "preset"}
     if "model" in own and own["model"] != base.get("model"):
         # another model: the preset's hyperelastic parameters do not apply
-        from .config import MODEL_PARAMETERS
+        from .config import parameter_names
 
-        base = {k: v for k, v in base.items() if k not in MODEL_PARAMETERS}
+        names = parameter_names()
+        base = {k: v for k, v in base.items() if k not in names}
     return {**data, "material": _merge(base, own)}

@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from degcli.config import build_design, load_config
-from degcli.core.cycle import run_seed_cycle
+from degcli.core.cycles import run_cycle
+from degcli.design import Design
 from degcli.sweep import make_axis, run_sweep
 
 
@@ -30,13 +30,13 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
 
-    cfg, _ = load_config()
-    axes = [make_axis(cfg, "lambda_m", steps=args.steps),
-            make_axis(cfg, "phi_in", "0.5 kV", "6 kV", steps=args.steps)]
+    design = Design.load()
+    axes = [make_axis(design, "lambda_m", steps=args.steps),
+            make_axis(design, "phi_in", "0.5 kV", "6 kV", steps=args.steps)]
     n = args.steps**2
 
     t0 = time.perf_counter()
-    points = run_sweep(cfg, axes)
+    points = run_sweep(design, axes)
     t_batch = time.perf_counter() - t0
     batch_rate = n / t_batch
 
@@ -47,19 +47,20 @@ def main(argv=None):
     events = []
     t0 = time.perf_counter()
     for k, i in enumerate(sample):
-        membrane, spec = build_design(cfg, 1, {a.path: points[a.path][i] for a in axes})
-        r = run_seed_cycle(membrane, spec)
+        membrane, spec = design.batch(1, {a.path: points[a.path][i] for a in axes})
+        r = run_cycle(membrane, spec, design.shape)
         harvested[k] = r.harvested_J[0]
         d_stretch[k] = r.stretch["d_prime"][0]
-        events.append(int(r.event[0]))
+        events.append(str(r.event_names()[0]))
     t_scalar = time.perf_counter() - t0
     scalar_rate = sample.size / t_scalar
 
     def rel(a, b):
         return np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)) if a.size else 0.0
 
-    max_rel = max(rel(points["harvested_J"][sample], harvested), rel(points["d_prime_stretch"][sample], d_stretch))
-    events_equal = bool(np.all(points["event"][sample] == np.array(events)))
+    max_rel = max(rel(points["energy_J.harvested"][sample], harvested),
+                  rel(points["states.d_prime.stretch"][sample], d_stretch))
+    events_equal = bool(np.all(points["d_prime_event"][sample] == np.array(events, dtype=object)))
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if sys.platform == "darwin":
         peak_mb /= 1024.0

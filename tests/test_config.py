@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from degcli.config import ConfigError, build_design, load_config, parse_config
+from degcli.config import ConfigError, parse_config
+from degcli.design import Design
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_TEXT = (ROOT / "configs" / "vhb4910.toml").read_text()
@@ -17,13 +18,14 @@ def test_bundled_config_is_the_example_config():
 
 
 def test_seed_values_in_si():
-    cfg, name = load_config()
+    design = Design.load()
+    cfg, name = design.config, design.name
     assert name == "vhb4910"
-    assert cfg.material.mu_list == [29540.0]
+    assert cfg.material.parameters["mu"] == [29540.0]
     assert cfg.material.permittivity_F_per_m == pytest.approx(4.832e-11)
     assert (cfg.geometry.L1, cfg.geometry.L3) == (pytest.approx(0.04), pytest.approx(1e-3))
     assert cfg.cycle.phi_in == pytest.approx(1000.0)
-    m, spec = build_design(cfg)
+    m, spec = design.batch()
     assert m.breakdown.field(1.0)[0] == pytest.approx(28.46143e6)
 
 
@@ -40,12 +42,11 @@ def test_plain_numbers_are_si_and_relative_permittivity():
     ("yeoh", 'C1 = "10 kPa"\nC2 = "-0.1 kPa"\nC3 = "0.005 kPa"'),
 ])
 def test_invariant_models_load_and_run(model, block):
-    from degcli.core.cycle import run_seed_cycle
+    from degcli.core.cycles import run_seed_cycle
 
     text = SEED_TEXT.replace('model = "ogden"', f'model = "{model}"').replace(
         'mu = ["29.54 kPa"]              # lists of equal length, one entry per term\nalpha = [1.615]', block)
-    cfg = parse_config(tomllib.loads(text))
-    r = run_seed_cycle(*build_design(cfg))
+    r = run_seed_cycle(*Design.from_dict(tomllib.loads(text)).batch())
     assert abs(r.balance_residual[0]) < 1e-12 and r.harvested_J[0] > 0
     with pytest.raises(ConfigError, match="not a parameter of the"):
         parse_config(tomllib.loads(text.replace("[material.breakdown]", 'alpha = [2.0]\n[material.breakdown]')))
@@ -63,7 +64,7 @@ def test_other_models_load():
     nh = SEED_TEXT.replace('model = "ogden"', 'model = "neo_hookean"').replace('alpha = [1.615]\n', "")
     assert parse_config(tomllib.loads(nh)).material.model == "neo_hookean"
     gent = SEED_TEXT.replace('model = "ogden"', 'model = "gent"').replace('alpha = [1.615]', "Jlim = 100")
-    assert parse_config(tomllib.loads(gent)).material.Jlim == 100
+    assert parse_config(tomllib.loads(gent)).material.parameters["Jlim"] == 100
 
 
 BAD = [
@@ -119,11 +120,11 @@ def test_malformed_toml_names_line_and_column(tmp_path):
     p = tmp_path / "broken.toml"
     p.write_text("[cycle]\nlambda_m = = 4\n")
     with pytest.raises(ConfigError) as exc:
-        load_config(p)
+        Design.load(p)
     assert str(exc.value).startswith(f"{p}: invalid TOML")
     assert "line 2" in str(exc.value)
 
 
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match="no such file"):
-        load_config(tmp_path / "nope.toml")
+        Design.load(tmp_path / "nope.toml")

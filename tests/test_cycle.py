@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from degcli.core import margins
-from degcli.core.cycle import CycleSpec, run_seed_cycle
+from degcli.core import verdict
+from degcli.core.cycles import CycleSpec, run_seed_cycle
 from degcli.core.legs import boundary_path
 
 from conftest import make_membrane
@@ -36,7 +36,7 @@ def test_seed_charge_and_event(seed_membrane):
     assert abs(r.balance_residual[0]) < 1e-12
     # charging from a fixed source: half of Q phi_in is stored
     assert r.charging_stored_J[0] == pytest.approx(0.5 * r.charging_from_source_J[0], rel=1e-12)
-    assert set(margins.ideal_violations(r)) == {"tension", "breakdown"}
+    assert set(verdict.state_violations(r, "d_ideal")) == {"tension", "breakdown"}
 
 
 def test_leg_energies_are_state_function_differences(seed_membrane):

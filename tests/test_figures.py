@@ -7,8 +7,8 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from degcli.config import build_design, load_config  # noqa: E402
-from degcli.core.cycle import CycleSpec, run_seed_cycle  # noqa: E402
+from degcli.design import Design  # noqa: E402
+from degcli.core.cycles import CycleSpec, run_seed_cycle  # noqa: E402
 from degcli.present import figures  # noqa: E402
 
 from conftest import make_membrane  # noqa: E402
@@ -16,8 +16,7 @@ from conftest import make_membrane  # noqa: E402
 
 @pytest.fixture(scope="module")
 def seed_result():
-    cfg, _ = load_config()
-    return run_seed_cycle(*build_design(cfg))
+    return run_seed_cycle(*Design.load().batch())
 
 
 def _texts(ax):
@@ -25,8 +24,7 @@ def _texts(ax):
 
 
 def test_stress_stretch_figure_content(seed_result):
-    fig = figures.stress_stretch_figure(seed_result, "vhb4910: harvested")
-    ax = fig.axes[0]
+    ax = figures.stress_stretch(seed_result, title="vhb4910: harvested")
     labels = [line.get_label() for line in ax.get_lines()]
     assert "cycle" in labels
     bd = [line for line in ax.get_lines() if line.get_label().startswith("breakdown")]
@@ -47,8 +45,7 @@ def test_stress_stretch_figure_content(seed_result):
 
 
 def test_voltage_charge_figure_content(seed_result):
-    fig = figures.voltage_charge_figure(seed_result, "t")
-    ax = fig.axes[0]
+    ax = figures.voltage_charge(seed_result, title="t")
     labels = [line.get_label() for line in ax.get_lines()]
     assert "cycle" in labels and "loss of tension" in labels
     assert any(lab.startswith("breakdown") for lab in labels)
@@ -65,8 +62,8 @@ def test_voltage_charge_figure_content(seed_result):
 def test_output_voltage_line_when_phi_out_is_set():
     m = make_membrane()
     r = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1000.0, phi_out_V=5000.0))
-    ax = figures.voltage_charge_figure(r, "t").axes[0]
+    ax = figures.voltage_charge(r, title="t")
     out = [line for line in ax.get_lines() if line.get_label() == "output voltage phi_out"]
     assert out and np.allclose(out[0].get_ydata(), 5.0)
-    ax2 = figures.stress_stretch_figure(r, "t").axes[0]
+    ax2 = figures.stress_stretch(r, title="t")
     assert any(line.get_label().startswith("output voltage") for line in ax2.get_lines())

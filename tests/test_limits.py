@@ -9,9 +9,11 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from degcli.cli.main import app
-from degcli.config import build_design, load_config
+from degcli.design import Design
 from degcli.core import limits, margins
-from degcli.core.cycle import CycleSpec, run_seed_cycle
+from degcli.core.verdict import verdict
+from degcli.present.report import violation_text
+from degcli.core.cycles import CycleSpec, run_seed_cycle
 
 from conftest import make_membrane, write_seed_config
 
@@ -68,22 +70,21 @@ def test_window_edge_is_where_c_reaches_the_binding_limit(safety):
     else:
         assert m.true_field(lam, D)[0] == pytest.approx(m.breakdown.field(4.0)[0] / safety, rel=1e-12)
     assert not edge.started_outside[0]  # on the edge is within
-    assert margins.violations(edge) == []
+    assert verdict(edge).violations() == []
     assert w.charge_max_C == pytest.approx(edge.charge_C("c")[0], rel=1e-12)
     # a little more and c is beyond it
     over = run_seed_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1.001 * w.phi_in_max_V, breakdown_safety=safety))
     assert over.started_outside[0]
-    assert margins.violations(over)[0].startswith(f"{w.binding} along b->c")
+    assert violation_text(verdict(over).violations()[0]).startswith(f"{w.binding} along b->c")
 
 
 def test_seed_section_3_1():
-    cfg, _ = load_config()
-    r = run_seed_cycle(*build_design(cfg))
+    r = run_seed_cycle(*Design.load().batch())
     w = margins.operating_window(r)
     assert r.charge_C("c")[0] == pytest.approx(19.79e-6, rel=1e-3)
     assert w.binding == "tension"
     assert w.charge_max_C > 4 * r.charge_C("c")[0]
-    assert margins.violations(r) == []
+    assert verdict(r).violations() == []
     res = runner.invoke(app, ["limits"])
     assert res.exit_code == 0
     out = " ".join(res.stdout.split())
@@ -138,13 +139,12 @@ def test_region_figure_content(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from degcli.present.figures import region_figure
+    from degcli.present.figures import region
 
     p = write_seed_config(tmp_path, "r", [("# rupture_stretch = 6.0", "rupture_stretch = 4.5"),
                                ('# phi_out = "5 kV"', 'phi_out = "8 kV"')])
-    cfg, _ = load_config(p)
-    r = run_seed_cycle(*build_design(cfg))
-    fig = region_figure(r, "t")
+    r = run_seed_cycle(*Design.load(p).batch())
+    fig = region(r, title="t")
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     for want in ("allowable states", "breakdown, E = E_B", "loss of tension, s = 0 kPa",
                  "instability (EMI), voltage control", "rupture, stretch 4.5", "cycle", "output voltage, phi = phi_out"):

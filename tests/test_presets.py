@@ -8,6 +8,7 @@ from typer.testing import CliRunner
 
 from degcli.cli.main import app
 from degcli.config import ConfigError, load_config, parse_config
+from degcli.design import Design
 from degcli.presets import preset_material, preset_names
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +42,7 @@ def test_preset_config_equals_the_seed(tmp_path):
     p.write_text(PRESET_CONFIG.format(extra=""))
     cfg, _ = load_config(p)
     seed, _ = load_config()
-    assert cfg.material.mu_list == seed.material.mu_list and cfg.material.alpha == seed.material.alpha
+    assert cfg.material.parameters == seed.material.parameters
     assert cfg.material.breakdown == seed.material.breakdown
 
 
@@ -49,8 +50,7 @@ def test_keys_beside_a_preset_override_it(tmp_path):
     p = tmp_path / "p.toml"
     p.write_text(PRESET_CONFIG.format(extra='density = "960 kg/m^3"\nmodel = "neo_hookean"\nmu = "20 kPa"'))
     cfg, _ = load_config(p)
-    assert cfg.material.model == "neo_hookean" and cfg.material.mu_list == [20000.0]
-    assert cfg.material.alpha is None  # the preset's Ogden parameters do not carry over
+    assert cfg.material.model == "neo_hookean" and cfg.material.parameters == {"mu": 20000.0}
     assert cfg.material.density == 960.0
     assert cfg.material.permittivity == pytest.approx(4.832e-11)
 

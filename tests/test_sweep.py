@@ -12,14 +12,15 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from degcli.cli.main import app
-from degcli.config import ConfigError, build_design, load_config
+from degcli.config import ConfigError
+from degcli.design import Design
 from degcli.core.batch import summarise_cycles
-from degcli.core.cycle import run_seed_cycle
-from degcli.sweep import check_axes, make_axis, resolve_parameter, run_sweep
+from degcli.core.cycles import run_seed_cycle
+from degcli.sweep import check_axes, make_axis, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
-CFG, _ = load_config()
+CFG = Design.load()
 
 
 @settings(max_examples=25, deadline=None)
@@ -29,35 +30,35 @@ def test_batch_equals_scalar_on_random_designs(designs):
     lam, phi, L3, out = (np.array([d[i] if d[i] is not None else np.nan for d in designs]) for i in range(4))
     phi_out = phi * out
     overrides = {"cycle.lambda_m": lam, "cycle.phi_in": phi, "geometry.L3": L3, "cycle.phi_out": phi_out}
-    m, s = build_design(CFG, lam.size, overrides)
+    m, s = CFG.batch(lam.size, overrides)
     batch = summarise_cycles(m, s, chunk=5)  # several chunks, several threads
     for i in range(lam.size):
-        one = run_seed_cycle(*build_design(CFG, 1, {k: v[i] for k, v in overrides.items()}))
-        assert one.harvested_J[0] == pytest.approx(batch["harvested_J"][i], rel=1e-9, abs=0)
-        assert one.stretch["d_prime"][0] == pytest.approx(batch["d_prime_stretch"][i], rel=1e-9)
-        assert one.event[0] == batch["event"][i]
+        one = run_seed_cycle(*CFG.batch(1, {k: v[i] for k, v in overrides.items()}))
+        assert one.harvested_J[0] == pytest.approx(batch["energy_J.harvested"][i], rel=1e-9, abs=0)
+        assert one.stretch["d_prime"][0] == pytest.approx(batch["states.d_prime.stretch"][i], rel=1e-9)
+        assert one.event_names()[0] == batch["d_prime_event"][i]
 
 
 def test_energy_closes_at_every_point_of_a_2d_sweep():
     axes = [make_axis(CFG, "lambda_m", steps=30), make_axis(CFG, "phi_in", "0.2 kV", "9 kV", steps=30)]
     points = run_sweep(CFG, axes)
-    assert points["harvested_J"].size == 900
+    assert points["energy_J.harvested"].size == 900
     assert np.max(np.abs(points["balance_residual"])) < 1e-9
     assert points["infeasible"].any() and (~points["infeasible"]).any()
 
 
 def test_parameter_names_and_aliases():
-    assert resolve_parameter(CFG, "lambda_m") == "cycle.lambda_m"
-    assert resolve_parameter(CFG, "L3") == "geometry.L3"
-    assert resolve_parameter(CFG, "mu") == "material.mu.0"
-    assert resolve_parameter(CFG, "material.breakdown.coefficients.3") == "material.breakdown.coefficients.3"
+    assert CFG.resolve("lambda_m") == "cycle.lambda_m"
+    assert CFG.resolve("L3") == "geometry.L3"
+    assert CFG.resolve("mu") == "material.mu.0"
+    assert CFG.resolve("material.breakdown.coefficients.3") == "material.breakdown.coefficients.3"
     with pytest.raises(ConfigError, match="did you mean lambda_m"):
-        resolve_parameter(CFG, "lamda_m")
+        CFG.resolve("lamda_m")
 
 
 def test_default_lambda_m_range_ends_at_the_fit_range():
     ax = make_axis(CFG, "lambda_m")
-    assert ax.values[0] > CFG.cycle.lambda_min and ax.values[-1] == 5.0
+    assert ax.values[0] > CFG.config.cycle.lambda_min and ax.values[-1] == 5.0
 
 
 def test_values_with_units_and_log_spacing():
@@ -122,21 +123,21 @@ def test_sweep_figure_content():
     import matplotlib
 
     matplotlib.use("Agg")
-    from degcli.present.sweep_figures import sweep_1d_figure, sweep_2d_figure
+    from degcli.present.sweep_figures import sweep_1d, sweep_2d
     from degcli.sweep import best_index
 
     ax1 = make_axis(CFG, "phi_in", "0.5 kV", "8 kV", steps=40)
     pts = run_sweep(CFG, [ax1])
-    fig = sweep_1d_figure(ax1, pts, best_index(pts), "t")
+    fig = sweep_1d(ax1, pts, best_index(pts), "t", "d_prime_event")
     labels = [c.get_label() for c in fig.axes[0].collections]
-    assert "d' by tension" in labels and "infeasible (c beyond a limit)" in labels
+    assert "d' by tension" in labels and "beyond a limit" in labels
     assert any(lab.startswith("best:") for lab in labels)
     assert fig.axes[1].get_xlabel() == "cycle.phi_in [V]"
     axes2 = [make_axis(CFG, "lambda_m", steps=12), make_axis(CFG, "phi_in", "0.5 kV", "8 kV", steps=10)]
     pts2 = run_sweep(CFG, axes2)
-    fig2 = sweep_2d_figure(axes2, pts2, best_index(pts2), "t")
+    fig2 = sweep_2d(axes2, pts2, best_index(pts2), "t", "d_prime_event")
     legend = [t.get_text() for t in fig2.axes[0].get_legend().get_texts()]
-    assert any(t.startswith("edge of the feasible designs") for t in legend)
+    assert any(t.startswith("edge of the designs within limits") for t in legend)
     assert any(t.startswith("best:") for t in legend)
 
 

@@ -21,11 +21,12 @@ def warn(message: str):
 
 
 def load(config: Path | None):
-    """(config, name) or exit 1 with the config's one-line error."""
-    from ..config import ConfigError, load_config
+    """The Design of a config file (the bundled seed when None), or exit 1 with its one-line error."""
+    from ..config import ConfigError
+    from ..design import Design
 
     try:
-        return load_config(config)
+        return Design.load(config)
     except ConfigError as exc:
         fail(str(exc))
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -28,39 +27,38 @@ def run(
     no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figures (matplotlib is not imported).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units) instead of tables.")] = False,
 ):
-    """Compute every stage of the cycle: states, d', energy per cycle and the two figures."""
-    cfg, name = load(config)
-    from ..config import build_design
-    from ..core.cycle import run_seed_cycle
-    from ..present.report import cycle_document
+    """Compute every stage of the cycle: states, energy per cycle and the two figures."""
+    design = load(config)
+    from ..api import run_cycle
 
-    membrane, spec = build_design(cfg)
-    result = run_seed_cycle(membrane, spec)
-
+    run = run_cycle(design)
     figures: list[str] = []
     if not no_plot:
         from ..present.figures import save_cycle_figures
 
-        out_dir = out_dir_for(out, name)
+        out_dir = out_dir_for(out, design.name)
         try:
-            figures = [str(p) for p in save_cycle_figures(result, name, out_dir, fmt.value)]
+            figures = [str(p) for p in save_cycle_figures(run.result, design.name, out_dir, fmt.value)]
         except OSError as exc:
             fail(f"--out: cannot write figures into {out_dir} ({exc.strerror or exc})")
 
-    doc = cycle_document(result, name, cfg.material.name, figures)
+    doc = run.to_dict(figures)
     if as_json:
-        typer.echo(json.dumps(doc, indent=2))
+        from ..present.report import dumps
+
+        typer.echo(dumps(doc))
         return
     from ..present.tables import energy_table, states_table
 
     con = console()
-    con.print(f"[bold]{name}[/bold]: {cfg.material.name}, {cfg.material.model} model")
-    con.print(states_table(doc))
-    con.print(energy_table(doc))
+    con.print(f"[bold]{design.name}[/bold]: {design.material_name}, {design.model} model"
+              + ("" if design.shape == "seed" else f", {design.shape} cycle"))
+    con.print(states_table(run.result, doc))
+    con.print(energy_table(run.result, doc))
     resid = doc["balance_residual"]
     colour = "green" if abs(resid) < 1e-9 else "red"
     con.print(f"energy balance residual (mechanical net + electrical net, relative): [{colour}]{resid:.2e}[/{colour}]")
-    if doc["infeasible"]:
+    if doc.get("infeasible"):
         con.print(f"[red]infeasible design: state c is already beyond the {doc['d_prime_event']} limit; "
                   "it is discharged at once to the edge of the allowable region[/red]")
     for w in doc["warnings"]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -18,12 +17,14 @@ app = typer.Typer(help="Fit material parameters from test data (tensile, breakdo
 DEFAULT_FIT_OUT = Path("deg-out") / "fit"
 
 
-class Model(str, Enum):
-    ogden = "ogden"
-    neo_hookean = "neo_hookean"
-    mooney_rivlin = "mooney_rivlin"
-    yeoh = "yeoh"
-    gent = "gent"
+def model_name(value: str) -> str:
+    """A registered hyperelastic model's name, read when the option is parsed (a model registered at
+    run time is a choice too)."""
+    from ..config import model_names
+
+    if value not in model_names():
+        raise typer.BadParameter(f"{value!r} is not one of {', '.join(model_names())}")
+    return value
 
 
 class Mode(str, Enum):
@@ -80,7 +81,9 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
     doc["toml"] = toml_text
     doc["figures"] = figures
     if as_json:
-        typer.echo(json.dumps(doc, indent=2))
+        from ..present.report import dumps
+
+        typer.echo(dumps(doc))
         return
     con = console()
     con.print(table)
@@ -99,7 +102,9 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
 @app.command("tensile")
 def tensile(
     data: Annotated[Path, typer.Argument(help="CSV: stretch,stress (stress_kPa, stress_MPa), or force-displacement with --columns.")],
-    model: Annotated[Model, typer.Option("--model", help="Hyperelastic model.")] = Model.ogden,
+    model: Annotated[str, typer.Option("--model", parser=model_name, metavar="MODEL",
+                                       help="Hyperelastic model: ogden, neo_hookean, mooney_rivlin, yeoh, gent "
+                                            "or any registered one.")] = "ogden",
     terms: Annotated[int, typer.Option("--terms", help="Ogden terms.")] = 1,
     mode: Annotated[Mode, typer.Option("--mode", help="Load case of the test.")] = Mode.uniaxial,
     relative: Annotated[bool, typer.Option("--relative", help="Relative residuals (each point weighted by 1/stress).")] = False,
@@ -114,14 +119,15 @@ def tensile(
     from ..config import ConfigError
     from ..core.materials import MODELS
     from ..fit.data import read_columns, require_points
-    from ..fit.tensile import fit_tensile
+    from ..fit.tensile import fit_tensile, parameter_count
+    from ..units import SI_UNITS
     from ..fit.toml_block import block_text, hyperelastic_remove, material_updates
     from ..present.report import json_value
 
     if terms < 1:
         fail(f"--terms: need at least 1, got {terms}")
-    if terms != 1 and model != Model.ogden:
-        fail(f"--terms: only the Ogden model has terms (got --model {model.value})")
+    if terms != 1 and not MODELS[model].has_terms:
+        fail(f"--terms: the {model} model has no terms (got --terms {terms})")
     try:
         if columns is not None:
             names = [c.strip() for c in columns.split(",")]
@@ -145,12 +151,11 @@ def tensile(
         if below.any():
             k = int(below.argmax())
             fail(f"{data}: line {line_no[k]}: stretch {stretch[k]:.6g} is below 1 (a {mode.value} tension test)")
-        n_params = 2 * terms if model == Model.ogden else len(MODELS[model.value].parameters)
-        require_points(data, stretch.size, n_params, f"the {model.value} model")
+        require_points(data, stretch.size, parameter_count(model, terms), f"the {model} model")
     except ConfigError as exc:
         fail(str(exc))
 
-    fit = fit_tensile(stretch, stress, model.value, terms, mode.value, relative)
+    fit = fit_tensile(stretch, stress, model, terms, mode.value, relative)
     updates = material_updates(fit.model, fit.parameters)
     toml_text = block_text("material", updates)
     doc = {"model": fit.model, "parameters": fit.parameters, "stderr": fit.stderr, "r2": json_value(fit.r2),
@@ -163,7 +168,7 @@ def tensile(
         vals = v if isinstance(v, list) else [v]
         errs = fit.stderr[name] if isinstance(fit.stderr[name], list) else [fit.stderr[name]]
         for k, (x, e) in enumerate(zip(vals, errs)):
-            unit = "" if name in MODELS[fit.model].dimensionless else "Pa"
+            unit = SI_UNITS[MODELS[fit.model].parameter(name).dimension]
             rows.append((f"{name}.{k}" if isinstance(v, list) else name, x, e, unit))
     extra = [("R^2", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_Pa:.4g} Pa"),
              ("small-strain shear modulus", f"{fit.shear_modulus_Pa:.6g} Pa"),

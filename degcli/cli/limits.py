@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -26,39 +25,41 @@ def limits(
 
     Exit status: 0 within all limits, 3 when the cycle violates a limit, 1 for bad input.
     """
-    cfg, name = load(config)
+    design = load(config)
     if warn_margin < 0:
         fail(f"--warn-margin: must not be negative, got {warn_margin:g}")
-    from ..config import build_design
-    from ..core.cycle import run_seed_cycle
-    from ..present.report import limits_document
+    from ..api import check_limits
 
-    force = cfg.cycle.mechanical_control == "force"
-    result = run_seed_cycle(*build_design(cfg))
+    report = check_limits(design)
     figures = []
     if plot:
-        from ..present.figures import region_figure, save_figure
+        from ..present.figures import region, save_figure
 
-        out_dir = out_dir_for(out, name)
-        title = f"{name}: allowable states ({cfg.cycle.mechanical_control} control) and the cycle"
+        out_dir = out_dir_for(out, design.name)
+        control = design.config.cycle.mechanical_control
+        title = f"{design.name}: allowable states ({control} control) and the cycle"
         try:
-            figures.append(str(save_figure(region_figure(result, title, force), out_dir / f"limits_region.{fmt.value}")))
+            figures.append(str(save_figure(region(report.result, title=title), out_dir / f"limits_region.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
-    doc = limits_document(result, name, force, figures=figures)
-    code = 0 if doc["within_limits"] else EXIT_VIOLATION
+    doc = report.to_dict(figures)
+    code = 0 if report.within_limits else EXIT_VIOLATION
     if as_json:
-        typer.echo(json.dumps(doc, indent=2))
+        from ..present.report import dumps
+
+        typer.echo(dumps(doc))
         raise typer.Exit(code)
 
     from ..present.tables import limits_table, window_table
 
+    force = design.force_control
+    name, cfg = design.name, design.config
     con = console()
     control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
                if force else "stretch control: the driver imposes the stretch, so instability (EMI) is "
                "reported but does not fail a design")
     con.print(f"[bold]{name}[/bold]: {cfg.material.name}; {control}")
-    con.print(limits_table(doc, warn_margin))
+    con.print(limits_table(report.result, doc, warn_margin))
     con.print(window_table(doc))
     w = doc["window"]
     con.print(f"At lambda_m = {cfg.cycle.lambda_m:g}, phi_in = {w['phi_in_V'] / 1e3:.4g} kV loads "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Annotated, Optional
@@ -42,27 +41,29 @@ def sweep(
     no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figure.")] = False,
 ):
     """Sweep one parameter (or two, with --and): harvest, d' event and margins for every design."""
-    cfg, name = load(config)
+    design = load(config)
     from ..config import ConfigError
-    from ..present.report import json_value
-    from ..sweep import best_index, columns, make_axis, run_sweep
+    from ..sweep import make_axis
 
     try:
-        axes = [make_axis(cfg, param, start, stop, steps, log)]
+        axes = [(param, start, stop, steps, log)]
         if param2 is not None:
-            axes.append(make_axis(cfg, param2, start2, stop2, steps2 or steps, log2, option_suffix="2"))
-            if axes[1].path == axes[0].path:
-                raise ConfigError(f"--and: {axes[1].path} is already the first parameter")
+            axes.append((param2, start2, stop2, steps2 or steps, log2))
+            if design.resolve(param2) == design.resolve(param):
+                raise ConfigError(f"--and: {design.resolve(param2)} is already the first parameter")
         elif any(v is not None for v in (start2, stop2, steps2)):
             raise ConfigError("--from2/--to2/--steps2 need a second parameter (--and)")
+        # validate every axis (its options named) before any work
+        for k, ax in enumerate(axes):
+            make_axis(design, *ax, option_suffix="2" if k else "")
     except ConfigError as exc:
         fail(str(exc))
     if csv_path is not None:
         _refuse_overwrite(csv_path, force, "--csv")
 
     n = 1
-    for a in axes:
-        n *= a.values.size
+    for ax in axes:
+        n *= ax[3]
     progress = None
     bar = None
     if not as_json and is_terminal():
@@ -80,15 +81,16 @@ def sweep(
             if task is not None:
                 bar.update(task, completed=done)
 
+    from ..api import sweep as run
+
     try:
-        points = run_sweep(cfg, axes, progress=progress)
+        table = run(design, axes, progress=progress)
     except ConfigError as exc:
         fail(str(exc))
     finally:
         if bar is not None:
             bar.stop()
-    cols = columns(points, axes)
-    best = best_index(points)
+    cols, best, grid = table.columns, table.best, table.axes
 
     if csv_path is not None:
         try:
@@ -98,35 +100,44 @@ def sweep(
 
     figures = []
     if not no_plot:
+        from ..core.cycles import SHAPES
         from ..present.sweep_figures import save_sweep_figure
 
-        out_dir = out_dir_for(out, name)
+        out_dir = out_dir_for(out, design.name)
         try:
-            figures.append(str(save_sweep_figure(axes, points, best, name, out_dir, fmt.value)))
+            figures.append(str(save_sweep_figure(grid, cols, best, design.name, out_dir, fmt.value,
+                                                 SHAPES[design.shape].event_column)))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
 
     if as_json:
+        from ..present.report import dumps, json_value
+
         doc = {
-            "config": name, "parameters": [a.path for a in axes], "shape": [a.values.size for a in axes],
+            "config": design.name, "parameters": [a.path for a in grid], "shape": [a.values.size for a in grid],
             "best": None if best is None else {k: json_value(v[best]) for k, v in cols.items()},
             "points": [{k: json_value(v[i]) for k, v in cols.items()} for i in range(n)],
             "figures": figures,
         }
-        typer.echo(json.dumps(doc))
+        typer.echo(dumps(doc, indent=None))
         return
     from ..present.tables import sweep_table
 
     con = console()
-    shape = " x ".join(str(a.values.size) for a in axes)
-    con.print(f"[bold]{name}[/bold]: sweep of {', '.join(a.path for a in axes)} ({shape} = {n} designs)")
-    con.print(sweep_table(axes, cols, best))
+    shape = " x ".join(str(a.values.size) for a in grid)
+    con.print(f"[bold]{design.name}[/bold]: sweep of {', '.join(a.path for a in grid)} ({shape} = {n} designs)")
+    con.print(sweep_table(grid, cols, best))
     if best is None:
         con.print("[red]no design of the sweep is within limits[/red]")
     else:
-        where = ", ".join(f"{a.path} = {cols[a.path][best]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in axes)
+        where = ", ".join(f"{a.path} = {cols[a.path][best]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
+        from ..core.cycles import SHAPES
+        from ..present.report import event_label
+
+        event = SHAPES[design.shape].event_column
+        how = f" ({event_label(event)} {cols[event][best]})" if event in cols else ""
         con.print(f"[bold green]best[/bold green]: {where} harvests {cols['energy_J.harvested'][best]:.6g} J "
-                  f"per cycle (d' by {cols['d_prime_event'][best]})")
+                  f"per cycle{how}")
     if csv_path is not None:
         con.print(f"wrote {csv_path} ({n} rows)")
     for f in figures:

@@ -12,56 +12,52 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from . import limits
-from .cycle import CycleSpec, run_seed_cycle
+from .cycles import SHAPES, CycleSpec
 from .membrane import Membrane
+from .verdict import verdict
 
 DEFAULT_CHUNK = 16384
 
-#: Per-design summary arrays returned by :func:`summarise_cycles` (SI units).
-SUMMARY_KEYS = (
-    "harvested_J", "d_prime_stretch", "d_prime_voltage_V", "event", "infeasible", "balance_residual",
-    "charge_C", "stretch_work_J", "breakdown_margin", "tension_margin_Pa", "within_limits",
-)
+#: Columns every shape's summary has (SI units); a shape adds its own (``CycleResult.summary_columns``).
+COMMON_COLUMNS = ("energy_J.harvested", "energy_density.J_per_g", "within_limits", "balance_residual")
 
 
-def _summarise_chunk(membrane: Membrane, spec: CycleSpec) -> dict[str, np.ndarray]:
-    r = run_seed_cycle(membrane, spec)
-    m, s = r.membrane, r.spec
-    # margins at c, where the charge is loaded (d' lies on the limit its event names, by construction)
-    bd = limits.breakdown_ratio(m, r.stretch["c"], r.displacement["c"], s.breakdown_safety)
-    tm = limits.tension_margin(m, r.stretch["c"], r.displacement["c"], s.min_stress_Pa)
-    within = ~r.started_outside & (s.lambda_m <= m.rupture_stretch * (1 + limits.BOUNDARY_RTOL))
-    return {
-        "harvested_J": r.harvested_J, "d_prime_stretch": r.stretch["d_prime"],
-        "d_prime_voltage_V": r.voltage_V("d_prime"), "event": r.event, "infeasible": r.started_outside,
-        "balance_residual": r.balance_residual, "charge_C": r.charge_C("c"), "stretch_work_J": r.stretch_work_J,
-        "breakdown_margin": bd, "tension_margin_Pa": tm, "within_limits": within,
+def summarise(result) -> dict[str, np.ndarray]:
+    """The per-design summary columns of a batch of cycles: the common ones and the shape's own."""
+    out = {
+        "energy_J.harvested": result.harvested_J,
+        "energy_density.J_per_g": result.harvested_J_per_g,
+        "within_limits": verdict(result).within_limits,
+        "balance_residual": result.balance_residual,
     }
+    extra = result.summary_columns()
+    return {"energy_J.harvested": out.pop("energy_J.harvested"), "energy_density.J_per_g":
+            out.pop("energy_density.J_per_g"), **extra, **out}
 
 
-def summarise_cycles(membrane: Membrane, spec: CycleSpec, chunk: int = DEFAULT_CHUNK,
+def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", chunk: int = DEFAULT_CHUNK,
                      workers: int | None = None, progress=None) -> dict[str, np.ndarray]:
-    """Run the seed cycle for a batch of n designs (membrane and spec arrays of shape (n,)).
+    """Run a cycle shape for a batch of n designs (membrane and spec arrays of shape (n,)).
 
     chunk: designs per chunk (bounds memory); workers: threads (default: the machine's cores);
     progress: optional callable(done_designs) called as chunks finish.
-    Returns the arrays of :data:`SUMMARY_KEYS`, shape (n,).
+    Returns the summary columns (see :func:`summarise`), arrays of shape (n,).
     """
     n = int(np.size(spec.lambda_m))
     starts = list(range(0, n, chunk))
-    out = {k: None for k in SUMMARY_KEYS}
+    run = SHAPES[shape].run
+    out: dict[str, np.ndarray] = {}
 
     def work(start):
         idx = np.arange(start, min(start + chunk, n))
-        return idx, _summarise_chunk(membrane.take(idx), spec.take(idx))
+        return idx, summarise(run(membrane.take(idx), spec.take(idx)))
 
     workers = workers or os.cpu_count() or 1
     done = 0
     with ThreadPoolExecutor(max_workers=min(workers, max(1, len(starts)))) as pool:
         for idx, part in pool.map(work, starts):
             for k, v in part.items():
-                if out[k] is None:
+                if k not in out:
                     out[k] = np.empty(n, dtype=v.dtype)
                 out[k][idx] = v
             done += idx.size

@@ -14,7 +14,8 @@ Leg builders here are the vocabulary of cycles; ``cycle.py`` composes them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -43,12 +44,22 @@ def event_names(codes) -> np.ndarray:
 DEFAULT_SCAN_POINTS = 32
 
 
+#: Limits that hold along a leg by construction (no need to check its interior).
+NO_CHARGE = frozenset({limits.BREAKDOWN, limits.INSTABILITY})
+ON_OR_INSIDE_BOUNDARY = frozenset({limits.BREAKDOWN, limits.TENSION})
+
+
 @dataclass(frozen=True)
 class Leg:
     """One leg of a cycle, for a batch of designs.
 
     start_stretch, end_stretch [-]; start_displacement, end_displacement [C/m^2];
     mechanical_work_J, electrical_work_J: work done ON the film [J].
+    path: ``path(points, idx) -> (stretch, displacement)``, the leg sampled at ``points`` along it
+    (arrays of shape (points, len(idx)), or (1, len(idx)) for a quantity that is constant along it),
+    for the designs ``idx`` of the batch (None: all).
+    guarantees: limits that hold along the leg by construction (its interior need not be checked).
+    ends_with_discharge: the last sample is an instantaneous discharge at the end stretch.
     """
 
     name: str
@@ -58,44 +69,109 @@ class Leg:
     end_displacement: np.ndarray
     mechanical_work_J: np.ndarray
     electrical_work_J: np.ndarray
+    path: Callable | None = field(default=None, repr=False, compare=False)
+    guarantees: frozenset = frozenset()
+    ends_with_discharge: bool = False
+
+    def sample(self, points: int = 200, idx=None):
+        """The leg's path at ``points`` samples: (stretch, displacement), each (points or 1, designs)."""
+        return self.path(points, idx)
+
+    def take(self, idx) -> "Leg":
+        """The leg of designs idx of the batch."""
+        idx = np.atleast_1d(idx)
+
+        def pick(x):
+            x = np.asarray(x)
+            return x[idx] if x.ndim else x
+
+        path = self.path
+        return Leg(self.name, pick(self.start_stretch), pick(self.start_displacement), pick(self.end_stretch),
+                   pick(self.end_displacement), pick(self.mechanical_work_J), pick(self.electrical_work_J),
+                   lambda points, j: path(points, idx if j is None else idx[np.atleast_1d(j)]),
+                   self.guarantees, self.ends_with_discharge)
+
+
+def _pick(x, idx):
+    x = np.asarray(x, dtype=float)
+    return x if idx is None or x.ndim == 0 else x[idx]
+
+
+def _linear(a, b, points, idx):
+    """Samples from a to b (per design), shape (points, designs); (1, designs) when a == b everywhere."""
+    a, b = np.atleast_1d(_pick(a, idx)), np.atleast_1d(_pick(b, idx))
+    if np.array_equal(a, b):
+        return a[None, :] + 0.0 * b
+    t = np.linspace(0.0, 1.0, points)[:, None]
+    return a + (b - a) * t
+
+
+def _arrays(*xs):
+    return tuple(np.asarray(x, dtype=float) for x in xs)
 
 
 def stretch_at_fixed_charge(name, membrane: Membrane, lam_start, lam_end, D) -> Leg:
     """Stretch or relax on open circuit (D fixed): no electrical work, W_mech + Maxwell term exact."""
+    lam_start, lam_end, D = _arrays(lam_start, lam_end, D)
     V0 = membrane.volume_m3
     mech = V0 * (membrane.free_energy_density(lam_end, D) - membrane.free_energy_density(lam_start, D))
     zero = np.zeros_like(mech)
-    return Leg(name, lam_start, D + 0.0 * lam_start, lam_end, D + 0.0 * lam_end, mech, zero)
+    D_s, D_e = D + 0.0 * lam_start, D + 0.0 * lam_end
+
+    def path(points, idx):
+        lam = _linear(lam_start, lam_end, points, idx)
+        return lam, _linear(D_s, D_s, points, idx)
+
+    return Leg(name, lam_start, D_s, lam_end, D_e, mech, zero, path,
+               NO_CHARGE if not np.any(D) else frozenset())
 
 
 def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Leg:
     """Charge or discharge at fixed stretch: no mechanical work, E_leg = V0 (D1^2 - D0^2)/(2 eps lam^4)."""
+    lam, D_start, D_end = _arrays(lam, D_start, D_end)
     elec = membrane.volume_m3 * (D_end**2 - D_start**2) / (2.0 * membrane.permittivity_F_per_m * lam**4)
-    return Leg(name, lam, D_start, lam, D_end, np.zeros_like(elec), elec)
+
+    def path(points, idx):
+        return _linear(lam, lam, points, idx), _linear(D_start, D_end, points, idx)
+
+    return Leg(name, lam, D_start, lam, D_end, np.zeros_like(elec), elec, path)
 
 
 def stretch_at_fixed_voltage(name, membrane: Membrane, lam_start, lam_end, voltage_V) -> Leg:
     """Stretch or relax connected to a battery (phi fixed, D = k lam^4, k = eps phi / L3), closed forms:
     mechanical ``V0 [dW_mech - k^2 d(lam^4) / (2 eps)]``, electrical ``V0 (phi / L3) k d(lam^4)``."""
+    lam_start, lam_end, voltage_V = _arrays(lam_start, lam_end, voltage_V)
     eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
     k = eps * voltage_V / membrane.L3_m
     d4 = lam_end**4 - lam_start**4
     m = membrane.material
     mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - k**2 * d4 / (2.0 * eps))
     elec = V0 * voltage_V / membrane.L3_m * k * d4
-    return Leg(name, lam_start, k * lam_start**4, lam_end, k * lam_end**4, mech, elec)
+
+    def path(points, idx):
+        lam = _linear(lam_start, lam_end, points, idx)
+        return lam, np.atleast_1d(_pick(k * np.ones_like(lam_start), idx)) * lam**4
+
+    return Leg(name, lam_start, k * lam_start**4, lam_end, k * lam_end**4, mech, elec, path)
 
 
 def stretch_at_fixed_true_field(name, membrane: Membrane, lam_start, lam_end, field_V_per_m) -> Leg:
     """Stretch or relax at a fixed true field E (D = eps lam^2 E), closed forms:
     mechanical ``V0 [dW_mech - 2 eps E^2 d(ln lam)]``, electrical ``V0 2 eps E^2 d(ln lam)``."""
+    lam_start, lam_end, field_V_per_m = _arrays(lam_start, lam_end, field_V_per_m)
     eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
     dlog = np.log(lam_end) - np.log(lam_start)
     m = membrane.material
     mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - 2.0 * eps * field_V_per_m**2 * dlog)
     elec = V0 * 2.0 * eps * field_V_per_m**2 * dlog
+    k = eps * field_V_per_m * np.ones_like(lam_start + lam_end)
+
+    def path(points, idx):
+        lam = _linear(lam_start, lam_end, points, idx)
+        return lam, np.atleast_1d(_pick(k, idx)) * lam**2
+
     return Leg(name, lam_start, eps * lam_start**2 * field_V_per_m, lam_end, eps * lam_end**2 * field_V_per_m,
-               mech, elec)
+               mech, elec, path)
 
 
 @dataclass(frozen=True)
@@ -202,6 +278,8 @@ def relax_along_boundary(
     lam_bottom,
     scan_points: int = DEFAULT_SCAN_POINTS,
     xtol: float = 1e-13,
+    open_name: str = "c->d'",
+    boundary_name: str = "d'->a",
 ) -> Relaxation:
     """Relax from (lam_top, D_top) to lam_bottom, holding charge until a boundary, then along the boundary.
 
@@ -311,8 +389,21 @@ def relax_along_boundary(
         mech[:, slow], elec[:, slow] = res[3], res[4]
 
     D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
-    open_leg = Leg("c->d'", lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0])
-    boundary_leg = Leg("d'->a", d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1])
+
+    def open_path(points, idx):
+        return _linear(lam_top, d_lam, points, idx), _linear(D_d, D_d, points, idx)
+
+    def boundary_leg_path(points, idx):
+        sel = np.arange(n) if idx is None else np.atleast_1d(idx)
+        lam, D = boundary_path(membrane.take(sel), bounds.take(sel), d_lam[sel], D_d[sel], lam_bottom[sel],
+                               points=points - 1)
+        # what is left at the bottom is discharged there
+        return np.vstack([lam, lam_bottom[sel]]), np.vstack([D, np.zeros(sel.size)])
+
+    open_leg = Leg(open_name, lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0], open_path,
+                   ON_OR_INSIDE_BOUNDARY)
+    boundary_leg = Leg(boundary_name, d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1],
+                       boundary_leg_path, ON_OR_INSIDE_BOUNDARY, ends_with_discharge=True)
     return Relaxation(d_lam, D_d, event, started_outside, open_leg, boundary_leg)
 
 
@@ -499,13 +590,20 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
 
 
 def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points=2001):
-    """The relaxation path sampled densely, for figures and checks (one design; scalars).
+    """The relaxation path sampled, for figures and checks.
 
-    Returns (stretch, displacement) arrays from lam_top down to lam_bottom, by the running
-    minimum of the boundary curves on a fine grid (the exact corners are in
-    :func:`relax_along_boundary`).
+    Returns (stretch, displacement) from lam_top down to lam_bottom, by the running minimum of
+    the boundary curves on a grid of ``points`` stretches (the exact corners are in
+    :func:`relax_along_boundary`): arrays of shape (points,) for scalar ends, (points, n) for a
+    batch of n designs.
     """
-    lam = np.linspace(float(lam_top), float(lam_bottom), points)
+    lam_top, D_top, lam_bottom = _arrays(lam_top, D_top, lam_bottom)
+    scalar = lam_top.ndim == 0 and D_top.ndim == 0 and lam_bottom.ndim == 0
+    t = np.linspace(0.0, 1.0, points).reshape((points,) + (1,) * np.ndim(lam_top + lam_bottom))
+    lam = lam_top + (lam_bottom - lam_top) * t
     f = np.maximum(_curves_sq(membrane, bounds, lam), 0.0).min(axis=0)
-    path_sq = np.minimum.accumulate(np.minimum(f, float(D_top) ** 2))
-    return lam, np.sqrt(path_sq)
+    path_sq = np.minimum.accumulate(np.minimum(f, D_top**2), axis=0)
+    D = np.sqrt(path_sq)
+    if scalar and lam.ndim > 1:
+        lam, D = lam.reshape(points, -1)[:, 0], D.reshape(points, -1)[:, 0]
+    return lam, D

@@ -20,12 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
-from .cycle import CycleResult, sample_legs
+from .cycles.base import CycleResult
 from .membrane import Membrane
 from .roots import find_root
 
 LIMIT_NAMES = (limits.BREAKDOWN, limits.TENSION, limits.INSTABILITY, limits.RUPTURE)
-LEG_KEYS = {"a->b": "a_b", "b->c": "b_c", "c->d'": "c_d_prime", "d'->a": "d_prime_a"}
 
 
 @dataclass(frozen=True)
@@ -43,13 +42,42 @@ class Margins:
 
     def binding(self, force_control: bool) -> np.ndarray:
         """Per state, the limit with least slack among those that can fail the design."""
-        names = [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
-        stack = np.stack([self.slack[n] for n in names])
+        names = counted_limits(force_control)
+        stack = np.stack([np.broadcast_to(self.slack[n], np.shape(self.stretch)) for n in names])
         return np.array(names, dtype=object)[np.argmin(stack, axis=0)]
 
 
+def counted_limits(force_control: bool) -> list[str]:
+    """The limits that fail a design: instability only under force control."""
+    return [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
+
+
+def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=LIMIT_NAMES) -> dict:
+    """Slack (ratio - 1) of each limit in ``names`` at states (lam, D); arrays broadcast (a batch's
+    design axis last). With no charge the tension slack is (s - s_min) / G."""
+    lam = np.asarray(lam, float)
+    D = np.abs(np.asarray(D, float))
+    charged = D > 0
+    safeD = np.where(charged, D, 1.0)
+    out = {}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if limits.BREAKDOWN in names:
+            out[limits.BREAKDOWN] = limits.breakdown_ratio(membrane, lam, D, safety) - 1.0
+        if limits.TENSION in names:
+            t2 = limits.tension_boundary_sq(membrane, lam, min_stress_Pa)
+            ratio = np.where(charged, np.sqrt(np.maximum(t2, 0.0)) / safeD, np.inf)
+            G = membrane.material.shear_modulus()
+            uncharged = (membrane.material.stress(lam) - min_stress_Pa) / G
+            out[limits.TENSION] = np.where(charged, ratio - 1.0, uncharged)
+        if limits.INSTABILITY in names:
+            out[limits.INSTABILITY] = limits.emi_ratio(membrane, lam, D) - 1.0
+        if limits.RUPTURE in names:
+            out[limits.RUPTURE] = limits.rupture_ratio(membrane, lam) - 1.0 + 0.0 * D
+    return out
+
+
 def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0) -> Margins:
-    """Margins of states (lam, D) of one design (arrays of states)."""
+    """Margins of states (lam, D): arrays of states of one design, or one state per design of a batch."""
     lam = np.asarray(lam, float)
     D = np.abs(np.asarray(D, float))
     charged = D > 0
@@ -62,14 +90,8 @@ def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0) -> 
     rup = limits.rupture_ratio(membrane, lam) * np.ones_like(lam)
     lo, hi = membrane.breakdown.stretch_range
     in_range = (lam >= lo * (1 - 1e-12)) & (lam <= hi * (1 + 1e-12))
-    G = float(np.ravel(membrane.material.shear_modulus())[0])
-    slack = {
-        limits.BREAKDOWN: bd - 1.0,
-        limits.TENSION: np.where(charged, tension_ratio - 1.0, tension_margin / G),
-        limits.INSTABILITY: emi - 1.0,
-        limits.RUPTURE: rup - 1.0,
-    }
-    return Margins(lam, bd, tension_ratio, tension_margin, emi, rup, in_range, slack)
+    return Margins(lam, bd, tension_ratio, tension_margin, emi, rup, in_range,
+                   slacks(membrane, lam, D, safety, min_stress_Pa))
 
 
 def violated(slack) -> np.ndarray:
@@ -87,12 +109,17 @@ class Window:
     phi_in_max_tension_V: float
     phi_in_max_instability_V: float
     fraction_used: float
+    phi_in_V: float
+    charge_C: float
 
 
-def operating_window(result: CycleResult, i: int = 0, force_control: bool = False) -> Window:
-    """Seed section 3.1: how much charge can be loaded at lambda_m (design i)."""
+def operating_window(result: CycleResult, i: int = 0, force_control: bool | None = None) -> Window:
+    """Seed section 3.1: how much charge can be loaded at lambda_m (design i); force_control: count
+    instability (default: the design's own control)."""
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
+    if force_control is None:
+        force_control = bool(np.ravel(spec.force_control)[0])
     lam = spec.lambda_m
     D_B = np.sqrt(limits.breakdown_boundary_sq(m, lam, spec.breakdown_safety))
     D_T = np.sqrt(np.maximum(limits.tension_boundary_sq(m, lam, spec.min_stress_Pa), 0.0))
@@ -107,8 +134,10 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool = Fals
         return float(m.voltage(lam, D)[0])
 
     phi_max = volts(D_max)
+    phi_in = float(np.ravel(spec.phi_in_V)[0])
+    charge = float(m.charge(m.displacement_at_voltage(lam, phi_in))[0])
     return Window(phi_max, float(m.charge(D_max)[0]), binding, volts(D_B), volts(D_T), volts(D_E),
-                  float(spec.phi_in_V[0]) / phi_max if phi_max > 0 else np.inf)
+                  phi_in / phi_max if phi_max > 0 else np.inf, phi_in, charge)
 
 
 @dataclass(frozen=True)
@@ -156,92 +185,3 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
             ls = float(find_root(h, [lam[j]], [lam[j + 1]])[0])
             out[2], out[3] = ls, float(free_membrane_voltage(m, ls)[0])
     return PullIn(*out)
-
-
-@dataclass(frozen=True)
-class LegWorst:
-    """The worst margins along a leg, and the stretch where the binding one occurs."""
-
-    worst: Margins
-    at_stretch: float
-    binding: str
-
-
-def leg_worst(result: CycleResult, i: int = 0, force_control: bool = False,
-              samples: dict | None = None) -> dict[str, LegWorst]:
-    """For each leg of design i, the worst value of every margin along it.
-
-    samples: the legs sampled by :func:`sample_legs`, when already computed.
-    """
-    one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
-    out = {}
-    for name, (lam, D) in (samples if samples is not None else sample_legs(result, i)).items():
-        if name == "d'->a":
-            lam, D = lam[:-1], D[:-1]  # the last sample is the discharge at a (state a itself)
-        mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
-        names = [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
-        slack_min = {n: float(np.min(mg.slack[n])) for n in LIMIT_NAMES}
-        binding = min(names, key=lambda n: slack_min[n])
-        k = int(np.argmin(mg.slack[binding]))
-        worst = Margins(
-            stretch=np.array(lam[k]),
-            breakdown_ratio=np.min(mg.breakdown_ratio), tension_ratio=np.min(mg.tension_ratio),
-            tension_margin_Pa=np.min(mg.tension_margin_Pa), emi_ratio=np.min(mg.emi_ratio),
-            rupture_ratio=np.min(mg.rupture_ratio), in_fit_range=np.all(mg.in_fit_range),
-            slack={n: np.array(v) for n, v in slack_min.items()},
-        )
-        out[name] = LegWorst(worst, float(lam[k]), binding)
-    return out
-
-
-def ideal_violations(result: CycleResult, i: int = 0) -> list[str]:
-    """The limits that the seed's ideal state d (c relaxed to lambda_min at fixed charge) violates."""
-    one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
-    lam, D = result.stretch["d_ideal"][one], result.displacement["d_ideal"][one]
-    mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
-    out = [n for n in (limits.TENSION, limits.BREAKDOWN) if violated(mg.slack[n][0])]
-    phi_out = float(spec.phi_out_V[0])
-    if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):
-        out.append(limits.OUTPUT_VOLTAGE)
-    if violated(mg.slack[limits.RUPTURE][0]):
-        out.append(limits.RUPTURE)
-    return out
-
-
-def violations(result: CycleResult, i: int = 0, force_control: bool = False,
-               legs: dict[str, LegWorst] | None = None, samples: dict | None = None) -> list[str]:
-    """Every limit the cycle violates, in the order the cycle meets them, as sentences.
-
-    legs, samples: :func:`leg_worst` and :func:`sample_legs` of this design, when already computed.
-    """
-    one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
-    found: list[str] = []
-    seen = set()
-    names = [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
-    states = {"a": "a", "b": "b", "c": "c", "d_prime": "d'"}
-    samples = samples if samples is not None else sample_legs(result, i)
-    legs = legs if legs is not None else leg_worst(result, i, force_control, samples=samples)
-    order = [("state", "a"), ("leg", "a->b"), ("state", "b"), ("leg", "b->c"), ("state", "c"),
-             ("leg", "c->d'"), ("state", "d_prime"), ("leg", "d'->a")]
-    for kind, key in order:
-        if kind == "state":
-            mg = state_margins(m, result.stretch[key][one], result.displacement[key][one],
-                               spec.breakdown_safety, spec.min_stress_Pa)
-            for n in names:
-                if violated(mg.slack[n][0]) and n not in seen:
-                    seen.add(n)
-                    found.append(f"{n} at {states[key]} (stretch {float(mg.stretch[0]):.4g})")
-        else:
-            lw = legs[key]
-            for n in names:
-                if violated(lw.worst.slack[n]) and n not in seen:
-                    seen.add(n)
-                    lam, D = samples[key]
-                    sl = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
-                    k = int(np.argmax(violated(sl.slack[n])))  # samples run in the leg's direction
-                    q = float(m.charge(D[k])[0]) * 1e6
-                    found.append(f"{n} along {key} (from stretch {float(lam[k]):.4g}, Q = {q:.4g} uC)")
-    return found

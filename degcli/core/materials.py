@@ -19,13 +19,18 @@ Parameters broadcast against ``lam``. Multi-term parameters (Ogden ``mu_k``,
 ``alpha_k``) carry the term index on their *last* axis, so a batch of designs has
 shape ``(n, K)`` while ``lam`` has shape ``(..., n)``.
 
-Adding a model is adding one function and one entry of :data:`MODELS`.
+Adding a model is one function and one :func:`register_model` call: its parameters are
+declared once, in its :class:`HyperelasticModel` entry (name, dimension, per-term or scalar,
+constraint, fit starts and bounds), and the config schema, sweeps, the CLI's model choices,
+``deg fit`` and the TOML writer all read them from :data:`MODELS`.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -195,50 +200,222 @@ def gent_locking_stretch(Jlim, case="biaxial"):
 
 # --- registry ------------------------------------------------------------------------------------
 
+POSITIVE = "positive"  #: the value must be > 0
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of a model, declared once.
+
+    name: its key in a config (``material.<name>``) and in the model function's signature;
+    dimension: a dimension name of :data:`degcli.units.SI_UNITS` (``"pressure"``, ``"dimensionless"``);
+    per_term: given as a list, one value per term (Ogden's ``mu_k``, ``alpha_k``);
+    constraint: :data:`POSITIVE` or None (any finite value; a model-level check may add more);
+    fit_starts: starting values of ``deg fit``, in units of ``fit_scale``;
+    fit_bounds: (low, high) bounds of ``deg fit``, in units of ``fit_scale``;
+    fit_scale: ``"modulus"`` (the data's small-strain shear modulus), ``"one"``, or ``"locking"``
+    (``I1 - 3`` at the data's largest stretch, for Gent's ``Jlim``).
+    """
+
+    name: str
+    dimension: str = "pressure"
+    per_term: bool = False
+    constraint: str | None = POSITIVE
+    fit_starts: tuple[float, ...] = (1.0,)
+    fit_bounds: tuple[float, float] = (0.0, math.inf)
+    fit_scale: str = "modulus"
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class FitContext:
+    """What a model's fit starts and bounds are scaled by: the data's small-strain shear modulus G0 [Pa],
+    the number of terms, the load case and the largest stretch of the data."""
+
+    G0: float
+    terms: int
+    case: str
+    lam_max: float
+
+    def scale(self, kind: str) -> float:
+        if kind == "modulus":
+            return self.G0
+        if kind == "locking":
+            return float(invariants(self.lam_max, self.case)[0]) - 3.0
+        return 1.0
+
+
+@dataclass(frozen=True)
+class FitStart:
+    """One start of a least-squares fit: parameter values and bounds, by name (lists for term parameters)."""
+
+    values: dict
+    lower: dict
+    upper: dict
+
 
 @dataclass(frozen=True)
 class HyperelasticModel:
-    """A registered model: its functions, its parameters and how to read them."""
+    """A registered model: its functions, its parameters and how to check and fit them.
+
+    energy, stress, stress_derivative: ``f(lam, case="biaxial", **params)`` [J/m^3, Pa, Pa];
+    shear_modulus: ``f(**params)`` [Pa]; check: ``f(**params) -> message or None`` for constraints
+    that couple parameters (the message starts with the key it names); max_stretch:
+    ``f(case, **params)``, the largest stretch where the model is defined (none: unbounded);
+    fit_starts: ``f(FitContext) -> iterable of FitStart``, when the per-parameter starts do not suffice.
+    """
 
     name: str
     energy: Callable
     stress: Callable
     stress_derivative: Callable
     shear_modulus: Callable
-    parameters: tuple[str, ...]
-    term_parameters: tuple[str, ...] = ()  # given as lists, one value per term
-    dimensionless: tuple[str, ...] = ()  # the others are moduli [Pa]
+    parameters: tuple[Parameter, ...]
     description: str = ""
+    check: Callable | None = None
+    max_stretch: Callable | None = None
+    fit_starts: Callable | None = None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def has_terms(self) -> bool:
+        return any(p.per_term for p in self.parameters)
+
+    def parameter(self, name: str) -> Parameter:
+        return next(p for p in self.parameters if p.name == name)
+
+    def starts(self, ctx: FitContext) -> Iterable[FitStart]:
+        """Starting points and bounds of a fit: the model's own, or every combination of the
+        per-parameter starts (term parameters: the same start for every term)."""
+        if self.fit_starts is not None:
+            yield from self.fit_starts(ctx)
+            return
+
+        def shaped(p, v):
+            return [v] * ctx.terms if p.per_term else v
+
+        lower = {p.name: shaped(p, p.fit_bounds[0] * ctx.scale(p.fit_scale)) for p in self.parameters}
+        upper = {p.name: shaped(p, p.fit_bounds[1] * ctx.scale(p.fit_scale)) for p in self.parameters}
+        for combo in itertools.product(*(p.fit_starts for p in self.parameters)):
+            values = {p.name: shaped(p, v * ctx.scale(p.fit_scale)) for p, v in zip(self.parameters, combo)}
+            yield FitStart(values, lower, upper)
+
+    def validate(self, params: dict) -> str | None:
+        """The first problem of a parameter set (a message starting with the key), or None."""
+        for p in self.parameters:
+            values = np.ravel(np.asarray(params[p.name], float))
+            for k, v in enumerate(values):
+                key = f"{p.name}.{k}" if p.per_term else p.name
+                if not math.isfinite(v):
+                    return f"{key}: must be a finite number, got {v:g}"
+                if p.constraint == POSITIVE and not v > 0:
+                    return f"{key}: must be positive, got {v:g}"
+        return self.check(**params) if self.check is not None else None
 
 
-def _register(name, W, shear_modulus, parameters, dimensionless=(), description=""):
+#: The registered models by name.
+MODELS: dict[str, HyperelasticModel] = {}
+
+
+def register_model(model: HyperelasticModel) -> HyperelasticModel:
+    """Add (or replace) a model in the registry; returns it."""
+    MODELS[model.name] = model
+    return model
+
+
+def unregister_model(name: str) -> None:
+    MODELS.pop(name, None)
+
+
+def invariant_model(name, W, parameters, shear_modulus, description="", **kw) -> HyperelasticModel:
+    """A model from ``W(I1, I2, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``: energy, stress and
+    stress derivative of every load case follow."""
     e, s, ds = _invariant_model(W)
-    return HyperelasticModel(name, e, s, ds, shear_modulus, parameters, (), dimensionless, description)
+    return HyperelasticModel(name, e, s, ds, shear_modulus, tuple(parameters), description, **kw)
 
 
-MODELS: dict[str, HyperelasticModel] = {
-    "ogden": HyperelasticModel(
-        "ogden", ogden_energy, ogden_stress, ogden_stress_derivative, ogden_shear_modulus,
-        ("mu", "alpha"), ("mu", "alpha"), ("alpha",),
-        "N-term Ogden, W = sum mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)",
-    ),
-    "neo_hookean": _register("neo_hookean", neo_hookean, lambda mu: np.asarray(mu, float), ("mu",),
-                             description="neo-Hookean, W = mu/2 (I1 - 3)"),
-    "mooney_rivlin": _register("mooney_rivlin", mooney_rivlin,
-                               lambda C10, C01: 2.0 * (np.asarray(C10, float) + np.asarray(C01, float)),
-                               ("C10", "C01"), description="Mooney-Rivlin, W = C10 (I1 - 3) + C01 (I2 - 3)"),
-    "yeoh": _register("yeoh", yeoh, lambda C1, C2, C3: 2.0 * np.asarray(C1, float) + 0.0 * np.asarray(C2, float),
-                      ("C1", "C2", "C3"), description="Yeoh, W = C1 (I1-3) + C2 (I1-3)^2 + C3 (I1-3)^3"),
-    "gent": _register("gent", gent, lambda mu, Jlim: np.asarray(mu, float) + 0.0 * np.asarray(Jlim, float),
-                      ("mu", "Jlim"), ("Jlim",), "Gent, W = -(mu Jlim/2) ln(1 - (I1 - 3)/Jlim)"),
-}
+def _ogden_check(mu, alpha):
+    mu, alpha = np.ravel(np.asarray(mu, float)), np.ravel(np.asarray(alpha, float))
+    if len(mu) != len(alpha) or not len(mu):
+        return f"mu/alpha: lists of unequal length ({len(mu)} and {len(alpha)})"
+    for k, (m, a) in enumerate(zip(mu, alpha)):
+        if a == 0 or m * a <= 0:
+            return f"mu.{k}/alpha.{k}: each Ogden term needs mu*alpha > 0 (got mu={m:g} Pa, alpha={a:g})"
+    return None
+
+
+#: exponents tried as starts of an Ogden fit
+_OGDEN_START_ALPHAS = (0.5, 1.0, 2.0, 3.0, 5.0, 8.0)
+
+
+def _ogden_fit_starts(ctx: FitContext):
+    """Exponent combinations from a grid, each term's modulus sharing G0; every sign pattern of
+    the terms after the first (mu_k alpha_k > 0 keeps each term's sign pair)."""
+    K, G0 = ctx.terms, ctx.G0
+    signs_all = [(1,)] if K == 1 else [(1,) + rest for rest in itertools.product((1, -1), repeat=K - 1)]
+    for signs in signs_all:
+        lower = {"mu": [1e-12 * G0 if s > 0 else -math.inf for s in signs],
+                 "alpha": [0.02 if s > 0 else -40.0 for s in signs]}
+        upper = {"mu": [math.inf if s > 0 else -1e-12 * G0 for s in signs],
+                 "alpha": [40.0 if s > 0 else -0.02 for s in signs]}
+        for alphas in itertools.combinations(_OGDEN_START_ALPHAS, K):
+            values = {"mu": [s * 2.0 * G0 / (a * K) for s, a in zip(signs, alphas)],
+                      "alpha": [s * a for s, a in zip(signs, alphas)]}
+            yield FitStart(values, lower, upper)
+
+
+def _gent_max_stretch(case="biaxial", mu=None, Jlim=None):
+    return gent_locking_stretch(Jlim, case)
+
+
+register_model(HyperelasticModel(
+    "ogden", ogden_energy, ogden_stress, ogden_stress_derivative, ogden_shear_modulus,
+    (Parameter("mu", "pressure", per_term=True, constraint=None, description="term moduli mu_k"),
+     Parameter("alpha", "dimensionless", per_term=True, constraint=None, description="term exponents alpha_k")),
+    "N-term Ogden, W = sum mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)",
+    check=_ogden_check, fit_starts=_ogden_fit_starts,
+))
+register_model(invariant_model(
+    "neo_hookean", neo_hookean, (Parameter("mu", description="shear modulus"),),
+    lambda mu: np.asarray(mu, float), "neo-Hookean, W = mu/2 (I1 - 3)",
+))
+register_model(invariant_model(
+    "mooney_rivlin", mooney_rivlin,
+    (Parameter("C10", constraint=None, fit_starts=(0.4, 0.5), fit_bounds=(-math.inf, math.inf)),
+     Parameter("C01", constraint=None, fit_starts=(0.1, 0.0), fit_bounds=(-math.inf, math.inf))),
+    lambda C10, C01: 2.0 * (np.asarray(C10, float) + np.asarray(C01, float)),
+    "Mooney-Rivlin, W = C10 (I1 - 3) + C01 (I2 - 3)",
+    check=lambda C10, C01: None if np.all(np.asarray(C10) + np.asarray(C01) > 0) else (
+        f"C10/C01: the shear modulus 2 (C10 + C01) must be positive, got {2 * (float(C10) + float(C01)):g} Pa"),
+))
+register_model(invariant_model(
+    "yeoh", yeoh,
+    (Parameter("C1", fit_starts=(0.5,), description="C1 (shear modulus 2 C1)"),
+     Parameter("C2", constraint=None, fit_starts=(0.0, -0.01), fit_bounds=(-math.inf, math.inf)),
+     Parameter("C3", constraint=None, fit_starts=(0.0, 0.001), fit_bounds=(-math.inf, math.inf))),
+    lambda C1, C2, C3: 2.0 * np.asarray(C1, float) + 0.0 * np.asarray(C2, float),
+    "Yeoh, W = C1 (I1-3) + C2 (I1-3)^2 + C3 (I1-3)^3",
+))
+register_model(invariant_model(
+    "gent", gent,
+    (Parameter("mu", description="shear modulus"),
+     Parameter("Jlim", "dimensionless", fit_starts=(1.5, 3.0, 10.0, 100.0), fit_bounds=(1.0 + 1e-9, math.inf),
+               fit_scale="locking", description="limit of I1 - 3")),
+    lambda mu, Jlim: np.asarray(mu, float) + 0.0 * np.asarray(Jlim, float),
+    "Gent, W = -(mu Jlim/2) ln(1 - (I1 - 3)/Jlim)", max_stretch=_gent_max_stretch,
+))
 
 
 @dataclass(frozen=True)
 class Hyperelastic:
     """A model bound to its parameters (scalars, or arrays over a batch of designs).
 
-    The load case defaults to equal-biaxial, the DEG cycle's.
+    Scalar parameters are floats or arrays of shape (n,); term parameters are sequences of
+    shape (K,) for one design or (n, K) for a batch. The load case defaults to equal-biaxial,
+    the DEG cycle's.
     """
 
     model: str
@@ -250,26 +427,30 @@ class Hyperelastic:
 
     def strain_energy(self, lam, case="biaxial"):
         """W_mech [J/m^3]."""
-        return self.spec.energy(lam, case=case, **self.params)
+        return self.spec.energy(np.asarray(lam, dtype=float), case=case, **self.params)
 
     def stress(self, lam, case="biaxial"):
         """Nominal stress of the load case [Pa] (s_mech for equal-biaxial)."""
-        return self.spec.stress(lam, case=case, **self.params)
+        return self.spec.stress(np.asarray(lam, dtype=float), case=case, **self.params)
 
     def stress_derivative(self, lam, case="biaxial"):
         """d stress / d lam [Pa]."""
-        return self.spec.stress_derivative(lam, case=case, **self.params)
+        return self.spec.stress_derivative(np.asarray(lam, dtype=float), case=case, **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""
         return self.spec.shear_modulus(**self.params)
 
     def max_stretch(self, case="biaxial"):
-        """Largest stretch where the model is defined (inf, or the Gent locking stretch)."""
-        if self.model == "gent":
-            return gent_locking_stretch(self.params["Jlim"], case)
-        return np.inf
+        """Largest stretch where the model is defined (inf, or e.g. the Gent locking stretch)."""
+        if self.spec.max_stretch is None:
+            return np.inf
+        return self.spec.max_stretch(case, **self.params)
 
     def take(self, idx) -> "Hyperelastic":
-        """The same model for a subset ``idx`` of a batch."""
-        return Hyperelastic(self.model, {k: np.asarray(v)[idx] for k, v in self.params.items()})
+        """The same model for a subset ``idx`` of a batch (parameters of one design are kept as they are)."""
+        out = {}
+        for p in self.spec.parameters:
+            v = np.asarray(self.params[p.name])
+            out[p.name] = v[idx] if v.ndim > (1 if p.per_term else 0) else v
+        return Hyperelastic(self.model, out)

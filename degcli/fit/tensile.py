@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.materials import LOAD_CASES, MODELS, Hyperelastic
+from ..core.materials import LOAD_CASES, MODELS, FitContext, Hyperelastic
 
 #: small-strain slope of each load case, P ~ k G (lam - 1)
 _NEO_SHAPE = {"uniaxial": lambda l: l - l**-2, "planar": lambda l: l - l**-3, "biaxial": lambda l: l - l**-5}
@@ -36,75 +35,53 @@ class FitResult:
         return self.material.stress(lam, self.case)
 
 
-def _ogden_unpack(theta, signs):
-    m, a = theta[0::2], theta[1::2]
-    s = np.asarray(signs, float)
-    return {"mu": s * m, "alpha": s * a}
+class _Layout:
+    """A model's parameters <-> one vector for least squares (term parameters take one entry per term)."""
+
+    def __init__(self, model: str, terms: int):
+        self.spec = MODELS[model]
+        self.terms = terms
+        self.sizes = [(p.name, terms if p.per_term else 0) for p in self.spec.parameters]
+
+    def flat(self, values: dict) -> np.ndarray:
+        out = []
+        for name, k in self.sizes:
+            out += list(values[name]) if k else [values[name]]
+        return np.array(out, float)
+
+    def params(self, theta) -> dict:
+        out, j = {}, 0
+        for name, k in self.sizes:
+            if k:
+                out[name] = np.asarray(theta[j:j + k], float)
+                j += k
+            else:
+                out[name] = float(theta[j])
+                j += 1
+        return out
+
+    def lists(self, theta) -> dict:
+        """Plain floats and lists, as a FitResult holds them."""
+        return {k: [float(x) for x in v] if isinstance(v, np.ndarray) else float(v)
+                for k, v in self.params(theta).items()}
+
+    @property
+    def size(self) -> int:
+        return sum(k or 1 for _, k in self.sizes)
 
 
-class _Problem:
-    """Parameter vector <-> model parameters, bounds and starting points for one model."""
-
-    def __init__(self, model, terms, G0, lam_max, case):
-        self.model, self.terms, self.G0 = model, terms, G0
-        self.lam_max, self.case = lam_max, case
-
-    def starts(self):
-        G0 = self.G0
-        if self.model == "ogden":
-            grid = (0.5, 1.0, 2.0, 3.0, 5.0, 8.0)
-            sign_sets = [(1,)] if self.terms == 1 else [
-                (1,) + rest for rest in itertools.product((1, -1), repeat=self.terms - 1)]
-            for signs in sign_sets:
-                for alphas in itertools.combinations(grid, self.terms):
-                    theta = []
-                    for a in alphas:
-                        theta += [2.0 * G0 / (a * self.terms), a]
-                    yield signs, np.array(theta)
-        elif self.model == "neo_hookean":
-            yield None, np.array([G0])
-        elif self.model == "mooney_rivlin":
-            yield None, np.array([0.4 * G0, 0.1 * G0])
-            yield None, np.array([0.5 * G0, 0.0])
-        elif self.model == "yeoh":
-            yield None, np.array([0.5 * G0, 0.0, 0.0])
-            yield None, np.array([0.5 * G0, -0.01 * G0, 0.001 * G0])
-        elif self.model == "gent":
-            from ..core.materials import invariants
-
-            i1max = float(invariants(self.lam_max, self.case)[0]) - 3.0
-            for f in (1.5, 3.0, 10.0, 100.0):
-                yield None, np.array([G0, f * i1max])
-
-    def bounds(self):
-        big = np.inf
-        if self.model == "ogden":
-            lo = [1e-12 * self.G0, 0.02] * self.terms
-            hi = [big, 40.0] * self.terms
-            return lo, hi
-        if self.model == "neo_hookean":
-            return [0.0], [big]
-        if self.model == "mooney_rivlin":
-            return [-big, -big], [big, big]
-        if self.model == "yeoh":
-            return [0.0, -big, -big], [big, big, big]
-        from ..core.materials import invariants
-
-        i1max = float(invariants(self.lam_max, self.case)[0]) - 3.0
-        return [0.0, i1max * (1.0 + 1e-9)], [big, big]
-
-    def params(self, theta, signs):
-        if self.model == "ogden":
-            return _ogden_unpack(theta, signs)
-        return dict(zip(MODELS[self.model].parameters, theta))
+def parameter_count(model: str, terms: int = 1) -> int:
+    """The number of fitted numbers of a model with ``terms`` terms."""
+    return _Layout(model, terms).size
 
 
 def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", relative=False) -> FitResult:
     """Fit a model to nominal stress vs stretch of one load case.
 
-    Residuals are absolute [Pa], or relative to the measured stress (``relative``; points at
-    zero stress are weighted by 1e-3 of the largest stress). Standard errors come from the
-    Jacobian at the solution, ``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance.
+    Starts and bounds come from the model's registry entry (``core.materials``). Residuals are
+    absolute [Pa], or relative to the measured stress (``relative``; points at zero stress are
+    weighted by 1e-3 of the largest stress). Standard errors come from the Jacobian at the
+    solution, ``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance.
     """
     from scipy.optimize import least_squares
 
@@ -115,33 +92,32 @@ def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", rel
     lam = np.asarray(stretch, float)
     P = np.asarray(stress_Pa, float)
     shape = _NEO_SHAPE[case](lam)
-    k = {"uniaxial": 1.0, "planar": 1.0, "biaxial": 1.0}[case]
-    G0 = float(np.sum(shape * P) / np.sum(shape**2)) / k
+    G0 = float(np.sum(shape * P) / np.sum(shape**2))
     if not G0 > 0:
         G0 = float(np.max(np.abs(P))) or 1.0
-    prob = _Problem(model, terms, G0, float(lam.max()), case)
+    layout = _Layout(model, terms if MODELS[model].has_terms else 1)
+    ctx = FitContext(G0, layout.terms, case, float(lam.max()))
     weight = 1.0 / np.maximum(np.abs(P), 1e-3 * np.max(np.abs(P))) if relative else np.full_like(P, 1.0 / G0)
 
+    def residual(theta):
+        with np.errstate(all="ignore"):
+            model_P = Hyperelastic(model, layout.params(theta)).stress(lam, case)
+        r = (model_P - P) * weight
+        return np.where(np.isfinite(r), r, 1e6)
+
     best = None
-    lo, hi = prob.bounds()
-    for signs, theta0 in prob.starts():
-        theta0 = np.clip(theta0, np.array(lo) + 1e-12 * np.abs(theta0), hi)
-
-        def residual(theta, signs=signs):
-            with np.errstate(all="ignore"):
-                model_P = Hyperelastic(model, prob.params(theta, signs)).stress(lam, case)
-            r = (model_P - P) * weight
-            return np.where(np.isfinite(r), r, 1e6)
-
+    for start in MODELS[model].starts(ctx):
+        lo, hi = layout.flat(start.lower), layout.flat(start.upper)
+        theta0 = layout.flat(start.values)
+        theta0 = np.clip(theta0, lo + 1e-12 * np.abs(theta0), hi)
         try:
             res = least_squares(residual, theta0, bounds=(lo, hi), x_scale="jac", ftol=1e-15, xtol=1e-15,
                                 gtol=1e-15, max_nfev=4000)
         except ValueError:
             continue
-        if best is None or res.cost < best[0].cost:
-            best = (res, signs)
-    res, signs = best
-    params = prob.params(res.x, signs)
+        if best is None or res.cost < best.cost:
+            best = res
+    res = best
     n, p = lam.size, res.x.size
     dof = max(n - p, 1)
     s2 = 2.0 * res.cost / dof
@@ -151,13 +127,8 @@ def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", rel
     sv = np.linalg.svd(J / np.where(norms > 0, norms, 1.0), compute_uv=False)
     rank_deficient = bool(sv.size and (sv[-1] < 1e-4 * sv[0] or np.any(norms == 0)))  # FD Jacobian: ~1e-8 noise
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    if model == "ogden":
-        stderr = {"mu": list(se[0::2]), "alpha": list(se[1::2])}
-        parameters = {"mu": [float(v) for v in params["mu"]], "alpha": [float(v) for v in params["alpha"]]}
-    else:
-        stderr = {name: float(v) for name, v in zip(MODELS[model].parameters, se)}
-        parameters = {name: float(v) for name, v in params.items()}
-    mat = Hyperelastic(model, {k2: np.asarray(v) for k2, v in parameters.items()})
+    parameters, stderr = layout.lists(res.x), layout.lists(se)
+    mat = Hyperelastic(model, layout.params(res.x))
     fitted = mat.stress(lam, case)
     ss_res = float(np.sum((fitted - P) ** 2))
     ss_tot = float(np.sum((P - P.mean()) ** 2))

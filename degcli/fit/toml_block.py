@@ -10,23 +10,29 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from ..config import BUNDLED_CONFIG, MODEL_PARAMETERS, ConfigError, parse_config
+from ..config import BUNDLED_CONFIG, ConfigError, parameter_names, parse_config
 
-PRESSURE_KEYS = {"mu", "C10", "C01", "C1", "C2", "C3"}
+#: How a value of a dimension is written: (unit, scale from SI); dimensionless values as plain numbers.
+WRITTEN_UNITS = {"pressure": ("kPa", 1e3)}
 
 
-def _pressure(v: float) -> str:
-    return f"{v / 1e3:.10g} kPa"
+def written_value(x: float, dimension: str):
+    """A value as deg writes it into a config: a string with a readable unit, or a plain number."""
+    if dimension in WRITTEN_UNITS:
+        unit, scale = WRITTEN_UNITS[dimension]
+        return f"{x / scale:.10g} {unit}"
+    return float(f"{x:.10g}")
 
 
 def material_updates(model: str, parameters: dict) -> dict:
-    """[material] keys for a fitted hyperelastic model (values as deg writes them)."""
+    """[material] keys for a fitted hyperelastic model (values as deg writes them, units from the registry)."""
+    from ..core.materials import MODELS
+
+    spec = MODELS[model]
     out = {"model": model}
     for name, v in parameters.items():
-        if isinstance(v, list):
-            out[name] = [_pressure(x) if name in PRESSURE_KEYS else float(f"{x:.10g}") for x in v]
-        else:
-            out[name] = _pressure(v) if name in PRESSURE_KEYS else float(f"{v:.10g}")
+        dim = spec.parameter(name).dimension
+        out[name] = [written_value(x, dim) for x in v] if isinstance(v, list) else written_value(v, dim)
     return out
 
 
@@ -120,4 +126,4 @@ def hyperelastic_remove(model: str) -> tuple[str, ...]:
     """Keys of other models to delete when a fitted model is written."""
     from ..core.materials import MODELS
 
-    return tuple(p for p in MODEL_PARAMETERS if p not in MODELS[model].parameters)
+    return tuple(sorted(p for p in parameter_names() if p not in MODELS[model].names))

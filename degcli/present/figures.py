@@ -1,7 +1,9 @@
-"""Figures: the cycle in the stress-stretch plane (the seed's Fig. 4) and the voltage-charge plane (Fig. 5).
+"""Figures: the cycle in the stress-stretch plane (the seed's Fig. 4) and the voltage-charge plane (Fig. 5),
+and the allowable-state region.
 
-matplotlib is imported here only, with the Agg backend; the limit curves are drawn by
-one set of functions used by every figure that shows them.
+Each figure function draws into a matplotlib ``ax`` when given one (a notebook, a larger figure)
+and otherwise makes its own :class:`matplotlib.figure.Figure`; none touches pyplot or the global
+backend. The curves come from the result and ``core.planes``: nothing here evaluates physics.
 """
 
 from __future__ import annotations
@@ -12,9 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import limits
-from ..core.cycle import CycleResult, sample_legs
-from ..core.membrane import Membrane
+from ..core import limits, planes
+from ..core.cycles import CycleResult
 
 BREAKDOWN_STYLE = dict(color="red", linestyle=":", linewidth=2.0)
 TENSION_STYLE = dict(color="0.35", linestyle="--", linewidth=1.2)
@@ -22,34 +23,33 @@ OUTPUT_STYLE = dict(color="tab:purple", linestyle="-.", linewidth=1.2)
 EMI_STYLE = dict(color="tab:orange", linestyle="--", linewidth=1.2)
 RUPTURE_STYLE = dict(color="tab:brown", linestyle=(0, (5, 2, 1, 2)), linewidth=1.4)
 CYCLE_STYLE = dict(color="tab:blue", linewidth=2.2)
+#: where a state's label sits, by label (points from the state)
+STATE_OFFSETS = {"stress": {"a": (6, 8), "b": (7, 2), "c": (7, -14), "d'": (-4, 10)},
+                 "voltage": {"a, b": (6, 6), "c": (7, -4), "d'": (7, -12)}}
 
 
-def _pyplot():
-    import matplotlib
+def new_figure(figsize=(7.2, 5.2), ncols: int = 1):
+    """A figure outside pyplot (no global state), with ncols axes side by side."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(1, ncols)
+    return fig, axes
 
-    return plt
+
+def _ax(ax, figsize=(7.2, 5.2)):
+    if ax is None:
+        return new_figure(figsize)[1]
+    return ax
 
 
-def _scalar(membrane: Membrane, spec, i=0):
-    """Design i of a batch, as a batch of one."""
-    return membrane.take(np.array([i])), spec.take(np.array([i]))
+def _one(result: CycleResult, i=0):
+    """Design i of a batch, as (membrane, spec) batches of one."""
+    one = np.array([i])
+    return result.membrane.take(one), result.spec.take(one)
 
 
 # --- limit curves, shared by all figures ---------------------------------------------------
-
-
-def limit_curves(membrane: Membrane, spec, lam) -> dict[str, np.ndarray]:
-    """Boundary displacements D(lam) [C/m^2] of each limit on the stretches lam (one design)."""
-    out = {
-        limits.BREAKDOWN: np.sqrt(limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety)),
-        limits.TENSION: np.sqrt(np.maximum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa), 0.0)),
-    }
-    if not np.isnan(spec.phi_out_V).all():
-        out[limits.OUTPUT_VOLTAGE] = membrane.displacement_at_voltage(lam, spec.phi_out_V)
-    return out
 
 
 def _safety_suffix(spec):
@@ -57,94 +57,99 @@ def _safety_suffix(spec):
     return "" if s == 1 else f" / {s:g}"
 
 
-def draw_limits_stress(ax, membrane: Membrane, spec, lam, instability=False, rupture=False):
+def _finite(*arrays):
+    vals = np.concatenate([np.ravel(a) for a in arrays])
+    vals = vals[np.isfinite(vals)]
+    return vals if vals.size else np.zeros(1)
+
+
+def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False):
     """Limit curves in the stress-stretch plane [kPa]: breakdown (red dotted, the seed's eq. 20),
     loss of tension, output voltage; optionally EMI (dashed) and the rupture stretch."""
-    s_b = limits.breakdown_stress(membrane, lam, spec.breakdown_safety)
-    ax.plot(lam, s_b / 1e3, label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
+    curves = planes.limit_curves(membrane, spec, lam, instability)
+    ax.plot(lam, curves[limits.BREAKDOWN].nominal_stress_Pa / 1e3,
+            label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
     s_min = float(np.ravel(spec.min_stress_Pa)[0])
     ax.axhline(s_min / 1e3, label=f"loss of tension, s = {s_min / 1e3:g} kPa", **TENSION_STYLE)
-    if not np.isnan(spec.phi_out_V).all():
-        D = membrane.displacement_at_voltage(lam, spec.phi_out_V)
-        ax.plot(lam, membrane.nominal_stress(lam, D) / 1e3, label="output voltage, phi = phi_out", **OUTPUT_STYLE)
+    if limits.OUTPUT_VOLTAGE in curves:
+        ax.plot(lam, curves[limits.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
+                **OUTPUT_STYLE)
     if instability:
-        D = np.sqrt(np.maximum(limits.emi_boundary_sq(membrane, lam), 0.0))
-        ax.plot(lam, membrane.nominal_stress(lam, D) / 1e3, label="instability (EMI), voltage control", **EMI_STYLE)
-    lam_r = float(np.ravel(membrane.rupture_stretch)[0])
+        ax.plot(lam, curves[limits.INSTABILITY].nominal_stress_Pa / 1e3, label="instability (EMI), voltage control",
+                **EMI_STYLE)
+    lam_r, _ = planes.stretch_limits(membrane)
     if rupture and np.isfinite(lam_r):
         ax.axvline(lam_r, label=f"rupture, stretch {lam_r:g}", **RUPTURE_STYLE)
 
 
-def draw_limits_voltage(ax, membrane: Membrane, spec, lam, instability=False, rupture=False):
+def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=False):
     """The same limits mapped into the voltage-charge plane [uC, kV]."""
     styles = {limits.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
-              limits.TENSION: (TENSION_STYLE, "loss of tension")}
-    curves = limit_curves(membrane, spec, lam)
-    if instability:
-        curves[limits.INSTABILITY] = np.sqrt(np.maximum(limits.emi_boundary_sq(membrane, lam), 0.0))
-        styles[limits.INSTABILITY] = (EMI_STYLE, "instability (EMI), voltage control")
-    for name, D in curves.items():
+              limits.TENSION: (TENSION_STYLE, "loss of tension"),
+              limits.INSTABILITY: (EMI_STYLE, "instability (EMI), voltage control")}
+    for name, c in planes.limit_curves(membrane, spec, lam, instability).items():
         if name == limits.OUTPUT_VOLTAGE:
             continue
         style, label = styles[name]
-        ax.plot(membrane.charge(D) * 1e6, membrane.voltage(lam, D) / 1e3, label=label, **style)
+        ax.plot(c.charge_C * 1e6, c.voltage_V / 1e3, label=label, **style)
     if not np.isnan(spec.phi_out_V).all():
         ax.axhline(float(np.ravel(spec.phi_out_V)[0]) / 1e3, label="output voltage phi_out", **OUTPUT_STYLE)
-    lam_r = float(np.ravel(membrane.rupture_stretch)[0])
+    lam_r, _ = planes.stretch_limits(membrane)
     if rupture and np.isfinite(lam_r):
-        q = np.array([0.0, 1e3])  # the capacitor line at the rupture stretch, phi = Q / C(lam_r)
-        ax.plot(q, q * 1e-6 / float(membrane.capacitance(lam_r)[0]) / 1e3, label=f"rupture, stretch {lam_r:g}",
-                **RUPTURE_STYLE)
+        # the capacitor line at the rupture stretch, phi = Q / C(lam_r)
+        c = planes.curve(membrane, np.full(2, lam_r), np.array([0.0, 1e3]) / float(np.ravel(membrane.area_m2)[0]))
+        ax.plot(c.charge_C * 1e6, c.voltage_V / 1e3, label=f"rupture, stretch {lam_r:g}", **RUPTURE_STYLE)
 
 
-def allowable_displacement(membrane: Membrane, spec, lam, force_control=False):
-    """The largest allowable D at each stretch [C/m^2] (0 where even no charge is allowed)."""
-    D2 = np.minimum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa),
-                    limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety))
-    D2 = np.minimum(D2, limits.output_voltage_boundary_sq(membrane, lam, spec.phi_out_V))
-    if force_control:
-        D2 = np.minimum(D2, limits.emi_boundary_sq(membrane, lam))
-    D = np.sqrt(np.maximum(D2, 0.0))
-    return np.where(lam <= np.ravel(membrane.rupture_stretch)[0], D, 0.0)
+def _cycle_curves(result: CycleResult, i, points=400):
+    m, _ = _one(result, i)
+    return {name: planes.curve(m, lam, D) for name, (lam, D) in result.paths(i, points).items()}
 
 
-def region_figure(result: CycleResult, title: str, force_control=False, i: int = 0):
-    """The allowable-state region in both planes, every limit labelled, the cycle over it."""
-    plt = _pyplot()
-    m, spec = _scalar(result.membrane, result.spec, i)
-    lo = float(spec.lambda_min[0])
-    hi = max(float(spec.lambda_m[0]), min(m.breakdown.stretch_range[1], 2 * float(spec.lambda_m[0])))
-    lam_r = float(np.ravel(m.rupture_stretch)[0])
+def region(result: CycleResult, axes=None, i: int = 0, title: str | None = None):
+    """The allowable-state region in both planes, every limit labelled, the cycle over it.
+
+    axes: two matplotlib axes (stress-stretch, voltage-charge), or None for a new figure.
+    Returns the figure.
+    """
+    if axes is None:
+        fig, axes = new_figure((13.5, 6.2), ncols=2)
+    ax1, ax2 = axes
+    fig = ax1.figure
+    m, spec = _one(result, i)
+    force_control = bool(np.ravel(spec.force_control)[0])
+    lo = float(np.ravel(spec.lambda_min)[0])
+    lam_m = float(np.ravel(spec.lambda_m)[0])
+    hi = max(lam_m, min(m.breakdown.stretch_range[1], 2 * lam_m))
+    lam_r, top = planes.stretch_limits(m)
     if np.isfinite(lam_r):
         hi = max(hi, 1.05 * lam_r)
-    top = float(np.ravel(m.material.max_stretch())[0])
     hi = min(hi, 0.999 * top)
     lam = np.linspace(lo, hi, 600)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13.5, 6.2), layout="constrained")
-    D_allow = allowable_displacement(m, spec, lam, force_control)
-    region = "allowable states" + (" (force control: EMI included)" if force_control else "")
+    edge, free = planes.allowable_edge(m, spec, lam, force_control)
+    region_label = "allowable states" + (" (force control: EMI included)" if force_control else "")
     # stress-stretch plane: between the charged edge and the uncharged curve
-    s_free = m.material.stress(lam) / 1e3
-    s_edge = m.nominal_stress(lam, D_allow) / 1e3
-    ok = s_free >= float(spec.min_stress_Pa[0]) / 1e3
-    ax1.fill_between(lam, s_edge, s_free, where=ok, color="tab:green", alpha=0.15, label=region)
+    s_free, s_edge = free.nominal_stress_Pa / 1e3, edge.nominal_stress_Pa / 1e3
+    ok = s_free >= float(np.ravel(spec.min_stress_Pa)[0]) / 1e3
+    ax1.fill_between(lam, s_edge, s_free, where=ok, color="tab:green", alpha=0.15, label=region_label)
     draw_limits_stress(ax1, m, spec, lam, instability=True, rupture=True)
     # voltage-charge plane: star-shaped from the origin to the edge
-    q_edge, v_edge = m.charge(D_allow) * 1e6, m.voltage(lam, D_allow) / 1e3
+    q_edge, v_edge = edge.charge_C * 1e6, edge.voltage_V / 1e3
     ax2.fill(np.concatenate([[0.0], q_edge, [0.0]]), np.concatenate([[0.0], v_edge, [0.0]]),
-             color="tab:green", alpha=0.15, label=region)
+             color="tab:green", alpha=0.15, label=region_label)
     draw_limits_voltage(ax2, m, spec, lam, instability=True, rupture=True)
-    path = sample_legs(result, i)
-    for k, (lam_p, D_p) in enumerate(path.values()):
-        ax1.plot(lam_p, m.nominal_stress(lam_p, D_p) / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-        ax2.plot(m.charge(D_p) * 1e6, m.voltage(lam_p, D_p) / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-    s_cyc = np.concatenate([m.nominal_stress(a, b) for a, b in path.values()]) / 1e3
-    span = float(np.max(s_free) - min(np.min(s_cyc), 0.0))
-    ax1.set_ylim(min(np.min(s_cyc), 0.0) - 0.6 * span, float(np.max(s_free)) + 0.08 * span)
-    q_all = np.concatenate([q_edge] + [m.charge(b) * 1e6 for _, b in path.values()])
-    v_all = np.concatenate([v_edge] + [m.voltage(a, b) / 1e3 for a, b in path.values()])
-    ax2.set_xlim(0, 1.05 * float(np.max(q_all)))
-    ax2.set_ylim(0, 1.12 * float(np.max(v_all)))
+    paths = _cycle_curves(result, i)
+    for k, c in enumerate(paths.values()):
+        ax1.plot(c.stretch, c.nominal_stress_Pa / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+        ax2.plot(c.charge_C * 1e6, c.voltage_V / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+    s_cyc = _finite(*[c.nominal_stress_Pa for c in paths.values()]) / 1e3
+    s_top = float(np.max(_finite(s_free)))
+    span = max(s_top - min(np.min(s_cyc), 0.0), 1e-9)
+    ax1.set_ylim(min(np.min(s_cyc), 0.0) - 0.6 * span, s_top + 0.08 * span)
+    q_all = _finite(q_edge, *[c.charge_C * 1e6 for c in paths.values()])
+    v_all = _finite(v_edge, *[c.voltage_V / 1e3 for c in paths.values()])
+    ax2.set_xlim(0, 1.05 * max(float(np.max(q_all)), 1e-9))
+    ax2.set_ylim(0, 1.12 * max(float(np.max(v_all)), 1e-9))
     ax1.set_xlabel("stretch $\\lambda$ [-]")
     ax1.set_ylabel("nominal stress $s$ [kPa]")
     ax2.set_xlabel("charge $Q$ [uC]")
@@ -153,7 +158,8 @@ def region_figure(result: CycleResult, title: str, force_control=False, i: int =
         ax.grid(True, alpha=0.3)
     handles, labels = ax1.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=9)
-    fig.suptitle(title)
+    if title:
+        fig.suptitle(title)
     return fig
 
 
@@ -193,77 +199,93 @@ def _mark_off_axes(ax, x, y, text, ha="left"):
                 arrowprops=dict(arrowstyle="-|>", color="black", lw=1.2))
 
 
-def stress_stretch_figure(result: CycleResult, title: str, i: int = 0):
-    """Nominal stress [kPa] vs stretch: the cycle, its states, the limit curves and the ideal d."""
-    plt = _pyplot()
-    m, spec = _scalar(result.membrane, result.spec, i)
-    path = sample_legs(result, i)
-    fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
+def _state_points(result: CycleResult, i, plane):
+    """Labelled state points of design i in a plane; states at the same point share one label."""
+    pts: dict[str, tuple[float, float]] = {}
+    for st in result.states:
+        if plane == "stress":
+            xy = (float(result.stretch[st.key][i]), float(result.nominal_stress_Pa(st.key)[i]) / 1e3)
+        else:
+            xy = (float(result.charge_C(st.key)[i]) * 1e6, float(result.voltage_V(st.key)[i]) / 1e3)
+        same = next((lab for lab, p in pts.items() if np.allclose(p, xy, rtol=1e-9, atol=1e-12)), None)
+        if same is not None:
+            pts[f"{same}, {st.label}"] = pts.pop(same)
+        else:
+            pts[st.label] = xy
+    return pts
+
+
+def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
+    """Nominal stress [kPa] vs stretch: the cycle, its states, the limit curves and the reference states.
+
+    Draws into ``ax`` (a new figure's when None); returns the axes.
+    """
+    ax = _ax(ax)
+    m, spec = _one(result, i)
     s_all = []
-    for k, (lam, D) in enumerate(path.values()):
-        s = m.nominal_stress(lam, D) / 1e3
+    for k, c in enumerate(_cycle_curves(result, i).values()):
+        s = c.nominal_stress_Pa / 1e3
         s_all.append(s)
-        ax.plot(lam, s, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-        _arrow_along(ax, lam, s)
-    lam_grid = np.linspace(float(spec.lambda_min[0]), float(spec.lambda_m[0]) * 1.04, 400)
-    s_all = np.concatenate(s_all)
+        ax.plot(c.stretch, s, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+        _arrow_along(ax, c.stretch, s)
+    lam_lo = min(float(result.stretch[st.key][i]) for st in result.states)
+    lam_hi = max(float(result.stretch[st.key][i]) for st in result.states)
+    lam_grid = np.linspace(lam_lo, lam_hi * 1.04, 400)
+    s_all = _finite(*s_all)
     top = float(np.max(s_all))
-    bottom = min(float(np.min(s_all)), float(spec.min_stress_Pa[0]) / 1e3)
+    bottom = min(float(np.min(s_all)), float(np.ravel(spec.min_stress_Pa)[0]) / 1e3)
     span = max(top - bottom, 1e-9)
     draw_limits_stress(ax, m, spec, lam_grid)
     ax.set_ylim(bottom - 0.45 * span, top + 0.12 * span)
     ax.set_xlim(lam_grid[0] - 0.05 * (lam_grid[-1] - lam_grid[0]), lam_grid[-1])
-
-    pts = {
-        "a": (result.stretch["a"][i], result.nominal_stress_Pa("a")[i] / 1e3),
-        "b": (result.stretch["b"][i], result.nominal_stress_Pa("b")[i] / 1e3),
-        "c": (result.stretch["c"][i], result.nominal_stress_Pa("c")[i] / 1e3),
-        "d'": (result.stretch["d_prime"][i], result.nominal_stress_Pa("d_prime")[i] / 1e3),
-    }
-    _label_states(ax, pts, {"a": (6, 8), "b": (7, 2), "c": (7, -14), "d'": (-4, 10)})
-    d_s = float(result.nominal_stress_Pa("d_ideal")[i] / 1e3)
-    _mark_off_axes(ax, float(result.stretch["d_ideal"][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), d_s,
-                   f" d (ideal): s = {d_s:.4g} kPa")
+    _label_states(ax, _state_points(result, i, "stress"), STATE_OFFSETS["stress"])
+    for st in result.reference_states:
+        s_ref = float(result.nominal_stress_Pa(st.key)[i] / 1e3)
+        _mark_off_axes(ax, float(result.stretch[st.key][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), s_ref,
+                       f" {st.label}: s = {s_ref:.4g} kPa")
     ax.set_xlabel("stretch $\\lambda$ [-]")
     ax.set_ylabel("nominal stress $s$ [kPa]")
-    ax.set_title(title)
+    if title:
+        ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", fontsize=9, framealpha=0.9)
-    return fig
+    return ax
 
 
-def voltage_charge_figure(result: CycleResult, title: str, i: int = 0):
-    """Voltage [kV] vs charge [uC]: the cycle, its states and the limit curves in that plane."""
-    plt = _pyplot()
-    m, spec = _scalar(result.membrane, result.spec, i)
-    path = sample_legs(result, i)
-    fig, ax = plt.subplots(figsize=(7.2, 5.2), layout="constrained")
+def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
+    """Voltage [kV] vs charge [uC]: the cycle, its states and the limit curves in that plane.
+
+    Draws into ``ax`` (a new figure's when None); returns the axes.
+    """
+    ax = _ax(ax)
+    m, spec = _one(result, i)
     q_all, v_all = [], []
-    for k, (lam, D) in enumerate(path.values()):
-        q, v = m.charge(D) * 1e6, m.voltage(lam, D) / 1e3
+    for k, c in enumerate(_cycle_curves(result, i).values()):
+        q, v = c.charge_C * 1e6, c.voltage_V / 1e3
         q_all.append(q)
         v_all.append(v)
         ax.plot(q, v, label="cycle" if k == 0 else None, **CYCLE_STYLE)
         _arrow_along(ax, q, v)
-    q_all, v_all = np.concatenate(q_all), np.concatenate(v_all)
-    qmax, vmax = float(np.max(q_all)), float(np.max(v_all))
+    qmax, vmax = float(np.max(_finite(*q_all))), float(np.max(_finite(*v_all)))
     if not np.isnan(spec.phi_out_V).all():
-        vmax = max(vmax, float(spec.phi_out_V[0]) / 1e3)
-    lam_grid = np.linspace(float(spec.lambda_min[0]), float(spec.lambda_m[0]), 600)
-    draw_limits_voltage(ax, m, spec, lam_grid)
+        vmax = max(vmax, float(np.ravel(spec.phi_out_V)[0]) / 1e3)
+    qmax, vmax = max(qmax, 1e-9), max(vmax, 1e-9)
+    lam_lo = min(float(result.stretch[st.key][i]) for st in result.states)
+    lam_hi = max(float(result.stretch[st.key][i]) for st in result.states)
+    draw_limits_voltage(ax, m, spec, np.linspace(lam_lo, lam_hi, 600))
     ax.set_xlim(-0.03 * qmax, 1.45 * qmax)
     ax.set_ylim(-0.03 * vmax, 1.35 * vmax)
-    pts = {s_lab: (result.charge_C(s)[i] * 1e6, result.voltage_V(s)[i] / 1e3)
-           for s_lab, s in (("a, b", "a"), ("c", "c"), ("d'", "d_prime"))}
-    _label_states(ax, pts, {"a, b": (6, 6), "c": (7, -4), "d'": (7, -12)})
-    d_v = float(result.voltage_V("d_ideal")[i] / 1e3)
-    _mark_off_axes(ax, float(result.charge_C("d_ideal")[i] * 1e6), d_v, f"d (ideal): {d_v:.4g} kV ", ha="right")
+    _label_states(ax, _state_points(result, i, "voltage"), STATE_OFFSETS["voltage"])
+    for st in result.reference_states:
+        v_ref = float(result.voltage_V(st.key)[i] / 1e3)
+        _mark_off_axes(ax, float(result.charge_C(st.key)[i] * 1e6), v_ref, f"{st.label}: {v_ref:.4g} kV ", ha="right")
     ax.set_xlabel("charge $Q$ [uC]")
     ax.set_ylabel("voltage $\\phi$ [kV]")
-    ax.set_title(title)
+    if title:
+        ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=9, framealpha=0.9)
-    return fig
+    return ax
 
 
 def save_figure(fig, path: Path) -> Path:
@@ -278,15 +300,14 @@ def save_figure(fig, path: Path) -> Path:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-        _pyplot().close(fig)
     return path
 
 
-def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt: str = "png") -> list[Path]:
-    """Save both cycle figures into out_dir; returns their paths."""
-    e = float(result.harvested_J[0])
+def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt: str = "png", i: int = 0) -> list[Path]:
+    """Save both cycle figures of design i into out_dir; returns their paths."""
+    e = float(result.harvested_J[i])
     title = f"{config_name}: harvested {e * 1e3:.4g} mJ per cycle"
     return [
-        save_figure(stress_stretch_figure(result, title), Path(out_dir) / f"stress_stretch.{fmt}"),
-        save_figure(voltage_charge_figure(result, title), Path(out_dir) / f"voltage_charge.{fmt}"),
+        save_figure(stress_stretch(result, i=i, title=title).figure, Path(out_dir) / f"stress_stretch.{fmt}"),
+        save_figure(voltage_charge(result, i=i, title=title).figure, Path(out_dir) / f"voltage_charge.{fmt}"),
     ]

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import _pyplot
 
 
 def _two_panels(title, xlabel, ylabel, rlabel):
-    plt = _pyplot()
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True, layout="constrained",
-                                  gridspec_kw={"height_ratios": [3, 1.2]})
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
+    ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
     ax.set_title(title)
     ax.set_ylabel(ylabel)
     axr.set_xlabel(xlabel)

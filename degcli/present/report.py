@@ -1,81 +1,21 @@
-"""Plain-data views of results (SI floats), shared by the tables, the JSON output and the tests."""
+"""Plain-data views of results (SI floats), shared by the tables, the JSON output and the tests.
+
+Every JSON document goes through :func:`dumps`: non-finite numbers become null, and the encoder
+refuses NaN and Infinity, so the output parses with a strict parser.
+"""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 
-from ..core.cycle import STATE_NAMES, CycleResult, sample_legs
-from ..core.margins import ideal_violations
+from ..core.cycles import CycleResult
 
 
 def _f(x, i=0) -> float:
     return float(np.ravel(x)[i])
-
-
-def state_rows(result: CycleResult, i: int = 0) -> dict[str, dict[str, float]]:
-    """Per state: stretch, charge, voltage, stress, true and breakdown field (SI)."""
-    return {
-        s: {
-            "stretch": _f(result.stretch[s], i),
-            "charge_C": _f(result.charge_C(s), i),
-            "voltage_V": _f(result.voltage_V(s), i),
-            "nominal_stress_Pa": _f(result.nominal_stress_Pa(s), i),
-            "true_field_V_per_m": _f(result.true_field_V_per_m(s), i),
-            "breakdown_field_V_per_m": _f(result.breakdown_field_V_per_m(s), i),
-        }
-        for s in STATE_NAMES
-    }
-
-
-def energy_rows(result: CycleResult, i: int = 0) -> dict[str, float]:
-    """Energy per cycle [J], keys as in ``deg cycle run --json``."""
-    return {
-        "stretch_work": _f(result.stretch_work_J, i),
-        "charging_stored": _f(result.charging_stored_J, i),
-        "charging_from_source": _f(result.charging_from_source_J, i),
-        "relax_work_c_to_d": _f(result.relax_work_c_to_d_J, i),
-        "mechanical_work_d_to_a": _f(result.mechanical_work_d_to_a_J, i),
-        "electrical_out_d_to_a": _f(result.electrical_out_d_to_a_J, i),
-        "harvested": _f(result.harvested_J, i),
-        "harvested_ideal": _f(result.harvested_ideal_J, i),
-    }
-
-
-def fit_range_warnings(result: CycleResult, i: int = 0) -> list[str]:
-    """Warnings when the cycle visits stretches outside the breakdown fit's range."""
-    lo, hi = result.membrane.breakdown.stretch_range
-    visited_lo, visited_hi = _f(result.spec.lambda_min, i), _f(result.spec.lambda_m, i)
-    out = []
-    if visited_hi > hi * (1 + 1e-12) or visited_lo < lo * (1 - 1e-12):
-        out.append(
-            f"the cycle visits stretches [{visited_lo:g}, {visited_hi:g}] but the breakdown fit holds only "
-            f"over [{lo:g}, {hi:g}]: breakdown margins outside it are extrapolated")
-    return out
-
-
-def cycle_document(result: CycleResult, config_name: str, material_name: str,
-                   figures: list[str] | None = None, i: int = 0) -> dict:
-    """The JSON document of ``deg cycle run --json`` for design i of a result."""
-    per_g = _f(result.harvested_J_per_g, i)
-    return {
-        "config": config_name,
-        "material": material_name,
-        "states": state_rows(result, i),
-        "d_prime_event": str(result.event_names()[i]),
-        "infeasible": bool(np.ravel(result.started_outside)[i]),
-        "energy_J": energy_rows(result, i),
-        "energy_density": {
-            "J_per_m3": _f(result.harvested_J_per_m3, i),
-            "J_per_g": None if math.isnan(per_g) else per_g,
-        },
-        "harvest_to_stretch_work": _f(result.harvest_to_stretch_work, i),
-        "balance_residual": _f(result.balance_residual, i),
-        "ideal_violations": ideal_violations(result, i),
-        "warnings": fit_range_warnings(result, i),
-        "figures": list(figures or []),
-    }
 
 
 def json_value(x):
@@ -87,6 +27,103 @@ def json_value(x):
         return bool(x)
     x = float(np.ravel(x)[0]) if np.ndim(x) else float(x)
     return x if math.isfinite(x) else None
+
+
+def _strict(v):
+    if isinstance(v, dict):
+        return {k: _strict(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_strict(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+def dumps(doc, indent: int | None = 2) -> str:
+    """A JSON document as text: null for every non-finite number, never NaN or Infinity."""
+    return json.dumps(_strict(doc), indent=indent, allow_nan=False)
+
+
+def state_rows(result: CycleResult, i: int = 0) -> dict[str, dict[str, float]]:
+    """Per state (the cycle's, then its reference states): stretch, charge, voltage, stress, true and
+    breakdown field (SI)."""
+    return {
+        s.key: {
+            "stretch": _f(result.stretch[s.key], i),
+            "charge_C": _f(result.charge_C(s.key), i),
+            "voltage_V": _f(result.voltage_V(s.key), i),
+            "nominal_stress_Pa": _f(result.nominal_stress_Pa(s.key), i),
+            "true_field_V_per_m": _f(result.true_field_V_per_m(s.key), i),
+            "breakdown_field_V_per_m": _f(result.breakdown_field_V_per_m(s.key), i),
+        }
+        for s in result.all_states()
+    }
+
+
+def energy_rows(result: CycleResult, i: int = 0) -> dict[str, float]:
+    """Energy per cycle [J], keys as in ``deg cycle run --json``."""
+    return {k: _f(v, i) for k, (_, v) in result.energy_items().items()}
+
+
+def leg_rows(result: CycleResult, i: int = 0) -> list[dict]:
+    """Each leg: name, start and end state, work done on the film [J]."""
+    out = []
+    for k, leg in enumerate(result.legs):
+        a, b = result.leg_ends(k)
+        out.append({"name": leg.name, "start": a.key, "end": b.key,
+                    "mechanical_work_J": _f(leg.mechanical_work_J, i), "electrical_work_J": _f(leg.electrical_work_J, i)})
+    return out
+
+
+def fit_range_warnings(result: CycleResult, i: int = 0) -> list[str]:
+    """Warnings when the cycle visits stretches outside the breakdown fit's range."""
+    lo, hi = result.membrane.breakdown.stretch_range
+    visited = [_f(result.stretch[s.key], i) for s in result.states]
+    visited_lo, visited_hi = min(visited), max(visited)
+    out = []
+    if visited_hi > hi * (1 + 1e-12) or visited_lo < lo * (1 - 1e-12):
+        out.append(
+            f"the cycle visits stretches [{visited_lo:g}, {visited_hi:g}] but the breakdown fit holds only "
+            f"over [{lo:g}, {hi:g}]: breakdown margins outside it are extrapolated")
+    return out
+
+
+def cycle_document(result: CycleResult, config_name: str, material_name: str,
+                   figures: list[str] | None = None, i: int = 0) -> dict:
+    """The JSON document of ``deg cycle run --json`` for design i of a result."""
+    return {
+        "config": config_name,
+        "material": material_name,
+        "shape": result.shape,
+        "states": state_rows(result, i),
+        "legs": leg_rows(result, i),
+        **result.document_extras(i),
+        "energy_J": energy_rows(result, i),
+        "energy_density": {
+            "J_per_m3": json_value(_f(result.harvested_J_per_m3, i)),
+            "J_per_g": json_value(_f(result.harvested_J_per_g, i)),
+        },
+        "balance_residual": _f(result.balance_residual, i),
+        "warnings": fit_range_warnings(result, i),
+        "figures": list(figures or []),
+    }
+
+
+def event_label(event_column: str) -> str:
+    """How a sweep names the event of a state: "d_prime_event" -> "d' by"."""
+    state = event_column.removesuffix("_event").replace("_prime", "'")
+    return f"{state} by"
+
+
+def violation_text(v) -> str:
+    """One violation as a sentence."""
+    if v.kind == "state":
+        return f"{v.limit} at {v.where} (stretch {v.stretch:.4g})"
+    return f"{v.limit} along {v.where} (from stretch {v.stretch:.4g}, Q = {v.charge_C * 1e6:.4g} uC)"
 
 
 def _margin_row(mg, binding, i=0) -> dict:
@@ -104,42 +141,46 @@ def _margin_row(mg, binding, i=0) -> dict:
     }
 
 
-def limits_document(result: CycleResult, config_name: str, force_control: bool, i: int = 0,
-                    figures: list[str] | None = None) -> dict:
+def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: list[str] | None = None) -> dict:
     """The JSON document of ``deg limits --json`` (SI units; null = infinite)."""
     from ..core import margins
+    from ..core.verdict import leg_worst, verdict
 
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
+    force = bool(np.ravel(spec.force_control)[0])
     states = {}
-    for s in ("a", "b", "c", "d_prime"):
-        mg = margins.state_margins(m, result.stretch[s][one], result.displacement[s][one],
+    for s in result.states:
+        mg = margins.state_margins(m, result.stretch[s.key][one], result.displacement[s.key][one],
                                    spec.breakdown_safety, spec.min_stress_Pa)
-        row = _margin_row(mg, mg.binding(force_control)[0])
-        row["stretch"] = _f(result.stretch[s], i)
-        states[s] = row
-    samples = sample_legs(result, i)
-    worst = margins.leg_worst(result, i, force_control, samples=samples)
-    legs = {margins.LEG_KEYS[name]: {"worst": _margin_row(lw.worst, lw.binding), "at_stretch": lw.at_stretch}
-            for name, lw in worst.items()}
-    w = margins.operating_window(result, i, force_control)
+        row = _margin_row(mg, mg.binding(force)[0])
+        row["stretch"] = _f(result.stretch[s.key], i)
+        states[s.key] = row
+    worst = leg_worst(result, i)
+    legs = {result.leg_key(k): {"worst": _margin_row(worst[leg.name].worst, worst[leg.name].binding),
+                                "at_stretch": worst[leg.name].at_stretch}
+            for k, leg in enumerate(result.legs)}
+    w = margins.operating_window(result, i)
     p = margins.pull_in(m)
-    viol = margins.violations(result, i, force_control, legs=worst, samples=samples)
+    viol = verdict(result.take(one)).violations(0)
     return {
         "config": config_name,
-        "mechanical_control": "force" if force_control else "stretch",
-        "d_prime_event": str(result.event_names()[i]),
+        "shape": result.shape,
+        "mechanical_control": "force" if force else "stretch",
+        **{k: v for k, v in result.document_extras(i).items() if k == "d_prime_event"},
         "states": states,
         "legs": legs,
         "window": {"phi_in_max_V": w.phi_in_max_V, "charge_max_C": w.charge_max_C, "binding": w.binding,
                    "phi_in_max_breakdown_V": w.phi_in_max_breakdown_V,
                    "phi_in_max_tension_V": w.phi_in_max_tension_V,
                    "phi_in_max_instability_V": w.phi_in_max_instability_V,
-                   "phi_in_V": _f(result.spec.phi_in_V, i), "charge_C": _f(result.charge_C("c"), i),
-                   "fraction_used": w.fraction_used},
+                   "phi_in_V": w.phi_in_V, "charge_C": w.charge_C,
+                   "fraction_used": json_value(w.fraction_used)},
         "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),
                     "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V)},
-        "violations": viol,
+        "violations": [violation_text(v) for v in viol],
+        "violation_details": [{"limit": v.limit, "kind": v.kind, "where": v.where, "stretch": v.stretch,
+                               "charge_C": v.charge_C, "slack": v.slack} for v in viol],
         "within_limits": not viol,
         "warnings": fit_range_warnings(result, i),
         "figures": list(figures or []),

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.legs import EVENT_NAMES, event_names
-from .figures import _pyplot, save_figure
+from .figures import new_figure, save_figure
+from .report import event_label
 
 EVENT_COLOURS = {"tension": "tab:blue", "breakdown": "tab:red", "output_voltage": "tab:purple",
                  "relaxed": "tab:green"}
@@ -17,55 +17,77 @@ def _label(axis) -> str:
     return f"{axis.path} [{axis.unit}]" if axis.unit else axis.path
 
 
-def sweep_1d_figure(axis, points, best, title):
-    plt = _pyplot()
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.2, 6.4), sharex=True, layout="constrained",
-                                  gridspec_kw={"height_ratios": [3, 2]})
+def sweep_1d(axis, points, best, title=None, event_column=None, axes=None):
+    """Harvest against one swept parameter (coloured by the shape's event, designs beyond a limit
+    crossed), with the margins at the loaded state below when the shape reports them.
+
+    axes: two matplotlib axes (harvest, margins) or None for a new figure. Returns the figure.
+    """
+    if axes is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7.2, 6.4), layout="constrained")
+        ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    else:
+        ax, ax2 = axes
+        fig = ax.figure
     x = points[axis.path]
-    h = points["harvested_J"]
+    h = points["energy_J.harvested"]
     ok = points["within_limits"]
     ax.plot(x, h, color="0.7", linewidth=1, zorder=1)
-    for k, name in enumerate(EVENT_NAMES):
-        code = -1 if name == "relaxed" else k
-        sel = (points["event"] == code) & ok
-        if sel.any():
-            ax.scatter(x[sel], h[sel], s=12, color=EVENT_COLOURS[name], label=f"d' by {name}", zorder=2)
+    if event_column in points:
+        for name, colour in EVENT_COLOURS.items():
+            sel = (points[event_column] == name) & ok
+            if sel.any():
+                ax.scatter(x[sel], h[sel], s=12, color=colour, label=f"{event_label(event_column)} {name}", zorder=2)
+    else:
+        ax.scatter(x[ok], h[ok], s=12, color="tab:blue", label="within limits", zorder=2)
     bad = ~ok
     if bad.any():
-        ax.scatter(x[bad], h[bad], s=22, marker="x", color="black", label="infeasible (c beyond a limit)", zorder=3)
+        ax.scatter(x[bad], h[bad], s=22, marker="x", color="black", label="beyond a limit", zorder=3)
     if best is not None:
         ax.scatter([x[best]], [h[best]], s=160, marker="*", color="gold", edgecolor="black", zorder=4,
                    label=f"best: {h[best]:.4g} J")
     ax.set_ylabel("harvested energy per cycle [J]")
-    ax.set_title(title)
+    if title:
+        ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-
-    ax2.plot(x, points["breakdown_margin"], color="red", linestyle=":", linewidth=2, label="breakdown margin at c, E_B/(S E)")
-    ax2.axhline(1.0, color="red", linewidth=0.8, alpha=0.5)
-    ax2.set_ylabel("breakdown margin at c [-]")
-    ax2.set_yscale("log")
-    ax3 = ax2.twinx()
-    ax3.plot(x, points["tension_margin_Pa"] / 1e3, color="0.3", linestyle="--", label="tension margin at c, s - s_min")
-    ax3.axhline(0.0, color="0.3", linewidth=0.8, alpha=0.5)
-    ax3.set_ylabel("tension margin at c [kPa]")
-    lines = ax2.get_lines()[:1] + ax3.get_lines()[:1]
-    ax2.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="best")
     ax2.set_xlabel(_label(axis))
     ax2.grid(True, alpha=0.3)
     if axis.log:
         ax2.set_xscale("log")
+    if "states.c.breakdown_margin" not in points:
+        return fig
+    ax2.plot(x, points["states.c.breakdown_margin"], color="red", linestyle=":", linewidth=2, label="breakdown margin at c, E_B/(S E)")
+    ax2.axhline(1.0, color="red", linewidth=0.8, alpha=0.5)
+    ax2.set_ylabel("breakdown margin at c [-]")
+    ax2.set_yscale("log")
+    ax3 = ax2.twinx()
+    ax3.plot(x, points["states.c.tension_margin_Pa"] / 1e3, color="0.3", linestyle="--", label="tension margin at c, s - s_min")
+    ax3.axhline(0.0, color="0.3", linewidth=0.8, alpha=0.5)
+    ax3.set_ylabel("tension margin at c [kPa]")
+    lines = ax2.get_lines()[:1] + ax3.get_lines()[:1]
+    ax2.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="best")
     return fig
 
 
-def sweep_2d_figure(axes, points, best, title):
-    plt = _pyplot()
+def sweep_2d(axes, points, best, title=None, event_column=None, ax=None):
+    """A harvest map over two swept parameters: designs beyond a limit hatched, the shape's event
+    regions outlined, the best design starred. Returns the figure."""
     a1, a2 = axes
     shape = (a1.values.size, a2.values.size)
-    h = points["harvested_J"].reshape(shape)
+    h = np.asarray(points["energy_J.harvested"], float).reshape(shape)
     ok = points["within_limits"].reshape(shape)
-    ev = points["event"].reshape(shape).astype(float)
-    fig, ax = plt.subplots(figsize=(7.6, 5.8), layout="constrained")
+    if event_column in points:
+        names = np.asarray(points[event_column]).reshape(shape)
+        kinds = sorted(set(names[ok].tolist()))
+        ev = np.vectorize(lambda v: kinds.index(v) if v in kinds else -1, otypes=[float])(names)
+    else:
+        kinds, ev = [], np.zeros(shape)
+    if ax is None:
+        fig, ax = new_figure((7.6, 5.8))
+    fig = ax.figure
     X, Y = a1.values, a2.values
     masked = np.ma.masked_where(~ok, h)
     mesh = ax.pcolormesh(X, Y, masked.T, shading="auto", cmap="viridis")
@@ -73,17 +95,15 @@ def sweep_2d_figure(axes, points, best, title):
     if (~ok).any():
         ax.contourf(X, Y, (~ok).T.astype(float), levels=[0.5, 1.5], colors="none", hatches=["//"])
         ax.contour(X, Y, (~ok).T.astype(float), levels=[0.5], colors="black", linewidths=1.2)
-        ax.plot([], [], color="black", label="edge of the feasible designs (hatched: c beyond a limit)")
-    present = [c for c in np.unique(ev[ok])]
-    if len(present) > 1:
-        for code in present:  # one indicator contour per event: shared edges coincide
+        ax.plot([], [], color="black", label="edge of the designs within limits (hatched: beyond a limit)")
+    if len(kinds) > 1:
+        for code, name in enumerate(kinds):  # one indicator contour per event: shared edges coincide
             inside = np.where(ok, ev == code, np.nan).astype(float)
             ax.contour(X, Y, inside.T, levels=[0.5], colors="white", linewidths=1.2, linestyles="--")
             i, j = np.nonzero((ev == code) & ok)
-            name = event_names(code)
-            ax.text(np.median(X[i]), np.median(Y[j]), f"d' by {name}", color="white", fontsize=9,
-                    ha="center", va="center", fontweight="bold")
-        ax.plot([], [], color="white", linestyle="--", label="boundary between d' events")
+            ax.text(np.median(X[i]), np.median(Y[j]), f"{event_label(event_column)} {name}", color="white",
+                    fontsize=9, ha="center", va="center", fontweight="bold")
+        ax.plot([], [], color="white", linestyle="--", label="boundary between events")
     if best is not None:
         i, j = np.unravel_index(best, shape)
         ax.scatter([X[i]], [Y[j]], s=200, marker="*", color="gold", edgecolor="black", zorder=5,
@@ -94,17 +114,18 @@ def sweep_2d_figure(axes, points, best, title):
         ax.set_xscale("log")
     if a2.log:
         ax.set_yscale("log")
-    ax.set_title(title)
+    if title:
+        ax.set_title(title)
     leg = ax.legend(fontsize=8, loc="upper left", framealpha=0.85)
     leg.get_frame().set_facecolor("0.9")
     return fig
 
 
-def save_sweep_figure(axes, points, best, config_name, out_dir, fmt="png") -> Path:
+def save_sweep_figure(axes, points, best, config_name, out_dir, fmt="png", event_column=None) -> Path:
     title = f"{config_name}: sweep of {' and '.join(a.path for a in axes)}"
     if len(axes) == 1:
-        fig = sweep_1d_figure(axes[0], points, best, title)
+        fig = sweep_1d(axes[0], points, best, title, event_column)
     else:
-        fig = sweep_2d_figure(axes, points, best, title)
+        fig = sweep_2d(axes, points, best, title, event_column)
     stem = "sweep_" + "_".join(a.path.replace(".", "-") for a in axes)
     return save_figure(fig, Path(out_dir) / f"{stem}.{fmt}")

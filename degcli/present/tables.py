@@ -11,57 +11,64 @@ EVENT_WORDS = {
     "output_voltage": "phi_out reached",
     "relaxed": "relaxed, no limit met",
 }
-STATE_LABELS = {"a": "a", "b": "b", "c": "c", "d_prime": "d'", "d_ideal": "d (ideal)"}
 
 
-def states_table(doc: dict) -> Table:
+def _note(note) -> str:
+    kind, data = note
+    if kind == "event":
+        return EVENT_WORDS.get(data, data)
+    if kind == "violates":
+        return "[red]violates " + ", ".join(data) + "[/red]"
+    if kind == "beyond":
+        return f"[red]already beyond the {data} limit[/red]"
+    return str(data)
+
+
+def states_table(result, doc: dict, i: int = 0) -> Table:
+    """The states of design i of a cycle result (values from its document, labels from the result)."""
     t = Table(title="States of the cycle", title_justify="left")
     for col, just in (("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right"),
                       ("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
                       ("breakdown\n[MV/m]", "right"), ("note", "left")):
         t.add_column(escape(col), justify=just, no_wrap=(col != "note"))
+    notes = result.state_notes(i)
     for key, row in doc["states"].items():
-        note = ""
-        if key == "d_prime":
-            note = EVENT_WORDS[doc["d_prime_event"]]
-        elif key == "d_ideal" and doc["ideal_violations"]:
-            note = "[red]violates " + ", ".join(doc["ideal_violations"]) + "[/red]"
-        elif key == "c" and doc["infeasible"]:
-            note = f"[red]already beyond the {doc['d_prime_event']} limit[/red]"
         t.add_row(
-            STATE_LABELS[key], f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}",
+            result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}",
             f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
-            f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}", note,
+            f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}",
+            _note(notes[key]) if key in notes else "",
         )
     return t
 
 
-def energy_table(doc: dict) -> Table:
+def _num(x, fmt=".6g"):
+    return "n/a" if x is None else format(x, fmt)
+
+
+def energy_table(result, doc: dict) -> Table:
+    """The energies of a cycle: the shape's own items, then the harvest per volume and mass."""
     e = doc["energy_J"]
+    items = result.energy_items()
     t = Table(title="Energy per cycle", title_justify="left")
     t.add_column("quantity")
     t.add_column("value", justify="right")
     t.add_column("unit")
-    rows = [
-        ("mechanical work a -> b (stretching)", e["stretch_work"], "J"),
-        ("stored by charging b -> c (Q_m phi_in / 2)", e["charging_stored"], "J"),
-        ("drawn from the source (Q_m phi_in)", e["charging_from_source"], "J"),
-        ("mechanical work c -> d' (on the film)", e["relax_work_c_to_d"], "J"),
-        ("mechanical work d' -> a (on the film)", e["mechanical_work_d_to_a"], "J"),
-        ("electrical energy out d' -> a", e["electrical_out_d_to_a"], "J"),
-    ]
-    for name, value, unit in rows:
-        t.add_row(name, f"{value:.6g}", unit)
+    for key, (label, _) in items.items():
+        if key not in ("harvested", "harvested_ideal"):
+            t.add_row(escape(label), _num(e[key]), "J")
     t.add_section()
-    t.add_row("[bold]harvested (area enclosed)[/bold]", f"[bold]{e['harvested']:.6g}[/bold]", "J")
-    t.add_row("  per reference volume", f"{doc['energy_density']['J_per_m3']:.6g}", "J/m^3")
+    t.add_row("[bold]harvested (area enclosed)[/bold]", f"[bold]{_num(e['harvested'])}[/bold]", "J")
+    t.add_row("  per reference volume", _num(doc["energy_density"]["J_per_m3"]), "J/m^3")
     per_g = doc["energy_density"]["J_per_g"]
     t.add_row("  per mass", "n/a (no density)" if per_g is None else f"{per_g:.6g}", "J/g")
-    t.add_row("  harvested / stretching work", f"{doc['harvest_to_stretch_work']:.4g}", "-")
-    t.add_section()
-    viol = ", ".join(doc["ideal_violations"]) or "none"
-    t.add_row("ideal cycle a-b-c-d harvest", f"{e['harvested_ideal']:.6g}", "J")
-    t.add_row("  limits the ideal d violates", viol, "")
+    if "harvest_to_stretch_work" in doc:
+        t.add_row("  harvested / stretching work", _num(doc["harvest_to_stretch_work"], ".4g"), "-")
+    if "harvested_ideal" in e:
+        t.add_section()
+        t.add_row(escape(items["harvested_ideal"][0]), _num(e["harvested_ideal"]), "J")
+        viol = ", ".join(doc.get("ideal_violations", [])) or "none"
+        t.add_row("  limits the ideal d violates", viol, "")
     return t
 
 
@@ -73,8 +80,14 @@ def _subsample(n: int, rows: int) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, rows).round().astype(int).tolist()))
 
 
+SWEEP_EXTRA = (("d_prime_event", "d' event", 1, None), ("states.c.breakdown_margin", "E_B/(S E) at c", 1, ".4g"),
+               ("states.c.tension_margin_Pa", "s - s_min at c [kPa]", 1e3, ".4g"))
+
+
 def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
     """A readable subsample of a sweep (every design when few), the best design marked."""
+    import numpy as np
+
     n = len(cols["energy_J.harvested"])
     picks = _subsample(n, rows)
     if best is not None and best not in picks:
@@ -82,13 +95,15 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
     t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left")
     for a in axes:
         t.add_column(escape(f"{a.path} [{a.unit}]" if a.unit else a.path), justify="right")
-    per_g = any(v == v for v in cols["energy_density.J_per_g"][:1])  # not nan
+    per_g = bool(np.isfinite(cols["energy_density.J_per_g"][:1]).any())
     t.add_column(escape("harvested [J]"), justify="right")
     if per_g:
         t.add_column(escape("[J/g]"), justify="right")
-    t.add_column("d' event", min_width=14, no_wrap=True)
-    t.add_column(escape("E_B/(S E) at c"), justify="right")
-    t.add_column(escape("s - s_min at c [kPa]"), justify="right")
+    # the shape's own columns that a table shows, when it has them: (column, header, scale, format)
+    extra = [(c, h, f, fmt) for c, h, f, fmt in SWEEP_EXTRA if c in cols]
+    for _, header, _, _ in extra:
+        t.add_column(escape(header), justify="right" if header != "d' event" else "left",
+                     min_width=14 if header == "d' event" else None, no_wrap=True)
     t.add_column("within limits")
     for i in picks:
         ok = bool(cols["within_limits"][i])
@@ -96,8 +111,10 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
         row.append(f"{cols['energy_J.harvested'][i]:.5g}")
         if per_g:
             row.append(f"{cols['energy_density.J_per_g'][i]:.5g}")
-        row += [str(cols["d_prime_event"][i]), f"{cols['states.c.breakdown_margin'][i]:.4g}",
-                f"{cols['states.c.tension_margin_Pa'][i] / 1e3:.4g}", "[green]yes[/green]" if ok else "[red]no[/red]"]
+        for c, _, scale, fmt in extra:
+            v = cols[c][i]
+            row.append(str(v) if fmt is None else format(v / scale, fmt))
+        row.append("[green]yes[/green]" if ok else "[red]no[/red]")
         style = "bold" if i == best else None
         if i == best:
             row[-1] += " [bold green]<- best[/bold green]"
@@ -126,7 +143,7 @@ def _colour(slack, warn, counts=True):
     return "yellow" if slack <= warn else "green"
 
 
-def limits_table(doc: dict, warn: float) -> Table:
+def limits_table(result, doc: dict, warn: float) -> Table:
     """Margins at each state and the worst along each leg, coloured by how close they are."""
     force = doc["mechanical_control"] == "force"
     t = Table(title="Margins (ratios: above 1 is within the limit)", title_justify="left",
@@ -136,9 +153,11 @@ def limits_table(doc: dict, warn: float) -> Table:
     for col in ("where", "stretch", "breakdown E_B/(S E)", "tension s - s_min [kPa]", "EMI D_EMI/D",
                 "rupture", "in fit range", "binds"):
         t.add_column(escape(col), justify="left" if col in ("where", "binds") else "right", no_wrap=col == "where")
-    rows = [(STATE_LABELS[k], v, v["stretch"]) for k, v in doc["states"].items()]
-    leg_labels = {"a_b": "a -> b", "b_c": "b -> c", "c_d_prime": "c -> d'", "d_prime_a": "d' -> a"}
-    rows += [(f"{leg_labels[k]} (worst)", v["worst"], v["at_stretch"]) for k, v in doc["legs"].items()]
+    rows = [(result.label(k), v, v["stretch"]) for k, v in doc["states"].items()]
+    for k in range(len(result.legs)):
+        a, b = result.leg_ends(k)
+        v = doc["legs"][result.leg_key(k)]
+        rows.append((f"{a.label} -> {b.label} (worst)", v["worst"], v["at_stretch"]))
     for label, r, lam in rows:
         sl = r["slack"]
         cells = [

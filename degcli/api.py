@@ -1,0 +1,175 @@
+"""The public Python API: the same engine, results and documents as the command line.
+
+    import degcli as deg
+    design = deg.load("configs/vhb4910.toml")      # or deg.load() for the bundled seed
+    result = deg.run_cycle(design)                 # one design: plain floats
+    result.harvested_J
+    result.to_dict()                               # equal to `deg cycle run --json --no-plot`
+    report = deg.check_limits(design)              # margins, window, pull-in, violations
+    table = deg.sweep(design, "lambda_m", 1.5, 5.0, steps=200)
+
+See docs/api.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .design import Design
+
+
+def load(path: str | Path | None = None) -> Design:
+    """A design from a TOML config (no path: the bundled seed config). Raises ConfigError."""
+    return Design.load(path)
+
+
+def _as_design(design) -> Design:
+    if isinstance(design, Design):
+        return design
+    return Design.load(design)
+
+
+@dataclass(frozen=True)
+class CycleRun:
+    """One design's cycle: plain floats, the document of ``deg cycle run --json``, and the full result.
+
+    result: the core's :class:`~degcli.core.cycles.CycleResult` (a batch of one).
+    """
+
+    design: Design
+    result: object
+
+    @property
+    def harvested_J(self) -> float:
+        """Harvested energy per cycle [J]."""
+        return float(self.result.harvested_J[0])
+
+    @property
+    def harvested_J_per_m3(self) -> float:
+        return float(self.result.harvested_J_per_m3[0])
+
+    @property
+    def balance_residual(self) -> float:
+        return float(self.result.balance_residual[0])
+
+    @property
+    def energies_J(self) -> dict[str, float]:
+        """The shape's energies [J] by key (as in ``energy_J`` of the JSON document)."""
+        return {k: float(np.ravel(v)[0]) for k, (_, v) in self.result.energy_items().items()}
+
+    @property
+    def states(self) -> dict[str, dict[str, float]]:
+        """Each state's stretch, charge, voltage, stress and fields (SI)."""
+        from .present.report import state_rows
+
+        return state_rows(self.result)
+
+    @property
+    def within_limits(self) -> bool:
+        from .core.verdict import verdict
+
+        return bool(verdict(self.result).within_limits[0])
+
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        """The JSON document of ``deg cycle run --json`` (figures: the paths it lists)."""
+        from .present.report import cycle_document
+
+        return cycle_document(self.result, self.design.name, self.design.material_name, figures)
+
+
+def run_cycle(design) -> CycleRun:
+    """Compute the cycle of one design (a Design or a config path)."""
+    from .core.cycles import run_cycle as run
+
+    design = _as_design(design)
+    membrane, spec = design.batch()
+    return CycleRun(design, run(membrane, spec, design.shape))
+
+
+@dataclass(frozen=True)
+class LimitsReport:
+    """How far one design's cycle is from failure: the document of ``deg limits --json`` and the verdict.
+
+    violations: :class:`~degcli.core.verdict.Violation` records, in the order the cycle meets them.
+    """
+
+    design: Design
+    result: object
+    document: dict
+    violations: list
+
+    @property
+    def within_limits(self) -> bool:
+        return not self.violations
+
+    @property
+    def window(self) -> dict:
+        return self.document["window"]
+
+    @property
+    def pull_in(self) -> dict:
+        return self.document["pull_in"]
+
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        """The JSON document of ``deg limits --json``."""
+        return {**self.document, "figures": list(figures or [])}
+
+
+def check_limits(design) -> LimitsReport:
+    """Margins at every state and along every leg, the operating window, pull-in and the verdict."""
+    from .core.verdict import verdict
+    from .present.report import limits_document
+
+    run = run_cycle(design)
+    doc = limits_document(run.result, run.design.name)
+    return LimitsReport(run.design, run.result, doc, verdict(run.result).violations(0))
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Every design of a sweep: the columns of ``deg sweep --csv`` (numpy arrays, SI), the axes and
+    the best design within limits (its row index, or None)."""
+
+    design: Design
+    axes: list
+    columns: dict
+    best: int | None
+
+    def __len__(self) -> int:
+        return len(self.columns["energy_J.harvested"])
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        return self.columns[column]
+
+    @property
+    def best_row(self) -> dict | None:
+        """The best design's row (column -> value), or None when no design is within limits."""
+        if self.best is None:
+            return None
+        return {k: v[self.best].item() if hasattr(v[self.best], "item") else v[self.best]
+                for k, v in self.columns.items()}
+
+    def to_pandas(self):
+        """A pandas DataFrame of the columns (pandas is an optional extra, imported only here)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_pandas needs pandas: pip install 'deg[pandas]' (or pip install pandas)") from None
+        return pd.DataFrame(self.columns)
+
+
+def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None) -> SweepResult:
+    """Sweep one parameter (a dotted path or alias; bounds as numbers in SI or strings with units), or a
+    grid: ``param`` a list of (name, start, stop, steps[, log]) tuples. The same engine as ``deg sweep``."""
+    from .sweep import best_index, make_axis, run_sweep
+
+    design = _as_design(design)
+    if isinstance(param, str):
+        axes = [make_axis(design, param, start, stop, steps, log)]
+    else:
+        axes = [make_axis(design, *spec) for spec in param]
+    columns = run_sweep(design, axes, progress=progress)
+    return SweepResult(design, axes, columns, best_index(columns))

@@ -1,0 +1,240 @@
+"""The Cycle interface: what every cycle shape gives, whatever its legs.
+
+A shape is one module: a :class:`CycleResult` subclass that names its states and builds its
+legs from the leg vocabulary (``core.legs``) in :meth:`CycleResult.run`, registered with
+:func:`register_shape`. The cycle is a closed loop: leg k runs from state k to state k+1 (the last
+leg back to the first state). Everything downstream (energies, the balance, the verdict,
+margins, tables, JSON, figures, sweeps) reads the result through this interface:
+
+- ``states``: the states on the cycle, in order, each a key and a label (``d_prime``, ``d'``);
+- ``reference_states``: states reported beside it (the seed's ideal d);
+- ``stretch`` / ``displacement``: per state key, arrays over the batch;
+- ``legs``: the :class:`~degcli.core.legs.Leg` objects, with their work and their sampled paths;
+- ``energy_items()``: the energies a table shows, key -> (description, values);
+- ``summary_columns()``: the per-design columns a sweep writes besides the common ones;
+- ``state_notes(i)``: facts about states for the tables (an event, a violated limit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import ClassVar
+
+import numpy as np
+
+from ..legs import BoundaryLimits, Leg
+from ..membrane import Membrane
+
+
+@dataclass(frozen=True)
+class CycleSpec:
+    """The operating cycle, per design (arrays of shape (n,), or scalars).
+
+    lambda_m: the largest stretch [-]; lambda_min: the relaxed stretch [-];
+    phi_in_V: priming voltage [V]; phi_out_V: output voltage [V] (nan: none);
+    breakdown_safety: E <= E_B / safety [-]; min_stress_Pa: loss of tension below it [Pa];
+    force_control: the driver imposes the force, so instability (EMI) fails a design.
+    """
+
+    lambda_m: np.ndarray
+    phi_in_V: np.ndarray
+    lambda_min: np.ndarray = 1.0
+    phi_out_V: np.ndarray = np.nan
+    breakdown_safety: np.ndarray = 1.0
+    min_stress_Pa: np.ndarray = 0.0
+    force_control: np.ndarray = False
+
+    def broadcast(self, n: int) -> "CycleSpec":
+        def b(f):
+            dtype = bool if f.name == "force_control" else float
+            return np.broadcast_to(np.asarray(getattr(self, f.name), dtype), (n,)).copy()
+
+        return CycleSpec(**{f.name: b(f) for f in fields(self)})
+
+    def take(self, idx) -> "CycleSpec":
+        def t(x):
+            x = np.asarray(x)
+            return x[idx] if x.ndim else x
+
+        return CycleSpec(**{f.name: t(getattr(self, f.name)) for f in fields(self)})
+
+    @property
+    def bounds(self) -> BoundaryLimits:
+        return BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V)
+
+
+@dataclass(frozen=True)
+class State:
+    """A named state of a cycle: its key (JSON, columns) and its label (tables, figures)."""
+
+    key: str
+    label: str
+
+
+def batch_size(membrane: Membrane, spec: CycleSpec) -> int:
+    """The number of designs of a batch: the longest of the spec's and membrane's arrays."""
+    n = max(np.size(getattr(spec, f.name)) for f in fields(spec))
+    return max(n, np.size(membrane.permittivity_F_per_m), np.size(membrane.L3_m))
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """A batch of computed cycles of one shape. Arrays of shape (n,); energies are work done ON the
+    film [J] unless named otherwise."""
+
+    membrane: Membrane
+    spec: CycleSpec
+    stretch: dict
+    displacement: dict
+    legs: tuple[Leg, ...]
+
+    #: registered name of the shape (``[cycle] shape``)
+    shape = ""
+    description = ""
+    states: ClassVar[tuple[State, ...]] = ()
+    reference_states: ClassVar[tuple[State, ...]] = ()
+
+    @classmethod
+    def run(cls, membrane: Membrane, spec: CycleSpec) -> "CycleResult":
+        """Compute the cycle for every design of a batch (membrane and spec broadcast to (n,))."""
+        raise NotImplementedError
+
+    # --- structure ------------------------------------------------------------------
+    @property
+    def size(self) -> int:
+        return int(np.size(self.stretch[self.states[0].key]))
+
+    @classmethod
+    def all_states(cls) -> tuple[State, ...]:
+        return cls.states + cls.reference_states
+
+    @classmethod
+    def label(cls, key: str) -> str:
+        return next(s.label for s in cls.all_states() if s.key == key)
+
+    def leg_ends(self, k: int) -> tuple[State, State]:
+        """The states a leg k starts and ends at."""
+        return self.states[k], self.states[(k + 1) % len(self.states)]
+
+    def leg_key(self, k: int) -> str:
+        """The key of leg k (JSON): its states' keys joined, ``c_d_prime``."""
+        a, b = self.leg_ends(k)
+        return f"{a.key}_{b.key}"
+
+    # --- energies [J] -----------------------------------------------------------------
+    @property
+    def mechanical_net_J(self):
+        return sum(leg.mechanical_work_J for leg in self.legs)
+
+    @property
+    def electrical_net_J(self):
+        return sum(leg.electrical_work_J for leg in self.legs)
+
+    @property
+    def harvested_J(self):
+        """Harvested energy per cycle, -(sum of electrical work on the film) [J]: the enclosed area."""
+        return -self.electrical_net_J
+
+    @property
+    def balance_residual(self):
+        """(mechanical net + electrical net) / (sum of |leg energies|) [-]: zero for a closed cycle."""
+        scale = sum(np.abs(leg.mechanical_work_J) + np.abs(leg.electrical_work_J) for leg in self.legs)
+        return (self.mechanical_net_J + self.electrical_net_J) / np.where(scale > 0, scale, 1.0)
+
+    @property
+    def harvested_J_per_m3(self):
+        return self.harvested_J / self.membrane.volume_m3
+
+    @property
+    def harvested_J_per_g(self):
+        """Per mass [J/g]; nan when no density is given."""
+        return self.harvested_J / (self.membrane.mass_kg * 1e3)
+
+    def energy_items(self) -> dict[str, tuple[str, np.ndarray]]:
+        """The energies of the cycle's table: key -> (description, values [J]). By default each leg's
+        work and the harvest; a shape overrides it with its own quantities."""
+        out = {}
+        for k, leg in enumerate(self.legs):
+            a, b = self.leg_ends(k)
+            out[f"mechanical_{self.leg_key(k)}"] = (f"mechanical work {a.label} -> {b.label} (on the film)",
+                                                   leg.mechanical_work_J)
+            out[f"electrical_{self.leg_key(k)}"] = (f"electrical work {a.label} -> {b.label} (on the film)",
+                                                   leg.electrical_work_J)
+        out["harvested"] = ("harvested (area enclosed)", self.harvested_J)
+        return out
+
+    def summary_columns(self) -> dict[str, np.ndarray]:
+        """Per-design columns a sweep writes besides the common ones (shape-specific)."""
+        return {}
+
+    #: the summary column that names what ended the cycle's main leg (a sweep colours by it), if any
+    event_column: ClassVar[str | None] = None
+
+    def state_notes(self, i: int = 0) -> dict[str, tuple]:
+        """Facts about states for the tables, state key -> (kind, data); wording is presentation's."""
+        return {}
+
+    def document_extras(self, i: int = 0) -> dict:
+        """Keys of this shape's JSON document besides the common ones."""
+        return {}
+
+    # --- states -------------------------------------------------------------------------
+    def charge_C(self, state):
+        return self.membrane.charge(self.displacement[state])
+
+    def voltage_V(self, state):
+        return self.membrane.voltage(self.stretch[state], self.displacement[state])
+
+    def nominal_stress_Pa(self, state):
+        return self.membrane.nominal_stress(self.stretch[state], self.displacement[state])
+
+    def true_field_V_per_m(self, state):
+        return self.membrane.true_field(self.stretch[state], self.displacement[state])
+
+    def breakdown_field_V_per_m(self, state):
+        return self.membrane.breakdown.field(self.stretch[state])
+
+    # --- one design ---------------------------------------------------------------------
+    def take(self, idx) -> "CycleResult":
+        """Design(s) idx of the batch, as a batch (an int gives a batch of one)."""
+        idx = np.atleast_1d(idx)
+
+        def pick(v):
+            if isinstance(v, (Membrane, CycleSpec, Leg)):
+                return v.take(idx)
+            if isinstance(v, dict):
+                return {k: pick(x) for k, x in v.items()}
+            if isinstance(v, tuple):
+                return tuple(pick(x) for x in v)
+            v = np.asarray(v)
+            return v[idx] if v.ndim else v
+
+        return type(self)(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
+
+    def paths(self, i: int = 0, points: int = 400) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The legs of design i sampled as (stretch, displacement) arrays of one dimension, by leg name."""
+        out = {}
+        for leg in self.legs:
+            lam, D = leg.sample(points, np.array([i]))
+            lam, D = np.broadcast_arrays(lam, D)
+            out[leg.name] = (lam[:, 0].copy(), D[:, 0].copy())
+        return out
+
+
+#: Registered cycle shapes by name.
+SHAPES: dict[str, type[CycleResult]] = {}
+
+
+def register_shape(cls: type[CycleResult]) -> type[CycleResult]:
+    """Register a shape (usable as a class decorator)."""
+    SHAPES[cls.shape] = cls
+    return cls
+
+
+def unregister_shape(name: str) -> None:
+    SHAPES.pop(name, None)
+
+
+def run_cycle(membrane: Membrane, spec: CycleSpec, shape: str = "seed") -> CycleResult:
+    """Compute a cycle of a registered shape for every design of a batch."""
+    return SHAPES[shape].run(membrane, spec)

@@ -1,0 +1,67 @@
+"""Paths and limit curves mapped into the planes the figures draw (stress-stretch, voltage-charge).
+
+The figures plot these arrays as they are: every state function is evaluated here, in the core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import limits
+from .membrane import Membrane
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A path of states (one design): stretch [-], displacement [C/m^2], nominal stress [Pa], charge [C],
+    voltage [V]."""
+
+    stretch: np.ndarray
+    displacement: np.ndarray
+    nominal_stress_Pa: np.ndarray
+    charge_C: np.ndarray
+    voltage_V: np.ndarray
+
+
+def curve(membrane: Membrane, lam, D) -> Curve:
+    """The states (lam, D) of one design in both planes."""
+    lam, D = np.broadcast_arrays(np.asarray(lam, float), np.asarray(D, float))
+    return Curve(lam, D, membrane.nominal_stress(lam, D) * np.ones_like(lam), membrane.charge(D) * np.ones_like(lam),
+                 membrane.voltage(lam, D) * np.ones_like(lam))
+
+
+def limit_curves(membrane: Membrane, spec, lam, instability: bool = False) -> dict[str, Curve]:
+    """The boundary of each limit on the stretches lam (one design): breakdown (D_B / S), tension (D_T,
+    0 where even the uncharged film is slack), output voltage (when phi_out is set) and optionally
+    the instability (EMI) boundary."""
+    lam = np.asarray(lam, float)
+    D = {
+        limits.BREAKDOWN: np.sqrt(limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety)),
+        limits.TENSION: np.sqrt(np.maximum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa), 0.0)),
+    }
+    if not np.isnan(spec.phi_out_V).all():
+        D[limits.OUTPUT_VOLTAGE] = membrane.displacement_at_voltage(lam, spec.phi_out_V)
+    if instability:
+        D[limits.INSTABILITY] = np.sqrt(np.maximum(limits.emi_boundary_sq(membrane, lam), 0.0))
+    return {k: curve(membrane, lam, v) for k, v in D.items()}
+
+
+def allowable_edge(membrane: Membrane, spec, lam, force_control: bool = False) -> tuple[Curve, Curve]:
+    """The edge of the allowable states on the stretches lam (one design): the largest allowable charge
+    (0 where none is allowed, beyond the rupture stretch too) and the uncharged film."""
+    lam = np.asarray(lam, float)
+    D2 = np.minimum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa),
+                    limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety))
+    D2 = np.minimum(D2, limits.output_voltage_boundary_sq(membrane, lam, spec.phi_out_V))
+    if force_control:
+        D2 = np.minimum(D2, limits.emi_boundary_sq(membrane, lam))
+    D = np.sqrt(np.maximum(D2, 0.0))
+    D = np.where(lam <= np.ravel(membrane.rupture_stretch)[0], D, 0.0)
+    return curve(membrane, lam, D), curve(membrane, lam, np.zeros_like(lam))
+
+
+def stretch_limits(membrane: Membrane) -> tuple[float, float]:
+    """(rupture stretch, largest stretch where the model is defined) of one design; inf when none."""
+    return float(np.ravel(membrane.rupture_stretch)[0]), float(np.ravel(membrane.material.max_stretch())[0])

@@ -1,0 +1,172 @@
+"""The one verdict: is a computed cycle within its limits, and where is it not.
+
+Every consumer asks :func:`verdict`: ``deg limits`` (its exit status and its list of violations),
+``deg sweep`` (the "within limits" column and the best design), the optimiser and the Python API.
+It works on a batch of designs at once.
+
+A cycle is walked in order: state 0, leg 0, state 1, leg 1, ... Each state is checked against every
+limit that counts (instability only under force control); each leg along ``VERDICT_POINTS``
+samples of its path, except for the limits the leg guarantees by construction (a relaxation along
+the edge of the allowable region cannot cross tension or breakdown). A state on a boundary is
+within it (relative tolerance ``limits.BOUNDARY_RTOL``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import limits
+from .cycles.base import CycleResult
+from .margins import LIMIT_NAMES, Margins, counted_limits, slacks, state_margins, violated
+
+#: Samples along each leg at which the verdict (and the worst margins of a leg) are evaluated.
+VERDICT_POINTS = 64
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A limit a cycle violates: where first (a state, or the first sample along a leg), the stretch and
+    charge there [-, C] and the slack (ratio - 1, negative) of the limit."""
+
+    limit: str
+    kind: str  # "state" or "leg"
+    where: str  # the state's label or the leg's name
+    stretch: float
+    charge_C: float
+    slack: float
+
+
+@dataclass(frozen=True)
+class _Check:
+    kind: str
+    where: str
+    limit: str
+    bad: np.ndarray  # (n,) violated
+    stretch: np.ndarray  # (n,) where first violated
+    charge_C: np.ndarray
+    slack: np.ndarray  # (n,) the least slack
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The verdict on a batch of cycles: ``within_limits`` (n,), and :meth:`violations` of a design."""
+
+    within_limits: np.ndarray
+    checks: tuple[_Check, ...]
+
+    def violations(self, i: int = 0) -> list[Violation]:
+        """Every limit design i violates, each once, in the order the cycle meets them."""
+        seen, out = set(), []
+        for c in self.checks:
+            if c.limit not in seen and bool(c.bad[i]):
+                seen.add(c.limit)
+                out.append(Violation(c.limit, c.kind, c.where, float(c.stretch[i]), float(c.charge_C[i]),
+                                     float(c.slack[i])))
+        return out
+
+
+def _counted(spec, n):
+    force = np.broadcast_to(np.asarray(spec.force_control, bool), (n,))
+    return {name: (force if name == limits.INSTABILITY else np.ones(n, bool)) for name in LIMIT_NAMES}, force
+
+
+def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None):
+    """Leg k sampled for checks, (stretch, displacement) broadcast to (points, designs); a final discharge
+    (back to the next state) is left out: the next state is checked itself."""
+    leg = result.legs[k]
+    lam, D = leg.sample(points, idx)
+    lam, D = np.broadcast_arrays(np.atleast_2d(lam), np.atleast_2d(D))
+    if leg.ends_with_discharge:
+        lam, D = lam[:-1], D[:-1]
+    return lam, D
+
+
+def verdict(result: CycleResult, points: int = VERDICT_POINTS) -> Verdict:
+    """Check every design of a batch of cycles against its limits."""
+    m, spec = result.membrane, result.spec
+    n = result.size
+    counted, force = _counted(spec, n)
+    checks = []
+    cols = np.arange(n)
+    for k, state in enumerate(result.states):
+        lam, D = result.stretch[state.key], result.displacement[state.key]
+        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+        q = m.charge(D) * np.ones(n)
+        for name in LIMIT_NAMES:
+            s = np.broadcast_to(sl[name], (n,))
+            checks.append(_Check("state", state.label, name, violated(s) & counted[name],
+                                 np.broadcast_to(lam, (n,)), q, s))
+        leg = result.legs[k]
+        names = [x for x in LIMIT_NAMES if x not in leg.guarantees
+                 and (x != limits.INSTABILITY or force.any())]
+        if not names:
+            continue
+        lam, D = leg_samples(result, k, points)
+        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names)
+        for name in LIMIT_NAMES:
+            if name not in names:
+                continue
+            s = np.broadcast_to(sl[name], lam.shape)
+            bad = violated(s)
+            first = np.argmax(bad, axis=0)
+            checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
+                                 m.charge(D[first, cols]) * np.ones(n), s.min(axis=0)))
+    bad = np.zeros(n, bool)
+    for c in checks:
+        bad |= c.bad
+    return Verdict(~bad, tuple(checks))
+
+
+def within_limits(result: CycleResult) -> np.ndarray:
+    """(n,) True where the cycle is within all its limits."""
+    return verdict(result).within_limits
+
+
+@dataclass(frozen=True)
+class LegWorst:
+    """The worst margins along a leg, and the stretch where the binding one occurs."""
+
+    worst: Margins
+    at_stretch: float
+    binding: str
+
+
+def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> dict[str, LegWorst]:
+    """For each leg of design i, the worst value of every margin along it (at the verdict's samples)."""
+    one = np.array([i])
+    m, spec = result.membrane.take(one), result.spec.take(one)
+    force = bool(np.ravel(spec.force_control)[0])
+    out = {}
+    for k, leg in enumerate(result.legs):
+        lam, D = leg_samples(result, k, points, one)
+        lam, D = lam[:, 0], D[:, 0]
+        mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+        slack_min = {n: float(np.min(mg.slack[n])) for n in LIMIT_NAMES}
+        binding = min(counted_limits(force), key=lambda n: slack_min[n])
+        j = int(np.argmin(mg.slack[binding]))
+        worst = Margins(
+            stretch=np.array(lam[j]),
+            breakdown_ratio=np.min(mg.breakdown_ratio), tension_ratio=np.min(mg.tension_ratio),
+            tension_margin_Pa=np.min(mg.tension_margin_Pa), emi_ratio=np.min(mg.emi_ratio),
+            rupture_ratio=np.min(mg.rupture_ratio), in_fit_range=np.all(mg.in_fit_range),
+            slack={n: np.array(v) for n, v in slack_min.items()},
+        )
+        out[leg.name] = LegWorst(worst, float(lam[j]), binding)
+    return out
+
+
+def state_violations(result: CycleResult, key: str, i: int = 0) -> list[str]:
+    """The limits a state (e.g. the seed's ideal d) violates, output voltage included."""
+    one = np.array([i])
+    m, spec = result.membrane.take(one), result.spec.take(one)
+    lam, D = result.stretch[key][one], result.displacement[key][one]
+    sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+    out = [n for n in (limits.TENSION, limits.BREAKDOWN) if violated(sl[n][0])]
+    phi_out = float(spec.phi_out_V[0])
+    if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):
+        out.append(limits.OUTPUT_VOLTAGE)
+    if violated(sl[limits.RUPTURE][0]):
+        out.append(limits.RUPTURE)
+    return out

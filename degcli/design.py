@@ -1,0 +1,235 @@
+"""A design: a validated configuration (SI inside), its parameters by dotted path, and a validated edit.
+
+    design = Design.load("configs/vhb4910.toml")      # or Design.load() for the bundled seed
+    design.replace(phi_in="2 kV")                     # aliases or dotted paths, values with units
+    design.replace(**{"material.C10": "8 kPa"})       # re-validated like the file itself
+    membrane, spec = design.batch()                   # the core's objects, a batch of one
+
+Every numeric value of a config is a *parameter* with a dotted path (``cycle.lambda_m``,
+``geometry.L3``, ``material.mu.0``, ``material.breakdown.coefficients.3``), a dimension and an
+SI unit. The table is derived: the model's parameters from the model registry
+(``core.materials.MODELS``), the other values from the config schema's quantity markers.
+Sweeps, ``replace`` and the optimiser all read it.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import (
+    ConfigError,
+    CycleConfig,
+    DegConfig,
+    GeometryConfig,
+    MaterialConfig,
+    field_dim,
+    parse_config,
+    read_config,
+)
+from .units import SI_UNITS
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """A numeric design parameter: dotted path, dimension (units.SI_UNITS key), SI unit, value (SI; nan
+    or inf where unset)."""
+
+    path: str
+    dimension: str
+    unit: str
+    value: float
+
+
+#: Keys that say the same thing: setting one removes the others.
+_EXCLUSIVE = {"material.permittivity": ("relative_permittivity",),
+              "material.relative_permittivity": ("permittivity",)}
+
+
+class Design:
+    """One validated design. Build it with :meth:`load` or :meth:`from_dict`; edit it with :meth:`replace`."""
+
+    def __init__(self, config: DegConfig, data: dict, name: str, source: str):
+        self.config = config
+        self._data = data  # the table as written (preset expanded): what replace edits
+        self.name = name
+        self.source = source
+
+    # --- construction ---------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "Design":
+        """Read and validate a TOML config; no path: the bundled seed config. Raises ConfigError."""
+        data, name, source = read_config(path)
+        return cls.from_dict(data, name, source)
+
+    @classmethod
+    def from_dict(cls, data: dict, name: str = "design", source: str = "<config>") -> "Design":
+        """Validate a config table (as TOML gives it). Raises ConfigError."""
+        from .presets import apply_preset
+
+        data = apply_preset(data, source)
+        return cls(parse_config(data, source), data, name, source)
+
+    def replace(self, **changes) -> "Design":
+        """A new design with values changed: keys are dotted paths or aliases, values numbers (SI) or
+        strings with units. Re-validated; raises ConfigError (one line, like the config loader)."""
+        data = copy.deepcopy(self._data)
+        for key, value in changes.items():
+            _assign(data, self.resolve(key), value)
+        what = ", ".join(f"{k} = {v}" for k, v in changes.items())
+        return Design.from_dict(data, self.name, f"{self.source} (with {what})" if changes else self.source)
+
+    # --- what it is -----------------------------------------------------------------
+    @property
+    def material_name(self) -> str:
+        return self.config.material.name
+
+    @property
+    def model(self) -> str:
+        return self.config.material.model
+
+    @property
+    def shape(self) -> str:
+        return self.config.cycle.shape
+
+    @property
+    def force_control(self) -> bool:
+        return self.config.cycle.mechanical_control == "force"
+
+    def __repr__(self) -> str:
+        return f"Design({self.name!r}, {self.material_name}, {self.model}, shape={self.shape})"
+
+    # --- parameters -------------------------------------------------------------------
+    def parameters(self) -> dict[str, ParameterInfo]:
+        """Every numeric parameter by dotted path."""
+        from .core.materials import MODELS
+
+        cfg = self.config
+        out: dict[str, ParameterInfo] = {}
+
+        def put(path, dim, value):
+            out[path] = ParameterInfo(path, dim, SI_UNITS[dim], float(value))
+
+        spec = MODELS[cfg.material.model]
+        for p in spec.parameters:
+            v = cfg.material.parameters[p.name]
+            if p.per_term:
+                for k, x in enumerate(v):
+                    put(f"material.{p.name}.{k}", p.dimension, x)
+            else:
+                put(f"material.{p.name}", p.dimension, v)
+        for table, model in (("material", MaterialConfig), ("geometry", GeometryConfig), ("cycle", CycleConfig)):
+            section = getattr(cfg, table)
+            for key in model.model_fields:
+                dim = field_dim(model, key)
+                if dim is None or not dim.parameter:
+                    continue
+                v = getattr(section, key)
+                if table == "material" and key == "permittivity":
+                    v = section.permittivity_F_per_m
+                put(f"{table}.{key}", dim.dimension, dim.unset if v is None else v)
+        for k, c in enumerate(cfg.material.breakdown.coefficients):
+            put(f"material.breakdown.coefficients.{k}", "dimensionless", c)  # in the config's breakdown unit
+        return out
+
+    def values(self) -> dict[str, float]:
+        """Every numeric parameter's SI value by dotted path."""
+        return {k: p.value for k, p in self.parameters().items()}
+
+    def aliases(self) -> dict[str, str]:
+        """Short names: a parameter's last name when no other shares it; a term parameter's name is its
+        first term (``mu`` -> ``material.mu.0``)."""
+        paths = list(self.parameters())
+        leaf: dict[str, list[str]] = {}
+        for path in paths:
+            parts = path.split(".")
+            name = parts[-2] if parts[-1].isdigit() else parts[-1]
+            if parts[-1].isdigit() and parts[-1] != "0":
+                continue
+            leaf.setdefault(name, []).append(path)
+        return {name: ps[0] for name, ps in leaf.items() if len(ps) == 1 and name != "coefficients"}
+
+    def resolve(self, name: str) -> str:
+        """The dotted path of a parameter name or alias; ConfigError naming the closest valid one."""
+        paths = self.parameters()
+        if name in paths:
+            return name
+        aliases = self.aliases()
+        if name in aliases:
+            return aliases[name]
+        if name.endswith(".0") and name[:-2] in paths:  # a scalar parameter by its list form
+            return name[:-2]
+        close = difflib.get_close_matches(name, list(aliases) + list(paths), n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ConfigError(f"unknown parameter {name!r}{hint}; parameters: {', '.join(aliases)} or a dotted path "
+                          "such as cycle.lambda_m, material.mu.0, material.breakdown.coefficients.3")
+
+    # --- the core's objects -------------------------------------------------------------
+    def batch(self, n: int = 1, overrides: dict | None = None):
+        """(Membrane, CycleSpec) for n designs. overrides: dotted path -> array of shape (n,) in SI
+        (breakdown coefficients in the config's unit); the others stay scalars."""
+        from .core.breakdown import BreakdownFit
+        from .core.cycles import CycleSpec
+        from .core.materials import MODELS, Hyperelastic
+        from .core.membrane import Membrane
+
+        values = self.values()
+        for key, val in (overrides or {}).items():
+            if key not in values:
+                raise KeyError(key)
+            values[key] = val
+
+        def col(key):
+            return np.broadcast_to(np.asarray(values[key], float), (n,)).copy()
+
+        m = self.config.material
+        params = {}
+        for p in MODELS[m.model].parameters:
+            if p.per_term:
+                params[p.name] = np.stack([col(f"material.{p.name}.{k}")
+                                           for k in range(len(m.parameters[p.name]))], axis=-1)
+            else:
+                params[p.name] = col(f"material.{p.name}")
+        P = len(m.breakdown.coefficients)
+        coeffs = np.stack([col(f"material.breakdown.coefficients.{k}") for k in range(P)], axis=-1)
+        membrane = Membrane(
+            material=Hyperelastic(m.model, params),
+            permittivity_F_per_m=col("material.permittivity"),
+            breakdown=BreakdownFit(coeffs * m.breakdown.scale_to_V_per_m, tuple(m.breakdown.stretch_range)),
+            L1_m=col("geometry.L1"), L2_m=col("geometry.L2"), L3_m=col("geometry.L3"),
+            density_kg_per_m3=col("material.density"), rupture_stretch=col("material.rupture_stretch"),
+        )
+        spec = CycleSpec(
+            lambda_m=col("cycle.lambda_m"), phi_in_V=col("cycle.phi_in"), lambda_min=col("cycle.lambda_min"),
+            phi_out_V=col("cycle.phi_out"), breakdown_safety=col("cycle.breakdown_safety"),
+            min_stress_Pa=col("cycle.min_stress"), force_control=self.force_control,
+        )
+        return membrane, spec
+
+
+def _assign(data: dict, path: str, value) -> None:
+    """Set a dotted path in a config table as written (lists extended by their index)."""
+    parts = path.split(".")
+    node = data
+    for p in parts[:-1]:
+        if isinstance(node, list):
+            node = node[int(p)]
+        else:
+            if not isinstance(node.get(p), (dict, list)):
+                node[p] = [node[p]] if p in node else {}  # a term parameter written as one value
+            node = node[p]
+    last = parts[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        if isinstance(node.get(last), list) and len(node[last]) == 1 and not last.isdigit():
+            value = [value]  # a scalar parameter written as a one-element list stays one
+        node[last] = value
+    for other in _EXCLUSIVE.get(path, ()):
+        data.get(parts[0], {}).pop(other, None)
+

@@ -1,0 +1,24 @@
+"""The figures of the public API (``deg.figures``): each draws into an optional matplotlib ``ax``
+and never changes matplotlib's global state.
+
+    fig, ax = plt.subplots()
+    deg.figures.stress_stretch(run.result, ax=ax)
+"""
+
+from .figures import region, save_figure, stress_stretch, voltage_charge
+from .sweep_figures import sweep_1d, sweep_2d
+
+
+def sweep(table, ax=None, title=None):
+    """The figure of a :class:`degcli.api.SweepResult`: harvest against one parameter, or a 2-D map."""
+    from ..core.cycles import SHAPES
+
+    event = SHAPES[table.design.shape].event_column
+    if len(table.axes) == 1:
+        return sweep_1d(table.axes[0], table.columns, table.best, title, event, axes=ax)
+    if len(table.axes) == 2:
+        return sweep_2d(table.axes, table.columns, table.best, title, event, ax=ax)
+    raise ValueError("a sweep figure shows one or two swept parameters")
+
+
+__all__ = ["stress_stretch", "voltage_charge", "region", "sweep", "sweep_1d", "sweep_2d", "save_figure"]
