@@ -60,15 +60,22 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=LIMI
     charged = D > 0
     safeD = np.where(charged, D, 1.0)
     out = {}
+    if not charged.any():  # no charge: the charge limits are infinitely far (skip evaluating them)
+        inf = np.full(np.broadcast_shapes(lam.shape, D.shape), np.inf)
+        names = [x for x in names if x not in (limits.BREAKDOWN, limits.INSTABILITY)]
+        out.update({x: inf for x in (limits.BREAKDOWN, limits.INSTABILITY)})
     with np.errstate(divide="ignore", invalid="ignore"):
         if limits.BREAKDOWN in names:
             out[limits.BREAKDOWN] = limits.breakdown_ratio(membrane, lam, D, safety) - 1.0
         if limits.TENSION in names:
-            t2 = limits.tension_boundary_sq(membrane, lam, min_stress_Pa)
-            ratio = np.where(charged, np.sqrt(np.maximum(t2, 0.0)) / safeD, np.inf)
-            G = membrane.material.shear_modulus()
-            uncharged = (membrane.material.stress(lam) - min_stress_Pa) / G
-            out[limits.TENSION] = np.where(charged, ratio - 1.0, uncharged)
+            s_free = membrane.material.stress(lam) - min_stress_Pa  # one stress evaluation for both forms
+            uncharged = s_free / membrane.material.shear_modulus()
+            if charged.any():
+                t2 = membrane.permittivity_F_per_m * lam**5 * s_free  # D_T^2
+                ratio = np.sqrt(np.maximum(t2, 0.0)) / safeD
+                out[limits.TENSION] = np.where(charged, ratio - 1.0, uncharged)
+            else:
+                out[limits.TENSION] = uncharged + 0.0 * D
         if limits.INSTABILITY in names:
             out[limits.INSTABILITY] = limits.emi_ratio(membrane, lam, D) - 1.0
         if limits.RUPTURE in names:

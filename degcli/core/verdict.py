@@ -22,7 +22,7 @@ from .cycles.base import CycleResult
 from .margins import LIMIT_NAMES, Margins, counted_limits, slacks, state_margins, violated
 
 #: Samples along each leg at which the verdict (and the worst margins of a leg) are evaluated.
-VERDICT_POINTS = 64
+VERDICT_POINTS = 32
 
 
 @dataclass(frozen=True)
@@ -90,29 +90,35 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS) -> Verdict:
     counted, force = _counted(spec, n)
     checks = []
     cols = np.arange(n)
+    names_counted = [x for x in LIMIT_NAMES if x != limits.INSTABILITY or force.any()]
     for k, state in enumerate(result.states):
         lam, D = result.stretch[state.key], result.displacement[state.key]
-        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
+        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names_counted)
         q = m.charge(D) * np.ones(n)
-        for name in LIMIT_NAMES:
+        for name in names_counted:
             s = np.broadcast_to(sl[name], (n,))
             checks.append(_Check("state", state.label, name, violated(s) & counted[name],
                                  np.broadcast_to(lam, (n,)), q, s))
         leg = result.legs[k]
         names = [x for x in LIMIT_NAMES if x not in leg.guarantees
-                 and (x != limits.INSTABILITY or force.any())]
-        if not names:
-            continue
-        lam, D = leg_samples(result, k, points)
-        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names)
-        for name in LIMIT_NAMES:
-            if name not in names:
-                continue
-            s = np.broadcast_to(sl[name], lam.shape)
-            bad = violated(s)
-            first = np.argmax(bad, axis=0)
-            checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
-                                 m.charge(D[first, cols]) * np.ones(n), s.min(axis=0)))
+                 and (x != limits.INSTABILITY or force.any()) and x != limits.RUPTURE]
+        if names:
+            lam, D = leg_samples(result, k, points)
+            sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names)
+            for name in names:
+                s = np.broadcast_to(sl[name], lam.shape)
+                bad = violated(s)
+                first = np.argmax(bad, axis=0)
+                checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
+                                     m.charge(D[first, cols]) * np.ones(n), s.min(axis=0)))
+        # the stretch runs monotonically along every leg: rupture is crossed at the rupture stretch itself
+        lam_r = np.broadcast_to(m.rupture_stretch, (n,))
+        top = np.maximum(leg.start_stretch, leg.end_stretch)
+        bad = violated(lam_r / top - 1.0)
+        where = np.where(leg.end_stretch > leg.start_stretch, np.minimum(lam_r, top), leg.start_stretch)
+        D_at = np.where(leg.end_stretch > leg.start_stretch, leg.end_displacement, leg.start_displacement)
+        checks.append(_Check("leg", leg.name, limits.RUPTURE, bad, where * np.ones(n), m.charge(D_at) * np.ones(n),
+                             lam_r / top - 1.0))
     bad = np.zeros(n, bool)
     for c in checks:
         bad |= c.bad
