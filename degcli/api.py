@@ -164,7 +164,7 @@ class SweepResult:
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None) -> SweepResult:
     """Sweep one parameter (a dotted path or alias; bounds as numbers in SI or strings with units), or a
     grid: ``param`` a list of (name, start, stop, steps[, log]) tuples. The same engine as ``deg sweep``."""
-    from .sweep import best_index, make_axis, run_sweep
+    from .sweeps import best_index, make_axis, run_sweep
 
     design = _as_design(design)
     if isinstance(param, str):

@@ -20,7 +20,7 @@ import numpy as np
 
 from degcli.core.cycles import run_cycle
 from degcli.design import Design
-from degcli.sweep import make_axis, run_sweep
+from degcli.sweeps import make_axis, run_sweep
 
 
 def main(argv=None):

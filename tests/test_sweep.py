@@ -16,7 +16,7 @@ from degcli.config import ConfigError
 from degcli.design import Design
 from degcli.core.batch import summarise_cycles
 from degcli.core.cycles import run_seed_cycle
-from degcli.sweep import check_axes, make_axis, run_sweep
+from degcli.sweeps import check_axes, make_axis, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -124,7 +124,7 @@ def test_sweep_figure_content():
 
     matplotlib.use("Agg")
     from degcli.present.sweep_figures import sweep_1d, sweep_2d
-    from degcli.sweep import best_index
+    from degcli.sweeps import best_index
 
     ax1 = make_axis(CFG, "phi_in", "0.5 kV", "8 kV", steps=40)
     pts = run_sweep(CFG, [ax1])

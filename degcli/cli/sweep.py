@@ -43,7 +43,7 @@ def sweep(
     """Sweep one parameter (or two, with --and): harvest, d' event and margins for every design."""
     design = load(config)
     from ..config import ConfigError
-    from ..sweep import make_axis
+    from ..sweeps import make_axis
 
     try:
         axes = [(param, start, stop, steps, log)]

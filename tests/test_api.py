@@ -1,0 +1,78 @@
+"""The public Python API: docs/api.md runs as written, and the API's documents equal the CLI's."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import degcli as deg
+from degcli.cli.main import app
+from degcli.core.materials import unregister_model
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+
+
+def test_docs_api_examples_run(tmp_path, monkeypatch):
+    text = (ROOT / "docs" / "api.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 5
+    monkeypatch.chdir(ROOT)
+    env = {"OUT": tmp_path}
+    try:
+        for block in blocks:
+            exec(compile(block, "docs/api.md", "exec"), env)
+    finally:
+        unregister_model("toy")
+    assert env["result"].harvested_J == pytest.approx(0.2195, abs=5e-5)
+    for name in ("cycle.png", "region.png", "sweep.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_run_cycle_document_equals_the_cli():
+    cli = json.loads(runner.invoke(app, ["cycle", "run", "--json", "--no-plot"]).stdout)
+    assert deg.run_cycle(deg.load()).to_dict() == cli
+
+
+def test_check_limits_document_equals_the_cli():
+    cli = json.loads(runner.invoke(app, ["limits", "--json"]).stdout)
+    assert json.loads(json.dumps(deg.check_limits(deg.load()).to_dict())) == cli
+
+
+def test_sweep_columns_equal_the_csv(tmp_path):
+    out = tmp_path / "s.csv"
+    runner.invoke(app, ["sweep", "lambda_m", "--from", "2", "--to", "4", "--steps", "5", "--csv", str(out), "--no-plot"])
+    table = deg.sweep(deg.load(), "lambda_m", 2, 4, steps=5)
+    header = out.read_text().splitlines()[0].split(",")
+    assert header == list(table.columns)
+    assert np.allclose(table["energy_J.harvested"],
+                       [float(r.split(",")[header.index("energy_J.harvested")]) for r in out.read_text().splitlines()[1:]])
+
+
+def test_figures_draw_into_a_given_ax_and_leave_matplotlib_alone():
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    backend = matplotlib.get_backend()
+    before = plt.get_fignums()
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    ax = fig.subplots()
+    run = deg.run_cycle(deg.load())
+    assert deg.figures.stress_stretch(run.result, ax=ax) is ax
+    assert any(line.get_label() == "cycle" for line in ax.get_lines())
+    deg.figures.voltage_charge(run.result)
+    assert matplotlib.get_backend() == backend and plt.get_fignums() == before
+
+
+def test_import_is_lazy():
+    import subprocess
+    import sys
+
+    code = "import sys, degcli; print('numpy' in sys.modules, 'pydantic' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
