@@ -160,6 +160,7 @@ class PullIn:
 
 def free_membrane_voltage(membrane: Membrane, lam):
     """Voltage along the free membrane's tension curve, phi = L3 sqrt(s_mech / (eps lam^3)) [V]."""
+    lam = np.asarray(lam, dtype=float)
     s = np.maximum(membrane.material.stress(lam), 0.0)
     return membrane.L3_m * np.sqrt(s / (membrane.permittivity_F_per_m * lam**3))
 

@@ -24,23 +24,31 @@ from .breakdown import BreakdownFit
 from .materials import Hyperelastic
 
 
+def _a(x):
+    return np.asarray(x, dtype=float)
+
+
 def free_energy_density(w_mech_J_per_m3, lam, D, eps):
     """W(lam, D) [J/m^3] from W_mech [J/m^3], stretch, D [C/m^2] and permittivity [F/m]."""
+    lam, D = _a(lam), _a(D)
     return w_mech_J_per_m3 + D**2 / (2.0 * eps * lam**4)
 
 
 def nominal_stress(s_mech_Pa, lam, D, eps):
     """s = s_mech - D^2 / (eps lam^5) [Pa]."""
+    lam, D = _a(lam), _a(D)
     return s_mech_Pa - D**2 / (eps * lam**5)
 
 
 def nominal_field(lam, D, eps):
     """E_nom = D / (eps lam^4) [V/m]."""
+    lam, D = _a(lam), _a(D)
     return D / (eps * lam**4)
 
 
 def true_field(lam, D, eps):
     """E = D / (eps lam^2) [V/m]: the field that breaks the film down."""
+    lam, D = _a(lam), _a(D)
     return D / (eps * lam**2)
 
 
@@ -98,6 +106,7 @@ class Membrane:
 
     def capacitance(self, lam):
         """C(lam) = eps lam^4 A0 / L3 [F]."""
+        lam = _a(lam)
         return self.permittivity_F_per_m * lam**4 * self.area_m2 / self.L3_m
 
     def voltage(self, lam, D):
@@ -106,11 +115,16 @@ class Membrane:
 
     def charge(self, D):
         """Q = D A0 [C]."""
-        return D * self.area_m2
+        return _a(D) * self.area_m2
 
     def displacement_at_voltage(self, lam, voltage_V):
         """D such that the film at stretch lam holds voltage phi: D = eps lam^4 phi / L3 [C/m^2]."""
+        lam = _a(lam)
         return self.permittivity_F_per_m * lam**4 * voltage_V / self.L3_m
+
+    def __post_init__(self):
+        for f in ("permittivity_F_per_m", "L1_m", "L2_m", "L3_m", "density_kg_per_m3", "rupture_stretch"):
+            object.__setattr__(self, f, _a(getattr(self, f)))
 
     def take(self, idx) -> "Membrane":
         """The subset ``idx`` of a batch of membranes."""
