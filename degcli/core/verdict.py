@@ -73,11 +73,11 @@ def _counted(spec, n):
 
 
 def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None):
-    """Leg k sampled for checks, (stretch, displacement) broadcast to (points, designs); a final discharge
-    (back to the next state) is left out: the next state is checked itself."""
+    """Leg k sampled for checks, (stretch, displacement), each (points, designs) or (1, designs) where
+    constant along the leg; a final discharge (back to the next state) is left out: the next state is
+    checked itself."""
     leg = result.legs[k]
-    lam, D = leg.sample(points, idx)
-    lam, D = np.broadcast_arrays(np.atleast_2d(lam), np.atleast_2d(D))
+    lam, D = np.atleast_2d(*leg.sample(points, idx))
     if leg.ends_with_discharge:
         lam, D = lam[:-1], D[:-1]
     return lam, D
@@ -105,8 +105,10 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS) -> Verdict:
         if names:
             lam, D = leg_samples(result, k, points)
             sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names)
+            shape = np.broadcast_shapes(lam.shape, D.shape)
+            lam, D = np.broadcast_to(lam, shape), np.broadcast_to(D, shape)
             for name in names:
-                s = np.broadcast_to(sl[name], lam.shape)
+                s = np.broadcast_to(sl[name], shape)
                 bad = violated(s)
                 first = np.argmax(bad, axis=0)
                 checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
@@ -146,7 +148,7 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
     force = bool(np.ravel(spec.force_control)[0])
     out = {}
     for k, leg in enumerate(result.legs):
-        lam, D = leg_samples(result, k, points, one)
+        lam, D = np.broadcast_arrays(*leg_samples(result, k, points, one))
         lam, D = lam[:, 0], D[:, 0]
         mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa)
         slack_min = {n: float(np.min(mg.slack[n])) for n in LIMIT_NAMES}
