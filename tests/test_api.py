@@ -76,3 +76,10 @@ def test_import_is_lazy():
     code = "import sys, degcli; print('numpy' in sys.modules, 'pydantic' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_to_pandas_when_pandas_is_there():
+    pd = pytest.importorskip("pandas")
+    table = deg.sweep(deg.load(), "phi_in", "0.5 kV", "2 kV", steps=4)
+    df = table.to_pandas()
+    assert isinstance(df, pd.DataFrame) and list(df.columns) == list(table.columns) and len(df) == 4
