@@ -167,7 +167,7 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
         "config": config_name,
         "shape": result.shape,
         "mechanical_control": "force" if force else "stretch",
-        **{k: v for k, v in result.document_extras(i).items() if k == "d_prime_event"},
+        **{k: v for k, v in result.document_extras(i).items() if k == result.event_column},
         "states": states,
         "legs": legs,
         "window": {"phi_in_max_V": w.phi_in_max_V, "charge_max_C": w.charge_max_C, "binding": w.binding,
