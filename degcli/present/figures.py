@@ -215,6 +215,22 @@ def _state_points(result: CycleResult, i, plane):
     return pts
 
 
+def _stretch_span(result: CycleResult, i):
+    """The smallest and largest stretch of the cycle's states (design i)."""
+    lam = [float(result.stretch[st.key][i]) for st in result.states]
+    return min(lam), max(lam)
+
+
+def _finish(ax, xlabel, ylabel, title, legend_loc):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc=legend_loc, fontsize=9, framealpha=0.9)
+    return ax
+
+
 def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
     """Nominal stress [kPa] vs stretch: the cycle, its states, the limit curves and the reference states.
 
@@ -228,8 +244,7 @@ def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None =
         s_all.append(s)
         ax.plot(c.stretch, s, label="cycle" if k == 0 else None, **CYCLE_STYLE)
         _arrow_along(ax, c.stretch, s)
-    lam_lo = min(float(result.stretch[st.key][i]) for st in result.states)
-    lam_hi = max(float(result.stretch[st.key][i]) for st in result.states)
+    lam_lo, lam_hi = _stretch_span(result, i)
     lam_grid = np.linspace(lam_lo, lam_hi * 1.04, 400)
     s_all = _finite(*s_all)
     top = float(np.max(s_all))
@@ -243,13 +258,7 @@ def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None =
         s_ref = float(result.nominal_stress_Pa(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.stretch[st.key][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), s_ref,
                        f" {st.label}: s = {s_ref:.4g} kPa")
-    ax.set_xlabel("stretch $\\lambda$ [-]")
-    ax.set_ylabel("nominal stress $s$ [kPa]")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=9, framealpha=0.9)
-    return ax
+    return _finish(ax, "stretch $\\lambda$ [-]", "nominal stress $s$ [kPa]", title, "upper left")
 
 
 def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
@@ -270,8 +279,7 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     if not np.isnan(spec.phi_out_V).all():
         vmax = max(vmax, float(np.ravel(spec.phi_out_V)[0]) / 1e3)
     qmax, vmax = max(qmax, 1e-9), max(vmax, 1e-9)
-    lam_lo = min(float(result.stretch[st.key][i]) for st in result.states)
-    lam_hi = max(float(result.stretch[st.key][i]) for st in result.states)
+    lam_lo, lam_hi = _stretch_span(result, i)
     draw_limits_voltage(ax, m, spec, np.linspace(lam_lo, lam_hi, 600))
     ax.set_xlim(-0.03 * qmax, 1.45 * qmax)
     ax.set_ylim(-0.03 * vmax, 1.35 * vmax)
@@ -279,13 +287,7 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     for st in result.reference_states:
         v_ref = float(result.voltage_V(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.charge_C(st.key)[i] * 1e6), v_ref, f"{st.label}: {v_ref:.4g} kV ", ha="right")
-    ax.set_xlabel("charge $Q$ [uC]")
-    ax.set_ylabel("voltage $\\phi$ [kV]")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=9, framealpha=0.9)
-    return ax
+    return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", title, "upper right")
 
 
 def save_figure(fig, path: Path) -> Path:
