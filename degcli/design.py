@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import copy
 import difflib
-import math
 from dataclasses import dataclass
 from pathlib import Path
 

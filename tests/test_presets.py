@@ -8,7 +8,6 @@ from typer.testing import CliRunner
 
 from degcli.cli.main import app
 from degcli.config import ConfigError, load_config, parse_config
-from degcli.design import Design
 from degcli.presets import preset_material, preset_names
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,21 +18,16 @@ from .verdict import verdict
 
 DEFAULT_CHUNK = 16384
 
-#: Columns every shape's summary has (SI units); a shape adds its own (``CycleResult.summary_columns``).
-COMMON_COLUMNS = ("energy_J.harvested", "energy_density.J_per_g", "within_limits", "balance_residual")
-
-
 def summarise(result) -> dict[str, np.ndarray]:
-    """The per-design summary columns of a batch of cycles: the common ones and the shape's own."""
-    out = {
+    """The per-design summary columns of a batch of cycles (SI): harvest, the shape's own columns
+    (``CycleResult.summary_columns``), the verdict and the balance residual."""
+    return {
         "energy_J.harvested": result.harvested_J,
         "energy_density.J_per_g": result.harvested_J_per_g,
+        **result.summary_columns(),
         "within_limits": verdict(result).within_limits,
         "balance_residual": result.balance_residual,
     }
-    extra = result.summary_columns()
-    return {"energy_J.harvested": out.pop("energy_J.harvested"), "energy_density.J_per_g":
-            out.pop("energy_density.J_per_g"), **extra, **out}
 
 
 def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", chunk: int = DEFAULT_CHUNK,
