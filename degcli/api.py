@@ -77,7 +77,8 @@ class CycleRun:
         """The JSON document of ``deg cycle run --json`` (figures: the paths it lists)."""
         from .present.report import cycle_document
 
-        return cycle_document(self.result, self.design.name, self.design.material_name, figures)
+        return cycle_document(self.result, self.design.name, self.design.material_name, figures,
+                              warnings=self.design.warnings())
 
 
 def run_cycle(design) -> CycleRun:
@@ -124,7 +125,7 @@ def check_limits(design) -> LimitsReport:
     from .present.report import limits_document
 
     run = run_cycle(design)
-    doc = limits_document(run.result, run.design.name)
+    doc = limits_document(run.result, run.design.name, warnings=run.design.warnings())
     return LimitsReport(run.design, run.result, doc, verdict(run.result).violations(0))
 
 

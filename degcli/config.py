@@ -240,13 +240,20 @@ def shape_names() -> tuple[str, ...]:
     return tuple(SHAPES)
 
 
+def shape_inputs_unused(shape: str) -> frozenset[str]:
+    """The [cycle] keys a registered shape does not read."""
+    from .core.cycles import SHAPES
+
+    return SHAPES[shape].unused_inputs
+
+
 class CycleConfig(_Strict):
     """The cycle: its shape (default: the seed's), stretch to lambda_m, prime at phi_in, relax; optional phi_out."""
 
     shape: str = "seed"
     lambda_m: Number
     lambda_min: Number = 1.0
-    phi_in: Voltage
+    phi_in: Voltage | None = None
     phi_out: Voltage | None = None
     breakdown_safety: Number = 1.0
     min_stress: Pressure = 0.0
@@ -256,13 +263,17 @@ class CycleConfig(_Strict):
     def _check(self):
         if self.shape not in shape_names():
             raise ValueError(f"shape: {self.shape!r} is not one of {', '.join(map(repr, shape_names()))}")
+        if self.phi_in is None and "phi_in" not in shape_inputs_unused(self.shape):
+            raise ValueError(f"phi_in: missing (the {self.shape} cycle is primed at phi_in)")
         if self.lambda_min <= 0:
             raise ValueError(f"lambda_min: must be positive, got {self.lambda_min:g}")
         if self.lambda_m <= self.lambda_min:
             raise ValueError(f"lambda_m: must exceed lambda_min ({self.lambda_min:g}), got {self.lambda_m:g}")
-        if self.phi_in <= 0:
+        if self.phi_in is not None and self.phi_in <= 0:
             raise ValueError(f"phi_in: must be positive, got {self.phi_in:g} V")
-        if self.phi_out is not None and self.phi_out <= self.phi_in:
+        if self.phi_out is not None and self.phi_out <= 0:
+            raise ValueError(f"phi_out: must be positive, got {self.phi_out:g} V")
+        if self.phi_out is not None and self.phi_in is not None and self.phi_out <= self.phi_in:
             raise ValueError(f"phi_out: must exceed phi_in ({self.phi_in:g} V), got {self.phi_out:g} V")
         if self.breakdown_safety < 1:
             raise ValueError(f"breakdown_safety: must be at least 1, got {self.breakdown_safety:g}")

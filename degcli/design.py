@@ -3,6 +3,7 @@
     design = Design.load("configs/vhb4910.toml")      # or Design.load() for the bundled seed
     design.replace(phi_in="2 kV")                     # aliases or dotted paths, values with units
     design.replace(**{"material.C10": "8 kPa"})       # re-validated like the file itself
+    design.replace(shape="envelope")                  # settings too: shape, mechanical_control
     membrane, spec = design.batch()                   # the core's objects, a batch of one
 
 Every numeric value of a config is a *parameter* with a dotted path (``cycle.lambda_m``,
@@ -45,6 +46,9 @@ class ParameterInfo:
     value: float
 
 
+#: Settings that are not numbers, which :meth:`Design.replace` also changes: name -> dotted path.
+SETTINGS = {"shape": "cycle.shape", "mechanical_control": "cycle.mechanical_control"}
+
 #: Keys that say the same thing: setting one removes the others.
 _EXCLUSIVE = {"material.permittivity": ("relative_permittivity",),
               "material.relative_permittivity": ("permittivity",)}
@@ -79,7 +83,8 @@ class Design:
         strings with units. Re-validated; raises ConfigError (one line, like the config loader)."""
         data = copy.deepcopy(self._data)
         for key, value in changes.items():
-            _assign(data, self.resolve(key), value)
+            path = SETTINGS.get(key, key) if key in SETTINGS or key in SETTINGS.values() else self.resolve(key)
+            _assign(data, path, value)
         what = ", ".join(f"{k} = {v}" for k, v in changes.items())
         return Design.from_dict(data, self.name, f"{self.source} (with {what})" if changes else self.source)
 
@@ -99,6 +104,27 @@ class Design:
     @property
     def force_control(self) -> bool:
         return self.config.cycle.mechanical_control == "force"
+
+    def warnings(self) -> list[str]:
+        """What the config sets that its cycle shape does not use, one line each."""
+        cyc = self.config.cycle
+        unused = self.shape_class.unused_inputs
+        return [f"cycle.{key}: set but not used by the {self.shape} cycle ({self.shape_class.description})"
+                for key in sorted(unused) if getattr(cyc, key, None) is not None]
+
+    @property
+    def shape_class(self):
+        """The registered cycle shape (a :class:`~degcli.core.cycles.CycleResult` subclass)."""
+        from .core.cycles import SHAPES
+
+        return SHAPES[self.shape]
+
+    def check_used(self, path: str, option: str) -> None:
+        """ConfigError when a parameter is one the design's cycle shape does not read."""
+        table, _, key = path.partition(".")
+        if table == "cycle" and key in self.shape_class.unused_inputs:
+            raise ConfigError(f"{option}: the {self.shape} cycle does not use {path} "
+                              f"({self.shape_class.description})")
 
     def __repr__(self) -> str:
         return f"Design({self.name!r}, {self.material_name}, {self.model}, shape={self.shape})"

@@ -55,7 +55,13 @@ def default_range(design: Design, path: str) -> tuple[float, float]:
     if path == "cycle.lambda_min":
         return min(1.0, c.lambda_min), c.lambda_min + 0.5 * (c.lambda_m - c.lambda_min)
     if path == "cycle.phi_out":
-        return 1.05 * c.phi_in, 20.0 * c.phi_in
+        if c.phi_in is not None:
+            return 1.05 * c.phi_in, 20.0 * c.phi_in
+        from .core.cycles import run_cycle
+
+        membrane, spec = design.batch()  # no priming voltage: around the voltage of the edge at lambda_m
+        v = float(run_cycle(membrane, spec, design.shape).voltage_V("c")[0])
+        return 0.1 * v, 2.0 * v
     if path == "cycle.breakdown_safety":
         return 1.0, 3.0
     if path == "cycle.min_stress":
@@ -71,6 +77,7 @@ def make_axis(design: Design, name: str, start=None, stop=None, steps: int = 100
               option_suffix: str = "") -> Axis:
     """One axis of a sweep; option_suffix names the command-line options in messages ("2": --from2)."""
     path = design.resolve(name)
+    design.check_used(path, "--and" if option_suffix else "PARAM")
     lo, hi = default_range(design, path)
     if start is not None:
         lo = parse_value(design, path, start, f"--from{option_suffix}")

@@ -1,4 +1,4 @@
-"""`deg cycle run`: the seed's cycle, end to end."""
+"""`deg cycle run` and `deg cycle compare`: one cycle end to end, or every shape side by side."""
 
 from __future__ import annotations
 
@@ -61,6 +61,10 @@ def run(
     if doc.get("infeasible"):
         con.print(f"[red]infeasible design: state c is already beyond the {doc['d_prime_event']} limit; "
                   "it is discharged at once to the edge of the allowable region[/red]")
+    if doc["within_limits"]:
+        con.print("[green]within all limits[/green]")
+    else:
+        con.print("[bold red]violates " + "; ".join(doc["violations"]) + "[/bold red] (deg limits for every margin)")
     for w in doc["warnings"]:
         warn(w)
     for f in figures:

@@ -62,9 +62,16 @@ def limits(
     con.print(limits_table(report.result, doc, warn_margin))
     con.print(window_table(doc))
     w = doc["window"]
-    con.print(f"At lambda_m = {cfg.cycle.lambda_m:g}, phi_in = {w['phi_in_V'] / 1e3:.4g} kV loads "
-              f"Q_m = {w['charge_C'] * 1e6:.4g} uC; the film can take up to {w['charge_max_C'] * 1e6:.4g} uC "
-              f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding']}.")
+    if w["phi_in_V"] is None:
+        con.print(f"At lambda_m = {cfg.cycle.lambda_m:g} the {design.shape} cycle charges the film to the edge: "
+                  f"{w['charge_max_C'] * 1e6:.4g} uC ({w['phi_in_max_V'] / 1e3:.4g} kV), bounded by {w['binding']}.")
+    else:
+        con.print(f"At lambda_m = {cfg.cycle.lambda_m:g}, phi_in = {w['phi_in_V'] / 1e3:.4g} kV loads "
+                  f"Q_m = {w['charge_C'] * 1e6:.4g} uC; the film can take up to {w['charge_max_C'] * 1e6:.4g} uC "
+                  f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding']}.")
+    if doc["envelope_J"] is not None:
+        con.print(f"The allowable region between stretch {cfg.cycle.lambda_min:g} and {cfg.cycle.lambda_m:g} holds "
+                  f"{doc['envelope_J']:.6g} J per cycle; this cycle converts {doc['fraction_of_envelope']:.2%} of it.")
     p = doc["pull_in"]
     if p["stretch"] is None:
         con.print("free membrane: no pull-in in the stretch range searched")

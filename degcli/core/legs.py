@@ -29,6 +29,8 @@ FLAT = -1
 CURVE_TENSION = 0
 CURVE_BREAKDOWN = 1
 CURVE_OUTPUT = 2
+#: the instability (EMI) boundary as a path mode (the upper edge under force control, ``core.envelope``)
+CURVE_INSTABILITY = 3
 CURVE_NAMES = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE)
 EVENT_RELAXED = "relaxed"
 #: what can end an open-circuit relaxation; event code k names EVENT_NAMES[k], -1 is "relaxed"
@@ -221,7 +223,9 @@ def _potentials(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam)
       tension (s = s_m):  mech  2 s_m lam                                       elec W_mech - 5/2 s_m lam + lam s_mech / 2
       breakdown:          mech  W_mech - 2 eps/S^2 G(lam)                       elec eps/S^2 (2 G(lam) + E_B^2 / 2)
       output voltage:     mech  W_mech - k^2 lam^4 / (2 eps)                    elec (phi_out / L3) k lam^4
-    with G an antiderivative of E_B^2/lam and k = eps phi_out / L3.
+      instability (EMI):  mech  4/3 W_mech - 2/3 lam s_mech                     elec 2/3 lam s_mech - W_mech / 3 + lam^2 s_mech' / 6
+    with G an antiderivative of E_B^2/lam and k = eps phi_out / L3; on the EMI curve
+    D^2 = eps lam^6 s_mech' / 3, so 2 D^2 / (eps lam^5) = 2/3 lam s_mech' integrates by parts.
     """
     eps = membrane.permittivity_F_per_m
     w = membrane.material.strain_energy(lam)
@@ -248,6 +252,12 @@ def _potentials(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam)
         k = eps * bounds.output_voltage_V / membrane.L3_m
         mech[m] = (w - k**2 * lam**4 / (2.0 * eps))[m]
         elec[m] = (bounds.output_voltage_V / membrane.L3_m * k * lam**4)[m]
+    m = mode == CURVE_INSTABILITY
+    if m.any():
+        s = membrane.material.stress(lam)
+        ds = membrane.material.stress_derivative(lam)
+        mech[m] = (4.0 / 3.0 * w - 2.0 / 3.0 * lam * s)[m]
+        elec[m] = (2.0 / 3.0 * lam * s - w / 3.0 + lam**2 * ds / 6.0)[m]
     return mech, elec
 
 

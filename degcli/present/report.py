@@ -92,9 +92,19 @@ def fit_range_warnings(result: CycleResult, i: int = 0) -> list[str]:
     return out
 
 
+def violation_rows(viol) -> list[dict]:
+    """Violations as plain data."""
+    return [{"limit": v.limit, "kind": v.kind, "where": v.where, "stretch": v.stretch, "charge_C": v.charge_C,
+             "slack": v.slack} for v in viol]
+
+
 def cycle_document(result: CycleResult, config_name: str, material_name: str,
-                   figures: list[str] | None = None, i: int = 0) -> dict:
-    """The JSON document of ``deg cycle run --json`` for design i of a result."""
+                   figures: list[str] | None = None, i: int = 0, warnings=()) -> dict:
+    """The JSON document of ``deg cycle run --json`` for design i of a result; warnings: the design's own
+    (inputs its shape does not use), listed before the computed ones."""
+    from ..core.verdict import verdict
+
+    viol = verdict(result.take(np.array([i]))).violations(0)
     return {
         "config": config_name,
         "material": material_name,
@@ -107,8 +117,13 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
             "J_per_m3": json_value(_f(result.harvested_J_per_m3, i)),
             "J_per_g": json_value(_f(result.harvested_J_per_g, i)),
         },
+        "envelope_J": json_value(_f(result.envelope_J, i)),
+        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
         "balance_residual": _f(result.balance_residual, i),
-        "warnings": fit_range_warnings(result, i),
+        "within_limits": not viol,
+        "violations": [violation_text(v) for v in viol],
+        "violation_details": violation_rows(viol),
+        "warnings": list(warnings) + fit_range_warnings(result, i),
         "figures": list(figures or []),
     }
 
@@ -120,10 +135,11 @@ def event_label(event_column: str) -> str:
 
 
 def violation_text(v) -> str:
-    """One violation as a sentence."""
+    """One violation as a sentence: the limit, where first, and how far past it (its worst ratio)."""
+    by = f"; worst ratio {1.0 + v.slack:.4g}" if v.limit != "tension" or v.charge_C else ""
     if v.kind == "state":
-        return f"{v.limit} at {v.where} (stretch {v.stretch:.4g})"
-    return f"{v.limit} along {v.where} (from stretch {v.stretch:.4g}, Q = {v.charge_C * 1e6:.4g} uC)"
+        return f"{v.limit} at {v.where} (stretch {v.stretch:.4g}{by})"
+    return f"{v.limit} along {v.where} (from stretch {v.stretch:.4g}, Q = {v.charge_C * 1e6:.4g} uC{by})"
 
 
 def _margin_row(mg, binding, i=0) -> dict:
@@ -141,7 +157,8 @@ def _margin_row(mg, binding, i=0) -> dict:
     }
 
 
-def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: list[str] | None = None) -> dict:
+def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: list[str] | None = None,
+                    warnings=()) -> dict:
     """The JSON document of ``deg limits --json`` (SI units; null = infinite)."""
     from ..core import margins
     from ..core.verdict import leg_worst, verdict
@@ -174,14 +191,15 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
                    "phi_in_max_breakdown_V": w.phi_in_max_breakdown_V,
                    "phi_in_max_tension_V": w.phi_in_max_tension_V,
                    "phi_in_max_instability_V": w.phi_in_max_instability_V,
-                   "phi_in_V": w.phi_in_V, "charge_C": w.charge_C,
+                   "phi_in_V": json_value(w.phi_in_V), "charge_C": json_value(w.charge_C),
                    "fraction_used": json_value(w.fraction_used)},
         "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),
                     "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V)},
         "violations": [violation_text(v) for v in viol],
-        "violation_details": [{"limit": v.limit, "kind": v.kind, "where": v.where, "stretch": v.stretch,
-                               "charge_C": v.charge_C, "slack": v.slack} for v in viol],
+        "violation_details": violation_rows(viol),
         "within_limits": not viol,
-        "warnings": fit_range_warnings(result, i),
+        "envelope_J": json_value(_f(result.envelope_J, i)),
+        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        "warnings": list(warnings) + fit_range_warnings(result, i),
         "figures": list(figures or []),
     }

@@ -64,6 +64,9 @@ def energy_table(result, doc: dict) -> Table:
     t.add_row("  per mass", "n/a (no density)" if per_g is None else f"{per_g:.6g}", "J/g")
     if "harvest_to_stretch_work" in doc:
         t.add_row("  harvested / stretching work", _num(doc["harvest_to_stretch_work"], ".4g"), "-")
+    if "envelope_J" in doc:
+        t.add_row("  envelope: the most a cycle within the limits converts", _num(doc["envelope_J"]), "J")
+        t.add_row("  fraction of the envelope", _num(doc["fraction_of_envelope"], ".4g"), "-")
     if "harvested_ideal" in e:
         t.add_section()
         t.add_row(escape(items["harvested_ideal"][0]), _num(e["harvested_ideal"]), "J")
@@ -183,9 +186,10 @@ def window_table(doc: dict) -> Table:
         ("phi_in at the EMI limit (voltage control) [kV]", f"{w['phi_in_max_instability_V'] / 1e3:.4g}"),
         ("binding limit", LIMIT_WORDS[w["binding"]]),
         ("largest charge Q_m [uC]", f"{w['charge_max_C'] * 1e6:.4g}"),
-        ("configured phi_in [kV] / Q_m [uC]", f"{w['phi_in_V'] / 1e3:.4g} / {w['charge_C'] * 1e6:.4g}"),
-        ("configured phi_in as a fraction of the largest", f"{w['fraction_used']:.3g}"),
     ]
+    if w["phi_in_V"] is not None:
+        rows += [("configured phi_in [kV] / Q_m [uC]", f"{w['phi_in_V'] / 1e3:.4g} / {w['charge_C'] * 1e6:.4g}"),
+                 ("configured phi_in as a fraction of the largest", f"{w['fraction_used']:.3g}")]
     for r in rows:
         t.add_row(escape(r[0]), r[1])
     return t

@@ -18,6 +18,7 @@ margins, tables, JSON, figures, sweeps) reads the result through this interface:
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -93,6 +94,9 @@ class CycleResult:
     description = ""
     states: ClassVar[tuple[State, ...]] = ()
     reference_states: ClassVar[tuple[State, ...]] = ()
+    #: cycle inputs (``[cycle]`` keys) the shape does not read: a config that sets one is warned, and
+    #: a sweep or an optimisation of one is refused
+    unused_inputs: ClassVar[frozenset[str]] = frozenset()
 
     @classmethod
     def run(cls, membrane: Membrane, spec: CycleSpec) -> "CycleResult":
@@ -140,6 +144,19 @@ class CycleResult:
         """(mechanical net + electrical net) / (sum of |leg energies|) [-]: zero for a closed cycle."""
         scale = sum(np.abs(leg.mechanical_work_J) + np.abs(leg.electrical_work_J) for leg in self.legs)
         return (self.mechanical_net_J + self.electrical_net_J) / np.where(scale > 0, scale, 1.0)
+
+    @cached_property
+    def envelope_J(self):
+        """The most a cycle within the limits converts over the same stretches [J] (``core.envelope``)."""
+        from ..envelope import envelope_energy_J
+
+        return envelope_energy_J(self.membrane, self.spec)
+
+    @property
+    def fraction_of_envelope(self):
+        """Harvested / envelope [-] (nan when the allowable region is empty)."""
+        env = self.envelope_J
+        return self.harvested_J / np.where(env > 0, env, np.nan)
 
     @property
     def harvested_J_per_m3(self):

@@ -1,0 +1,196 @@
+"""The upper edge of the allowable region and the most energy a cycle can convert (Koh et al. 2011).
+
+Since the nominal stress ``s(lam, D) = s_mech - D^2 / (eps lam^5)`` falls with the charge, the allowable
+states at a stretch are ``0 <= D <= D_up(lam)``, with
+
+    D_up(lam)^2 = max(0, min(D_T^2, D_B^2 / S^2, D_V^2 [phi_out set], D_EMI^2 [force control]))
+
+(``core.limits``). The cycle that stretches uncharged and relaxes along ``D_up`` encloses the whole
+region between the two curves, so no cycle within the limits converts more:
+
+    envelope_J = V0 * integral over [lambda_min, min(lambda_m, lambda_rupture)] of 2 D_up^2 / (eps lam^5) dlam
+
+K. H. Koh, C. Keplinger, T. Li, S. Bauer, Z. Suo, "Dielectric elastomer generators: how much energy can
+be converted?", IEEE/ASME Trans. Mechatronics 16 (2011) 33-41.
+
+The path along the edge is exact: it follows one curve at a time (or D = 0 where even the uncharged film
+is slack), each piece's work a difference of the closed-form potentials of ``core.legs``; the corners
+where the lowest curve changes are found by a scan and a bracketing root finder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import limits
+from .legs import (
+    CURVE_INSTABILITY,
+    CURVE_OUTPUT,
+    FLAT,
+    ON_OR_INSIDE_BOUNDARY,
+    Leg,
+    _curves_sq,
+    _linear,
+    _potentials,
+)
+from .membrane import Membrane
+from .roots import find_root
+
+#: the limits of the upper edge, in the order of the rows of :func:`edge_curves_sq` (row k is the
+#: path mode k of ``core.legs``)
+assert (CURVE_OUTPUT, CURVE_INSTABILITY) == (2, 3)
+EDGE_LIMITS = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE, limits.INSTABILITY)
+#: path mode of a piece with no charge allowed (row of the zero curve)
+ZERO = len(EDGE_LIMITS)
+#: scan points that bracket the corners of the edge between lambda_min and lambda_m
+EDGE_SCAN_POINTS = 64
+
+
+def _force(spec, n):
+    return np.broadcast_to(np.asarray(spec.force_control, bool), (n,))
+
+
+def edge_curves_sq(membrane: Membrane, spec, lam):
+    """Each charge limit's boundary D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
+    first axis in the order of ``EDGE_LIMITS``; inf for a limit that does not count (no phi_out; the
+    instability boundary outside force control)."""
+    lam = np.asarray(lam, float)
+    three = _curves_sq(membrane, spec.bounds, lam)
+    n = three.shape[-1] if three.ndim > 1 else 1
+    force = _force(spec, n) if three.ndim > 1 else np.asarray(spec.force_control, bool)
+    emi = np.full(three.shape[1:], np.inf)
+    if np.any(force):
+        emi = np.where(force, limits.emi_boundary_sq(membrane, lam), np.inf)
+    return np.concatenate([three, emi[None]], axis=0)
+
+
+def upper_edge_sq(membrane: Membrane, spec, lam):
+    """D_up(lam)^2 [C^2/m^4]: the largest allowable charge squared (0 where none is allowed)."""
+    return np.maximum(edge_curves_sq(membrane, spec, lam).min(axis=0), 0.0)
+
+
+def _modes(raw):
+    """The piece each point lies on: the lowest curve, or ZERO where it is not positive."""
+    low = raw.min(axis=0)
+    return np.where(low > 0.0, np.argmin(raw, axis=0), ZERO)
+
+
+def _values(membrane, spec, x):
+    """The curves at x with the zero curve appended (rows indexed by mode)."""
+    raw = edge_curves_sq(membrane, spec, x)
+    return np.concatenate([raw, np.zeros((1,) + raw.shape[1:])], axis=0)
+
+
+def _potential(membrane, spec, mode, lam):
+    """Per-volume (mechanical, electrical) potentials of pieces of the edge [J/m^3]."""
+    legs_mode = np.where(mode == ZERO, FLAT, mode)  # rows 0..3 are the legs' curve modes
+    return _potentials(membrane, spec.bounds, legs_mode, np.zeros_like(lam), lam)
+
+
+def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = EDGE_SCAN_POINTS,
+              xtol: float = 1e-13):
+    """Work done ON the film per reference volume [J/m^3] along the upper edge from lam_top down to
+    lam_bottom: (mechanical, electrical), arrays (n,). Membrane and spec are batches of n designs."""
+    lam_top = np.asarray(lam_top, float)
+    lam_bottom = np.asarray(lam_bottom, float)
+    n = lam_top.size
+    frac = np.linspace(0.0, 1.0, scan_points)[:, None]
+    nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
+    raw = edge_curves_sq(membrane, spec, nodes)
+    node_mode = _modes(raw)
+    mode = node_mode[0].copy()
+    seg_start = lam_top.copy()
+    mech = np.zeros(n)
+    elec = np.zeros(n)
+
+    def close(sel, t, new_mode):
+        m, s = membrane.take(sel), spec.take(sel)
+        p1 = _potential(m, s, mode[sel], t)
+        p0 = _potential(m, s, mode[sel], seg_start[sel])
+        mech[sel] += p1[0] - p0[0]
+        elec[sel] += p1[1] - p0[1]
+        seg_start[sel] = t
+        mode[sel] = new_mode
+
+    def corner(sel, a, b, lo, hi):
+        """Where the piece a gives way to b, in [lo, hi] (v_a - v_b changes sign there)."""
+        cols = np.arange(sel.size)
+
+        def g(x, j):
+            v = _values(membrane.take(sel[j]), spec.take(sel[j]), x)
+            return v[a[j], np.arange(j.size)] - v[b[j], np.arange(j.size)]
+
+        ga, gb = g(lo, cols), g(hi, cols)
+        t = find_root(g, lo, hi, fa=ga, fb=gb, xtol=xtol)
+        # a bracket without a sign change (two corners closer than the scan): take its top end
+        return np.where(ga * gb <= 0.0, t, hi)
+
+    for k in range(1, scan_points):
+        ch = np.flatnonzero(node_mode[k] != mode)
+        if ch.size == 0:
+            continue
+        i, j = mode[ch], node_mode[k, ch]
+        hi, lo = seg_start[ch].copy(), nodes[k, ch]
+        hi = np.minimum(hi, nodes[k - 1, ch])
+        # into or out of the zero piece through another curve: two corners in one interval
+        via = np.full(ch.size, -1)
+        to_zero = (j == ZERO) & (i != ZERO)
+        low_at_lo = np.argmin(raw[:, k, ch], axis=0)
+        via[to_zero & (low_at_lo != i)] = low_at_lo[to_zero & (low_at_lo != i)]
+        from_zero = (i == ZERO) & (j != ZERO)
+        low_at_hi = np.argmin(raw[:, k - 1, ch], axis=0)
+        via[from_zero & (low_at_hi != j)] = low_at_hi[from_zero & (low_at_hi != j)]
+        two = via >= 0
+        first_to = np.where(two, via, j)
+        t1 = corner(ch, i, first_to, lo, hi)
+        close(ch, t1, first_to)
+        if two.any():
+            sel = ch[two]
+            t2 = corner(sel, first_to[two], j[two], lo[two], t1[two])
+            close(sel, t2, j[two])
+    close(np.arange(n), lam_bottom * np.ones(n), mode)
+    return mech, elec
+
+
+def edge_leg(name: str, membrane: Membrane, spec, lam_top, lam_bottom,
+             scan_points: int = EDGE_SCAN_POINTS) -> Leg:
+    """Relax from lam_top to lam_bottom along the upper edge, D = D_up(lam), charge taken off (or put
+    back, where the edge rises as the stretch falls) as the edge requires."""
+    lam_top, lam_bottom = np.asarray(lam_top, float), np.asarray(lam_bottom, float)
+    n = lam_top.size
+    V0 = membrane.volume_m3 * np.ones(n)
+    mech, elec = edge_work(membrane, spec, lam_top, lam_bottom, scan_points)
+    D_top = np.sqrt(upper_edge_sq(membrane, spec, lam_top))
+    D_bottom = np.sqrt(upper_edge_sq(membrane, spec, lam_bottom))
+
+    def path(points, idx):
+        sel = np.arange(n) if idx is None else np.atleast_1d(idx)
+        lam = _linear(lam_top, lam_bottom, points, idx)
+        return lam, np.sqrt(upper_edge_sq(membrane.take(sel), spec.take(sel), lam))
+
+    force = _force(spec, n)
+    guarantees = ON_OR_INSIDE_BOUNDARY | ({limits.INSTABILITY} if force.all() else set())
+    return Leg(name, lam_top, D_top, lam_bottom, D_bottom, V0 * mech, V0 * elec, path, frozenset(guarantees))
+
+
+def envelope_energy_J(membrane: Membrane, spec, scan_points: int = EDGE_SCAN_POINTS):
+    """The most energy a cycle within the limits can convert between lambda_min and lambda_m [J] (n,):
+    V0 times the area of the allowable region in the stress-stretch plane, up to the rupture stretch."""
+    lam_min = np.asarray(spec.lambda_min, float)
+    n = np.broadcast_shapes(np.shape(lam_min), np.shape(spec.lambda_m), np.shape(membrane.rupture_stretch),
+                            np.shape(membrane.L3_m))
+    n = int(np.prod(n)) if n else 1
+    spec = spec.broadcast(n)
+    top = np.minimum(spec.lambda_m, np.broadcast_to(membrane.rupture_stretch, (n,)))
+    bottom = spec.lambda_min
+    ok = top > bottom
+    out = np.zeros(n)
+    if ok.any():
+        sel = np.flatnonzero(ok)
+        m, s = membrane.take(sel), spec.take(sel)
+        mech_edge, _ = edge_work(m, s, top[sel], bottom[sel], scan_points)
+        w = m.material.strain_energy
+        out[sel] = (m.volume_m3 * (w(top[sel]) - w(bottom[sel]) + mech_edge)) * np.ones(sel.size)
+    return out
+
+
