@@ -91,6 +91,55 @@ def run_cycle(design) -> CycleRun:
 
 
 @dataclass(frozen=True)
+class Comparison:
+    """Several cycle shapes of one design: a :class:`CycleRun` per shape, and the rows of
+    ``deg cycle compare --json``."""
+
+    design: Design
+    runs: dict
+
+    @property
+    def envelope_J(self) -> float:
+        """The most a cycle within the limits converts over the design's stretches [J]."""
+        return float(next(iter(self.runs.values())).result.envelope_J[0])
+
+    def rows(self) -> list[dict]:
+        """Per shape: harvested [J], per volume [J/m^3] and mass [J/g], fraction of the envelope, the first
+        violated limit (None when within limits) and where."""
+        from .present.report import compare_row
+
+        return [compare_row(run.result) for run in self.runs.values()]
+
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        from .present.report import json_value
+
+        return {"config": self.design.name, "envelope_J": json_value(self.envelope_J), "rows": self.rows(),
+                "figures": list(figures or [])}
+
+
+def compare(design, shapes=None) -> Comparison:
+    """Run one design as several cycle shapes (default: every registered shape)."""
+    from .core.cycles import SHAPES
+    from .config import ConfigError
+
+    design = _as_design(design)
+    names = list(SHAPES) if shapes is None else list(dict.fromkeys(shapes))
+    if not names:
+        raise ConfigError("--shapes: no shape given")
+    for name in names:
+        if name not in SHAPES:
+            raise ConfigError(f"--shapes: {name!r} is not a cycle shape (shapes: {', '.join(SHAPES)})")
+    runs = {}
+    for name in names:
+        try:
+            d = design.replace(shape=name)
+        except ConfigError as exc:
+            raise ConfigError(f"--shapes: {name}: {exc.detail}") from None
+        runs[name] = run_cycle(d)
+    return Comparison(design, runs)
+
+
+@dataclass(frozen=True)
 class LimitsReport:
     """How far one design's cycle is from failure: the document of ``deg limits --json`` and the verdict.
 

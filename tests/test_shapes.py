@@ -298,3 +298,56 @@ def test_api_runs_every_shape():
         assert run.to_dict()["shape"] == shape
     with pytest.raises(deg.ConfigError, match="cycle.shape: 'triangle' is not one of"):
         design.replace(shape="triangle")
+
+
+# --- deg cycle compare ---------------------------------------------------------------------------
+
+def test_compare_json_has_a_row_per_shape():
+    res = runner.invoke(app, ["cycle", "compare", "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    rows = {r["shape"]: r for r in doc["rows"]}
+    assert list(rows) == list(SHAPES)
+    assert rows["seed"]["harvested_J"] == pytest.approx(0.2195011, rel=1e-6) and rows["seed"]["within_limits"]
+    assert rows["envelope"]["fraction_of_envelope"] == pytest.approx(1.0, rel=1e-12)
+    assert rows["constant_charge"]["first_violation"] in ("breakdown", "tension")
+    assert doc["envelope_J"] == pytest.approx(0.4617157, rel=1e-6)
+    for r in rows.values():
+        assert r["J_per_m3"] == pytest.approx(r["harvested_J"] / 1.6e-6)
+
+
+def test_compare_of_chosen_shapes_and_bad_shapes(tmp_path):
+    res = runner.invoke(app, ["cycle", "compare", "--shapes", "seed,envelope", "--json", "--no-plot"])
+    assert [r["shape"] for r in json.loads(res.stdout)["rows"]] == ["seed", "envelope"]
+    res = runner.invoke(app, ["cycle", "compare", "--shapes", "seed,triangle", "--no-plot", "--out", str(tmp_path)])
+    assert res.exit_code == 1
+    assert res.stderr.strip() == ("deg: error: --shapes: 'triangle' is not a cycle shape (shapes: "
+                                  + ", ".join(SHAPES) + ")")
+    assert not list(tmp_path.iterdir())
+    res = runner.invoke(app, ["cycle", "compare", "--shapes", " , ", "--no-plot"])
+    assert res.exit_code == 1 and "--shapes: no shape given" in res.stderr
+    cfg = _shape_config(tmp_path, "envelope", [('phi_in = "1 kV"', "")])
+    res = runner.invoke(app, ["cycle", "compare", str(cfg), "--shapes", "envelope,constant_charge", "--no-plot"])
+    assert res.exit_code == 1
+    assert "--shapes: constant_charge: cycle.phi_in: missing" in res.stderr
+
+
+def test_compare_figures_draw_every_shape_over_the_region(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import degcli as deg
+    from degcli.present import figures
+
+    cmp = deg.compare(deg.load())
+    results = {k: r.result for k, r in cmp.runs.items()}
+    for plane in ("stress", "voltage"):
+        ax = figures.compare(results, plane)
+        labels = [line.get_label() for line in ax.get_lines()]
+        for shape in SHAPES:
+            assert any(lab.startswith(f"{shape}: ") for lab in labels), (shape, labels)
+        assert any(lab.startswith("breakdown") for lab in labels)
+        assert any(c.get_label().startswith("allowable states") for c in ax.collections + ax.patches)
+    res = runner.invoke(app, ["cycle", "compare", "--out", str(tmp_path)])
+    assert res.exit_code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_stress_stretch.png", "compare_voltage_charge.png"]

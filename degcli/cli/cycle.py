@@ -69,3 +69,49 @@ def run(
         warn(w)
     for f in figures:
         con.print(f"saved {f}")
+
+
+@app.command("compare")
+def compare(
+    config: Annotated[Optional[Path], typer.Argument(help=CONFIG_HELP, show_default=False)] = None,
+    shapes: Annotated[Optional[str], typer.Option("--shapes", help="Comma-separated cycle shapes (default: every shape).")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figures (default: deg-out/<config name>/).")] = None,
+    fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
+    no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figures.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rows as one JSON document (SI units).")] = False,
+):
+    """Run the design as several cycle shapes: harvest, fraction of the envelope and verdict of each, and
+    every path over the allowable region in both planes."""
+    design = load(config)
+    from ..api import compare as run_compare
+    from ..config import ConfigError
+
+    names = None if shapes is None else [x.strip() for x in shapes.split(",") if x.strip()]
+    try:
+        comparison = run_compare(design, names)
+    except ConfigError as exc:
+        fail(str(exc))
+    figures: list[str] = []
+    if not no_plot:
+        from ..present.figures import save_compare_figures
+
+        out_dir = out_dir_for(out, design.name)
+        results = {name: run.result for name, run in comparison.runs.items()}
+        try:
+            figures = [str(p) for p in save_compare_figures(results, design.name, out_dir, fmt.value)]
+        except OSError as exc:
+            fail(f"--out: cannot write figures into {out_dir} ({exc.strerror or exc})")
+    doc = comparison.to_dict(figures)
+    if as_json:
+        from ..present.report import dumps
+
+        typer.echo(dumps(doc))
+        return
+    from ..present.tables import compare_table
+
+    con = console()
+    c = design.config.cycle
+    con.print(f"[bold]{design.name}[/bold]: {design.material_name}, stretch {c.lambda_min:g} -> {c.lambda_m:g}")
+    con.print(compare_table(doc))
+    for f in figures:
+        con.print(f"saved {f}")

@@ -50,14 +50,14 @@ def limit_curves(membrane: Membrane, spec, lam, instability: bool = False) -> di
 
 def allowable_edge(membrane: Membrane, spec, lam, force_control: bool = False) -> tuple[Curve, Curve]:
     """The edge of the allowable states on the stretches lam (one design): the largest allowable charge
-    (0 where none is allowed, beyond the rupture stretch too) and the uncharged film."""
+    (``core.envelope.upper_edge_sq``; 0 where none is allowed, beyond the rupture stretch too) and the
+    uncharged film."""
+    from dataclasses import replace
+
+    from .envelope import upper_edge_sq
+
     lam = np.asarray(lam, float)
-    D2 = np.minimum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa),
-                    limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety))
-    D2 = np.minimum(D2, limits.output_voltage_boundary_sq(membrane, lam, spec.phi_out_V))
-    if force_control:
-        D2 = np.minimum(D2, limits.emi_boundary_sq(membrane, lam))
-    D = np.sqrt(np.maximum(D2, 0.0))
+    D = np.sqrt(upper_edge_sq(membrane, replace(spec, force_control=np.asarray(force_control)), lam))
     D = np.where(lam <= np.ravel(membrane.rupture_stretch)[0], D, 0.0)
     return curve(membrane, lam, D), curve(membrane, lam, np.zeros_like(lam))
 

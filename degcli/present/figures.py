@@ -106,6 +106,85 @@ def _cycle_curves(result: CycleResult, i, points=400):
     return {name: planes.curve(m, lam, D) for name, (lam, D) in result.paths(i, points).items()}
 
 
+def _region_stretches(result: CycleResult, i=0):
+    """Stretches the region figures span: the cycle's, the breakdown fit's and the rupture stretch's."""
+    m, spec = _one(result, i)
+    lo = float(np.ravel(spec.lambda_min)[0])
+    lam_m = float(np.ravel(spec.lambda_m)[0])
+    hi = max(lam_m, min(m.breakdown.stretch_range[1], 2 * lam_m))
+    lam_r, top = planes.stretch_limits(m)
+    if np.isfinite(lam_r):
+        hi = max(hi, 1.05 * lam_r)
+    return np.linspace(lo, min(hi, 0.999 * top), 600)
+
+
+def _draw_region(ax, plane: str, result: CycleResult, i=0):
+    """Shade the allowable states of design i in a plane ("stress" or "voltage") and draw every limit;
+    returns the edge curves (charged, uncharged)."""
+    m, spec = _one(result, i)
+    force_control = bool(np.ravel(spec.force_control)[0])
+    lam = _region_stretches(result, i)
+    edge, free = planes.allowable_edge(m, spec, lam, force_control)
+    label = "allowable states" + (" (force control: EMI included)" if force_control else "")
+    if plane == "stress":
+        # between the charged edge and the uncharged curve
+        s_free, s_edge = free.nominal_stress_Pa / 1e3, edge.nominal_stress_Pa / 1e3
+        ok = s_free >= float(np.ravel(spec.min_stress_Pa)[0]) / 1e3
+        ax.fill_between(lam, s_edge, s_free, where=ok, color="tab:green", alpha=0.15, label=label)
+        draw_limits_stress(ax, m, spec, lam, instability=True, rupture=True)
+    else:
+        # star-shaped from the origin to the edge
+        q_edge, v_edge = edge.charge_C * 1e6, edge.voltage_V / 1e3
+        ax.fill(np.concatenate([[0.0], q_edge, [0.0]]), np.concatenate([[0.0], v_edge, [0.0]]),
+                color="tab:green", alpha=0.15, label=label)
+        draw_limits_voltage(ax, m, spec, lam, instability=True, rupture=True)
+    return edge, free
+
+
+def _fit_region_axes(ax, plane: str, edge, free, paths, region_only: bool = False):
+    """Axis limits that show the region and every path drawn over it (region_only: the region up to the
+    cycle's top stretch, with room around it; paths far outside are cut at the frame)."""
+    if region_only:
+        top = max(float(np.max(c.stretch)) for c in paths)
+        inside = edge.stretch <= top * (1 + 1e-12)
+        if plane == "stress":
+            s_lo = float(np.min(_finite(edge.nominal_stress_Pa[inside]))) / 1e3
+            s_hi = float(np.max(_finite(free.nominal_stress_Pa[inside]))) / 1e3
+            span = max(s_hi - min(s_lo, 0.0), 1e-9)
+            ax.set_ylim(min(s_lo, 0.0) - 0.35 * span, s_hi + 0.1 * span)
+            lo = float(np.min(edge.stretch))
+            ax.set_xlim(lo - 0.03 * (top - lo), top + 0.06 * (top - lo))
+        else:
+            q = float(np.max(_finite(edge.charge_C[inside]))) * 1e6
+            v = float(np.max(_finite(edge.voltage_V[inside]))) / 1e3
+            ax.set_xlim(0, 1.3 * max(q, 1e-9))
+            ax.set_ylim(0, 1.4 * max(v, 1e-9))
+    elif plane == "stress":
+        s_cyc = _finite(*[c.nominal_stress_Pa for c in paths]) / 1e3
+        s_top = float(np.max(_finite(free.nominal_stress_Pa / 1e3)))
+        low = min(float(np.min(s_cyc)), 0.0)
+        span = max(s_top - low, 1e-9)
+        ax.set_ylim(low - 0.6 * span, s_top + 0.08 * span)
+    else:
+        q_all = _finite(edge.charge_C * 1e6, *[c.charge_C * 1e6 for c in paths])
+        v_all = _finite(edge.voltage_V / 1e3, *[c.voltage_V / 1e3 for c in paths])
+        ax.set_xlim(0, 1.05 * max(float(np.max(q_all)), 1e-9))
+        ax.set_ylim(0, 1.12 * max(float(np.max(v_all)), 1e-9))
+    if plane == "stress":
+        ax.set_xlabel("stretch $\\lambda$ [-]")
+        ax.set_ylabel("nominal stress $s$ [kPa]")
+    else:
+        ax.set_xlabel("charge $Q$ [uC]")
+        ax.set_ylabel("voltage $\\phi$ [kV]")
+    ax.grid(True, alpha=0.3)
+
+
+def _plot_path(ax, plane: str, c, **style):
+    if plane == "stress":
+        return ax.plot(c.stretch, c.nominal_stress_Pa / 1e3, **style)
+    return ax.plot(c.charge_C * 1e6, c.voltage_V / 1e3, **style)
+
+
 def region(result: CycleResult, axes=None, i: int = 0, title: str | None = None):
     """The allowable-state region in both planes, every limit labelled, the cycle over it.
 
@@ -114,53 +193,54 @@ def region(result: CycleResult, axes=None, i: int = 0, title: str | None = None)
     """
     if axes is None:
         fig, axes = new_figure((13.5, 6.2), ncols=2)
-    ax1, ax2 = axes
-    fig = ax1.figure
-    m, spec = _one(result, i)
-    force_control = bool(np.ravel(spec.force_control)[0])
-    lo = float(np.ravel(spec.lambda_min)[0])
-    lam_m = float(np.ravel(spec.lambda_m)[0])
-    hi = max(lam_m, min(m.breakdown.stretch_range[1], 2 * lam_m))
-    lam_r, top = planes.stretch_limits(m)
-    if np.isfinite(lam_r):
-        hi = max(hi, 1.05 * lam_r)
-    hi = min(hi, 0.999 * top)
-    lam = np.linspace(lo, hi, 600)
-    edge, free = planes.allowable_edge(m, spec, lam, force_control)
-    region_label = "allowable states" + (" (force control: EMI included)" if force_control else "")
-    # stress-stretch plane: between the charged edge and the uncharged curve
-    s_free, s_edge = free.nominal_stress_Pa / 1e3, edge.nominal_stress_Pa / 1e3
-    ok = s_free >= float(np.ravel(spec.min_stress_Pa)[0]) / 1e3
-    ax1.fill_between(lam, s_edge, s_free, where=ok, color="tab:green", alpha=0.15, label=region_label)
-    draw_limits_stress(ax1, m, spec, lam, instability=True, rupture=True)
-    # voltage-charge plane: star-shaped from the origin to the edge
-    q_edge, v_edge = edge.charge_C * 1e6, edge.voltage_V / 1e3
-    ax2.fill(np.concatenate([[0.0], q_edge, [0.0]]), np.concatenate([[0.0], v_edge, [0.0]]),
-             color="tab:green", alpha=0.15, label=region_label)
-    draw_limits_voltage(ax2, m, spec, lam, instability=True, rupture=True)
-    paths = _cycle_curves(result, i)
-    for k, c in enumerate(paths.values()):
-        ax1.plot(c.stretch, c.nominal_stress_Pa / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-        ax2.plot(c.charge_C * 1e6, c.voltage_V / 1e3, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-    s_cyc = _finite(*[c.nominal_stress_Pa for c in paths.values()]) / 1e3
-    s_top = float(np.max(_finite(s_free)))
-    span = max(s_top - min(np.min(s_cyc), 0.0), 1e-9)
-    ax1.set_ylim(min(np.min(s_cyc), 0.0) - 0.6 * span, s_top + 0.08 * span)
-    q_all = _finite(q_edge, *[c.charge_C * 1e6 for c in paths.values()])
-    v_all = _finite(v_edge, *[c.voltage_V / 1e3 for c in paths.values()])
-    ax2.set_xlim(0, 1.05 * max(float(np.max(q_all)), 1e-9))
-    ax2.set_ylim(0, 1.12 * max(float(np.max(v_all)), 1e-9))
-    ax1.set_xlabel("stretch $\\lambda$ [-]")
-    ax1.set_ylabel("nominal stress $s$ [kPa]")
-    ax2.set_xlabel("charge $Q$ [uC]")
-    ax2.set_ylabel("voltage $\\phi$ [kV]")
-    for ax in (ax1, ax2):
-        ax.grid(True, alpha=0.3)
-    handles, labels = ax1.get_legend_handles_labels()
+    fig = axes[0].figure
+    paths = list(_cycle_curves(result, i).values())
+    for ax, plane in zip(axes, ("stress", "voltage")):
+        edge, free = _draw_region(ax, plane, result, i)
+        for k, c in enumerate(paths):
+            _plot_path(ax, plane, c, label="cycle" if k == 0 else None, **CYCLE_STYLE)
+        _fit_region_axes(ax, plane, edge, free, paths)
+    handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=9)
     if title:
         fig.suptitle(title)
     return fig
+
+
+#: colours of the shapes a comparison draws, in order
+COMPARE_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:olive", "tab:cyan", "tab:pink", "tab:gray")
+
+
+def compare(results: dict, plane: str = "stress", ax=None, title: str | None = None):
+    """Several cycles of one design (shape name -> result) over its allowable region, in one plane
+    ("stress": stress-stretch, "voltage": voltage-charge), each path labelled by its shape. Returns the axes."""
+    ax = _ax(ax, (8.4, 6.0))
+    first = next(iter(results.values()))
+    edge, free = _draw_region(ax, plane, first)
+    every = []
+    for k, (shape, result) in enumerate(results.items()):
+        paths = list(_cycle_curves(result, 0).values())
+        every += paths
+        colour = COMPARE_COLOURS[k % len(COMPARE_COLOURS)]
+        # the envelope runs along the region's edge: drawn wide and light, so paths on it stay visible
+        wide = shape == "envelope"
+        style = dict(color=colour, linewidth=5.0 if wide else 1.8, alpha=0.45 if wide else 1.0,
+                     zorder=2 if wide else 3, linestyle="-" if k < len(COMPARE_COLOURS) else "--")
+        for j, c in enumerate(paths):
+            _plot_path(ax, plane, c, label=f"{shape}: {float(result.harvested_J[0]) * 1e3:.4g} mJ" if j == 0 else None,
+                       **style)
+    _fit_region_axes(ax, plane, edge, free, every, region_only=True)
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="upper left" if plane == "stress" else "upper right", fontsize=8, framealpha=0.9)
+    return ax
+
+
+def save_compare_figures(results: dict, config_name: str, out_dir: Path, fmt: str = "png") -> list[Path]:
+    """Save the comparison in both planes into out_dir; returns their paths."""
+    title = f"{config_name}: cycle shapes over the allowable region"
+    return [save_figure(compare(results, plane, title=title).figure, Path(out_dir) / f"compare_{name}.{fmt}")
+            for plane, name in (("stress", "stress_stretch"), ("voltage", "voltage_charge"))]
 
 
 # --- the cycle figures ---------------------------------------------------------------------

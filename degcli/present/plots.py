@@ -5,6 +5,7 @@ and never changes matplotlib's global state.
     deg.figures.stress_stretch(run.result, ax=ax)
 """
 
+from .figures import compare as _compare_plane
 from .figures import region, save_figure, stress_stretch, voltage_charge
 from .sweep_figures import sweep_1d, sweep_2d
 
@@ -21,4 +22,10 @@ def sweep(table, ax=None, title=None):
     raise ValueError("a sweep figure shows one or two swept parameters")
 
 
-__all__ = ["stress_stretch", "voltage_charge", "region", "sweep", "sweep_1d", "sweep_2d", "save_figure"]
+def compare(comparison, plane: str = "stress", ax=None, title=None):
+    """The figure of a :class:`degcli.api.Comparison` in one plane ("stress" or "voltage"): every shape's
+    path over the allowable region."""
+    return _compare_plane({k: r.result for k, r in comparison.runs.items()}, plane, ax=ax, title=title)
+
+
+__all__ = ["compare", "stress_stretch", "voltage_charge", "region", "sweep", "sweep_1d", "sweep_2d", "save_figure"]

@@ -128,6 +128,24 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
     }
 
 
+def compare_row(result: CycleResult, i: int = 0) -> dict:
+    """One row of ``deg cycle compare``: a shape's harvest, densities, fraction of the envelope and verdict."""
+    from ..core.verdict import verdict
+
+    viol = verdict(result.take(np.array([i]))).violations(0)
+    return {
+        "shape": result.shape,
+        "harvested_J": _f(result.harvested_J, i),
+        "J_per_m3": json_value(_f(result.harvested_J_per_m3, i)),
+        "J_per_g": json_value(_f(result.harvested_J_per_g, i)),
+        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        "within_limits": not viol,
+        "first_violation": viol[0].limit if viol else None,
+        "violation": violation_text(viol[0]) if viol else None,
+        "balance_residual": _f(result.balance_residual, i),
+    }
+
+
 def event_label(event_column: str) -> str:
     """How a sweep names the event of a state: "d_prime_event" -> "d' by"."""
     state = event_column.removesuffix("_event").replace("_prime", "'")

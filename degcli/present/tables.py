@@ -211,3 +211,28 @@ def fit_table(title: str, rows, extra) -> Table:
     for name, text in extra:
         t.add_row(escape(name), escape(text), "", "", "")
     return t
+
+
+def compare_table(doc: dict) -> Table:
+    """One row per cycle shape: harvest, densities, fraction of the envelope, verdict."""
+    rows = doc["rows"]
+    per_g = any(r["J_per_g"] is not None for r in rows)
+    t = Table(title=f"Cycle shapes (envelope: {_num(doc['envelope_J'])} J, the most a cycle within the limits "
+                    "converts)", title_justify="left")
+    t.add_column("shape")
+    t.add_column(escape("harvested [J]"), justify="right")
+    t.add_column(escape("[J/m^3]"), justify="right")
+    if per_g:
+        t.add_column(escape("[J/g]"), justify="right")
+    t.add_column("of envelope", justify="right")
+    t.add_column("verdict")
+    for r in rows:
+        cells = [r["shape"], f"{r['harvested_J']:.6g}", _num(r["J_per_m3"])]
+        if per_g:
+            cells.append(_num(r["J_per_g"]))
+        frac = r["fraction_of_envelope"]
+        cells.append("n/a" if frac is None else f"{frac:.2%}")
+        cells.append("[green]within limits[/green]" if r["within_limits"]
+                     else f"[red]violates {escape(r['violation'])}[/red]")
+        t.add_row(*cells)
+    return t
