@@ -54,6 +54,15 @@ def default_range(design: Design, path: str) -> tuple[float, float]:
         return c.lambda_min + 0.02 * (hi - c.lambda_min), hi
     if path == "cycle.lambda_min":
         return min(1.0, c.lambda_min), c.lambda_min + 0.5 * (c.lambda_m - c.lambda_min)
+    if path == "cycle.phi_in":
+        # the operating window at lambda_m: up to past the largest allowable priming voltage
+        from .core.cycles import run_cycle
+        from .core.margins import operating_window
+
+        membrane, spec = design.batch()
+        w = operating_window(run_cycle(membrane, spec, design.shape))
+        if math.isfinite(w.phi_in_max_V) and w.phi_in_max_V > 0:
+            return 0.02 * w.phi_in_max_V, 1.25 * w.phi_in_max_V
     if path == "cycle.phi_out":
         if c.phi_in is not None:
             return 1.05 * c.phi_in, 20.0 * c.phi_in
@@ -95,8 +104,9 @@ def make_axis(design: Design, name: str, start=None, stop=None, steps: int = 100
     return Axis(path, values, log, design.parameters()[path].unit)
 
 
-def check_axes(design: Design, axes: list[Axis]) -> None:
-    """Refuse a sweep whose range leaves the valid designs: validate the design at every corner."""
+def check_axes(design: Design, axes: list[Axis], what: str = "the sweep range") -> None:
+    """Refuse a sweep (or a search box) whose range leaves the valid designs: validate the design at every
+    corner."""
     corners = [[]]
     for ax in axes:
         corners = [c + [(ax.path, v)] for c in corners for v in (ax.values[0], ax.values[-1])]
@@ -106,7 +116,8 @@ def check_axes(design: Design, axes: list[Axis]) -> None:
             design.replace(**assignment)
         except ConfigError as exc:
             where = ", ".join(f"{p} = {v:g}" for p, v in assignment.items())
-            raise ConfigError(f"the sweep range leaves the valid designs at {where}: {exc.detail}") from None
+            raise ConfigError(f"{what} leave{'s' if what.endswith('range') else ''} the valid designs at {where}: "
+                              f"{exc.detail}") from None
 
 
 def run_sweep(design: Design, axes: list[Axis], progress=None) -> dict[str, np.ndarray]:

@@ -3,17 +3,12 @@ keeping the file's comments and its other sections."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
-import tomllib
-from importlib import resources
 from pathlib import Path
 
-from ..config import BUNDLED_CONFIG, ConfigError, parameter_names, parse_config
+from ..config import parameter_names
 
 #: How a value of a dimension is written: (unit, scale from SI); dimensionless values as plain numbers.
-WRITTEN_UNITS = {"pressure": ("kPa", 1e3)}
+WRITTEN_UNITS = {"pressure": ("kPa", 1e3), "voltage": ("kV", 1e3), "length": ("mm", 1e-3)}
 
 
 def written_value(x: float, dimension: str):
@@ -62,64 +57,29 @@ def block_text(table: str, updates: dict) -> str:
     return tomlkit.dumps(doc)
 
 
-def _backup_path(path: Path) -> Path:
-    bak = path.with_name(path.name + ".bak")
-    k = 1
-    while bak.exists():
-        bak = path.with_name(f"{path.name}.bak.{k}")
-        k += 1
-    return bak
-
-
 def write_into_config(path: Path, table: str, updates: dict, remove: tuple[str, ...] = ()) -> tuple[Path | None, bool]:
     """Put updates into ``[table]`` of the config at path, in place; keys in remove are deleted.
 
-    A missing file is created from the bundled seed config. The file is backed up first
-    (``NAME.bak``, or ``NAME.bak.N`` when that exists), the result must validate, and it is
-    written atomically. Returns (backup path or None, created).
+    A missing file is created from the bundled seed config (see ``config_write.write_config``).
+    Returns (backup path or None, created).
     """
-    import tomlkit
+    from ..config_write import write_config
 
-    path = Path(path)
-    created = not path.exists()
-    if created:
-        text = resources.files("degcli.data").joinpath(BUNDLED_CONFIG).read_text(encoding="utf-8")
-    else:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read ({type(exc).__name__}); nothing written") from None
-        try:
-            tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: invalid TOML ({exc}); nothing written") from None
-    doc = tomlkit.parse(text)
-    node = doc
-    for p in table.split("."):
-        if p not in node:
-            node[p] = tomlkit.table()
-        node = node[p]
-    for k in remove:
-        if k in node and k not in updates:
-            del node[k]
-    for k, v in updates.items():
-        node[k] = v
-    new_text = tomlkit.dumps(doc)
-    parse_config(tomllib.loads(new_text), f"{path} (after the update; nothing written)")
-    backup = None
-    if not created:
-        backup = _backup_path(path)
-        shutil.copy2(path, backup)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(new_text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return backup, created
+    def edit(doc):
+        import tomlkit
+
+        node = doc
+        for p in table.split("."):
+            if p not in node:
+                node[p] = tomlkit.table()
+            node = node[p]
+        for k in remove:
+            if k in node and k not in updates:
+                del node[k]
+        for k, v in updates.items():
+            node[k] = v
+
+    return write_config(path, edit)
 
 
 def hyperelastic_remove(model: str) -> tuple[str, ...]:

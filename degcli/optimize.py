@@ -1,0 +1,376 @@
+"""Design optimisation: the most energy per cycle over chosen parameters, within every limit and the
+required margins, on the batch engine.
+
+A problem is a design, the parameters to vary (each with bounds), an objective and margins:
+
+- the objective: ``harvested`` [J], ``per_volume`` [J/m^3] or ``per_mass`` [J/g] per cycle;
+- a margin tightens a limit of the design itself, so that the cycle is run (and its relaxation follows
+  the boundaries) with it: ``breakdown=R`` runs with breakdown safety S * R, ``tension=P`` with the loss of
+  tension at s_min + P, ``rupture=R`` with the rupture stretch divided by R. The one verdict
+  (``core.verdict``) then decides feasibility, as everywhere else.
+
+The search is ``scipy.optimize.differential_evolution`` over the box (scaled to the unit cube), every
+generation evaluated as one batch (``vectorized=True``), then a bounded Nelder-Mead polish; a design
+outside the limits scores worse than any design inside them, graded by how far outside it is.
+Deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import ConfigError
+from .design import Design
+from .sweeps import Axis, check_axes, default_range, parse_value
+from .units import UnitError, parse_quantity
+
+#: objective name -> (description, unit, CycleResult attribute)
+OBJECTIVES = {
+    "harvested": ("energy per cycle", "J", "harvested_J"),
+    "per_volume": ("energy per cycle per reference volume", "J/m^3", "harvested_J_per_m3"),
+    "per_mass": ("energy per cycle per mass", "J/g", "harvested_J_per_g"),
+}
+
+#: margin name -> (dimension of its value, what it does)
+MARGINS = {
+    "breakdown": ("dimensionless", "E <= E_B / (S * R): the breakdown safety multiplied by R >= 1"),
+    "tension": ("pressure", "s >= s_min + P: the loss-of-tension stress raised by P >= 0"),
+    "rupture": ("dimensionless", "stretch <= rupture_stretch / R, R >= 1"),
+}
+
+#: the score of a design outside the limits, before its deficit is added (feasible scores are -objective
+#: / scale, of order -1)
+_OUTSIDE = 1e3
+#: slack under which a limit counts as binding at the optimum
+BINDING_SLACK = 1e-6
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A varied parameter: dotted path, bounds (SI), SI unit and dimension."""
+
+    path: str
+    lower: float
+    upper: float
+    unit: str = ""
+    dimension: str = "dimensionless"
+
+
+@dataclass(frozen=True)
+class Margin:
+    """A required margin on a limit: its value (a ratio, or a stress [Pa] for tension)."""
+
+    limit: str
+    value: float
+
+    def describe(self) -> str:
+        return f"{self.limit} {self.value / 1e3:g} kPa" if self.limit == "tension" else f"{self.limit} {self.value:g}"
+
+
+def _split_range(text: str, option: str, name: str):
+    lo, sep, hi = text.partition("..")
+    if not sep or not lo.strip() or not hi.strip():
+        raise ConfigError(f"{option}: {name}={text!r}: give a range LOW..HIGH (e.g. lambda_m=1.5..5, "
+                          "\"L3=0.2 mm..2 mm\")")
+    return lo.strip(), hi.strip()
+
+
+def parse_variable(design: Design, spec, option: str = "--vary") -> Variable:
+    """A varied parameter from ``"phi_in"`` (the sweep's default range), ``"lambda_m=1.5..5"``,
+    ``"L3=0.2 mm..2 mm"`` or a tuple (name, low, high) with numbers (SI) or strings with units."""
+    if isinstance(spec, str):
+        name, eq, rng = spec.partition("=")
+        name = name.strip()
+        bounds = _split_range(rng, option, name) if eq else (None, None)
+    else:
+        name, *bounds = spec
+        bounds = (list(bounds) + [None, None])[:2]
+    if not name:
+        raise ConfigError(f"{option}: {spec!r}: no parameter named")
+    try:
+        path = design.resolve(name)
+    except ConfigError as exc:
+        raise ConfigError(f"{option}: {exc}") from None
+    design.check_used(path, option)
+    info = design.parameters()[path]
+    lo, hi = default_range(design, path) if None in bounds else (None, None)
+    if bounds[0] is not None:
+        lo = parse_value(design, path, bounds[0], option)
+    if bounds[1] is not None:
+        hi = parse_value(design, path, bounds[1], option)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ConfigError(f"{option}: {path}: the bounds must be finite, got {lo:g}..{hi:g}")
+    if not lo < hi:
+        raise ConfigError(f"{option}: {path}: the lower bound must be below the upper, got {lo:g}..{hi:g} "
+                          f"{info.unit}".rstrip())
+    return Variable(path, float(lo), float(hi), info.unit, info.dimension)
+
+
+def parse_margin(spec, option: str = "--min-margin") -> Margin:
+    """A margin from ``"breakdown=1.2"``, ``"tension=2 kPa"`` or a tuple (limit, value)."""
+    if isinstance(spec, str):
+        limit, eq, value = spec.partition("=")
+        if not eq or not value.strip():
+            raise ConfigError(f"{option}: {spec!r}: give LIMIT=VALUE (e.g. breakdown=1.2, tension=2kPa)")
+    else:
+        limit, value = spec
+    limit = str(limit).strip()
+    if limit not in MARGINS:
+        raise ConfigError(f"{option}: {limit!r} is not a limit with a margin (limits: {', '.join(MARGINS)})")
+    dim = MARGINS[limit][0]
+    try:
+        v = parse_quantity(value.strip() if isinstance(value, str) else value, dim)
+    except UnitError as exc:
+        raise ConfigError(f"{option}: {limit}: {exc}") from None
+    if not math.isfinite(v) or (dim == "dimensionless" and v < 1) or (dim == "pressure" and v < 0):
+        need = "a ratio of at least 1" if dim == "dimensionless" else "a stress of at least 0"
+        raise ConfigError(f"{option}: {limit}: need {need}, got {value!r}")
+    return Margin(limit, float(v))
+
+
+def with_margins(design: Design, margins: list[Margin], option: str = "--min-margin") -> Design:
+    """The design with each margin built into its limits (see the module's docstring)."""
+    cyc, mat = design.config.cycle, design.config.material
+    changes = {}
+    for m in margins:
+        if m.limit == "breakdown":
+            changes["cycle.breakdown_safety"] = changes.get("cycle.breakdown_safety", cyc.breakdown_safety) * m.value
+        elif m.limit == "tension":
+            changes["cycle.min_stress"] = changes.get("cycle.min_stress", cyc.min_stress) + m.value
+        elif m.limit == "rupture":
+            if mat.rupture_stretch is None:
+                raise ConfigError(f"{option}: rupture: the material gives no rupture_stretch to keep a margin from")
+            changes["material.rupture_stretch"] = changes.get("material.rupture_stretch", mat.rupture_stretch) / m.value
+    if not changes:
+        return design
+    try:
+        return design.replace(**changes)
+    except ConfigError as exc:
+        raise ConfigError(f"{option}: {exc.detail}") from None
+
+
+@dataclass
+class Problem:
+    """Maximise an objective over a box of parameters of a design, within its limits."""
+
+    design: Design  # with the margins built in
+    variables: list[Variable]
+    objective: str = "harvested"
+    margins: list[Margin] = field(default_factory=list)
+    evaluations: int = 0
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(f"--objective: {self.objective!r} is not one of {', '.join(OBJECTIVES)}")
+        if not self.variables:
+            raise ConfigError("--vary: give at least one parameter to vary")
+        paths = [v.path for v in self.variables]
+        dup = next((p for p in paths if paths.count(p) > 1), None)
+        if dup:
+            raise ConfigError(f"--vary: {dup} is given twice")
+        if self.objective == "per_mass" and self.design.config.material.density is None:
+            raise ConfigError("--objective per_mass: the config gives no material.density")
+        axes = [Axis(v.path, np.array([v.lower, v.upper])) for v in self.variables]
+        check_axes(self.design, axes, what="the --vary bounds")
+        self.lower = np.array([v.lower for v in self.variables])
+        self.upper = np.array([v.upper for v in self.variables])
+
+    def to_physical(self, U):
+        """Unit-cube points (S, d) -> parameter values (S, d)."""
+        return self.lower + np.clip(U, 0.0, 1.0) * (self.upper - self.lower)
+
+    def evaluate(self, X):
+        """Designs at parameter values X (S, d): (result, objective (S,), within limits (S,), deficit (S,):
+        how far the worst violated limit is past its boundary, 0 within limits)."""
+        from .core.cycles import run_cycle
+        from .core.verdict import verdict
+
+        X = np.atleast_2d(np.asarray(X, float))
+        overrides = {v.path: X[:, k] for k, v in enumerate(self.variables)}
+        membrane, spec = self.design.batch(X.shape[0], overrides)
+        with np.errstate(all="ignore"):
+            result = run_cycle(membrane, spec, self.design.shape)
+            v = verdict(result)
+        deficit = np.zeros(X.shape[0])
+        for c in v.checks:
+            deficit = np.where(c.bad, np.maximum(deficit, np.minimum(-c.slack, 1e6)), deficit)
+        obj = np.asarray(getattr(result, OBJECTIVES[self.objective][2]), float) * np.ones(X.shape[0])
+        ok = v.within_limits & np.isfinite(obj)
+        self.evaluations += X.shape[0]
+        return result, obj, ok, np.where(np.isfinite(deficit), deficit, 1e6)
+
+    def score(self, U, scale: float):
+        """What the search minimises, at unit-cube points U (S, d)."""
+        _, obj, ok, deficit = self.evaluate(self.to_physical(U))
+        return np.where(ok, -obj / scale, _OUTSIDE * (1.0 + deficit))
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The result of :func:`optimize`.
+
+    best: each varied parameter's value at the optimum (SI), by dotted path; design: the optimised
+    design (margins built in); run: its :class:`~degcli.api.CycleRun`; feasible: some design met every
+    limit and margin (otherwise best is the design closest to it); binding: the limits, margins and
+    bounds that bind at the optimum.
+    """
+
+    problem: Problem
+    best: dict
+    objective: float
+    feasible: bool
+    design: Design
+    run: object
+    binding: list
+    evaluations: int
+    seconds: float
+    generations: int
+
+    @property
+    def objective_name(self) -> str:
+        return self.problem.objective
+
+    @property
+    def objective_unit(self) -> str:
+        return OBJECTIVES[self.problem.objective][1]
+
+    @property
+    def fraction_of_envelope(self) -> float:
+        return float(self.run.result.fraction_of_envelope[0])
+
+    def to_dict(self) -> dict:
+        """The JSON document of ``deg optimize --json``."""
+        from .present.report import json_value
+
+        doc = self.run.to_dict()
+        return {
+            "config": self.design.name,
+            "shape": self.design.shape,
+            "objective_name": self.objective_name,
+            "objective_unit": self.objective_unit,
+            "objective": json_value(self.objective),
+            "best": {k: json_value(v) for k, v in self.best.items()},
+            "bounds": {v.path: [v.lower, v.upper] for v in self.problem.variables},
+            "margins": {m.limit: m.value for m in self.problem.margins},
+            "energy_J": doc["energy_J"],
+            "envelope_J": doc["envelope_J"],
+            "fraction_of_envelope": doc["fraction_of_envelope"],
+            "within_limits": bool(self.feasible and doc["within_limits"]),
+            "violations": doc["violations"],
+            "binding": self.binding,
+            "evaluations": self.evaluations,
+            "generations": self.generations,
+            "seconds": self.seconds,
+        }
+
+
+def _binding(problem: Problem, result, u) -> list[str]:
+    """What binds at the optimum: limits (and margins) with no slack left, bounds the optimum sits on."""
+    from .core.verdict import verdict
+
+    least: dict[str, float] = {}
+    for c in verdict(result).checks:
+        least[c.limit] = min(least.get(c.limit, np.inf), float(c.slack[0]))
+    margins = {m.limit: m for m in problem.margins}
+    out = []
+    for limit, slack in least.items():
+        if slack <= BINDING_SLACK:
+            out.append(f"{limit} (margin {margins[limit].describe()})" if limit in margins else limit)
+    for v, x in zip(problem.variables, u):
+        if x <= 1e-9:
+            out.append(f"{v.path} at its lower bound")
+        elif x >= 1 - 1e-9:
+            out.append(f"{v.path} at its upper bound")
+    return out
+
+
+def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 300, x0=None,
+             progress=None) -> Optimum:
+    """Maximise the problem's objective: differential evolution over the unit cube (each generation one
+    batch), then a bounded Nelder-Mead polish from its best point.
+
+    x0: a starting point (parameter values, SI), e.g. the previous optimum of a Pareto trace;
+    progress: optional callable(generation, maxiter).
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    from .api import CycleRun
+
+    t0 = time.perf_counter()
+    d = len(problem.variables)
+    # the scale of the objective: the envelope of the design as configured (any positive number would do)
+    centre = problem.to_physical(np.full((1, d), 0.5))
+    result, _, _, _ = problem.evaluate(centre)
+    env = float(result.envelope_J[0])
+    per = {"harvested": 1.0, "per_volume": float(result.membrane.volume_m3[0]),
+           "per_mass": float(result.membrane.mass_kg[0]) * 1e3}[problem.objective]
+    scale = env / per if env > 0 else 1.0
+
+    generation = 0
+
+    def callback(*_args, **_kw):
+        nonlocal generation
+        generation += 1
+        if progress is not None:
+            progress(generation, maxiter)
+
+    def f(U):
+        return problem.score(np.asarray(U, float).T, scale)
+
+    u0 = None if x0 is None else np.clip((np.asarray(x0, float) - problem.lower) / (problem.upper - problem.lower), 0, 1)
+    de = differential_evolution(f, [(0.0, 1.0)] * d, vectorized=True, updating="deferred", seed=seed,
+                                popsize=popsize, maxiter=maxiter, tol=1e-12, atol=0.0, polish=False,
+                                init="latinhypercube", x0=u0, callback=callback)
+    u = np.clip(de.x, 0.0, 1.0)
+    fu = float(de.fun)
+    polished = minimize(lambda x: float(f(np.asarray(x)[:, None])[0]), u, method="Nelder-Mead",
+                        bounds=[(0.0, 1.0)] * d,
+                        options=dict(xatol=1e-13, fatol=1e-15, maxfev=300 * d, initial_simplex=_simplex(u)))
+    if polished.fun <= fu:
+        u, fu = np.clip(polished.x, 0.0, 1.0), float(polished.fun)
+    x = problem.to_physical(u[None, :])[0]
+    result, obj, ok, _ = problem.evaluate(x[None, :])
+    best = {v.path: float(xi) for v, xi in zip(problem.variables, x)}
+    design = problem.design.replace(**best)
+    run = CycleRun(design, result)
+    return Optimum(problem, best, float(obj[0]), bool(ok[0]), design, run, _binding(problem, result, u),
+                   problem.evaluations, time.perf_counter() - t0, generation)
+
+
+def _simplex(u, step=0.02):
+    """A small simplex around u inside the unit cube (the polish starts near the evolved optimum)."""
+    d = u.size
+    pts = [u.copy()]
+    for k in range(d):
+        p = u.copy()
+        p[k] = p[k] - step if p[k] + step > 1 else p[k] + step
+        pts.append(p)
+    return np.array(pts)
+
+
+@dataclass(frozen=True)
+class ParetoPoint:
+    margin: float
+    optimum: Optimum
+
+
+def pareto(design: Design, variables, objective: str, margins: list[Margin], trace: str, values, seed: int = 0,
+           progress=None) -> list[ParetoPoint]:
+    """The best objective against one required margin (``trace``, at each of ``values``), the other
+    margins held; each optimisation starts from the previous optimum."""
+    points = []
+    x0 = None
+    for k, value in enumerate(values):
+        ms = [m for m in margins if m.limit != trace] + [Margin(trace, float(value))]
+        problem = Problem(with_margins(design, ms), variables, objective, ms)
+        opt = optimize(problem, seed=seed, x0=x0)
+        if opt.feasible:
+            x0 = [opt.best[v.path] for v in variables]
+        points.append(ParetoPoint(float(value), opt))
+        if progress is not None:
+            progress(k + 1, len(values))
+    return points

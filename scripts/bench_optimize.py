@@ -1,0 +1,75 @@
+"""Benchmark of `deg optimize` on the seed config, against the envelope and a brute-force sweep.
+
+1. --vary phi_in at lambda_m = 4: the fraction of the envelope (Koh et al. 2011) the optimum reaches.
+2. --vary phi_in --vary lambda_m=1.5..5: the optimum against the best design of an N x N sweep over the
+   same box (the batch engine, in the same process), and the two times as a ratio.
+3. The envelope of the seed film against brute-force quadrature of its allowable region.
+
+Ends with one line:
+
+    bench_optimize: phi_in_fraction=<x> opt_J=<J> sweep_J=<J> rel_gain=<x> opt_s=<s> sweep_s=<s> speedup=<x>
+
+Usage: python scripts/bench_optimize.py [--steps N] [--seed S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from degcli.design import Design
+from degcli.optimize import Problem, optimize, parse_variable
+from degcli.sweeps import best_index, make_axis, run_sweep
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1000, help="sweep points per axis (N x N designs)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    design = Design.load()
+
+    one = optimize(Problem(design, [parse_variable(design, "phi_in")]), seed=args.seed)
+    print(f"1-D: phi_in = {one.best['cycle.phi_in']:.6g} V harvests {one.objective:.7g} J = "
+          f"{one.fraction_of_envelope:.6%} of the envelope ({one.run.result.envelope_J[0]:.7g} J), "
+          f"within limits: {one.feasible}; {one.evaluations} designs in {one.seconds:.2f} s")
+
+    variables = [parse_variable(design, "phi_in"), parse_variable(design, "lambda_m=1.5..5")]
+    t0 = time.perf_counter()
+    two = optimize(Problem(design, variables), seed=args.seed)
+    t_opt = time.perf_counter() - t0
+    print(f"2-D: phi_in = {two.best['cycle.phi_in']:.6g} V, lambda_m = {two.best['cycle.lambda_m']:.6g} harvests "
+          f"{two.objective:.8g} J ({two.fraction_of_envelope:.6%} of its envelope); binding: {', '.join(two.binding)}; "
+          f"{two.evaluations} designs, {two.generations} generations, {t_opt:.2f} s")
+
+    axes = [make_axis(design, "phi_in", variables[0].lower, variables[0].upper, steps=args.steps),
+            make_axis(design, "lambda_m", 1.5, 5.0, steps=args.steps)]
+    t0 = time.perf_counter()
+    cols = run_sweep(design, axes)
+    t_sweep = time.perf_counter() - t0
+    b = best_index(cols)
+    sweep_J = float(cols["energy_J.harvested"][b])
+    print(f"sweep {args.steps} x {args.steps}: best phi_in = {cols['cycle.phi_in'][b]:.6g} V, lambda_m = "
+          f"{cols['cycle.lambda_m'][b]:.6g} harvests {sweep_J:.8g} J in {t_sweep:.2f} s")
+    gain = (two.objective - sweep_J) / sweep_J
+
+    from degcli.core.envelope import envelope_energy_J
+
+    membrane, spec = design.batch()
+    lam = np.linspace(1.0, 4.0, 200001)
+    s_mech = membrane.material.stress(lam[:, None])[:, 0]
+    eps = float(membrane.permittivity_F_per_m[0])
+    # tension binds along the whole edge for this film: the area is the integral of s_mech, by quadrature
+    quad = float(membrane.volume_m3[0]) * np.trapezoid(2 * s_mech, lam)
+    env = float(envelope_energy_J(membrane, spec)[0])
+    print(f"envelope 1 -> 4: {env:.10g} J; quadrature of the region {quad:.10g} J; rel diff {abs(env - quad) / quad:.2e}"
+          f" (eps = {eps:.4g} F/m)")
+    print(f"bench_optimize: phi_in_fraction={one.fraction_of_envelope:.6f} opt_J={two.objective:.8g} "
+          f"sweep_J={sweep_J:.8g} rel_gain={gain:.2e} opt_s={t_opt:.2f} sweep_s={t_sweep:.2f} "
+          f"speedup={t_sweep / t_opt:.1f}")
+
+
+if __name__ == "__main__":
+    main()
