@@ -42,6 +42,10 @@ MARGINS = {
     "rupture": ("dimensionless", "stretch <= rupture_stretch / R, R >= 1"),
 }
 
+#: the config value a margin changes
+MARGIN_KEYS = {"breakdown": "cycle.breakdown_safety", "tension": "cycle.min_stress",
+               "rupture": "material.rupture_stretch"}
+
 #: the score of a design outside the limits, before its deficit is added (feasible scores are -objective
 #: / scale, of order -1)
 _OUTSIDE = 1e3
@@ -68,7 +72,10 @@ class Margin:
     value: float
 
     def describe(self) -> str:
-        return f"{self.limit} {self.value / 1e3:g} kPa" if self.limit == "tension" else f"{self.limit} {self.value:g}"
+        return f"{self.limit} {self.value_text()}"
+
+    def value_text(self) -> str:
+        return f"{self.value / 1e3:g} kPa" if self.limit == "tension" else f"{self.value:g}"
 
 
 def _split_range(text: str, option: str, name: str):
@@ -261,6 +268,7 @@ class Optimum:
             "fraction_of_envelope": doc["fraction_of_envelope"],
             "within_limits": bool(self.feasible and doc["within_limits"]),
             "violations": doc["violations"],
+            "violation_details": doc["violation_details"],
             "binding": self.binding,
             "evaluations": self.evaluations,
             "generations": self.generations,
@@ -279,7 +287,7 @@ def _binding(problem: Problem, result, u) -> list[str]:
     out = []
     for limit, slack in least.items():
         if slack <= BINDING_SLACK:
-            out.append(f"{limit} (margin {margins[limit].describe()})" if limit in margins else limit)
+            out.append(f"{limit} (margin {margins[limit].value_text()})" if limit in margins else limit)
     for v, x in zip(problem.variables, u):
         if x <= 1e-9:
             out.append(f"{v.path} at its lower bound")

@@ -43,6 +43,40 @@ def out_dir_for(out: Path | None, name: str) -> Path:
     return out_dir
 
 
+def refuse_overwrite(path: Path, force: bool, what: str):
+    """Exit 1 when path exists and may not be replaced (no --force; at a terminal, ask)."""
+    if path.exists() and not force:
+        if path.is_dir():
+            fail(f"{what}: {path} is a folder")
+        if is_terminal() and typer.confirm(f"{path} exists. Overwrite it?", default=False, err=True):
+            return
+        fail(f"{what}: {path} exists; pass --force to overwrite it")
+
+
+def progress_bar(total: int, what: str, enabled: bool = True):
+    """A transient rich progress bar shown after half a second, as (callable(done), stop); a no-op when
+    output is not a terminal."""
+    import time
+
+    if not enabled or not is_terminal():
+        return None, lambda: None
+    from rich.progress import Progress
+
+    t0 = time.perf_counter()
+    bar = Progress(transient=True)
+    task = None
+
+    def update(done, of=None):
+        nonlocal task
+        if task is None and time.perf_counter() - t0 > 0.5:
+            bar.start()
+            task = bar.add_task(what, total=of or total)
+        if task is not None:
+            bar.update(task, completed=done, total=of or total)
+
+    return update, bar.stop
+
+
 def console():
     from rich.console import Console
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from . import cycle, fit, limits, materials, sweep
+from . import cycle, fit, limits, materials, optimize, sweep
 
 app = typer.Typer(
     name="deg",
@@ -18,6 +18,7 @@ app.command("limits")(limits.limits)
 app.add_typer(materials.app, name="materials")
 app.add_typer(fit.app, name="fit")
 app.command("sweep")(sweep.sweep)
+app.command("optimize")(optimize.optimize)
 
 
 def main():

@@ -2,23 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from .common import console, out_dir_for, fail, is_terminal, load
+from .common import console, fail, load, out_dir_for, progress_bar, refuse_overwrite
 from .cycle import FigureFormat
-
-
-def _refuse_overwrite(path: Path, force: bool, what: str):
-    if path.exists() and not force:
-        if path.is_dir():
-            fail(f"{what}: {path} is a folder")
-        if is_terminal() and typer.confirm(f"{path} exists. Overwrite it?", default=False, err=True):
-            return
-        fail(f"{what}: {path} exists; pass --force to overwrite it")
 
 
 def sweep(
@@ -59,27 +49,12 @@ def sweep(
     except ConfigError as exc:
         fail(str(exc))
     if csv_path is not None:
-        _refuse_overwrite(csv_path, force, "--csv")
+        refuse_overwrite(csv_path, force, "--csv")
 
     n = 1
     for ax in axes:
         n *= ax[3]
-    progress = None
-    bar = None
-    if not as_json and is_terminal():
-        from rich.progress import Progress
-
-        t0 = time.perf_counter()
-        bar = Progress(transient=True)
-        task = None
-
-        def progress(done):
-            nonlocal task
-            if task is None and time.perf_counter() - t0 > 0.5:
-                bar.start()
-                task = bar.add_task("designs", total=n)
-            if task is not None:
-                bar.update(task, completed=done)
+    progress, stop = progress_bar(n, "designs", enabled=not as_json)
 
     from ..api import sweep as run
 
@@ -88,8 +63,7 @@ def sweep(
     except ConfigError as exc:
         fail(str(exc))
     finally:
-        if bar is not None:
-            bar.stop()
+        stop()
     cols, best, grid = table.columns, table.best, table.axes
 
     if csv_path is not None:

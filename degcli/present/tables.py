@@ -236,3 +236,41 @@ def compare_table(doc: dict) -> Table:
                      else f"[red]violates {escape(r['violation'])}[/red]")
         t.add_row(*cells)
     return t
+
+
+def _si(x, unit):
+    return f"{x:.7g} {unit}".rstrip() if x is not None else "n/a"
+
+
+def optimum_table(doc: dict, variables) -> Table:
+    """The optimum: each varied parameter with its bounds, then the objective and the energies."""
+    t = Table(title="Optimum", title_justify="left")
+    t.add_column("parameter")
+    t.add_column("value", justify="right")
+    t.add_column("bounds", justify="right")
+    for v in variables:
+        t.add_row(escape(v.path), escape(_si(doc["best"][v.path], v.unit)),
+                  escape(f"{v.lower:.5g} .. {v.upper:.5g} {v.unit}".rstrip()))
+    t.add_section()
+    t.add_row(f"[bold]{escape(doc['objective_name'])}[/bold]", f"[bold]{escape(_si(doc['objective'], doc['objective_unit']))}[/bold]", "")
+    if doc["objective_name"] != "harvested":
+        t.add_row("harvested per cycle", escape(_si(doc["energy_J"]["harvested"], "J")), "")
+    t.add_row("envelope over the same stretches", escape(_si(doc["envelope_J"], "J")), "")
+    frac = doc["fraction_of_envelope"]
+    t.add_row("fraction of the envelope", "n/a" if frac is None else f"{frac:.4%}", "")
+    return t
+
+
+def pareto_table(doc: dict, variables) -> Table:
+    """The best objective at each value of the traced margin."""
+    unit = doc["margin_unit"]
+    t = Table(title=f"Best {doc['objective_name']} against the {doc['margin']} margin", title_justify="left")
+    t.add_column(escape(f"{doc['margin']} margin" + (f" [{unit}]" if unit else "")), justify="right")
+    t.add_column(escape(f"{doc['objective_name']} [{doc['objective_unit']}]"), justify="right")
+    for v in variables:
+        t.add_column(escape(f"{v.path} [{v.unit}]" if v.unit else v.path), justify="right")
+    t.add_column("binding")
+    for r in doc["points"]:
+        obj = "[red]infeasible[/red]" if r["objective"] is None else f"{r['objective']:.6g}"
+        t.add_row(f"{r['margin']:.4g}", obj, *[f"{r[v.path]:.6g}" for v in variables], escape(", ".join(r["binding"])))
+    return t

@@ -1,0 +1,239 @@
+"""`deg optimize`: the design that converts the most, within every limit and the required margins."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .common import CONFIG_HELP, console, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
+from .cycle import FigureFormat
+from .limits import EXIT_VIOLATION
+
+
+def optimize(
+    config: Annotated[Optional[Path], typer.Argument(help=CONFIG_HELP, show_default=False)] = None,
+    vary: Annotated[Optional[list[str]], typer.Option("--vary", help="A parameter to vary, NAME or NAME=LOW..HIGH (units allowed: \"L3=0.2 mm..2 mm\"); repeat for more. Without bounds: the sweep's default range.")] = None,
+    objective: Annotated[str, typer.Option("--objective", help="harvested (J), per_volume (J/m^3) or per_mass (J/g), per cycle.")] = "harvested",
+    min_margin: Annotated[Optional[list[str]], typer.Option("--min-margin", help="A required margin, LIMIT=VALUE: breakdown=1.2 (E <= E_B/(1.2 S)), tension=2kPa (s >= s_min + 2 kPa), rupture=1.1; repeat for more.")] = None,
+    shape: Annotated[Optional[str], typer.Option("--shape", help="Cycle shape to optimise (default: the config's).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the search (the result is deterministic for a seed).")] = 0,
+    pareto: Annotated[Optional[str], typer.Option("--pareto", help="Trace the best objective against one margin, LIMIT=LOW..HIGH (e.g. breakdown=1..2).")] = None,
+    steps: Annotated[int, typer.Option("--steps", help="Margin values of --pareto.")] = 11,
+    write: Annotated[Optional[Path], typer.Option("--write", help="Save the optimised config here (comments kept; an existing file is backed up as .bak first).")] = None,
+    csv_path: Annotated[Optional[Path], typer.Option("--csv", help="Write the --pareto table to this CSV file (SI units).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --csv file.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON document (SI units).")] = False,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the --pareto figure (default: deg-out/<config name>/).")] = None,
+    fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
+    no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the --pareto figure.")] = False,
+):
+    """Maximise the energy per cycle over the --vary parameters, subject to every limit and the margins.
+
+    Exit status: 0 an optimum within the limits, 3 when no design in the bounds meets them, 1 for bad input.
+    """
+    design = load(config)
+    from ..config import ConfigError
+    from ..optimize import MARGINS, Problem, parse_margin, parse_variable, with_margins
+
+    try:
+        if shape is not None:
+            try:
+                design = design.replace(shape=shape)
+            except ConfigError as exc:
+                raise ConfigError(f"--shape: {exc.detail}") from None
+        if not vary:
+            raise ConfigError("--vary: give at least one parameter to vary (e.g. --vary phi_in)")
+        variables = [parse_variable(design, v) for v in vary]
+        margins = [parse_margin(m) for m in (min_margin or [])]
+        trace = None
+        if pareto is not None:
+            trace, values = _pareto_values(pareto, steps, MARGINS)
+            if write is not None:
+                raise ConfigError("--write: saves one optimum; it cannot be combined with --pareto")
+        elif csv_path is not None:
+            raise ConfigError("--csv: writes the --pareto table; give --pareto")
+        tight = with_margins(design, margins)
+        problem = Problem(tight, variables, objective, margins)
+        if trace is not None:  # every margin value must give valid designs before any work
+            for v in (values[0], values[-1]):
+                ms = [m for m in margins if m.limit != trace] + [parse_margin((trace, v), "--pareto")]
+                Problem(with_margins(design, ms, "--pareto"), variables, objective, ms)
+    except ConfigError as exc:
+        fail(str(exc))
+    if csv_path is not None:
+        refuse_overwrite(csv_path, force, "--csv")
+
+    if trace is not None:
+        _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json)
+        return
+
+    from ..optimize import optimize as run
+
+    progress, stop = progress_bar(300, "generations", enabled=not as_json)
+    try:
+        opt = run(problem, seed=seed, progress=progress)
+    finally:
+        stop()
+    doc = opt.to_dict()
+    written = None
+    if write is not None and opt.feasible:
+        written = _write(write, opt)
+    code = 0 if doc["within_limits"] else EXIT_VIOLATION
+    if as_json:
+        from ..present.report import dumps
+
+        doc["written"] = None if written is None else str(write)
+        typer.echo(dumps(doc))
+        raise typer.Exit(code)
+
+    from ..present.tables import optimum_table
+
+    con = console()
+    con.print(f"[bold]{design.name}[/bold]: maximise {opt.objective_name} of the {design.shape} cycle over "
+              + ", ".join(v.path for v in variables)
+              + (f", with margins {', '.join(m.describe() for m in margins)}" if margins else ""))
+    con.print(optimum_table(doc, opt.problem.variables))
+    if not doc["within_limits"]:
+        fail_msg = "no design within the bounds meets every limit" + (" and margin" if margins else "")
+        con.print(f"[bold red]infeasible: {fail_msg}[/bold red]; the closest violates "
+                  + "; ".join(doc["violations"]))
+        slack_uncharged = [v for v in doc["violation_details"] if v["limit"] == "tension" and v["kind"] == "state"
+                           and v["charge_C"] == 0]
+        if slack_uncharged:
+            v = slack_uncharged[0]
+            con.print(f"the uncharged film at stretch {v['stretch']:.4g} ({v['where']}) already pulls less than the "
+                      "loss-of-tension stress: prestretch it (raise cycle.lambda_min, or --vary lambda_min)")
+        if write is not None:
+            warn(f"--write: nothing written to {write} (no feasible design)")
+        raise typer.Exit(code)
+    con.print(f"[bold green]optimum[/bold green]: {doc['objective']:.7g} {opt.objective_unit} per cycle, "
+              f"{doc['fraction_of_envelope']:.4%} of the envelope; binding: {', '.join(doc['binding']) or 'nothing'}")
+    con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
+    if written is not None:
+        backup, created = written
+        con.print(f"wrote {write}" + ("" if created else f" (previous version kept as {backup})"))
+
+
+def _pareto_values(text: str, steps: int, margins):
+    import numpy as np
+
+    from ..config import ConfigError
+    from ..optimize import _split_range, parse_margin
+
+    limit, eq, rng = text.partition("=")
+    limit = limit.strip()
+    if not eq:
+        raise ConfigError(f"--pareto: {text!r}: give LIMIT=LOW..HIGH (e.g. breakdown=1..2)")
+    if limit not in margins:
+        raise ConfigError(f"--pareto: {limit!r} is not a limit with a margin (limits: {', '.join(margins)})")
+    lo, hi = _split_range(rng, "--pareto", limit)
+    lo, hi = parse_margin((limit, lo), "--pareto").value, parse_margin((limit, hi), "--pareto").value
+    if not lo < hi:
+        raise ConfigError(f"--pareto: {limit}={rng}: the range is empty (LOW must be below HIGH)")
+    if steps < 2:
+        raise ConfigError(f"--steps: need at least 2 margin values, got {steps}")
+    return limit, np.linspace(lo, hi, steps)
+
+
+def _write(path: Path, opt):
+    """Save the optimised config: the varied values and the margins built into the limits."""
+    from ..config import ConfigError
+    from ..config_write import set_path, write_config
+    from ..fit.toml_block import written_value
+    from ..optimize import MARGIN_KEYS
+
+    d = opt.design
+    params = d.parameters()
+    updates = dict(opt.best)
+    tightened = d.values()
+    for m in opt.problem.margins:
+        updates.setdefault(MARGIN_KEYS[m.limit], tightened[MARGIN_KEYS[m.limit]])
+    src = Path(d.source.split(" (with ")[0])
+    original = src.read_text(encoding="utf-8") if src.is_file() else None
+
+    def edit(doc):
+        for key, value in updates.items():
+            set_path(doc, key, written_value(value, params[key].dimension))
+        if d.shape != "seed" or "shape" in doc.get("cycle", {}):
+            set_path(doc, "cycle.shape", d.shape)
+
+    try:
+        return write_config(path, edit, base_text=original)
+    except ConfigError as exc:
+        fail(str(exc))
+    except OSError as exc:
+        fail(f"--write: cannot write {path} ({exc.strerror or exc})")
+
+
+def _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json):
+    from ..optimize import OBJECTIVES
+    from ..optimize import pareto as run_pareto
+
+    progress, stop = progress_bar(len(values), f"optimisations ({trace} margin)", enabled=not as_json)
+    try:
+        points = run_pareto(design, variables, objective, margins, trace, values, seed, progress=progress)
+    finally:
+        stop()
+    unit = "Pa" if trace == "tension" else ""
+    rows = [{"margin": p.margin, "objective": p.optimum.objective if p.optimum.feasible else None,
+             "within_limits": p.optimum.feasible, "fraction_of_envelope": p.optimum.fraction_of_envelope,
+             "binding": p.optimum.binding, **{k: v for k, v in p.optimum.best.items()}} for p in points]
+    figures = []
+    if csv_path is not None:
+        _write_rows(csv_path, rows)
+    if not no_plot:
+        from ..present.figures import save_figure
+        from ..present.optimize_figures import pareto_figure
+
+        out_dir = out_dir_for(out, design.name)
+        label = f"{OBJECTIVES[objective][0]} [{OBJECTIVES[objective][1]}]"
+        fig = pareto_figure(trace, unit, values, [r["objective"] for r in rows], label,
+                            title=f"{design.name}: best {objective} against the {trace} margin")
+        try:
+            figures.append(str(save_figure(fig, out_dir / f"pareto_{trace}.{fmt.value}")))
+        except OSError as exc:
+            fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
+    feasible = any(r["within_limits"] for r in rows)
+    doc = {"config": design.name, "shape": design.shape, "objective_name": objective,
+           "objective_unit": OBJECTIVES[objective][1], "margin": trace, "margin_unit": unit,
+           "points": rows, "figures": figures}
+    if as_json:
+        from ..present.report import dumps
+
+        typer.echo(dumps(doc))
+        raise typer.Exit(0 if feasible else EXIT_VIOLATION)
+    from ..present.tables import pareto_table
+
+    con = console()
+    con.print(f"[bold]{design.name}[/bold]: best {objective} of the {design.shape} cycle against the {trace} margin")
+    con.print(pareto_table(doc, variables))
+    if csv_path is not None:
+        con.print(f"wrote {csv_path} ({len(rows)} rows)")
+    for f in figures:
+        con.print(f"saved {f}")
+    if not feasible:
+        con.print("[bold red]infeasible: no margin value of the range admits a design within the limits[/bold red]")
+        raise typer.Exit(EXIT_VIOLATION)
+
+
+def _write_rows(path: Path, rows: list[dict]):
+    import csv
+    import os
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: ";".join(v) if isinstance(v, list) else v for k, v in r.items()})
+        os.replace(tmp, path)
+    except OSError as exc:
+        fail(f"--csv: cannot write {path} ({exc.strerror or exc})")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
