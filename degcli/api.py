@@ -227,13 +227,13 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
 
 def optimize(design, vary, objective: str = "harvested", margins=(), shape: str | None = None, seed: int = 0):
     """Maximise the objective over the ``vary`` parameters within every limit and margin (as ``deg
-    optimize``). vary: names (default ranges) or tuples (name, low, high); margins: strings such as
+    optimize``). vary: a name (its default range), a tuple (name, low, high) or a list of them; margins: strings such as
     ``"breakdown=1.2"`` or tuples (limit, value). Returns an :class:`~degcli.optimize.Optimum`."""
-    from .optimize import Problem, optimize as run, parse_margin, parse_variable, with_margins
+    from .optimization import Problem, optimize as run, parse_margin, parse_variable, with_margins
 
     design = _as_design(design)
     if shape is not None:
         design = design.replace(shape=shape)
-    variables = [parse_variable(design, v) for v in ([vary] if isinstance(vary, str) else vary)]
+    variables = [parse_variable(design, v) for v in ([vary] if isinstance(vary, (str, tuple)) else vary)]
     ms = [parse_margin(m) for m in margins]
     return run(Problem(with_margins(design, ms), variables, objective, ms), seed=seed)

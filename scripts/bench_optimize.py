@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from degcli.design import Design
-from degcli.optimize import Problem, optimize, parse_variable
+from degcli.optimization import Problem, optimize, parse_variable
 from degcli.sweeps import best_index, make_axis, run_sweep
 
 

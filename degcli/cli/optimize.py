@@ -35,7 +35,7 @@ def optimize(
     """
     design = load(config)
     from ..config import ConfigError
-    from ..optimize import MARGINS, Problem, parse_margin, parse_variable, with_margins
+    from ..optimization import MARGINS, Problem, parse_margin, parse_variable, with_margins
 
     try:
         if shape is not None:
@@ -69,7 +69,7 @@ def optimize(
         _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json)
         return
 
-    from ..optimize import optimize as run
+    from ..optimization import optimize as run
 
     progress, stop = progress_bar(300, "generations", enabled=not as_json)
     try:
@@ -120,7 +120,7 @@ def _pareto_values(text: str, steps: int, margins):
     import numpy as np
 
     from ..config import ConfigError
-    from ..optimize import _split_range, parse_margin
+    from ..optimization import _split_range, parse_margin
 
     limit, eq, rng = text.partition("=")
     limit = limit.strip()
@@ -142,7 +142,7 @@ def _write(path: Path, opt):
     from ..config import ConfigError
     from ..config_write import set_path, write_config
     from ..fit.toml_block import written_value
-    from ..optimize import MARGIN_KEYS
+    from ..optimization import MARGIN_KEYS
 
     d = opt.design
     params = d.parameters()
@@ -168,8 +168,8 @@ def _write(path: Path, opt):
 
 
 def _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json):
-    from ..optimize import OBJECTIVES
-    from ..optimize import pareto as run_pareto
+    from ..optimization import OBJECTIVES
+    from ..optimization import pareto as run_pareto
 
     progress, stop = progress_bar(len(values), f"optimisations ({trace} margin)", enabled=not as_json)
     try:

@@ -1,0 +1,212 @@
+"""`deg optimize`: the optimum against the envelope and a brute-force sweep, margins, Pareto traces, the
+written config, and every bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import degcli as deg
+from conftest import write_seed_config
+from degcli.cli.main import app
+from degcli.optimization import Problem, optimize, parse_margin, parse_variable, with_margins
+from degcli.sweeps import best_index, make_axis, run_sweep
+
+runner = CliRunner()
+SEED_ENVELOPE_J = 0.4617156755
+
+
+def _doc(res):
+    return json.loads(res.stdout, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+
+
+@pytest.fixture(scope="module")
+def seed():
+    return deg.load()
+
+
+def test_varying_phi_in_reaches_the_envelope(seed):
+    opt = deg.optimize(seed, "phi_in")
+    assert opt.feasible
+    assert opt.fraction_of_envelope >= 0.999
+    assert opt.objective == pytest.approx(SEED_ENVELOPE_J, rel=1e-3)
+    # the optimum loads the film to the tension limit at lambda_m: the largest phi_in of the window
+    window = deg.check_limits(seed).window
+    assert opt.best["cycle.phi_in"] == pytest.approx(window["phi_in_max_tension_V"], rel=1e-4)
+    assert "tension" in opt.binding
+
+
+def test_two_parameters_beat_a_dense_sweep_of_the_same_box(seed):
+    variables = [parse_variable(seed, "phi_in"), parse_variable(seed, "lambda_m=1.5..5")]
+    opt = optimize(Problem(seed, variables), seed=0)
+    axes = [make_axis(seed, "phi_in", variables[0].lower, variables[0].upper, steps=200),
+            make_axis(seed, "lambda_m", 1.5, 5.0, steps=200)]
+    cols = run_sweep(seed, axes)
+    best = float(cols["energy_J.harvested"][best_index(cols)])
+    assert opt.feasible and opt.objective >= best * (1 - 1e-4)
+    assert opt.best["cycle.lambda_m"] == pytest.approx(5.0)
+    assert "cycle.lambda_m at its upper bound" in opt.binding
+
+
+def test_the_search_is_deterministic_for_a_seed(seed):
+    a = deg.optimize(seed, ["phi_in", ("lambda_m", 1.5, 5.0)], seed=3)
+    b = deg.optimize(seed, ["phi_in", ("lambda_m", 1.5, 5.0)], seed=3)
+    assert a.best == b.best and a.objective == b.objective and a.evaluations == b.evaluations
+
+
+def test_a_breakdown_margin_is_the_envelope_with_the_safety_factor(seed):
+    opt = deg.optimize(seed, "phi_in", margins=["breakdown=1.2"])
+    assert opt.feasible
+    tight = deg.run_cycle(seed.replace(breakdown_safety=1.2, shape="envelope"))
+    assert opt.objective == pytest.approx(tight.harvested_J, rel=1e-4)
+    assert opt.objective < SEED_ENVELOPE_J
+    assert any(b.startswith("breakdown (margin 1.2)") for b in opt.binding)
+    assert opt.design.config.cycle.breakdown_safety == pytest.approx(1.2)
+
+
+def test_a_tension_margin_needs_a_prestretched_film(seed):
+    opt = deg.optimize(seed, "phi_in", margins=[("tension", "2 kPa")])
+    assert not opt.feasible  # the relaxed film at stretch 1 pulls with 0 kPa
+    opt = deg.optimize(seed, ["phi_in", ("lambda_min", 1.0, 1.5)], margins=[("tension", "2 kPa")])
+    assert opt.feasible and opt.best["cycle.lambda_min"] > 1.0
+    lam = opt.best["cycle.lambda_min"]
+    s = float(opt.run.result.membrane.material.stress(lam)[0])
+    assert s >= 2e3 * (1 - 1e-6)
+
+
+@pytest.mark.parametrize("objective", ["per_volume", "per_mass"])
+def test_objectives_per_volume_and_mass(tmp_path, objective):
+    cfg = write_seed_config(tmp_path, "dense", [("# density = ", "density = ")]) if objective == "per_mass" else None
+    design = deg.load(cfg)
+    if objective == "per_mass" and design.config.material.density is None:
+        pytest.skip("the seed config has no density line to enable")
+    opt = deg.optimize(design, "phi_in", objective=objective)
+    r = opt.run.result
+    value = r.harvested_J_per_m3[0] if objective == "per_volume" else r.harvested_J_per_g[0]
+    assert opt.objective == pytest.approx(value)
+
+
+def test_optimising_another_shape(seed):
+    opt = deg.optimize(seed, ("lambda_min", 1.05, 1.5), shape="constant_voltage")
+    assert opt.design.shape == "constant_voltage"
+    assert opt.feasible
+
+
+# --- command line -------------------------------------------------------------------------------
+
+def test_cli_json_document():
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--json"])
+    assert res.exit_code == 0, res.output
+    doc = _doc(res)
+    for key in ("best", "objective", "energy_J", "fraction_of_envelope", "within_limits", "binding",
+                "evaluations", "seconds"):
+        assert key in doc
+    assert list(doc["best"]) == ["cycle.phi_in"]
+    assert doc["within_limits"] and doc["fraction_of_envelope"] >= 0.999
+    assert doc["energy_J"]["harvested"] == pytest.approx(doc["objective"])
+    assert doc["evaluations"] > 0 and doc["seconds"] > 0
+
+
+def test_cli_infeasible_exits_3(tmp_path):
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--min-margin", "tension=2kPa",
+                              "--write", str(tmp_path / "best.toml")])
+    assert res.exit_code == 3
+    assert "infeasible" in res.stdout and "prestretch" in res.stdout
+    assert not (tmp_path / "best.toml").exists()
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--min-margin", "tension=2kPa", "--json"])
+    assert res.exit_code == 3 and _doc(res)["within_limits"] is False
+
+
+def test_cli_write_keeps_comments_and_backs_up(tmp_path):
+    cfg = write_seed_config(tmp_path, "mine", [])
+    before = cfg.read_text()
+    res = runner.invoke(app, ["optimize", str(cfg), "--vary", "phi_in", "--min-margin", "breakdown=1.1",
+                              "--write", str(cfg)])
+    assert res.exit_code == 0, res.output
+    after = cfg.read_text()
+    assert (tmp_path / "mine.toml.bak").read_text() == before
+    assert "# priming voltage" in after and "breakdown_safety = 1.1" in after
+    design = deg.load(cfg)
+    assert deg.check_limits(design).within_limits
+    assert deg.run_cycle(design).result.fraction_of_envelope[0] > 0.999
+    # a new file starts from the config it optimised
+    res = runner.invoke(app, ["optimize", str(cfg), "--vary", "lambda_m=2..4", "--write", str(tmp_path / "new.toml")])
+    assert res.exit_code == 0, res.output
+    assert "# priming voltage" in (tmp_path / "new.toml").read_text()
+
+
+def test_cli_pareto_table_csv_and_figure(tmp_path):
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--pareto", "breakdown=1..2", "--steps", "3",
+                              "--csv", str(tmp_path / "p.csv"), "--out", str(tmp_path), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = _doc(res)
+    obj = [p["objective"] for p in doc["points"]]
+    assert [p["margin"] for p in doc["points"]] == [1.0, 1.5, 2.0]
+    assert obj[0] == pytest.approx(SEED_ENVELOPE_J, rel=1e-3) and obj[0] > obj[1] > obj[2]
+    lines = (tmp_path / "p.csv").read_text().splitlines()
+    assert lines[0].startswith("margin,objective") and len(lines) == 4
+    assert (tmp_path / "pareto_breakdown.png").exists()
+
+
+def test_pareto_figure_content():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from degcli.present.optimize_figures import pareto_figure
+
+    fig = pareto_figure("breakdown", "", [1, 1.5, 2], [0.4, 0.3, None], "energy per cycle [J]")
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels == ["best within the limits", "infeasible"]
+    assert list(ax.get_lines()[0].get_xdata()) == [1, 1.5]
+    assert "breakdown margin" in ax.get_xlabel() and ax.get_ylabel() == "energy per cycle [J]"
+
+
+@pytest.mark.parametrize("args, message", [
+    ([], "--vary: give at least one parameter to vary"),
+    (["--vary", "phi_inn"], "--vary: unknown parameter 'phi_inn' (did you mean phi_in?)"),
+    (["--vary", "lambda_m=1.5"], "--vary: lambda_m='1.5': give a range LOW..HIGH"),
+    (["--vary", "lambda_m=5..1.5"], "--vary: cycle.lambda_m: the lower bound must be below the upper"),
+    (["--vary", "lambda_m=0.5..5"], "--vary bounds leave the valid designs at cycle.lambda_m = 0.5"),
+    (["--vary", "L3=1 kV..2 kV"], "--vary: '1 kV' is not a length (for geometry.L3)"),
+    (["--vary", "phi_in", "--vary", "phi_in"], "--vary: cycle.phi_in is given twice"),
+    (["--vary", "phi_in", "--min-margin", "voltage=2"], "--min-margin: 'voltage' is not a limit with a margin"),
+    (["--vary", "phi_in", "--min-margin", "breakdown=0.5"], "--min-margin: breakdown: need a ratio of at least 1"),
+    (["--vary", "phi_in", "--min-margin", "breakdown=nan"], "--min-margin: breakdown: need a ratio of at least 1"),
+    (["--vary", "phi_in", "--min-margin", "tension=2 kV"], "--min-margin: tension: '2 kV' is not a pressure"),
+    (["--vary", "phi_in", "--min-margin", "rupture=1.1"], "--min-margin: rupture: the material gives no rupture_stretch"),
+    (["--vary", "phi_in", "--objective", "power"], "--objective: 'power' is not one of harvested, per_volume, per_mass"),
+    (["--vary", "phi_in", "--objective", "per_mass"], "--objective per_mass: the config gives no material.density"),
+    (["--vary", "phi_in", "--pareto", "breakdown=2..1"], "--pareto: breakdown=2..1: the range is empty"),
+    (["--vary", "phi_in", "--pareto", "breakdown=1..1"], "--pareto: breakdown=1..1: the range is empty"),
+    (["--vary", "phi_in", "--pareto", "charge=1..2"], "--pareto: 'charge' is not a limit with a margin"),
+    (["--vary", "phi_in", "--pareto", "breakdown=1..2", "--steps", "1"], "--steps: need at least 2 margin values"),
+    (["--vary", "phi_in", "--shape", "triangle"], "--shape: cycle.shape: 'triangle' is not one of"),
+    (["--vary", "phi_in", "--shape", "envelope"], "--vary: the envelope cycle does not use cycle.phi_in"),
+    (["--vary", "phi_in", "--csv", "x.csv"], "--csv: writes the --pareto table; give --pareto"),
+])
+def test_bad_input_is_one_line_exit_1_nothing_written(tmp_path, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["optimize", *args, "--write", "best.toml"] if "--pareto" not in args
+                        else ["optimize", *args])
+    assert res.exit_code == 1, res.output
+    err = res.stderr.strip()
+    assert err.count("\n") == 0 and err.startswith("deg: error: ")
+    assert message in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_write_cannot_combine_with_pareto(tmp_path):
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--pareto", "breakdown=1..2",
+                              "--write", str(tmp_path / "b.toml")])
+    assert res.exit_code == 1 and "--write: saves one optimum" in res.stderr
+
+
+def test_margins_parse_with_units():
+    assert parse_margin("tension=2kPa").value == 2000.0
+    assert parse_margin(("breakdown", 1.5)).value == 1.5
+    d = with_margins(deg.load(), [parse_margin("breakdown=1.5"), parse_margin("tension=1 kPa")])
+    assert d.config.cycle.breakdown_safety == 1.5 and d.config.cycle.min_stress == 1000.0
