@@ -168,13 +168,35 @@ class LimitsReport:
         return {**self.document, "figures": list(figures or [])}
 
 
-def check_limits(design) -> LimitsReport:
-    """Margins at every state and along every leg, the operating window, pull-in and the verdict."""
+def dead_load_stress(design: Design, dead_load) -> float:
+    """The nominal stress [Pa] of an equal-biaxial dead load: a force per edge ("2 N", F = s_P L2 L3) or a
+    nominal stress ("10 kPa"); numbers are newtons. Raises ConfigError."""
+    from .config import ConfigError
+    from .units import UnitError, parse_quantity
+
+    g = design.config.geometry
+    try:
+        value = parse_quantity(dead_load, "force") / (g.L2 * g.L3)
+    except UnitError:
+        try:
+            value = parse_quantity(dead_load, "pressure")
+        except UnitError:
+            raise ConfigError(f"--dead-load: {dead_load!r} is neither a force per edge (\"2 N\") nor a nominal "
+                              "stress (\"10 kPa\")") from None
+    if not (value >= 0 and np.isfinite(value)):
+        raise ConfigError(f"--dead-load: must be a finite load of at least 0, got {dead_load!r}")
+    return float(value)
+
+
+def check_limits(design, dead_load=None) -> LimitsReport:
+    """Margins at every state and along every leg, the operating window, pull-in (under an optional
+    equal-biaxial dead load, see :func:`dead_load_stress`) and the verdict."""
     from .core.verdict import verdict
     from .present.report import limits_document
 
     run = run_cycle(design)
-    doc = limits_document(run.result, run.design.name, warnings=run.design.warnings())
+    dead = 0.0 if dead_load is None else dead_load_stress(run.design, dead_load)
+    doc = limits_document(run.result, run.design.name, warnings=run.design.warnings(), dead_stress_Pa=dead)
     return LimitsReport(run.design, run.result, doc, verdict(run.result).violations(0))
 
 

@@ -129,7 +129,8 @@ def test_json_keys_and_boundary_states_are_within():
     assert set(doc["legs"]) == {"a_b", "b_c", "c_d_prime", "d_prime_a"}
     assert all({"worst", "at_stretch"} <= set(v) for v in doc["legs"].values())
     assert {"phi_in_max_V", "charge_max_C", "binding"} <= set(doc["window"])
-    assert set(doc["pull_in"]) == {"stretch", "voltage_V", "snap_stretch", "snap_voltage_V"}
+    assert set(doc["pull_in"]) == {"stretch", "voltage_V", "snap_stretch", "snap_voltage_V", "dead_load_Pa",
+                                   "dead_load_N_per_edge", "start_stretch"}
     # d' and the d'->a path lie on the tension boundary: rounding does not make them violations
     assert abs(doc["states"]["d_prime"]["tension_margin_Pa"]) < 1e-6
     assert doc["states"]["a"]["breakdown_ratio"] is None  # no charge: infinitely far
@@ -154,3 +155,82 @@ def test_region_figure_content(tmp_path):
     assert emi.get_linestyle() == "--"
     res = runner.invoke(app, ["limits", str(p), "--plot", "--out", str(tmp_path)])
     assert (tmp_path / "limits_region.png").exists() and res.exit_code in (0, 3)
+
+
+# --- pull-in under an equal-biaxial dead load (Zhao & Suo 2007) ----------------------------------
+
+def test_zero_dead_load_is_the_free_membrane():
+    m = make_membrane("neo_hookean", {"mu": 1e5}, eps=4e-11)
+    assert margins.pull_in(m, dead_stress_Pa=0.0) == margins.pull_in(m)
+    assert margins.pull_in(m).stretch == pytest.approx(2 ** (1 / 3), rel=1e-10)
+
+
+@pytest.mark.parametrize("model, params, load_Pa", [
+    ("gent", {"mu": 3e4, "Jlim": 30.0}, 12.5e3),
+    ("gent", {"mu": 3e4, "Jlim": 60.0}, 5e3),
+    ("neo_hookean", {"mu": 2e4}, 4e3),
+    ("ogden", {"mu": [29.54e3], "alpha": [1.615]}, 8e3),
+])
+def test_folds_under_a_dead_load_match_a_dense_scan_of_equilibrium(model, params, load_Pa):
+    m = make_membrane(model, params)
+    p = margins.pull_in(m, dead_stress_Pa=load_Pa)
+    # equilibrium s_mech(lam) - eps (phi / L3)^2 lam^3 = s_P on a dense grid of stretches, solved for phi
+    top = float(np.ravel(m.material.max_stretch())[0])
+    lam = np.linspace(1.0, min(20.0, 0.999 * top), 2_000_001)
+    s = m.material.stress(lam[:, None])[:, 0]
+    eps, L3 = float(m.permittivity_F_per_m[0]), float(m.L3_m[0])
+    ok = s >= load_Pa
+    assert lam[ok][0] == pytest.approx(p.start_stretch, abs=1e-5)
+    phi = np.where(ok, L3 * np.sqrt(np.maximum(s - load_Pa, 0) / (eps * lam**3)), np.nan)
+    interior = np.flatnonzero(ok[1:-1] & (phi[1:-1] >= phi[:-2]) & (phi[1:-1] > phi[2:])) + 1
+    assert interior.size, "the scan finds a pull-in"
+    k = interior[0]
+    assert p.stretch == pytest.approx(lam[k], abs=1e-4)
+    assert p.voltage_V == pytest.approx(phi[k], rel=1e-8)
+    minima = np.flatnonzero(ok[1:-1] & (phi[1:-1] <= phi[:-2]) & (phi[1:-1] < phi[2:])) + 1
+    minima = minima[minima > k]
+    if model == "gent":
+        assert minima.size, "a stiffening film has a lower fold"
+        j = minima[0]
+        assert p.snap_stretch == pytest.approx(lam[j], abs=1e-4)
+        assert p.snap_voltage_V == pytest.approx(phi[j], rel=1e-8)
+    else:
+        assert not minima.size and np.isnan(p.snap_stretch)
+    # a dead load lowers the pull-in voltage of the free membrane's curve and moves it to larger stretch
+    free = margins.pull_in(m)
+    assert p.start_stretch > 1.0 and p.stretch > free.stretch
+
+
+def test_limits_cli_dead_load(tmp_path):
+    res = runner.invoke(app, ["limits", "--dead-load", "0.5 N", "--json"])
+    assert res.exit_code == 0, res.output
+    p = json.loads(res.stdout)["pull_in"]
+    assert p["dead_load_Pa"] == pytest.approx(0.5 / (0.04 * 1e-3))
+    assert p["dead_load_N_per_edge"] == pytest.approx(0.5)
+    same = json.loads(runner.invoke(app, ["limits", "--dead-load", "12.5 kPa", "--json"]).stdout)["pull_in"]
+    assert same["stretch"] == pytest.approx(p["stretch"], rel=1e-12)
+    res = runner.invoke(app, ["limits", "--dead-load", "0.5 N", "--plot", "--out", str(tmp_path)])
+    assert (tmp_path / "pull_in.png").exists()
+    assert "under a dead load of 0.5 N per edge" in res.stdout
+
+
+@pytest.mark.parametrize("value", ["2 kV", "-1 N", "nan", "inf kPa", "abc"])
+def test_limits_cli_bad_dead_load(value):
+    res = runner.invoke(app, ["limits", "--dead-load", value])
+    assert res.exit_code == 1
+    assert res.stderr.startswith("deg: error: --dead-load:") and res.stderr.count("\n") == 1
+
+
+def test_pull_in_figure_content():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from degcli.design import Design
+    from degcli.core.cycles import run_cycle
+    from degcli.present.figures import pull_in_figure
+
+    r = run_cycle(*Design.load().batch(), "seed")
+    fig = pull_in_figure(r, 5e3)
+    labels = [line.get_label() for line in fig.axes[0].get_lines()]
+    assert labels[0] == "equilibrium, dead load 5 kPa" and labels[1].startswith("pull-in: stretch ")
+    assert fig.axes[0].get_lines()[0].get_ydata()[0] == 0.0

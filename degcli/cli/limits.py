@@ -20,6 +20,7 @@ def limits(
     out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure (default: deg-out/<config name>/).")] = None,
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     warn_margin: Annotated[float, typer.Option("--warn-margin", help="Slack (ratio - 1) under which a margin shows yellow.")] = 0.1,
+    dead_load: Annotated[Optional[str], typer.Option("--dead-load", help="Pull-in under an equal-biaxial dead load: a force per edge (\"2 N\") or a nominal stress (\"10 kPa\").")] = None,
 ):
     """Breakdown, tension, instability and rupture margins of the configured cycle.
 
@@ -29,8 +30,12 @@ def limits(
     if warn_margin < 0:
         fail(f"--warn-margin: must not be negative, got {warn_margin:g}")
     from ..api import check_limits
+    from ..config import ConfigError
 
-    report = check_limits(design)
+    try:
+        report = check_limits(design, dead_load)
+    except ConfigError as exc:
+        fail(str(exc))
     figures = []
     if plot:
         from ..present.figures import region, save_figure
@@ -40,6 +45,14 @@ def limits(
         title = f"{design.name}: allowable states ({control} control) and the cycle"
         try:
             figures.append(str(save_figure(region(report.result, title=title), out_dir / f"limits_region.{fmt.value}")))
+            if dead_load is not None:
+                from ..present.figures import pull_in_figure
+
+                p = report.pull_in
+                fig = pull_in_figure(report.result, p["dead_load_Pa"],
+                                     title=f"{design.name}: voltage-stretch curve under {p['dead_load_N_per_edge']:.4g} N "
+                                           f"per edge ({p['dead_load_Pa'] / 1e3:.4g} kPa)")
+                figures.append(str(save_figure(fig, out_dir / f"pull_in.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
     doc = report.to_dict(figures)
@@ -73,13 +86,19 @@ def limits(
         con.print(f"The allowable region between stretch {cfg.cycle.lambda_min:g} and {cfg.cycle.lambda_m:g} holds "
                   f"{doc['envelope_J']:.6g} J per cycle; this cycle converts {doc['fraction_of_envelope']:.2%} of it.")
     p = doc["pull_in"]
-    if p["stretch"] is None:
-        con.print("free membrane: no pull-in in the stretch range searched")
+    loaded = p["dead_load_Pa"] > 0
+    who = (f"under a dead load of {p['dead_load_N_per_edge']:.4g} N per edge ({p['dead_load_Pa'] / 1e3:.4g} kPa), "
+           + ("the film" if p["start_stretch"] is None else f"resting at stretch {p['start_stretch']:.4f} uncharged,")
+           if loaded else "free membrane (s = 0, voltage control):")
+    if loaded and p["start_stretch"] is None:
+        con.print(f"{who} is pulled beyond the stretches searched: the load alone is more than the film holds")
+    elif p["stretch"] is None:
+        con.print(f"{who} no pull-in in the stretch range searched")
     else:
-        msg = (f"free membrane (s = 0, voltage control): pull-in at stretch {p['stretch']:.4f}, "
+        msg = (f"{who} pull-in at stretch {p['stretch']:.4f}, "
                f"{p['voltage_V'] / 1e3:.4g} kV")
         if p["snap_stretch"] is not None:
-            msg += (f"; it stiffens again and snaps through to the local minimum at stretch "
+            msg += (f"; it stiffens again: lower fold (local minimum) at stretch "
                     f"{p['snap_stretch']:.4f}, {p['snap_voltage_V'] / 1e3:.4g} kV")
         con.print(msg)
     for wmsg in doc["warnings"]:

@@ -149,36 +149,62 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
 
 @dataclass(frozen=True)
 class PullIn:
-    """Free membrane (s = 0) under voltage control: the voltage peak and, for stiffening films, the
-    minimum after it (snap-through). nan where the curve has none in the range searched."""
+    """The membrane under voltage control and an equal-biaxial dead load (nominal stress s_P; 0: free):
+    the voltage peak (pull-in) and, for stiffening films, the minimum after it (the lower fold, where the
+    film snaps through). start_stretch: where the load alone holds the uncharged film. nan where the
+    curve has none in the range searched."""
 
     stretch: float
     voltage_V: float
     snap_stretch: float
     snap_voltage_V: float
+    dead_stress_Pa: float = 0.0
+    start_stretch: float = 1.0
+
+
+def loaded_membrane_voltage(membrane: Membrane, lam, dead_stress_Pa=0.0):
+    """Voltage of the membrane in equilibrium at stretch lam under a dead load of nominal stress s_P
+    (Zhao & Suo 2007): s_mech - eps (phi/L3)^2 lam^3 = s_P, so phi = L3 sqrt((s_mech - s_P) / (eps lam^3)) [V];
+    nan where s_mech < s_P (the load alone stretches the film further)."""
+    lam = np.asarray(lam, dtype=float)
+    s = membrane.material.stress(lam) - dead_stress_Pa
+    with np.errstate(invalid="ignore"):
+        return np.where(s >= 0, membrane.L3_m * np.sqrt(np.maximum(s, 0.0) / (membrane.permittivity_F_per_m * lam**3)),
+                        np.nan)
 
 
 def free_membrane_voltage(membrane: Membrane, lam):
     """Voltage along the free membrane's tension curve, phi = L3 sqrt(s_mech / (eps lam^3)) [V]."""
-    lam = np.asarray(lam, dtype=float)
-    s = np.maximum(membrane.material.stress(lam), 0.0)
-    return membrane.L3_m * np.sqrt(s / (membrane.permittivity_F_per_m * lam**3))
+    return loaded_membrane_voltage(membrane, lam, 0.0)
 
 
-def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int = 400) -> PullIn:
-    """Stationary points of the free membrane's voltage-stretch curve (one design).
+def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int = 400,
+            dead_stress_Pa: float = 0.0) -> PullIn:
+    """Stationary points of the voltage-stretch curve under a dead load s_P (one design; 0: free).
 
-    d/dlam (s_mech / lam^3) = 0, i.e. lam s_mech' = 3 s_mech: exactly the EMI criterion
-    D^2 = eps lam^6 s_mech' / 3 on the tension curve.
+    d/dlam ((s_mech - s_P) / lam^3) = 0, i.e. lam s_mech' = 3 (s_mech - s_P); with s_P = 0 exactly the EMI
+    criterion D^2 = eps lam^6 s_mech' / 3 on the tension curve. The curve starts where s_mech = s_P.
     """
     m = membrane
     top = float(np.ravel(m.material.max_stretch())[0])
     hi = min(lam_max or 20.0, 0.999 * top if np.isfinite(top) else np.inf)
-    lam = np.linspace(1.0 + 1e-6, hi, scan_points)
+    s_P = float(dead_stress_Pa)
+
+    def excess(x, idx=None):
+        return m.material.stress(np.asarray(x, float)) - s_P
+
+    start = 1.0
+    if s_P > 0:
+        grid = np.linspace(1.0, hi, scan_points)
+        up = np.flatnonzero((excess(grid)[:-1] < 0) & (excess(grid)[1:] >= 0))
+        if not up.size:
+            return PullIn(np.nan, np.nan, np.nan, np.nan, s_P, np.nan)
+        start = float(find_root(excess, [grid[up[0]]], [grid[up[0] + 1]])[0])
+    lam = np.linspace(start * (1.0 + 1e-6), hi, scan_points)
 
     def h(x, idx=None):
         x = np.asarray(x, float)
-        return x * m.material.stress_derivative(x) - 3.0 * m.material.stress(x)
+        return x * m.material.stress_derivative(x) - 3.0 * excess(x)
 
     hv = h(lam)
     out = [np.nan, np.nan, np.nan, np.nan]
@@ -186,10 +212,24 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
     if peak.size:
         k = peak[0]
         lp = float(find_root(h, [lam[k]], [lam[k + 1]])[0])
-        out[0], out[1] = lp, float(free_membrane_voltage(m, lp)[0])
+        out[0], out[1] = lp, float(loaded_membrane_voltage(m, lp, s_P)[0])
         after = np.flatnonzero((hv[:-1] < 0) & (hv[1:] >= 0) & (np.arange(hv.size - 1) > k))
         if after.size:
             j = after[0]
             ls = float(find_root(h, [lam[j]], [lam[j + 1]])[0])
-            out[2], out[3] = ls, float(free_membrane_voltage(m, ls)[0])
-    return PullIn(*out)
+            out[2], out[3] = ls, float(loaded_membrane_voltage(m, ls, s_P)[0])
+    return PullIn(*out, s_P, start)
+
+
+def pull_in_curve(membrane: Membrane, p: PullIn, points: int = 400):
+    """The voltage-stretch curve of a :func:`pull_in` analysis (one design), from where the load alone
+    holds the film to past the fold: (stretch, voltage [V]) arrays."""
+    top = float(np.ravel(membrane.material.max_stretch())[0])
+    start = p.start_stretch if np.isfinite(p.start_stretch) else 1.0
+    ends = [x for x in (p.snap_stretch, p.stretch) if np.isfinite(x)]
+    hi = 1.5 * max(ends) if ends else 3.0 * start
+    hi = min(hi, 0.999 * top) if np.isfinite(top) else hi
+    lam = np.linspace(start, max(hi, start * 1.01), points)
+    phi = loaded_membrane_voltage(membrane, lam, p.dead_stress_Pa)
+    phi[0] = 0.0  # the load alone holds the film there (rounding may put the root a hair below)
+    return lam, phi

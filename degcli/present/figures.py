@@ -393,3 +393,33 @@ def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt
         save_figure(stress_stretch(result, i=i, title=title).figure, Path(out_dir) / f"stress_stretch.{fmt}"),
         save_figure(voltage_charge(result, i=i, title=title).figure, Path(out_dir) / f"voltage_charge.{fmt}"),
     ]
+
+
+def pull_in_figure(result: CycleResult, dead_stress_Pa: float = 0.0, i: int = 0, ax=None, title: str | None = None):
+    """The voltage-stretch curve of the film under voltage control and an equal-biaxial dead load (Zhao &
+    Suo 2007), its pull-in (local maximum) and lower fold (local minimum) marked. Returns the figure."""
+    from ..core import margins
+
+    ax = _ax(ax, (7.2, 5.0))
+    m, _ = _one(result, i)
+    p = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
+    lam, phi = margins.pull_in_curve(m, p)
+    label = "free membrane" if dead_stress_Pa == 0 else f"dead load {dead_stress_Pa / 1e3:.4g} kPa"
+    ax.plot(lam, phi / 1e3, color="tab:blue", linewidth=2.0, label=f"equilibrium, {label}")
+    if np.isfinite(p.stretch):
+        ax.plot([p.stretch], [p.voltage_V / 1e3], "o", color="tab:red",
+                label=f"pull-in: stretch {p.stretch:.4g}, {p.voltage_V / 1e3:.4g} kV")
+    if np.isfinite(p.snap_stretch):
+        ax.plot([p.snap_stretch], [p.snap_voltage_V / 1e3], "s", color="tab:purple",
+                label=f"lower fold: stretch {p.snap_stretch:.4g}, {p.snap_voltage_V / 1e3:.4g} kV")
+    ax.set_xlabel("stretch $\\lambda$ [-]")
+    ax.set_ylabel("voltage $\\phi$ [kV]")
+    if np.isfinite(p.voltage_V):  # a stiffening film's curve shoots up near locking: keep the folds in view
+        ax.set_ylim(0, 2.0 * p.voltage_V / 1e3)
+    else:
+        ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    if title:
+        ax.set_title(title)
+    return ax.figure

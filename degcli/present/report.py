@@ -176,7 +176,7 @@ def _margin_row(mg, binding, i=0) -> dict:
 
 
 def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: list[str] | None = None,
-                    warnings=()) -> dict:
+                    warnings=(), dead_stress_Pa: float = 0.0) -> dict:
     """The JSON document of ``deg limits --json`` (SI units; null = infinite)."""
     from ..core import margins
     from ..core.verdict import leg_worst, verdict
@@ -196,7 +196,7 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
                                 "at_stretch": worst[leg.name].at_stretch}
             for k, leg in enumerate(result.legs)}
     w = margins.operating_window(result, i)
-    p = margins.pull_in(m)
+    p = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
     viol = verdict(result.take(one)).violations(0)
     return {
         "config": config_name,
@@ -212,7 +212,10 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
                    "phi_in_V": json_value(w.phi_in_V), "charge_C": json_value(w.charge_C),
                    "fraction_used": json_value(w.fraction_used)},
         "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),
-                    "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V)},
+                    "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V),
+                    "dead_load_Pa": p.dead_stress_Pa,
+                    "dead_load_N_per_edge": p.dead_stress_Pa * _f(m.L2_m) * _f(m.L3_m),
+                    "start_stretch": json_value(p.start_stretch)},
         "violations": [violation_text(v) for v in viol],
         "violation_details": violation_rows(viol),
         "within_limits": not viol,
