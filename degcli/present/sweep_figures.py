@@ -64,8 +64,12 @@ def sweep_1d(axis, points, best, title=None, event_column=None, axes=None):
     ax2.set_ylabel("breakdown margin at c [-]")
     ax2.set_yscale("log")
     ax3 = ax2.twinx()
-    ax3.plot(x, points["states.c.tension_margin_Pa"] / 1e3, color="0.3", linestyle="--", label="tension margin at c, s - s_min")
+    t = points["states.c.tension_margin_Pa"] / 1e3
+    ax3.plot(x, t, color="0.3", linestyle="--", label="tension margin at c, s - s_min")
     ax3.axhline(0.0, color="0.3", linewidth=0.8, alpha=0.5)
+    finite = t[np.isfinite(t)]
+    if finite.size and np.max(np.abs(finite)) < 1e-9:  # c on the tension boundary (rounding noise): show 0
+        ax3.set_ylim(-1.0, 1.0)
     ax3.set_ylabel("tension margin at c [kPa]")
     lines = ax2.get_lines()[:1] + ax3.get_lines()[:1]
     ax2.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="best")
