@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, fail, load, out_dir_for, progress_bar, refuse_overwrite
+from .common import console, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
 from .cycle import FigureFormat
 
 
@@ -114,6 +114,8 @@ def sweep(
                   f"per cycle{how}")
     if csv_path is not None:
         con.print(f"wrote {csv_path} ({n} rows)")
+    for w in design.warnings():
+        warn(w)
     for f in figures:
         con.print(f"saved {f}")
 

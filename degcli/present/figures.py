@@ -24,7 +24,7 @@ EMI_STYLE = dict(color="tab:orange", linestyle="--", linewidth=1.2)
 RUPTURE_STYLE = dict(color="tab:brown", linestyle=(0, (5, 2, 1, 2)), linewidth=1.4)
 CYCLE_STYLE = dict(color="tab:blue", linewidth=2.2)
 #: where a state's label sits, by label (points from the state)
-STATE_OFFSETS = {"stress": {"a": (6, 8), "b": (7, 2), "c": (7, -14), "d'": (-4, 10)},
+STATE_OFFSETS = {"stress": {"a": (6, 8), "b": (7, 2), "c": (7, -14), "d'": (-4, 10), "d": (8, -16)},
                  "voltage": {"a, b": (6, 6), "c": (7, -4), "d'": (7, -12)}}
 
 
