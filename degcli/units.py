@@ -5,6 +5,8 @@ pint is imported only when a string needs it (it costs ~0.4 s to load).
 
 from __future__ import annotations
 
+import math
+import re
 from functools import lru_cache
 
 #: Dimension name -> SI unit that the core uses.
@@ -45,32 +47,66 @@ def _parse_string(value: str, dimension: str) -> float:
     return _parse(value, dimension)  # strings recur (units of every design of a sweep): parse once
 
 
+_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+_ATOM = r"[A-Za-z_\u00b5\u03bc\u03a9\u00b0]+(?:\s*(?:\^|\*\*)\s*[+-]?\d+)?"
+#: one number, then optionally one unit: names joined by *, /, a middle dot or spaces, each with an
+#: optional integer power ("40 mm", "960 kg/m^3", "4.8e-11 F/m", "1e-14 S/m")
+_QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*((?:{_ATOM})(?:\s*[*/\u00b7]\s*{_ATOM}|\s+{_ATOM})*)?\s*$")
+#: the largest magnitude of any value [SI]: beyond it a number is a typo (or an overflow to come)
+LARGEST = 1e30
+
+
+def _finite(x: float, value) -> float:
+    if not math.isfinite(x):
+        raise UnitError(f"{_show(value)} is not a finite number")
+    if abs(x) > LARGEST:
+        raise UnitError(f"{_show(value)} is out of range (magnitude above {LARGEST:g})")
+    return x
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:30] + "..." + text[-6:]
+
+
 def _parse(value, dimension: str) -> float:
     if isinstance(value, bool):
         raise UnitError(f"expected a number or a value with units, got {value!r}")
-    if isinstance(value, (int, float)):
-        return float(value)
+    if isinstance(value, int):
+        try:
+            return _finite(float(value), value)
+        except OverflowError:
+            raise UnitError(f"{_show(value)} is out of range (magnitude above {LARGEST:g})") from None
+    if isinstance(value, float):
+        return _finite(value, value)
     if not isinstance(value, str):
-        raise UnitError(f"expected a number or a value with units, got {value!r}")
-    text = value.strip()
-    try:
-        return float(text)  # a bare number in a string: SI, like a plain number
-    except ValueError:
-        pass
+        raise UnitError(f"expected a number or a value with units, got {_show(value)}")
+    if re.match(r"^\s*[+-]?(nan|inf|infinity)\b", value, re.IGNORECASE):
+        raise UnitError(f"{_show(value)} is not a finite number")
+    match = _QUANTITY.match(value)
+    if match is None:
+        raise UnitError(f"{_show(value)} is not one number and one unit (e.g. \"40 mm\", \"1.5 kV\")")
+    number, unit = match.group(1), match.group(2)
+    magnitude = float(number)
+    if unit is None:
+        return _finite(magnitude, value)  # a bare number in a string: SI, like a plain number
     ureg = _registry()
-    import pint
+    try:
+        factor = ureg.Quantity(1.0, ureg.parse_units(unit.replace("\u00b7", "*")))
+    except Exception as exc:  # pint raises many kinds (undefined unit, syntax, tokenizer, assertion)
+        import pint
 
+        close = ""
+        if isinstance(exc, pint.errors.UndefinedUnitError):
+            import difflib
+
+            names = difflib.get_close_matches(unit.split()[0], ["mm", "m", "kPa", "MPa", "Pa", "kV", "V", "MV/m",
+                                                                "V/m", "F/m", "kg/m^3", "N", "mm^2"], n=1)
+            close = f" (did you mean {names[0]!r}?)" if names else ""
+        raise UnitError(f"{_show(value)} is not a number with a known unit: {unit!r} is not a unit{close}") from None
     try:
-        q = ureg.Quantity(text)
-    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
-            AttributeError, TypeError, SyntaxError, KeyError) as exc:
-        detail = f": {exc}" if isinstance(exc, pint.errors.UndefinedUnitError) else ""
-        raise UnitError(f"{value!r} is not a number or a quantity with known units{detail}") from None
-    if not hasattr(q, "magnitude") or not hasattr(q, "to"):
-        raise UnitError(f"{value!r} is not a quantity")
-    try:
-        out = q.to(SI_UNITS[dimension]).magnitude
-    except pint.errors.DimensionalityError:
+        scale = factor.to(SI_UNITS[dimension]).magnitude
+    except Exception:
         article = "an" if dimension[0] in "aeiou" else "a"
-        raise UnitError(f"{value!r} is not {article} {dimension}") from None
-    return float(out)
+        raise UnitError(f"{_show(value)} is not {article} {dimension}") from None
+    return _finite(float(magnitude * scale), value)

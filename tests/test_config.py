@@ -71,7 +71,7 @@ BAD = [
     ("misspelt key", ("lambda_m = 4.0", "lamda_m = 4.0"), "cycle.lamda_m: unknown key (did you mean lambda_m?)"),
     ("misspelt table", ("[geometry]", "[geometri]"), "geometri: unknown key (did you mean geometry?)"),
     ("wrong dimension", ('L1 = "40 mm"', 'L1 = "40 kPa"'), "geometry.L1: '40 kPa' is not a length"),
-    ("unknown unit", ('L1 = "40 mm"', 'L1 = "40 furlongz"'), "geometry.L1: '40 furlongz' is not a number"),
+    ("unknown unit", ('L1 = "40 mm"', 'L1 = "40 furlongz"'), "geometry.L1: '40 furlongz' is not a number with a known unit"),
     ("wrong type", ("lambda_m = 4.0", "lambda_m = true"), "cycle.lambda_m:"),
     ("missing key", ('L3 = "1 mm"', ""), "geometry.L3: missing"),
     ("negative modulus", ('mu = ["29.54 kPa"]', 'mu = ["-29.54 kPa"]'), "material.mu.0/alpha.0"),

@@ -175,7 +175,7 @@ def test_pareto_figure_content():
     (["--vary", "phi_in", "--vary", "phi_in"], "--vary: cycle.phi_in is given twice"),
     (["--vary", "phi_in", "--min-margin", "voltage=2"], "--min-margin: 'voltage' is not a limit with a margin"),
     (["--vary", "phi_in", "--min-margin", "breakdown=0.5"], "--min-margin: breakdown: need a ratio of at least 1"),
-    (["--vary", "phi_in", "--min-margin", "breakdown=nan"], "--min-margin: breakdown: need a ratio of at least 1"),
+    (["--vary", "phi_in", "--min-margin", "breakdown=nan"], "--min-margin: breakdown: 'nan' is not a finite number"),
     (["--vary", "phi_in", "--min-margin", "tension=2 kV"], "--min-margin: tension: '2 kV' is not a pressure"),
     (["--vary", "phi_in", "--min-margin", "rupture=1.1"], "--min-margin: rupture: the material gives no rupture_stretch"),
     (["--vary", "phi_in", "--objective", "power"], "--objective: 'power' is not one of harvested, per_volume, per_mass"),
