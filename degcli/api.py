@@ -97,6 +97,7 @@ class Comparison:
 
     design: Design
     runs: dict
+    skipped: dict = None  # shape -> why the config cannot run it (when the shapes were not chosen)
 
     @property
     def envelope_J(self) -> float:
@@ -114,7 +115,7 @@ class Comparison:
         from .present.report import json_value
 
         return {"config": self.design.name, "envelope_J": json_value(self.envelope_J), "rows": self.rows(),
-                "figures": list(figures or [])}
+                "skipped": dict(self.skipped or {}), "figures": list(figures or [])}
 
 
 def compare(design, shapes=None) -> Comparison:
@@ -129,14 +130,17 @@ def compare(design, shapes=None) -> Comparison:
     for name in names:
         if name not in SHAPES:
             raise ConfigError(f"--shapes: {name!r} is not a cycle shape (shapes: {', '.join(SHAPES)})")
-    runs = {}
+    runs, skipped = {}, {}
     for name in names:
         try:
             d = design.replace(shape=name)
         except ConfigError as exc:
-            raise ConfigError(f"--shapes: {name}: {exc.detail}") from None
+            if shapes is not None:
+                raise ConfigError(f"--shapes: {name}: {exc.detail}") from None
+            skipped[name] = exc.detail  # by default, the shapes the config can run
+            continue
         runs[name] = run_cycle(d)
-    return Comparison(design, runs)
+    return Comparison(design, runs, skipped)
 
 
 @dataclass(frozen=True)
@@ -177,7 +181,9 @@ def dead_load_stress(design: Design, dead_load) -> float:
     g = design.config.geometry
     try:
         value = parse_quantity(dead_load, "force") / (g.L2 * g.L3)
-    except UnitError:
+    except UnitError as force_error:
+        if "is not a force" not in str(force_error):
+            raise ConfigError(f"--dead-load: {force_error}") from None
         try:
             value = parse_quantity(dead_load, "pressure")
         except UnitError:

@@ -273,7 +273,9 @@ class CycleConfig(_Strict):
             raise ValueError(f"phi_in: must be positive, got {self.phi_in:g} V")
         if self.phi_out is not None and self.phi_out <= 0:
             raise ValueError(f"phi_out: must be positive, got {self.phi_out:g} V")
-        if self.phi_out is not None and self.phi_in is not None and self.phi_out <= self.phi_in:
+        unused = shape_inputs_unused(self.shape)
+        if (self.phi_out is not None and self.phi_in is not None and self.phi_out <= self.phi_in
+                and not unused & {"phi_in", "phi_out"}):
             raise ValueError(f"phi_out: must exceed phi_in ({self.phi_in:g} V), got {self.phi_out:g} V")
         if self.breakdown_safety < 1:
             raise ValueError(f"breakdown_safety: must be at least 1, got {self.breakdown_safety:g}")

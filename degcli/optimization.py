@@ -49,6 +49,9 @@ MARGIN_KEYS = {"breakdown": "cycle.breakdown_safety", "tension": "cycle.min_stre
 #: the score of a design outside the limits, before its deficit is added (feasible scores are -objective
 #: / scale, of order -1)
 _OUTSIDE = 1e3
+#: the verdict's tolerance during the search: much stricter than the verdict's own (1e-9), so that an
+#: optimum on a boundary stays within the limits when its config is written and read back
+SEARCH_TOLERANCE = 1e-12
 #: slack under which a limit counts as binding at the optimum
 BINDING_SLACK = 1e-6
 
@@ -160,6 +163,12 @@ def with_margins(design: Design, margins: list[Margin], option: str = "--min-mar
         raise ConfigError(f"{option}: {exc.detail}") from None
 
 
+def check_seed(seed) -> None:
+    """ConfigError unless seed is a valid seed of the search."""
+    if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**32):
+        raise ConfigError(f"--seed: must be a whole number from 0 to {2**32 - 1}, got {seed!r}")
+
+
 @dataclass
 class Problem:
     """Maximise an objective over a box of parameters of a design, within its limits."""
@@ -179,6 +188,10 @@ class Problem:
         dup = next((p for p in paths if paths.count(p) > 1), None)
         if dup:
             raise ConfigError(f"--vary: {dup} is given twice")
+        for m in self.margins:
+            if MARGIN_KEYS[m.limit] in paths:
+                raise ConfigError(f"--min-margin: {m.limit}: {MARGIN_KEYS[m.limit]} is also varied, which would "
+                                  "override the margin; vary it from the margin's value up instead")
         if self.objective == "per_mass" and self.design.config.material.density is None:
             raise ConfigError("--objective per_mass: the config gives no material.density")
         axes = [Axis(v.path, np.array([v.lower, v.upper])) for v in self.variables]
@@ -201,7 +214,7 @@ class Problem:
         membrane, spec = self.design.batch(X.shape[0], overrides)
         with np.errstate(all="ignore"):
             result = run_cycle(membrane, spec, self.design.shape)
-            v = verdict(result)
+            v = verdict(result, tolerance=SEARCH_TOLERANCE)
         deficit = np.zeros(X.shape[0])
         for c in v.checks:
             deficit = np.where(c.bad, np.maximum(deficit, np.minimum(-c.slack, 1e6)), deficit)
@@ -281,7 +294,7 @@ def _binding(problem: Problem, result, u) -> list[str]:
     from .core.verdict import verdict
 
     least: dict[str, float] = {}
-    for c in verdict(result).checks:
+    for c in verdict(result, tolerance=SEARCH_TOLERANCE).checks:
         least[c.limit] = min(least.get(c.limit, np.inf), float(c.slack[0]))
     margins = {m.limit: m for m in problem.margins}
     out = []
@@ -307,6 +320,8 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     from scipy.optimize import differential_evolution, minimize
 
     from .api import CycleRun
+
+    check_seed(seed)
 
     t0 = time.perf_counter()
     d = len(problem.variables)
@@ -345,7 +360,8 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     best = {v.path: float(xi) for v, xi in zip(problem.variables, x)}
     design = problem.design.replace(**best)
     run = CycleRun(design, result)
-    return Optimum(problem, best, float(obj[0]), bool(ok[0]), design, run, _binding(problem, result, u),
+    binding = _binding(problem, result, u) if ok[0] else []
+    return Optimum(problem, best, float(obj[0]), bool(ok[0]), design, run, binding,
                    problem.evaluations, time.perf_counter() - t0, generation)
 
 

@@ -210,3 +210,29 @@ def test_margins_parse_with_units():
     assert parse_margin(("breakdown", 1.5)).value == 1.5
     d = with_margins(deg.load(), [parse_margin("breakdown=1.5"), parse_margin("tension=1 kPa")])
     assert d.config.cycle.breakdown_safety == 1.5 and d.config.cycle.min_stress == 1000.0
+
+
+@pytest.mark.parametrize("shape", ["constant_charge", "constant_voltage"])
+def test_a_written_optimum_on_a_boundary_reads_back_within_limits(tmp_path, shape):
+    cfg = write_seed_config(tmp_path, "pre", [("lambda_min = 1.0", "lambda_min = 1.2")])
+    out = tmp_path / "o.toml"
+    res = runner.invoke(app, ["optimize", str(cfg), "--shape", shape, "--vary", "phi_in", "--vary", "lambda_m=2..5",
+                              "--min-margin", "breakdown=1.2", "--write", str(out)])
+    assert res.exit_code == 0, res.output
+    assert f'shape = "{shape}"' in out.read_text()
+    res = runner.invoke(app, ["limits", str(out)])
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vary", "breakdown_safety=1..3", "--min-margin", "breakdown=2"],
+     "--min-margin: breakdown: cycle.breakdown_safety is also varied"),
+    (["--vary", "min_stress=0 kPa..2 kPa", "--min-margin", "tension=5 kPa"],
+     "--min-margin: tension: cycle.min_stress is also varied"),
+    (["--vary", "phi_in", "--seed", "-1"], "--seed: must be a whole number from 0 to 4294967295"),
+    (["--vary", "phi_in", "--seed", "99999999999"], "--seed: must be a whole number from 0 to 4294967295"),
+])
+def test_more_bad_input(args, message):
+    res = runner.invoke(app, ["optimize", *args])
+    assert res.exit_code == 1, res.output
+    assert message in res.stderr and res.stderr.count("\n") == 1

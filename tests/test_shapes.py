@@ -351,3 +351,31 @@ def test_compare_figures_draw_every_shape_over_the_region(tmp_path):
     res = runner.invoke(app, ["cycle", "compare", "--out", str(tmp_path)])
     assert res.exit_code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_stress_stretch.png", "compare_voltage_charge.png"]
+
+
+@pytest.mark.parametrize("model, kw", [
+    # three pieces (breakdown, output voltage, tension) within one interval of the coarse scan
+    ("ogden", dict(lambda_m=5.0, breakdown_safety=2.0, phi_out_V=12148.35)),
+    ("neo_hookean", dict(lambda_m=5.02332, lambda_min=1.07860, breakdown_safety=1.83434, phi_out_V=11884.65,
+                         min_stress_Pa=2464.03)),
+    ("gent", dict(lambda_m=5.0, breakdown_safety=1.5, phi_out_V=20000.0, min_stress_Pa=500.0, force_control=True)),
+])
+def test_envelope_pieces_narrower_than_the_scan(model, kw):
+    m = make_membrane(*PARAMS[model])
+    spec = _spec(**kw)
+    assert envelope_energy_J(m, spec)[0] == pytest.approx(brute_force_envelope(m, spec), rel=1e-6)
+
+
+def test_compare_runs_by_default_the_shapes_the_config_can(tmp_path):
+    cfg = _shape_config(tmp_path, "envelope", [('phi_in = "1 kV"', "")])
+    res = runner.invoke(app, ["cycle", "compare", str(cfg), "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert [r["shape"] for r in doc["rows"]] == ["envelope"]
+    assert set(doc["skipped"]) == set(SHAPES) - {"envelope"}
+
+
+def test_phi_out_below_an_unused_phi_in_is_not_an_error(tmp_path):
+    cfg = _shape_config(tmp_path, "envelope", [('# phi_out = "5 kV"', 'phi_out = "0.5 kV"')])
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output

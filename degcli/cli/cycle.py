@@ -113,5 +113,7 @@ def compare(
     c = design.config.cycle
     con.print(f"[bold]{design.name}[/bold]: {design.material_name}, stretch {c.lambda_min:g} -> {c.lambda_m:g}")
     con.print(compare_table(doc))
+    for name, why in doc["skipped"].items():
+        warn(f"{name} cycle not run: {why}")
     for f in figures:
         con.print(f"saved {f}")

@@ -35,9 +35,10 @@ def optimize(
     """
     design = load(config)
     from ..config import ConfigError
-    from ..optimization import MARGINS, Problem, parse_margin, parse_variable, with_margins
+    from ..optimization import MARGINS, Problem, check_seed, parse_margin, parse_variable, with_margins
 
     try:
+        check_seed(seed)
         if shape is not None:
             try:
                 design = design.replace(shape=shape)
@@ -108,8 +109,10 @@ def optimize(
         if write is not None:
             warn(f"--write: nothing written to {write} (no feasible design)")
         raise typer.Exit(code)
+    frac = doc["fraction_of_envelope"]
     con.print(f"[bold green]optimum[/bold green]: {doc['objective']:.7g} {opt.objective_unit} per cycle, "
-              f"{doc['fraction_of_envelope']:.4%} of the envelope; binding: {', '.join(doc['binding']) or 'nothing'}")
+              + ("" if frac is None else f"{frac:.4%} of the envelope; ")
+              + f"binding: {', '.join(doc['binding']) or 'nothing'}")
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
     if written is not None:
         backup, created = written
@@ -155,7 +158,8 @@ def _write(path: Path, opt):
 
     def edit(doc):
         for key, value in updates.items():
-            set_path(doc, key, written_value(value, params[key].dimension))
+            # every digit: an optimum on a boundary must read back within the limits
+            set_path(doc, key, written_value(value, params[key].dimension, digits=17))
         if d.shape != "seed" or "shape" in doc.get("cycle", {}):
             set_path(doc, "cycle.shape", d.shape)
 

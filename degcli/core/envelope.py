@@ -44,6 +44,8 @@ EDGE_LIMITS = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE, limits.I
 ZERO = len(EDGE_LIMITS)
 #: scan points that bracket the corners of the edge between lambda_min and lambda_m
 EDGE_SCAN_POINTS = 64
+#: points of the finer scan of a scan interval where the edge changes piece
+SUB_POINTS = 17
 
 
 def _force(spec, n):
@@ -125,21 +127,14 @@ def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = 
         # a bracket without a sign change (two corners closer than the scan): take its top end
         return np.where(ga * gb <= 0.0, t, hi)
 
-    for k in range(1, scan_points):
-        ch = np.flatnonzero(node_mode[k] != mode)
-        if ch.size == 0:
-            continue
-        i, j = mode[ch], node_mode[k, ch]
-        hi, lo = seg_start[ch].copy(), nodes[k, ch]
-        hi = np.minimum(hi, nodes[k - 1, ch])
-        # into or out of the zero piece through another curve: two corners in one interval
+    def corners(ch, i, j, lo, hi, low_at_lo, low_at_hi):
+        """Close the pieces of designs ch between a change of mode i (at hi) to j (at lo); into or out of
+        the zero piece through another curve makes two corners."""
         via = np.full(ch.size, -1)
-        to_zero = (j == ZERO) & (i != ZERO)
-        low_at_lo = np.argmin(raw[:, k, ch], axis=0)
-        via[to_zero & (low_at_lo != i)] = low_at_lo[to_zero & (low_at_lo != i)]
-        from_zero = (i == ZERO) & (j != ZERO)
-        low_at_hi = np.argmin(raw[:, k - 1, ch], axis=0)
-        via[from_zero & (low_at_hi != j)] = low_at_hi[from_zero & (low_at_hi != j)]
+        to_zero = (j == ZERO) & (i != ZERO) & (low_at_lo != i)
+        via[to_zero] = low_at_lo[to_zero]
+        from_zero = (i == ZERO) & (j != ZERO) & (low_at_hi != j)
+        via[from_zero] = low_at_hi[from_zero]
         two = via >= 0
         first_to = np.where(two, via, j)
         t1 = corner(ch, i, first_to, lo, hi)
@@ -148,6 +143,27 @@ def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = 
             sel = ch[two]
             t2 = corner(sel, first_to[two], j[two], lo[two], t1[two])
             close(sel, t2, j[two])
+
+    for k in range(1, scan_points):
+        ch = np.flatnonzero(node_mode[k] != mode)
+        if ch.size == 0:
+            continue
+        # a change of piece in this interval: scan it finer, so that a curve that binds over less than
+        # one interval (three pieces in one interval) is not stepped over
+        top, bottom = np.minimum(seg_start[ch], nodes[k - 1, ch]), nodes[k, ch]
+        sub = top - (top - bottom) * np.linspace(0.0, 1.0, SUB_POINTS)[:, None]  # (SUB_POINTS, len(ch))
+        sub_raw = edge_curves_sq(membrane.take(ch), spec.take(ch), sub)
+        sub_raw[:, 0], sub_raw[:, -1] = raw[:, k - 1, ch], raw[:, k, ch]
+        sub_mode = _modes(sub_raw)
+        sub_mode[-1] = node_mode[k, ch]
+        for q in range(1, SUB_POINTS):
+            w = np.flatnonzero(sub_mode[q] != mode[ch])
+            if w.size == 0:
+                continue
+            sel = ch[w]
+            hi = np.minimum(seg_start[sel], sub[q - 1, w])
+            corners(sel, mode[sel], sub_mode[q, w], sub[q, w], hi,
+                    np.argmin(sub_raw[:, q, w], axis=0), np.argmin(sub_raw[:, q - 1, w], axis=0))
     close(np.arange(n), lam_bottom * np.ones(n), mode)
     return mech, elec
 

@@ -83,8 +83,14 @@ def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=N
     return lam, D
 
 
-def verdict(result: CycleResult, points: int = VERDICT_POINTS) -> Verdict:
-    """Check every design of a batch of cycles against its limits."""
+def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float = limits.BOUNDARY_RTOL) -> Verdict:
+    """Check every design of a batch of cycles against its limits. tolerance: the slack below zero that
+    still counts as on a boundary (the optimiser asks with a stricter one, so that its optimum stays
+    within the limits when written out and read back)."""
+
+    def violated(slack):
+        return np.asarray(slack) < -tolerance
+
     m, spec = result.membrane, result.spec
     n = result.size
     counted, force = _counted(spec, n)

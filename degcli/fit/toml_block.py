@@ -11,12 +11,13 @@ from ..config import parameter_names
 WRITTEN_UNITS = {"pressure": ("kPa", 1e3), "voltage": ("kV", 1e3), "length": ("mm", 1e-3)}
 
 
-def written_value(x: float, dimension: str):
-    """A value as deg writes it into a config: a string with a readable unit, or a plain number."""
+def written_value(x: float, dimension: str, digits: int = 10):
+    """A value as deg writes it into a config: a string with a readable unit, or a plain number, to
+    ``digits`` significant digits (17: exactly the float)."""
     if dimension in WRITTEN_UNITS:
         unit, scale = WRITTEN_UNITS[dimension]
-        return f"{x / scale:.10g} {unit}"
-    return float(f"{x:.10g}")
+        return f"{x / scale:.{digits}g} {unit}"
+    return float(f"{x:.{digits}g}")
 
 
 def material_updates(model: str, parameters: dict) -> dict:
