@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 from .config import BUNDLED_CONFIG, ConfigError, parse_config
+from .files import write_text
 
 
 def backup_path(path: Path) -> Path:
@@ -66,15 +66,7 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
     if not created:
         backup = backup_path(path)
         shutil.copy2(path, backup)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(new_text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_text(path, new_text)
     return backup, created
 
 

@@ -224,20 +224,14 @@ def _run_pareto(design, variables, objective, margins, trace, values, seed, csv_
 
 def _write_rows(path: Path, rows: list[dict]):
     import csv
-    import os
-    import tempfile
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
+    from ..files import atomic_path
+
     try:
-        with os.fdopen(fd, "w", newline="") as fh:
+        with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             for r in rows:
                 w.writerow({k: ";".join(v) if isinstance(v, list) else v for k, v in r.items()})
-        os.replace(tmp, path)
     except OSError as exc:
         fail(f"--csv: cannot write {path} ({exc.strerror or exc})")
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

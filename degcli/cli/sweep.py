@@ -121,21 +121,13 @@ def sweep(
 
 
 def _write_csv(path: Path, cols: dict):
-    import os
-    import tempfile
+    from ..files import atomic_path
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(",".join(cols) + "\n")
-            # numbers at full precision (repr) and event names: no cell needs quoting, so rows are
-            # joined directly, in blocks (csv.writer takes ~8 s per million rows of this width)
-            n = len(next(iter(cols.values())))
-            for start in range(0, n, 100_000):
-                texts = [[str(x) for x in a[start:start + 100_000].tolist()] for a in cols.values()]
-                fh.write("\n".join(map(",".join, zip(*texts))) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        fh.write(",".join(cols) + "\n")
+        # numbers at full precision (repr) and event names: no cell needs quoting, so rows are
+        # joined directly, in blocks (csv.writer takes ~8 s per million rows of this width)
+        n = len(next(iter(cols.values())))
+        for start in range(0, n, 100_000):
+            texts = [[str(x) for x in a[start:start + 100_000].tolist()] for a in cols.values()]
+            fh.write("\n".join(map(",".join, zip(*texts))) + "\n")

@@ -8,8 +8,6 @@ backend. The curves come from the result and ``core.planes``: nothing here evalu
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -371,17 +369,12 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Write a figure atomically: to a temporary file in the same folder, then rename."""
+    """Write a figure atomically (``degcli.files``)."""
+    from ..files import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=150, format=path.suffix.lstrip("."))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
