@@ -22,7 +22,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from .units import UnitError, parse_quantity
+from .units import UnitError, parse_quantity, range_problem
 
 VACUUM_PERMITTIVITY_F_PER_M = 8.8541878128e-12
 BUNDLED_CONFIG = "vhb4910.toml"
@@ -42,29 +42,38 @@ class ConfigError(Exception):
 @dataclass(frozen=True)
 class Dim:
     """Marks a config value as a quantity: its dimension (a key of units.SI_UNITS), the SI value
-    that stands for "unset" in the core, and whether it is a design parameter (sweeps, replace)."""
+    that stands for "unset" in the core, whether it is a design parameter (sweeps, replace), and the
+    magnitudes it may have (default: its dimension's, ``units.VALID_MAGNITUDES``)."""
 
     dimension: str
     unset: float = math.nan
     parameter: bool = True
+    valid: tuple[float, float] | None = None
 
 
-def _si(dimension: str):
+def _si(dimension: str, valid=None):
     def convert(value):
         if isinstance(value, list):
             return [convert(v) for v in value]
         try:
-            return parse_quantity(value, dimension)
+            x = parse_quantity(value, dimension)
         except UnitError as exc:
             raise ValueError(str(exc)) from None
+        problem = range_problem(x, dimension, valid)
+        if problem:
+            raise ValueError(problem)
+        return x
 
     return BeforeValidator(convert)
 
 
 def quantity(dimension: str, **dim):
     """A float config value of a dimension: a plain number (SI) or a string with units."""
-    return Annotated[float, Dim(dimension, **dim), _si(dimension)]
+    return Annotated[float, Dim(dimension, **dim), _si(dimension, dim.get("valid"))]
 
+
+#: the stretches a film may be given (an elastomer breaks long before 100)
+STRETCH_RANGE = (1e-2, 100.0)
 
 Length = quantity("length")
 Pressure = quantity("pressure")
@@ -72,6 +81,7 @@ Voltage = quantity("voltage")
 Permittivity = quantity("permittivity")
 Density = quantity("density")
 Number = quantity("dimensionless")
+Stretch = quantity("dimensionless", valid=STRETCH_RANGE)
 
 
 def field_dim(model: type[BaseModel], name: str) -> Dim | None:
@@ -104,6 +114,11 @@ class BreakdownConfig(_Strict):
         lo, hi = self.stretch_range
         if not (0 < lo < hi):
             raise ValueError(f"stretch_range: need 0 < low < high, got [{lo}, {hi}]")
+        for k, c in enumerate(self.coefficients):
+            if not math.isfinite(c) or abs(c) > 1e30:
+                raise ValueError(f"coefficients.{k}: {c!r} is not a finite number of reasonable size")
+        if not self.unit.strip():
+            raise ValueError("unit: empty; give the unit of the coefficients, e.g. \"MV/m\"")
         try:
             parse_quantity(f"1 {self.unit}", "electric field")
         except UnitError:
@@ -152,9 +167,13 @@ def _model_parameters(model: str, given: dict) -> dict:
             if isinstance(v, (list, dict)):
                 raise ValueError(f"{key}: expected a number or a value with units, got {v!r}")
             try:
-                si.append(parse_quantity(v, p.dimension))
+                x = parse_quantity(v, p.dimension)
             except UnitError as exc:
                 raise ValueError(f"{key}: {exc}") from None
+            problem = range_problem(x, p.dimension, p.valid)
+            if problem:
+                raise ValueError(f"{key}: {problem}")
+            si.append(x)
         out[p.name] = si if p.per_term else si[0]
     problem = spec.validate(out)
     if problem:
@@ -175,9 +194,11 @@ class MaterialConfig(_Strict):
     model: str
     parameters: dict[str, float | list[float]] = Field(default_factory=dict)
     permittivity: Permittivity | None = None
-    relative_permittivity: Annotated[float, Dim("dimensionless", parameter=False), _si("dimensionless")] | None = None
+    relative_permittivity: Annotated[float, Dim("dimensionless", parameter=False, valid=(1.0, 1e5)),
+                                     _si("dimensionless", (1.0, 1e5))] | None = None
     density: Density | None = None
-    rupture_stretch: Annotated[float, Dim("dimensionless", unset=math.inf), _si("dimensionless")] | None = None
+    rupture_stretch: Annotated[float, Dim("dimensionless", unset=math.inf, valid=STRETCH_RANGE),
+                               _si("dimensionless", STRETCH_RANGE)] | None = None
     breakdown: BreakdownConfig
 
     @model_validator(mode="before")
@@ -251,11 +272,11 @@ class CycleConfig(_Strict):
     """The cycle: its shape (default: the seed's), stretch to lambda_m, prime at phi_in, relax; optional phi_out."""
 
     shape: str = "seed"
-    lambda_m: Number
-    lambda_min: Number = 1.0
+    lambda_m: Stretch
+    lambda_min: Stretch = 1.0
     phi_in: Voltage | None = None
     phi_out: Voltage | None = None
-    breakdown_safety: Number = 1.0
+    breakdown_safety: quantity("dimensionless", valid=(1e-9, 1e3)) = 1.0
     min_stress: Pressure = 0.0
     mechanical_control: Literal["stretch", "force"] = "stretch"
 
@@ -295,6 +316,10 @@ class DegConfig(_Strict):
         return self
 
 
+#: the breakdown fields a film may have [V/m]
+VALID_FIELD = (1e3, 1e12)
+
+
 def check_design_domain(cfg: DegConfig) -> None:
     """Raise ValueError (key: message) when the breakdown field is not positive over the stretches
     the cycle visits, the film's stress is not positive when stretched, or the model is undefined
@@ -303,12 +328,20 @@ def check_design_domain(cfg: DegConfig) -> None:
 
     lo, hi = cfg.cycle.lambda_min, cfg.cycle.lambda_m
     lam = np.linspace(lo, hi, 512)
-    eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), lam)
-    bad = np.flatnonzero(eb <= 0)
+    with np.errstate(all="ignore"):
+        eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), lam)
+        eb_si = eb * cfg.material.breakdown.scale_to_V_per_m
+    bad = np.flatnonzero(~(eb > 0))
     if bad.size:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is not positive at stretch "
             f"{lam[bad[0]]:.4g}, inside the stretches the cycle visits [{lo:g}, {hi:g}]")
+    lo_e, hi_e = VALID_FIELD
+    bad = np.flatnonzero(~((eb_si >= lo_e) & (eb_si <= hi_e)))
+    if bad.size:
+        raise ValueError(
+            f"material.breakdown.coefficients: the breakdown field is {eb_si[bad[0]]:.3g} V/m at stretch "
+            f"{lam[bad[0]]:.4g}, outside the valid range ({lo_e:g} to {hi_e:g} V/m)")
     m = cfg.material
     mat = Hyperelastic(m.model, m.parameters)
     lock = float(np.ravel(mat.max_stretch())[0])
@@ -399,6 +432,8 @@ def parse_config(data: dict, source: str = "<config>") -> DegConfig:
     data = apply_preset(data, source)
     try:
         return DegConfig.model_validate(data)
+    except RecursionError:
+        raise ConfigError(f"{source}: values nested too deeply", "values nested too deeply") from None
     except ValidationError as exc:
         detail = _describe_all(exc)
         raise ConfigError(f"{source}: {detail}", detail) from None
@@ -426,9 +461,11 @@ def read_config(path: str | Path | None = None) -> tuple[dict, str, str]:
         except OSError as exc:
             raise ConfigError(f"{source}: cannot read ({exc.strerror})") from None
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
     return data, name, source
 
 

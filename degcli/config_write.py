@@ -49,8 +49,10 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
             raise ConfigError(f"{path}: is read-only; nothing written")
         try:
             text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read ({type(exc).__name__}); nothing written") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"{path}: not a text file (TOML must be UTF-8); nothing written") from None
+        except OSError as exc:
+            raise ConfigError(f"{path}: cannot read it ({exc.strerror or 'input/output error'}); nothing written") from None
         try:
             tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -58,8 +60,11 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
     doc = tomlkit.parse(text)
     try:
         edit(doc)
-    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
-        raise ConfigError(f"{path}: cannot put the values into this file ({exc}); nothing written") from None
+    except NotATable as exc:
+        raise ConfigError(f"{path}: {exc}; nothing written") from None
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError):
+        raise ConfigError(f"{path}: its tables are not laid out as a deg config (see configs/vhb4910.toml); "
+                          "nothing written") from None
     new_text = tomlkit.dumps(doc)
     parse_config(tomllib.loads(new_text), f"{path} (after the update; nothing written)")
     backup = None
@@ -70,28 +75,55 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
     return backup, created
 
 
+def _kind(node) -> str:
+    if isinstance(node, list):
+        return "an array"
+    if isinstance(node, str):
+        return "a string"
+    if isinstance(node, bool):
+        return "a boolean"
+    if isinstance(node, (int, float)):
+        return "a number"
+    return "not a table"
+
+
+class NotATable(ConfigError):
+    """A key of the file to write into holds something else where a table must be."""
+
+
+def table_at(doc, dotted: str):
+    """The table at a dotted path of a tomlkit document, created when missing; NotATable when the file
+    holds something else there (``material = 5``, ``[[material]]``)."""
+    import tomlkit
+    from collections.abc import MutableMapping
+
+    node, walked = doc, []
+    for p in dotted.split("."):
+        walked.append(p)
+        if p not in node:
+            node[p] = tomlkit.table()
+        node = node[p]
+        if not isinstance(node, MutableMapping):
+            where = ".".join(walked)
+            raise NotATable(f"{where} is {_kind(node)} in this file, where a table [{where}] must be")
+    return node
+
+
 def set_path(doc, path: str, value) -> None:
     """Set a dotted path (``cycle.phi_in``, ``material.mu.0``) in a tomlkit document: a list element by
     its index, a scalar term parameter as its only term."""
-    import tomlkit
-
     parts = path.split(".")
-    node = doc
-    for p in parts[:-1]:
-        if p.isdigit():
-            node = node[int(p)]
-            continue
-        if p not in node:
-            node[p] = tomlkit.table()
-        nxt = node[p]
-        if not isinstance(nxt, (dict, list)) and parts[-1] == "0" and p == parts[-2]:
-            node[p] = value  # a term parameter written as one value
-            return
-        node = nxt
-    last = parts[-1]
-    if last.isdigit():
-        node[int(last)] = value
-    elif isinstance(node.get(last), list) and len(node[last]) == 1:
-        node[last] = [value]
+    index = int(parts.pop()) if parts[-1].isdigit() else None
+    table, key = ".".join(parts[:-1]), parts[-1]
+    node = table_at(doc, table)
+    if index is None:
+        if isinstance(node.get(key), list) and len(node[key]) == 1:
+            node[key] = [value]  # a scalar parameter written as a one-element list stays one
+        else:
+            node[key] = value
+    elif isinstance(node.get(key), list):
+        node[key][index] = value
+    elif index == 0:
+        node[key] = value  # a term parameter written as one value
     else:
-        node[last] = value
+        raise NotATable(f"{table}.{key} is not an array in this file")

@@ -24,6 +24,32 @@ SI_UNITS = {
 }
 
 
+#: The magnitudes a value of a dimension may have [SI]: (smallest, largest); zero is allowed besides
+#: (a sign, or positivity, is for each key to check). Generous, physically meaningful bounds: values
+#: outside them are typos, and would overflow the computation.
+VALID_MAGNITUDES = {
+    "length": (1e-9, 1e3),
+    "pressure": (1e-6, 1e12),
+    "voltage": (1e-3, 1e9),
+    "permittivity": (1e-13, 1e-6),
+    "electric field": (1.0, 1e12),
+    "density": (1e-1, 1e5),
+    "force": (1e-9, 1e9),
+    "capacitance": (1e-18, 1.0),
+    "area": (1e-18, 1e6),
+    "dimensionless": (1e-9, 1e9),
+}
+
+
+def range_problem(x: float, dimension: str, valid: tuple[float, float] | None = None) -> str | None:
+    """Why x [SI] is outside the valid magnitudes of its dimension (or of ``valid``), or None."""
+    lo, hi = valid or VALID_MAGNITUDES[dimension]
+    if x == 0 or lo <= abs(x) <= hi:
+        return None
+    unit = SI_UNITS[dimension]
+    return f"{x:g}{' ' + unit if unit else ''} is outside the valid range ({lo:g} to {hi:g}{' ' + unit if unit else ''})"
+
+
 class UnitError(ValueError):
     """A value that is not a number or a quantity of the expected dimension."""
 

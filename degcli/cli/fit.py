@@ -118,7 +118,7 @@ def tensile(
     """Fit a hyperelastic model to a tensile test (bounded least squares, several starts)."""
     from ..config import ConfigError
     from ..core.materials import MODELS
-    from ..fit.data import read_columns, require_points
+    from ..fit.data import read_columns, require_points, require_spread
     from ..fit.tensile import fit_tensile, parameter_count
     from ..units import SI_UNITS
     from ..fit.toml_block import block_text, hyperelastic_remove, material_updates
@@ -152,10 +152,11 @@ def tensile(
             k = int(below.argmax())
             fail(f"{data}: line {line_no[k]}: stretch {stretch[k]:.6g} is below 1 (a {mode.value} tension test)")
         require_points(data, stretch.size, parameter_count(model, terms), f"the {model} model")
+        require_spread(data, stretch, "stretch")
+        fit = fit_tensile(stretch, stress, model, terms, mode.value, relative)
     except ConfigError as exc:
         fail(str(exc))
 
-    fit = fit_tensile(stretch, stress, model, terms, mode.value, relative)
     updates = material_updates(fit.model, fit.parameters)
     toml_text = block_text("material", updates)
     doc = {"model": fit.model, "parameters": fit.parameters, "stderr": fit.stderr, "r2": json_value(fit.r2),
@@ -192,7 +193,7 @@ def breakdown(
 ):
     """Fit the true breakdown field as a polynomial in stretch."""
     from ..config import ConfigError
-    from ..fit.data import read_columns, require_points
+    from ..fit.data import read_columns, require_points, require_spread
     from ..fit.dielectric import fit_breakdown
     from ..fit.toml_block import block_text, breakdown_updates
     from ..present.report import json_value
@@ -202,6 +203,8 @@ def breakdown(
     try:
         cols, line_no = read_columns(data, {"stretch": "dimensionless", "field": "electric field"})
         require_points(data, cols["stretch"].values.size, degree + 1, f"a degree-{degree} polynomial")
+        if degree > 0:
+            require_spread(data, cols["stretch"].values, "stretch")
     except ConfigError as exc:
         fail(str(exc))
     lam, E = cols["stretch"].values, cols["field"].values

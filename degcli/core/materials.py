@@ -96,9 +96,11 @@ def gent(I1, I2, mu, Jlim):
 
     Defined while ``I1 - 3 < Jlim`` (the chains' locking stretch).
     """
-    g = 1.0 - (I1 - 3.0) / Jlim
+    x = (I1 - 3.0) / Jlim
+    g = 1.0 - x
     zero = 0.0 * I1
-    return -0.5 * mu * Jlim * np.log(g), 0.5 * mu / g, zero, 0.5 * mu / (Jlim * g**2), zero, zero
+    # log1p keeps the energy exact for a large Jlim, where it tends to neo-Hookean mu/2 (I1 - 3)
+    return -0.5 * mu * Jlim * np.log1p(-x), 0.5 * mu / g, zero, 0.5 * mu / (Jlim * g**2), zero, zero
 
 
 def _invariant_model(W):
@@ -225,6 +227,8 @@ class Parameter:
     fit_bounds: tuple[float, float] = (0.0, math.inf)
     fit_scale: str = "modulus"
     description: str = ""
+    #: the magnitudes a config may give it [SI] (None: its dimension's, ``units.VALID_MAGNITUDES``)
+    valid: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -374,7 +378,8 @@ def _gent_max_stretch(case="biaxial", mu=None, Jlim=None):
 register_model(HyperelasticModel(
     "ogden", ogden_energy, ogden_stress, ogden_stress_derivative, ogden_shear_modulus,
     (Parameter("mu", "pressure", per_term=True, constraint=None, description="term moduli mu_k"),
-     Parameter("alpha", "dimensionless", per_term=True, constraint=None, description="term exponents alpha_k")),
+     Parameter("alpha", "dimensionless", per_term=True, constraint=None, description="term exponents alpha_k",
+               valid=(1e-6, 50.0))),
     "N-term Ogden, W = sum mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)",
     check=_ogden_check, fit_starts=_ogden_fit_starts,
 ))
@@ -403,6 +408,7 @@ register_model(invariant_model(
     "gent", gent,
     (Parameter("mu", description="shear modulus"),
      Parameter("Jlim", "dimensionless", fit_starts=(1.5, 3.0, 10.0, 100.0), fit_bounds=(1.0 + 1e-9, math.inf),
+               valid=(1e-9, 1e30),
                fit_scale="locking", description="limit of I1 - 3")),
     lambda mu, Jlim: np.asarray(mu, float) + 0.0 * np.asarray(Jlim, float),
     "Gent, W = -(mu Jlim/2) ln(1 - (I1 - 3)/Jlim)", max_stretch=_gent_max_stretch,

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ConfigError
-from ..units import UnitError, parse_quantity
+from ..units import UnitError, parse_quantity, range_problem
 
 
 class DataError(ConfigError):
@@ -46,11 +46,15 @@ def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | 
     wanted_all = {**wanted, **optional}
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (spreadsheet exports) is not data
     except FileNotFoundError:
         raise DataError(f"{path}: no such file") from None
-    except (IsADirectoryError, UnicodeDecodeError, OSError) as exc:
-        raise DataError(f"{path}: cannot read it as a text file ({type(exc).__name__})") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a folder, not a CSV file") from None
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not a text file (CSV must be UTF-8)") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read it ({exc.strerror or 'input/output error'})") from None
     lines = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise DataError(f"{path}: no data (only comments or blank lines)")
@@ -87,6 +91,9 @@ def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | 
             if not math.isfinite(v):
                 raise DataError(f"{path}: line {line_no[k]}, column {header[j].strip()!r}: {cell!r} is not a finite number")
             vals[k] = v * scale
+            problem = range_problem(vals[k], dim)
+            if problem:
+                raise DataError(f"{path}: line {line_no[k]}, column {header[j].strip()!r}: {problem}")
         out[base] = Column(base, unit, vals)
     if not body:
         raise DataError(f"{path}: a header but no data rows")
@@ -96,3 +103,10 @@ def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | 
 def require_points(path, n: int, p: int, what: str):
     if n <= p:
         raise DataError(f"{path}: {n} data points cannot determine {p} parameters of {what} (need more than {p})")
+
+
+def require_spread(path, values, what: str):
+    """DataError when every value is the same: a fit needs a range of them."""
+    v = np.asarray(values, float)
+    if v.size and np.ptp(v) <= 1e-12 * max(abs(float(v.max())), 1e-300):
+        raise DataError(f"{path}: every {what} is {v[0]:.6g}; a fit needs data over a range of {what}s")

@@ -117,6 +117,10 @@ def fit_tensile(stretch, stress_Pa, model="ogden", terms=1, case="uniaxial", rel
             continue
         if best is None or res.cost < best.cost:
             best = res
+    if best is None:
+        from .data import DataError
+
+        raise DataError(f"no start of the {model} fit converged on this data; check its units and range")
     res = best
     n, p = lam.size, res.x.size
     dof = max(n - p, 1)

@@ -64,16 +64,10 @@ def write_into_config(path: Path, table: str, updates: dict, remove: tuple[str, 
     A missing file is created from the bundled seed config (see ``config_write.write_config``).
     Returns (backup path or None, created).
     """
-    from ..config_write import write_config
+    from ..config_write import table_at, write_config
 
     def edit(doc):
-        import tomlkit
-
-        node = doc
-        for p in table.split("."):
-            if p not in node:
-                node[p] = tomlkit.table()
-            node = node[p]
+        node = table_at(doc, table)
         for k in remove:
             if k in node and k not in updates:
                 del node[k]
