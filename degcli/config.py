@@ -115,8 +115,10 @@ class BreakdownConfig(_Strict):
         if not (0 < lo < hi):
             raise ValueError(f"stretch_range: need 0 < low < high, got [{lo}, {hi}]")
         for k, c in enumerate(self.coefficients):
-            if not math.isfinite(c) or abs(c) > 1e30:
-                raise ValueError(f"coefficients.{k}: {c!r} is not a finite number of reasonable size")
+            if not math.isfinite(c):
+                raise ValueError(f"coefficients.{k}: {c!r} is not a finite number")
+            if abs(c) > 1e30:
+                raise ValueError(f"coefficients.{k}: {c:g} is outside the valid range (magnitude up to 1e+30)")
         if not self.unit.strip():
             raise ValueError("unit: empty; give the unit of the coefficients, e.g. \"MV/m\"")
         try:
@@ -380,6 +382,12 @@ def _known_keys(model: type[BaseModel], loc: tuple) -> list[str]:
     return known
 
 
+def _short(value, limit: int = 40) -> str:
+    """A value as a message shows it: its repr, cut in the middle when long."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 10] + "..." + text[-6:]
+
+
 def _describe(error: dict) -> str:
     loc = tuple(error["loc"])
     key = ".".join(str(p) for p in loc) if loc else "(top level)"
@@ -387,13 +395,14 @@ def _describe(error: dict) -> str:
     if kind == "extra_forbidden":
         known = _known_keys(DegConfig, loc)
         close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.5)
-        hint = f" (did you mean {close[0]}?)" if close else (f" (valid keys: {', '.join(known)})" if known else "")
+        shown = ", ".join(known[:8]) + (", ..." if len(known) > 8 else "")
+        hint = f" (did you mean {close[0]}?)" if close else (f" (valid keys: {shown})" if known else "")
         return f"{key}: unknown key{hint}"
     if kind == "missing":
         return f"{key}: missing"
     if kind == "literal_error":
         expected = error.get("ctx", {}).get("expected", "")
-        return f"{key}: {error['input']!r} is not one of {expected}"
+        return f"{key}: {_short(error['input'])} is not one of {expected}"
     msg = error["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
@@ -404,7 +413,7 @@ def _describe(error: dict) -> str:
             return msg
     if kind in ("float_parsing", "float_type", "list_type", "string_type", "tuple_type", "too_short",
                 "int_type", "bool_type", "model_type", "dict_type"):
-        return f"{key}: {msg.lower()}, got {error['input']!r}"
+        return f"{key}: {msg.lower()}, got {_short(error['input'])}"
     return f"{key}: {msg}"
 
 
@@ -421,7 +430,8 @@ def _describe_all(exc: ValidationError) -> str:
         seen.add(loc)
         lines.append(_describe(e))
     more = f" (and {len(lines) - 1} more problem{'s' if len(lines) > 2 else ''})" if len(lines) > 1 else ""
-    return lines[0] + more
+    first = lines[0] if len(lines[0]) <= 180 else lines[0][:177] + "..."
+    return first + more
 
 
 def parse_config(data: dict, source: str = "<config>") -> DegConfig:

@@ -45,7 +45,7 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
     else:
         if path.is_dir():
             raise ConfigError(f"{path}: is a folder; nothing written")
-        if not os.access(path, os.W_OK):
+        if not os.access(path, os.W_OK) or not path.stat().st_mode & 0o222:  # (root may write anything)
             raise ConfigError(f"{path}: is read-only; nothing written")
         try:
             text = path.read_text(encoding="utf-8")

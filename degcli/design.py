@@ -191,8 +191,9 @@ class Design:
             return name[:-2]
         close = difflib.get_close_matches(name, list(aliases) + list(paths), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]}?)" if close else ""
-        raise ConfigError(f"unknown parameter {name!r}{hint}; parameters: {', '.join(aliases)} or a dotted path "
-                          "such as cycle.lambda_m, material.mu.0, material.breakdown.coefficients.3")
+        shown = ", ".join(list(aliases)[:8]) + (", ..." if len(aliases) > 8 else "")
+        raise ConfigError(f"unknown parameter {name!r}{hint}; give a name ({shown}) or a dotted path "
+                          "(cycle.lambda_m, material.mu.0)")
 
     # --- the core's objects -------------------------------------------------------------
     def batch(self, n: int = 1, overrides: dict | None = None):

@@ -78,15 +78,15 @@ _ATOM = r"[A-Za-z_\u00b5\u03bc\u03a9\u00b0]+(?:\s*(?:\^|\*\*)\s*[+-]?\d+)?"
 #: one number, then optionally one unit: names joined by *, /, a middle dot or spaces, each with an
 #: optional integer power ("40 mm", "960 kg/m^3", "4.8e-11 F/m", "1e-14 S/m")
 _QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*((?:{_ATOM})(?:\s*[*/\u00b7]\s*{_ATOM}|\s+{_ATOM})*)?\s*$")
-#: the largest magnitude of any value [SI]: beyond it a number is a typo (or an overflow to come)
-LARGEST = 1e30
+#: the largest whole number read (beyond it a float would overflow)
+LARGEST = 1e300
 
 
 def _finite(x: float, value) -> float:
+    """x, or UnitError when it is not finite (the valid magnitudes are for each key to check, with
+    :func:`range_problem`)."""
     if not math.isfinite(x):
         raise UnitError(f"{_show(value)} is not a finite number")
-    if abs(x) > LARGEST:
-        raise UnitError(f"{_show(value)} is out of range (magnitude above {LARGEST:g})")
     return x
 
 

@@ -27,8 +27,8 @@ def limits(
     Exit status: 0 within all limits, 3 when the cycle violates a limit, 1 for bad input.
     """
     design = load(config)
-    if warn_margin < 0:
-        fail(f"--warn-margin: must not be negative, got {warn_margin:g}")
+    if not 0 <= warn_margin < 1e6:
+        fail(f"--warn-margin: must be a finite slack of at least 0, got {warn_margin:g}")
     from ..api import check_limits
     from ..config import ConfigError
 
