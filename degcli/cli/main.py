@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None):
     debug = "--debug" in args or os.environ.get("DEG_DEBUG", "") not in ("", "0")
     # numpy's overflow and invalid-value warnings are not for the user: results are checked instead
     warnings.simplefilter("ignore", RuntimeWarning)
+    # numpy's RankWarning (ill-conditioned fits are reported in words), without importing numpy for --help
+    warnings.filterwarnings("ignore", message=".*poorly conditioned.*")
     try:
         app(args=args, prog_name="deg")
     except SystemExit:
