@@ -19,11 +19,12 @@ def params_for(model, a, b):
         "mooney_rivlin": {"C10": 0.4 * a, "C01": 0.1 * a * b},
         "yeoh": {"C1": 0.5 * a, "C2": -0.01 * a * b, "C3": 0.001 * a},
         "gent": {"mu": a, "Jlim": 60.0 + 100.0 * b},
+        "arruda_boyce": {"mu": a, "lambda_lock": 2.5 + 3.0 * b},
     }[model]
 
 
 def test_every_registered_model_is_tested():
-    assert set(MODELS) == {"ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent"}
+    assert set(MODELS) == {"ogden", "neo_hookean", "mooney_rivlin", "yeoh", "gent", "arruda_boyce"}
 
 
 @settings(max_examples=150, deadline=None)
@@ -91,3 +92,14 @@ def test_batch_parameters_broadcast_against_stretch_grid():
     s = materials.ogden_stress(lam, mu, alpha)
     assert s.shape == (5, 3)
     assert np.allclose(s[:, 1], 2 * s[:, 0])
+
+
+def test_arruda_boyce_tends_to_neo_hookean_for_long_chains():
+    lam = np.linspace(1, 5, 9)
+    ab = Hyperelastic("arruda_boyce", {"mu": 1e4, "lambda_lock": 1e4})
+    nh = Hyperelastic("neo_hookean", {"mu": 1e4})
+    for case in LOAD_CASES:
+        assert np.allclose(ab.stress(lam, case), nh.stress(lam, case), rtol=1e-6)
+    # a short chain stiffens: the stress rises faster than neo-Hookean at large stretch
+    short = Hyperelastic("arruda_boyce", {"mu": 1e4, "lambda_lock": 3.0})
+    assert short.stress(4.0) > nh.stress(4.0) * 1.5

@@ -29,6 +29,7 @@ PARAMS = {
     "gent": ("gent", {"mu": 2e4, "Jlim": 120.0}),
     "mooney_rivlin": ("mooney_rivlin", {"C10": 8e3, "C01": 1.5e3}),
     "yeoh": ("yeoh", {"C1": 9e3, "C2": -60.0, "C3": 2.0}),
+    "arruda_boyce": ("arruda_boyce", {"mu": 1.5e4, "lambda_lock": 5.0}),
 }
 
 

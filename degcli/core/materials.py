@@ -103,6 +103,36 @@ def gent(I1, I2, mu, Jlim):
     return -0.5 * mu * Jlim * np.log1p(-x), 0.5 * mu / g, zero, 0.5 * mu / (Jlim * g**2), zero, zero
 
 
+#: the five-term series of the inverse Langevin function in the eight-chain model (Arruda & Boyce 1993)
+_AB_C = (1.0 / 2.0, 1.0 / 20.0, 11.0 / 1050.0, 19.0 / 7000.0, 519.0 / 673750.0)
+
+
+def arruda_boyce(I1, I2, mu, lambda_lock):
+    """Arruda-Boyce eight-chain model (five-term series, as in Abaqus):
+    ``W = mu sum_i C_i / lambda_lock^(2i-2) (I1^i - 3^i)``, C = 1/2, 1/20, 11/1050, 19/7000, 519/673750;
+    mu [Pa], lambda_lock [-] the chain locking stretch (N = lambda_lock^2 segments). Shear modulus
+    ``mu (1 + 3/(5 L^2) + 99/(175 L^4) + 513/(875 L^6) + 42039/(67375 L^8))``, L = lambda_lock.
+
+    E. M. Arruda, M. C. Boyce, J. Mech. Phys. Solids 41 (1993) 389-412.
+    """
+    w, w1, w11 = 0.0 * I1, 0.0 * I1, 0.0 * I1
+    beta = 1.0 / np.asarray(lambda_lock, float) ** 2
+    for i, c in enumerate(_AB_C, start=1):
+        k = c * beta ** (i - 1)
+        w = w + k * (I1**i - 3.0**i)
+        w1 = w1 + k * i * I1 ** (i - 1)
+        if i > 1:
+            w11 = w11 + k * i * (i - 1) * I1 ** (i - 2)
+    zero = 0.0 * I1
+    return mu * w, mu * w1, zero, mu * w11, zero, zero
+
+
+def _arruda_boyce_shear_modulus(mu, lambda_lock):
+    b = 1.0 / np.asarray(lambda_lock, float) ** 2
+    return np.asarray(mu, float) * (1.0 + 3.0 / 5.0 * b + 99.0 / 175.0 * b**2 + 513.0 / 875.0 * b**3
+                                    + 42039.0 / 67375.0 * b**4)
+
+
 def _invariant_model(W):
     """Energy, stress and stress derivative along the load cases from W(I1, I2)."""
 
@@ -412,6 +442,17 @@ register_model(invariant_model(
                fit_scale="locking", description="limit of I1 - 3")),
     lambda mu, Jlim: np.asarray(mu, float) + 0.0 * np.asarray(Jlim, float),
     "Gent, W = -(mu Jlim/2) ln(1 - (I1 - 3)/Jlim)", max_stretch=_gent_max_stretch,
+))
+
+register_model(invariant_model(
+    "arruda_boyce", arruda_boyce,
+    (Parameter("mu", fit_starts=(1.0,), description="chain modulus (shear modulus in the limit of long chains)"),
+     Parameter("lambda_lock", "dimensionless", fit_starts=(1.5, 3.0, 8.0), fit_bounds=(1.0 + 1e-6, 1e3),
+               fit_scale="one", valid=(1.0, 1e6), description="chain locking stretch (N = lambda_lock^2)")),
+    _arruda_boyce_shear_modulus,
+    "Arruda-Boyce eight-chain (five-term series), W = mu sum C_i (I1^i - 3^i) / lambda_lock^(2i-2)",
+    check=lambda mu, lambda_lock: None if np.all(np.asarray(lambda_lock, float) > 1) else (
+        f"lambda_lock: the chain locking stretch must exceed 1, got {float(np.ravel(lambda_lock)[0]):g}"),
 ))
 
 
