@@ -10,8 +10,9 @@ A problem is a design, the parameters to vary (each with bounds), an objective a
   (``core.verdict``) then decides feasibility, as everywhere else.
 
 The search is ``scipy.optimize.differential_evolution`` over the box (scaled to the unit cube), every
-generation evaluated as one batch (``vectorized=True``), then a bounded Nelder-Mead polish; a design
-outside the limits scores worse than any design inside them, graded by how far outside it is.
+generation evaluated as one batch (``vectorized=True``), then a bounded compass search, again a batch per
+round; a design outside the limits scores worse than any design inside them, graded by how far outside
+it is.
 Deterministic for a given seed.
 """
 
@@ -312,12 +313,12 @@ def _binding(problem: Problem, result, u) -> list[str]:
 def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 300, x0=None,
              progress=None) -> Optimum:
     """Maximise the problem's objective: differential evolution over the unit cube (each generation one
-    batch), then a bounded Nelder-Mead polish from its best point.
+    batch), then a bounded compass search from its best point (each round one batch).
 
     x0: a starting point (parameter values, SI), e.g. the previous optimum of a Pareto trace;
     progress: optional callable(generation, maxiter).
     """
-    from scipy.optimize import differential_evolution, minimize
+    from scipy.optimize import differential_evolution
 
     from .api import CycleRun
 
@@ -346,15 +347,9 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
 
     u0 = None if x0 is None else np.clip((np.asarray(x0, float) - problem.lower) / (problem.upper - problem.lower), 0, 1)
     de = differential_evolution(f, [(0.0, 1.0)] * d, vectorized=True, updating="deferred", seed=seed,
-                                popsize=popsize, maxiter=maxiter, tol=1e-12, atol=0.0, polish=False,
+                                popsize=popsize, maxiter=maxiter, tol=1e-6, atol=0.0, polish=False,
                                 init="latinhypercube", x0=u0, callback=callback)
-    u = np.clip(de.x, 0.0, 1.0)
-    fu = float(de.fun)
-    polished = minimize(lambda x: float(f(np.asarray(x)[:, None])[0]), u, method="Nelder-Mead",
-                        bounds=[(0.0, 1.0)] * d,
-                        options=dict(xatol=1e-13, fatol=1e-15, maxfev=300 * d, initial_simplex=_simplex(u)))
-    if polished.fun <= fu:
-        u, fu = np.clip(polished.x, 0.0, 1.0), float(polished.fun)
+    u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun))
     x = problem.to_physical(u[None, :])[0]
     result, obj, ok, _ = problem.evaluate(x[None, :])
     best = {v.path: float(xi) for v, xi in zip(problem.variables, x)}
@@ -365,15 +360,24 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
                    problem.evaluations, time.perf_counter() - t0, generation)
 
 
-def _simplex(u, step=0.02):
-    """A small simplex around u inside the unit cube (the polish starts near the evolved optimum)."""
+def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int = 200):
+    """A bounded compass search from the evolved optimum, each round one batch: the points
+    u +- step * (1, 1/2, 1/4, 1/8) e_k for every k; move to the best of them when it is better, else
+    quarter the step. It closes in on an optimum that sits on the edge of the limits (where the
+    objective stops, not where its gradient vanishes) as fast as on a smooth one."""
     d = u.size
-    pts = [u.copy()]
-    for k in range(d):
-        p = u.copy()
-        p[k] = p[k] - step if p[k] + step > 1 else p[k] + step
-        pts.append(p)
-    return np.array(pts)
+    offsets = np.concatenate([s * np.eye(d) * f_ for f_ in (1.0, 0.5, 0.25, 0.125) for s in (1.0, -1.0)])
+    for _ in range(rounds):
+        if step < smallest:
+            break
+        cand = np.clip(u + step * offsets, 0.0, 1.0)
+        fc = f(cand.T)
+        k = int(np.argmin(fc))
+        if fc[k] < fu:
+            u, fu = cand[k], float(fc[k])
+        else:
+            step /= 4.0
+    return u, fu
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from degcli.cli.main import app
 runner = CliRunner()
 EXAMPLES = int(os.environ.get("DEG_FUZZ", "0") or 0)
 SEED = tomllib.loads(SEED_CONFIG.read_text())
-FUZZ = settings(max_examples=EXAMPLES or 60, deadline=None,
+FUZZ = settings(max_examples=EXAMPLES or 70, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 # --- values a hurried user types -------------------------------------------------------------------

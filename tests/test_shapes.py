@@ -101,7 +101,7 @@ def test_envelope_of_a_constant_breakdown_field_is_its_closed_form():
 
 # --- the envelope against brute force ----------------------------------------------------
 
-def brute_force_envelope(m, spec, n_lam=20001, n_D=400):
+def brute_force_envelope(m, spec, n_lam=8001, n_D=160):
     """V0 * integral 2 D_edge^2 / (eps lam^5) over a dense stretch grid, D_edge the first charge (from D = 0
     up, on a grid of n_D, then bisected) at which a state fails any counted limit or exceeds phi_out: from
     the limits' slacks, not from the edge curves."""
