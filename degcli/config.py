@@ -202,6 +202,10 @@ class MaterialConfig(_Strict):
     rupture_stretch: Annotated[float, Dim("dimensionless", unset=math.inf, valid=STRETCH_RANGE),
                                _si("dimensionless", STRETCH_RANGE)] | None = None
     breakdown: BreakdownConfig
+    #: what a fitted model was fitted on (``deg fit tensile --write`` records it): the load cases and the
+    #: stretch range of the data; a cycle outside them is warned about
+    fitted_load_cases: list[Literal["uniaxial", "biaxial", "planar"]] | None = None
+    fitted_stretch_range: tuple[float, float] | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -233,6 +237,10 @@ class MaterialConfig(_Strict):
             raise ValueError(f"density: must be positive, got {self.density:g} kg/m^3")
         if self.rupture_stretch is not None and self.rupture_stretch <= 1:
             raise ValueError(f"rupture_stretch: must exceed 1, got {self.rupture_stretch:g}")
+        if self.fitted_stretch_range is not None:
+            lo, hi = self.fitted_stretch_range
+            if not (0 < lo < hi < 1e3):
+                raise ValueError(f"fitted_stretch_range: need 0 < low < high, got [{lo:g}, {hi:g}]")
         return self
 
     @property
@@ -355,10 +363,17 @@ def check_design_domain(cfg: DegConfig) -> None:
     if taut.size:
         with np.errstate(all="ignore"):
             s = mat.stress(taut)
+            ds = mat.stress_derivative(taut)
         bad = np.flatnonzero(~(s > 0))
         if bad.size:
             raise ValueError(f"material: the {m.model} model's equal-biaxial stress is not positive at "
                              f"stretch {taut[bad[0]]:.4g} (a stretched film must pull back); check its parameters")
+        bad = np.flatnonzero(~(ds > 0))
+        if bad.size:
+            first, last = taut[bad[0]], taut[bad[-1]]
+            raise ValueError(f"material: the {m.model} model is not stable (Drucker) in equal-biaxial tension: "
+                             f"its stress falls with stretch between {first:.4g} and {last:.4g}, inside the "
+                             f"cycle's stretches [{lo:g}, {hi:g}]; refit it on data that reach them")
 
 
 # --- loading and error messages -------------------------------------------------------

@@ -107,10 +107,20 @@ class Design:
 
     def warnings(self) -> list[str]:
         """What the config sets that its cycle shape does not use, one line each."""
-        cyc = self.config.cycle
+        cyc, mat = self.config.cycle, self.config.material
         unused = self.shape_class.unused_inputs
-        return [f"cycle.{key}: set but not used by the {self.shape} cycle ({self.shape_class.description})"
-                for key in sorted(unused) if getattr(cyc, key, None) is not None]
+        out = [f"cycle.{key}: set but not used by the {self.shape} cycle ({self.shape_class.description})"
+               for key in sorted(unused) if getattr(cyc, key, None) is not None]
+        if mat.fitted_load_cases is not None and "biaxial" not in mat.fitted_load_cases:
+            out.append(f"material: the {mat.model} model was fitted on {' and '.join(mat.fitted_load_cases)} data "
+                       "only, and the cycle is equal-biaxial: a fit can be far off in another load case; "
+                       "fit biaxial data too")
+        if mat.fitted_stretch_range is not None:
+            lo, hi = mat.fitted_stretch_range
+            if cyc.lambda_m > hi * (1 + 1e-9) or cyc.lambda_min < lo * (1 - 1e-9):
+                out.append(f"material: the {mat.model} model was fitted on stretches {lo:g} to {hi:g}; the cycle "
+                           f"reaches {cyc.lambda_min:g} to {cyc.lambda_m:g}, where the fit is extrapolated")
+        return out
 
     @property
     def shape_class(self):

@@ -90,7 +90,8 @@ def test_mooney_rivlin_in_pure_shear_is_flagged_as_undetermined():
     fit = fit_tensile(lam, synthetic("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, lam, 0.0, 0, "planar"),
                       "mooney_rivlin", 1, "planar")
     assert fit.parameters["C10"] + fit.parameters["C01"] == pytest.approx(1.2e4, rel=1e-9)
-    assert any("cannot separate" in w for w in fit.warnings)
+    assert any("cannot determine C10, C01" in w for w in fit.warnings)
+    assert fit.undetermined == ["C10", "C01"] and fit.stderr["C10"] == np.inf
 
 
 def test_breakdown_and_permittivity_fits():
@@ -205,7 +206,8 @@ def test_fit_plots_hold_data_fit_and_residuals(tmp_path):
     lam = np.linspace(1.1, 5.0, 30)
     fig = tensile_figure(fit_tensile(lam, synthetic("ogden", SEED, lam, 0.02, 0)), "t")
     labels = [line.get_label() for ax in fig.axes for line in ax.get_lines()]
-    assert "data" in labels and any(lab.startswith("ogden fit") for lab in labels) and "data - fit" in labels
+    assert "uniaxial data" in labels and any(lab.startswith("ogden fit (uniaxial)") for lab in labels)
+    assert "uniaxial data - fit" in labels
 
 
 def test_shipped_example_data_is_labelled_synthetic():

@@ -99,14 +99,37 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
         con.print(f"saved {f}")
 
 
+def _load_case_spec(entry: str, default_case: str):
+    """FILE, FILE:CASE or FILE:CASE:WEIGHT -> (path, case, weight)."""
+    from ..config import ConfigError
+    from ..core.materials import LOAD_CASES
+
+    parts = entry.rsplit(":", 2)
+    weight = 1.0
+    if len(parts) == 3 and parts[1] in LOAD_CASES:
+        try:
+            weight = float(parts[2])
+        except ValueError:
+            raise ConfigError(f"{entry}: the weight {parts[2]!r} is not a number") from None
+        if not (weight > 0 and weight < 1e6):
+            raise ConfigError(f"{entry}: the weight must be a positive number, got {parts[2]!r}")
+        return Path(parts[0]), parts[1], weight
+    parts = entry.rsplit(":", 1)
+    if len(parts) == 2 and parts[1] in LOAD_CASES:
+        return Path(parts[0]), parts[1], weight
+    if len(parts) == 2 and not Path(entry).exists() and parts[1] and "/" not in parts[1]:
+        raise ConfigError(f"{entry}: {parts[1]!r} is not a load case ({', '.join(LOAD_CASES)})")
+    return Path(entry), default_case, weight
+
+
 @app.command("tensile")
 def tensile(
-    data: Annotated[Path, typer.Argument(help="CSV: stretch,stress (stress_kPa, stress_MPa), or force-displacement with --columns.")],
+    data: Annotated[list[str], typer.Argument(help="CSV files, each FILE[:CASE[:WEIGHT]] (CASE: uniaxial, biaxial, planar; default --mode): stretch,stress (stress_kPa, stress_MPa), or force-displacement with --columns. Several files are fitted together.")],
     model: Annotated[str, typer.Option("--model", parser=model_name, metavar="MODEL",
-                                       help="Hyperelastic model: ogden, neo_hookean, mooney_rivlin, yeoh, gent "
-                                            "or any registered one.")] = "ogden",
+                                       help="Hyperelastic model: ogden, neo_hookean, mooney_rivlin, yeoh, gent, "
+                                            "arruda_boyce or any registered one.")] = "ogden",
     terms: Annotated[int, typer.Option("--terms", help="Ogden terms.")] = 1,
-    mode: Annotated[Mode, typer.Option("--mode", help="Load case of the test.")] = Mode.uniaxial,
+    mode: Annotated[Mode, typer.Option("--mode", help="Load case of a file given without one.")] = Mode.uniaxial,
     relative: Annotated[bool, typer.Option("--relative", help="Relative residuals (each point weighted by 1/stress).")] = False,
     columns: Annotated[Optional[str], typer.Option("--columns", help="Force-displacement columns, e.g. displacement_mm,force_N.")] = None,
     gauge_length: Annotated[Optional[str], typer.Option("--gauge-length", help="Gauge length, e.g. \"20 mm\".")] = None,
@@ -115,53 +138,69 @@ def tensile(
     as_json: JsonOpt = False, plot: PlotOpt = False, out: OutOpt = None, fmt: FmtOpt = FigureFormat.png,
     write: WriteOpt = None,
 ):
-    """Fit a hyperelastic model to a tensile test (bounded least squares, several starts)."""
+    """Fit a hyperelastic model to tensile tests: one load case, or several fitted together (one parameter
+    set, each case weighted), by bounded least squares from several starts."""
+    import numpy as np
+
     from ..config import ConfigError
     from ..core.materials import MODELS
-    from ..fit.data import read_columns, require_points, require_spread
-    from ..fit.tensile import fit_tensile, parameter_count
-    from ..units import SI_UNITS
-    from ..fit.toml_block import block_text, hyperelastic_remove, material_updates
+    from ..fit.data import read_columns, require_points, require_spread, split_header
+    from ..fit.tensile import LoadCase, fit_load_cases, parameter_count
+    from ..fit.toml_block import block_text, hyperelastic_remove, material_updates, provenance_updates
     from ..present.report import json_value
+    from ..units import SI_UNITS
 
     if terms < 1:
         fail(f"--terms: need at least 1, got {terms}")
     if terms != 1 and not MODELS[model].has_terms:
         fail(f"--terms: the {model} model has no terms (got --terms {terms})")
+    cases = []
     try:
         if columns is not None:
             names = [c.strip() for c in columns.split(",")]
             if len(names) != 2:
                 fail(f"--columns: give two columns, displacement then force (got {columns!r})")
-            from ..fit.data import split_header
-
             (disp, _), (force, _) = split_header(names[0]), split_header(names[1])
             L0 = _quantity(gauge_length, "length", "--gauge-length")
             w = _quantity(width, "length", "--width")
             t = _quantity(thickness, "length", "--thickness")
             if None in (L0, w, t):
                 fail("--columns: force-displacement data needs --gauge-length, --width and --thickness")
-            cols, line_no = read_columns(data, {disp: "length", force: "force"})
-            stretch = 1.0 + cols[disp].values / L0
-            stress = cols[force].values / (w * t)
-        else:
-            cols, line_no = read_columns(data, {"stretch": "dimensionless", "stress": "pressure"})
-            stretch, stress = cols["stretch"].values, cols["stress"].values
-        below = stretch < 1.0
-        if below.any():
-            k = int(below.argmax())
-            fail(f"{data}: line {line_no[k]}: stretch {stretch[k]:.6g} is below 1 (a {mode.value} tension test)")
-        require_points(data, stretch.size, parameter_count(model, terms), f"the {model} model")
-        require_spread(data, stretch, "stretch")
-        fit = fit_tensile(stretch, stress, model, terms, mode.value, relative)
+        for entry in data:
+            path, case, weight = _load_case_spec(entry, mode.value)
+            if columns is not None:
+                cols, line_no = read_columns(path, {disp: "length", force: "force"})
+                stretch = 1.0 + cols[disp].values / L0
+                stress = cols[force].values / (w * t)
+            else:
+                cols, line_no = read_columns(path, {"stretch": "dimensionless", "stress": "pressure"})
+                stretch, stress = cols["stretch"].values, cols["stress"].values
+            below = stretch < 1.0
+            if below.any():
+                k = int(below.argmax())
+                fail(f"{path}: line {line_no[k]}: stretch {stretch[k]:.6g} is below 1 (a {case} tension test)")
+            cases.append(LoadCase(case, stretch, stress, weight, str(path)))
+        total = sum(c.stretch.size for c in cases)
+        where = ", ".join(str(c.source) for c in cases)
+        require_points(where, total, parameter_count(model, terms), f"the {model} model")
+        require_spread(where, np.concatenate([c.stretch for c in cases]), "stretch")
+        fit = fit_load_cases(cases, model, terms, relative)
     except ConfigError as exc:
         fail(str(exc))
 
     updates = material_updates(fit.model, fit.parameters)
+    updates.update(provenance_updates(fit))
     toml_text = block_text("material", updates)
     doc = {"model": fit.model, "parameters": fit.parameters, "stderr": fit.stderr, "r2": json_value(fit.r2),
            "rmse_Pa": fit.rmse_Pa, "shear_modulus_Pa": fit.shear_modulus_Pa, "load_case": fit.case,
-           "points": int(stretch.size), "warnings": fit.warnings}
+           "points": int(sum(c.stretch.size for c in cases)),
+           "cases": [{"case": c.case, "file": c.source, "points": c.points, "weight": c.weight, "r2": json_value(c.r2),
+                      "rmse_Pa": c.rmse_Pa, "stretch_range": list(c.stretch_range)} for c in fit.per_case],
+           "undetermined": fit.undetermined,
+           "fewer_terms": None if fit.fewer_terms is None else {
+               "terms": fit.fewer_terms.terms, "parameters": fit.fewer_terms.parameters,
+               "rmse_Pa": fit.fewer_terms.rmse_Pa, "r2": json_value(fit.fewer_terms.r2)},
+           "seconds": fit.seconds, "warnings": fit.warnings}
     from ..present.tables import fit_table
 
     rows = []
@@ -172,14 +211,19 @@ def tensile(
             unit = SI_UNITS[MODELS[fit.model].parameter(name).dimension]
             rows.append((f"{name}.{k}" if isinstance(v, list) else name, x, e, unit))
     extra = [("R^2", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_Pa:.4g} Pa"),
-             ("small-strain shear modulus", f"{fit.shear_modulus_Pa:.6g} Pa"),
-             ("data", f"{stretch.size} points, {mode.value}, stretch {stretch.min():.4g} to {stretch.max():.4g}")]
-    table = fit_table(f"{fit.model} fit of {data}", rows, extra)
+             ("small-strain shear modulus", f"{fit.shear_modulus_Pa:.6g} Pa")]
+    for c in fit.per_case:
+        extra.append((f"{c.case} ({Path(c.source).name}, weight {c.weight:g})",
+                      f"{c.points} points, stretch {c.stretch_range[0]:.4g} to {c.stretch_range[1]:.4g}, "
+                      f"R^2 {c.r2:.6f}, RMSE {c.rmse_Pa:.4g} Pa"))
+    extra.append(("time", f"{fit.seconds:.2f} s"))
+    title = f"{fit.model} fit of " + ", ".join(f"{Path(c.source).name} ({c.case})" for c in cases)
+    table = fit_table(title, rows, extra)
     figure = None
     if plot:
         from ..present.fit_figures import tensile_figure
 
-        figure = (lambda: tensile_figure(fit, f"{data.name}: {fit.model} fit ({mode.value})"),
+        figure = (lambda: tensile_figure(fit, f"{fit.model} fit: " + ", ".join(c.case for c in cases)),
                   (out or DEFAULT_FIT_OUT) / f"fit_tensile_{fit.model}.{fmt.value}")
     _finish(doc, as_json, table, toml_text, write, ("material", updates, hyperelastic_remove(fit.model)), figure)
 

@@ -264,12 +264,15 @@ class Parameter:
 @dataclass(frozen=True)
 class FitContext:
     """What a model's fit starts and bounds are scaled by: the data's small-strain shear modulus G0 [Pa],
-    the number of terms, the load case and the largest stretch of the data."""
+    the number of terms, the load case and the largest stretch of the data; and the data itself, for
+    models whose starts are computed from it: ``data`` is a tuple of (case, stretch, stress [Pa],
+    residual weights) per load case."""
 
     G0: float
     terms: int
     case: str
     lam_max: float
+    data: tuple = ()
 
     def scale(self, kind: str) -> float:
         if kind == "modulus":
@@ -381,20 +384,52 @@ def _ogden_check(mu, alpha):
     return None
 
 
-#: exponents tried as starts of an Ogden fit
+#: exponents tried as starts of an Ogden fit without data
 _OGDEN_START_ALPHAS = (0.5, 1.0, 2.0, 3.0, 5.0, 8.0)
+#: the exponent grid of the variable-projection starts (both signs: a term may soften or stiffen either way)
+_OGDEN_ALPHA_GRID = (-20.0, -12.0, -8.0, -6.0, -4.0, -3.0, -2.0, -1.5, -1.0, -0.5,
+                     0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 20.0)
+#: starts kept from the grid (the best by residual)
+_OGDEN_STARTS_KEPT = 6
+
+
+def _ogden_bounds(signs, G0):
+    lower = {"mu": [1e-12 * G0 if s > 0 else -math.inf for s in signs],
+             "alpha": [0.02 if s > 0 else -40.0 for s in signs]}
+    upper = {"mu": [math.inf if s > 0 else -1e-12 * G0 for s in signs],
+             "alpha": [40.0 if s > 0 else -0.02 for s in signs]}
+    return lower, upper
 
 
 def _ogden_fit_starts(ctx: FitContext):
-    """Exponent combinations from a grid, each term's modulus sharing G0; every sign pattern of
-    the terms after the first (mu_k alpha_k > 0 keeps each term's sign pair)."""
+    """Starts of an Ogden fit. With data: variable projection. For fixed exponents the stress is linear
+    in the moduli, so every combination of distinct exponents from a grid of both signs gets its moduli
+    from a non-negative least-squares solve (mu_k alpha_k > 0), and the best few combinations are the
+    starts. Without data: exponents from a grid, each term's modulus sharing G0."""
     K, G0 = ctx.terms, ctx.G0
+    if ctx.data:
+        from scipy.optimize import nnls
+
+        grid = np.array(_OGDEN_ALPHA_GRID)
+        # one column per exponent: the weighted stress of a term with mu = sign(alpha), all cases stacked
+        cols = np.concatenate([np.stack([np.sign(a) * ogden_stress(lam, [1.0], [a], case) * w for a in grid], axis=1)
+                               for case, lam, _, w in ctx.data], axis=0)
+        target = np.concatenate([P * w for _, _, P, w in ctx.data])
+        ok = np.all(np.isfinite(cols), axis=0)
+        scored = []
+        for combo in itertools.combinations(np.flatnonzero(ok), K):
+            nu, rnorm = nnls(cols[:, combo], target)
+            scored.append((rnorm, combo, nu))
+        scored.sort(key=lambda t: t[0])
+        for _, combo, nu in scored[:_OGDEN_STARTS_KEPT]:
+            alphas = grid[list(combo)]
+            signs = np.sign(alphas)
+            values = {"mu": [float(s * max(v, 1e-6 * G0)) for s, v in zip(signs, nu)], "alpha": [float(a) for a in alphas]}
+            yield FitStart(values, *_ogden_bounds(signs, G0))
+        return
     signs_all = [(1,)] if K == 1 else [(1,) + rest for rest in itertools.product((1, -1), repeat=K - 1)]
     for signs in signs_all:
-        lower = {"mu": [1e-12 * G0 if s > 0 else -math.inf for s in signs],
-                 "alpha": [0.02 if s > 0 else -40.0 for s in signs]}
-        upper = {"mu": [math.inf if s > 0 else -1e-12 * G0 for s in signs],
-                 "alpha": [40.0 if s > 0 else -0.02 for s in signs]}
+        lower, upper = _ogden_bounds(signs, G0)
         for alphas in itertools.combinations(_OGDEN_START_ALPHAS, K):
             values = {"mu": [s * 2.0 * G0 / (a * K) for s, a in zip(signs, alphas)],
                       "alpha": [s * a for s, a in zip(signs, alphas)]}

@@ -109,4 +109,4 @@ def require_spread(path, values, what: str):
     """DataError when every value is the same: a fit needs a range of them."""
     v = np.asarray(values, float)
     if v.size and np.ptp(v) <= 1e-12 * max(abs(float(v.max())), 1e-300):
-        raise DataError(f"{path}: every {what} is {v[0]:.6g}; a fit needs data over a range of {what}s")
+        raise DataError(f"{path}: every {what} value is {v[0]:.6g}; a fit needs data over a range of {what} values")

@@ -32,6 +32,14 @@ def material_updates(model: str, parameters: dict) -> dict:
     return out
 
 
+def provenance_updates(fit) -> dict:
+    """[material] keys that record what a fitted model was fitted on: its load cases and stretch range."""
+    lo = min(c.stretch_range[0] for c in fit.per_case)
+    hi = max(c.stretch_range[1] for c in fit.per_case)
+    return {"fitted_load_cases": sorted({c.case for c in fit.per_case}),
+            "fitted_stretch_range": [float(f"{lo:.6g}"), float(f"{hi:.6g}")]}
+
+
 def breakdown_updates(coefficients_V_per_m, stretch_range) -> dict:
     return {"coefficients": [float(f"{c / 1e6:.10g}") for c in coefficients_V_per_m], "unit": "MV/m",
             "stretch_range": [float(f"{stretch_range[0]:.6g}"), float(f"{stretch_range[1]:.6g}")]}

@@ -31,11 +31,24 @@ def _data_and_fit(title, xlabel, ylabel, rlabel, x, y, grid, predict, scale, col
     return fig
 
 
+CASE_COLOURS = {"uniaxial": "tab:blue", "biaxial": "tab:red", "planar": "tab:green"}
+CASE_MARKERS = {"uniaxial": "o", "biaxial": "s", "planar": "^"}
+
+
 def tensile_figure(fit, title):
-    grid = np.linspace(min(1.0, fit.stretch.min()), fit.stretch.max(), 400)
-    return _data_and_fit(title, "stretch $\\lambda$ [-]", "nominal stress [kPa]", "residual [kPa]",
-                         fit.stretch, fit.stress_Pa, grid, fit.predict, 1e3, "tab:blue",
-                         f"{fit.model} fit, R$^2$ = {fit.r2:.4f}")
+    """Each load case's data and the fitted curve of that case (one parameter set), residuals below."""
+    fig, ax, axr = _two_panels(title, "stretch $\\lambda$ [-]", "nominal stress [kPa]", "residual [kPa]")
+    for c, quality in zip(fit.cases, fit.per_case):
+        colour, marker = CASE_COLOURS.get(c.case, "black"), CASE_MARKERS.get(c.case, "o")
+        grid = np.linspace(min(1.0, c.stretch.min()), c.stretch.max(), 400)
+        ax.plot(c.stretch, c.stress_Pa / 1e3, marker, color=colour, markersize=4, linestyle="none",
+                markerfacecolor="none", label=f"{c.case} data")
+        ax.plot(grid, fit.predict(grid, c.case) / 1e3, color=colour, linewidth=2,
+                label=f"{fit.model} fit ({c.case}), R$^2$ = {quality.r2:.4f}")
+        axr.plot(c.stretch, (c.stress_Pa - fit.predict(c.stretch, c.case)) / 1e3, marker, color=colour,
+                 markersize=4, linestyle="none", label=f"{c.case} data - fit")
+    ax.legend(loc="upper left", fontsize=9)
+    return fig
 
 
 def breakdown_figure(fit, title):

@@ -204,6 +204,9 @@ def fit_table(title: str, rows, extra) -> Table:
     t.add_column("rel. error", justify="right")
     t.add_column("unit")
     for name, value, err, unit in rows:
+        if err == float("inf"):
+            t.add_row(escape(name), f"{value:.6g}", "[red]undetermined[/]", "[red]n/a[/]", escape(unit))
+            continue
         rel = abs(err / value) if value else float("inf")
         colour = "red" if rel > 0.5 else ("yellow" if rel > 0.1 else "green")
         t.add_row(escape(name), f"{value:.6g}", f"{err:.3g}", f"[{colour}]{rel:.2%}[/]", escape(unit))
