@@ -214,3 +214,142 @@ def test_shipped_example_data_is_labelled_synthetic():
     for p in DATA.glob("*.csv"):
         assert p.name.startswith("synthetic_")
         assert p.read_text().startswith("# SYNTHETIC data, not measured")
+
+
+# --- honest errors, dead terms, joint load cases (issue: fit that a materials scientist trusts) ----------
+
+from degcli.fit.tensile import LoadCase, fit_load_cases  # noqa: E402
+
+MC = [
+    ("neo_hookean", {"mu": 2.2e4}, ["uniaxial"]),
+    ("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, ["uniaxial", "biaxial"]),
+    ("yeoh", {"C1": 1e4, "C2": -50.0, "C3": 2.0}, ["uniaxial"]),
+    ("gent", {"mu": 2.5e4, "Jlim": 60.0}, ["biaxial"]),
+    ("arruda_boyce", {"mu": 1.2e4, "lambda_lock": 4.0}, ["uniaxial", "planar"]),
+    ("ogden", SEED, ["uniaxial"]),
+]
+
+
+@pytest.mark.parametrize("model, truth, case_names", MC, ids=[m[0] for m in MC])
+def test_standard_errors_match_a_monte_carlo_estimate(model, truth, case_names):
+    m = Hyperelastic(model, {k: np.asarray(v, float) for k, v in truth.items()})
+    grids = {"uniaxial": np.linspace(1.1, 5.0, 25), "biaxial": np.linspace(1.05, 3.0, 20),
+             "planar": np.linspace(1.1, 4.0, 20)}
+    rng = np.random.default_rng(42)
+    exact = {c: m.stress(grids[c], c) for c in case_names}
+    sigma = {c: 0.005 * exact[c].max() for c in case_names}
+    est, ses = [], []
+    for _ in range(200):
+        cases = [LoadCase(c, grids[c], exact[c] + sigma[c] * rng.standard_normal(grids[c].size)) for c in case_names]
+        f = fit_load_cases(cases, model, 1)
+        est.append(np.concatenate([np.atleast_1d(f.parameters[k]) for k in truth]))
+        ses.append(np.concatenate([np.atleast_1d(f.stderr[k]) for k in truth]))
+    ratio = np.std(est, axis=0) / np.median(ses, axis=0)
+    assert np.all(np.abs(ratio - 1) < 0.2), ratio
+    # and the parameters are recovered
+    mean = np.mean(est, axis=0)
+    flat = np.concatenate([np.atleast_1d(np.asarray(v, float)) for v in truth.values()])
+    assert np.allclose(mean, flat, rtol=0.02)
+
+
+TWO = {"mu": [25e3, 1.0], "alpha": [1.3, 8.0]}
+
+
+def _cases(truth, names, noise=0.0, seed=0, model="ogden"):
+    m = Hyperelastic(model, {k: np.asarray(v, float) for k, v in truth.items()})
+    grids = {"uniaxial": np.linspace(1.1, 6.0, 25), "biaxial": np.linspace(1.05, 3.5, 20),
+             "planar": np.linspace(1.1, 4.5, 20)}
+    rng = np.random.default_rng(seed)
+    return [LoadCase(c, grids[c], m.stress(grids[c], c) * (1 + noise * rng.standard_normal(grids[c].size)))
+            for c in names]
+
+
+def test_a_joint_fit_determines_the_second_term_that_uniaxial_data_cannot():
+    joint = fit_load_cases(_cases(TWO, ["uniaxial", "biaxial", "planar"], 0.005, 1), "ogden", 2, relative=True)
+    assert joint.parameters["mu"][1] == pytest.approx(1.0, rel=0.05)
+    assert joint.parameters["alpha"][1] == pytest.approx(8.0, rel=0.01)
+    assert [c.case for c in joint.per_case] == ["uniaxial", "biaxial", "planar"]
+    assert all(c.r2 > 0.999 for c in joint.per_case)
+    # uniaxial data alone take the mirror term (-1 Pa, -16): the same uniaxial curve, another material
+    alone = fit_load_cases(_cases(TWO, ["uniaxial"], 0.005, 1), "ogden", 2, relative=True)
+    assert alone.parameters["alpha"][1] < 0
+    biaxial = _cases(TWO, ["biaxial"])[0]
+    off = np.max(np.abs(alone.predict(biaxial.stretch, "biaxial") / biaxial.stress_Pa - 1))
+    assert off > 0.05 > np.max(np.abs(joint.predict(biaxial.stretch, "biaxial") / biaxial.stress_Pa - 1))
+
+
+def test_dead_and_duplicate_terms_are_reported_with_the_smaller_fit():
+    fit = fit_load_cases(_cases(TWO, ["uniaxial"]), "ogden", 3)
+    assert any("fewer terms in disguise" in w for w in fit.warnings)
+    assert fit.fewer_terms is not None and fit.fewer_terms.terms == 2
+    assert np.allclose(fit.fewer_terms.parameters["mu"], TWO["mu"], rtol=1e-6)
+    one = fit_load_cases(_cases(SEED, ["uniaxial"], 0.01, 3), "ogden", 2)
+    assert one.fewer_terms is not None and one.fewer_terms.terms == 1
+    assert any("is dead" in w or "share the exponent" in w for w in one.warnings)
+
+
+def test_two_term_errors_are_not_understated():
+    # the second term of uniaxial-only data is poorly determined: its relative error must say so
+    fit = fit_load_cases(_cases(TWO, ["uniaxial"], 0.02, 5), "ogden", 2, relative=True)
+    rel = abs(fit.stderr["mu"][1] / fit.parameters["mu"][1])
+    assert rel > 0.02 or not np.isfinite(rel)
+    assert fit.stderr["mu"][0] / fit.parameters["mu"][0] > 1e-4  # not "0.00 %"
+
+
+def test_a_negative_exponent_is_found_for_one_term():
+    lam = np.linspace(1.1, 5.0, 25)
+    truth = {"mu": [-15721.0], "alpha": [-7.79]}
+    fit = fit_tensile(lam, synthetic("ogden", truth, lam, 0.0, 0), "ogden", 1, "uniaxial")
+    assert fit.parameters["alpha"][0] == pytest.approx(-7.79, rel=1e-6)
+
+
+def test_three_term_fit_is_fast_and_timed():
+    fit = fit_load_cases(_cases({"mu": [20e3, 3e3, -10.0], "alpha": [1.2, 4.0, -6.0]}, ["uniaxial", "biaxial"], 0.003),
+                         "ogden", 3, relative=True)
+    assert fit.seconds < 10.0  # a generous bound for a loaded machine; scripts/bench_fit.py measures it
+    assert fit.r2 > 0.999
+
+
+def test_cli_joint_fit_records_what_it_was_fitted_on(tmp_path):
+    files = []
+    for c in _cases(TWO, ["uniaxial", "biaxial", "planar"], 0.005, 2):
+        p = tmp_path / f"{c.case}.csv"
+        p.write_text("stretch,stress_kPa\n" + "\n".join(f"{x:.6g},{y / 1e3:.8g}" for x, y in zip(c.stretch, c.stress_Pa)))
+        files.append(p)
+    cfg = tmp_path / "cfg.toml"
+    res = runner.invoke(app, ["fit", "tensile", f"{files[0]}:uniaxial", f"{files[1]}:biaxial:2", f"{files[2]}:planar",
+                              "--terms", "2", "--relative", "--json", "--write", str(cfg)])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert [c["case"] for c in doc["cases"]] == ["uniaxial", "biaxial", "planar"]
+    assert doc["cases"][1]["weight"] == 2.0 and doc["seconds"] > 0
+    written = tomllib.loads(cfg.read_text())["material"]
+    assert written["fitted_load_cases"] == ["biaxial", "planar", "uniaxial"]
+    assert written["fitted_stretch_range"] == [1.05, 6.0]
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    # uniaxial only: the equal-biaxial cycle is warned about
+    res = runner.invoke(app, ["fit", "tensile", str(files[0]), "--terms", "2", "--write", str(tmp_path / "u.toml")])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["cycle", "run", str(tmp_path / "u.toml"), "--json", "--no-plot"])
+    assert any("fitted on uniaxial data only" in w for w in json.loads(res.stdout)["warnings"])
+
+
+def test_cli_bad_load_case_spec(tmp_path):
+    p = tmp_path / "d.csv"
+    p.write_text("stretch,stress\n1.1,1\n1.5,2\n2,3\n")
+    res = runner.invoke(app, ["fit", "tensile", f"{p}:shear"])
+    assert res.exit_code == 1 and "'shear' is not a load case" in res.stderr
+    res = runner.invoke(app, ["fit", "tensile", f"{p}:biaxial:heavy"])
+    assert res.exit_code == 1 and "the weight 'heavy' is not a number" in res.stderr
+
+
+def test_an_unstable_model_within_the_cycle_is_refused(tmp_path):
+    from conftest import write_seed_config
+
+    # an Ogden exponent below 1: the equal-biaxial stress lam^(alpha-1) - lam^(-2 alpha-1) falls beyond 2.5
+    cfg = write_seed_config(tmp_path, "unstable", [('mu = ["29.54 kPa"]', 'mu = ["60 kPa"]'),
+                                                   ("alpha = [1.615]", "alpha = [0.3]")])
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
+    assert res.exit_code == 1
+    assert "not stable (Drucker)" in res.stderr and "stress falls with stretch between" in res.stderr

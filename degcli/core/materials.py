@@ -421,7 +421,7 @@ def _ogden_fit_starts(ctx: FitContext):
             nu, rnorm = nnls(cols[:, combo], target)
             scored.append((rnorm, combo, nu))
         scored.sort(key=lambda t: t[0])
-        for _, combo, nu in scored[:_OGDEN_STARTS_KEPT]:
+        for _, combo, nu in scored[:_OGDEN_STARTS_KEPT if K > 1 else 3]:
             alphas = grid[list(combo)]
             signs = np.sign(alphas)
             values = {"mu": [float(s * max(v, 1e-6 * G0)) for s, v in zip(signs, nu)], "alpha": [float(a) for a in alphas]}

@@ -222,8 +222,14 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
         raise DataError(f"no start of the {model} fit converged on this data; check its units and range")
     theta = layout.canonical(best.x)
     n, p = target.size, theta.size
-    s2 = 2.0 * best.cost / max(n - p, 1)
-    se, null = _standard_errors(residual, theta, s2, layout, G0)
+    # the noise of each case's weighted residuals, from its own residuals (cases may differ in noise)
+    r = residual(theta)
+    sizes = [c.stretch.size for c in cases]
+    parts = np.split(r, np.cumsum(sizes)[:-1])
+    row_sigma = np.concatenate([np.full(k, np.sqrt(np.sum(rc**2) / max(k - p * k / n, 1e-9 * k)))
+                                for rc, k in zip(parts, sizes)])
+    row_sigma = np.where(row_sigma > 0, row_sigma, np.sqrt(2.0 * best.cost / max(n - p, 1)) or 1.0)
+    se, null = _standard_errors(residual, theta, row_sigma, layout, G0)
     parameters, stderr = layout.lists(theta), layout.lists(se)
     mat = Hyperelastic(model, layout.params(theta))
     per_case = []
@@ -251,18 +257,22 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
     if _check_terms and layout.terms > 1:
         reason = _dead_or_duplicate(out, G0)
         if reason:
-            out.fewer_terms = fit_load_cases(cases, model, layout.terms - 1, relative)
-            out.warnings.append(f"{reason}: this is a {layout.terms - 1}-term fit in disguise; the "
-                                f"{layout.terms - 1}-term fit gives RMSE {out.fewer_terms.rmse_Pa:.4g} Pa "
-                                f"(this one {out.rmse_Pa:.4g} Pa): use --terms {layout.terms - 1}")
+            sound = fit_load_cases(cases, model, layout.terms - 1, relative)
+            while sound.fewer_terms is not None:  # that one may have a term too many as well
+                sound = sound.fewer_terms
+            out.fewer_terms = sound
+            out.warnings.append(f"{reason}: this is a fit with fewer terms in disguise; the {sound.terms}-term fit "
+                                f"gives RMSE {sound.rmse_Pa:.4g} Pa (this one {out.rmse_Pa:.4g} Pa): "
+                                f"use --terms {sound.terms}")
     out.seconds = time.perf_counter() - t0
     return out
 
 
-def _standard_errors(residual, theta, s2, layout, G0):
-    """Standard errors of the parameters, from the SVD of the column-scaled Jacobian (central differences)
-    at the solution; inf for parameters with weight in the directions the data do not determine. Returns
-    (errors, names of the undetermined)."""
+def _standard_errors(residual, theta, row_sigma, layout, G0):
+    """Standard errors of the parameters: ``cov = (J^T J)^-1`` of the Jacobian (central differences) at the
+    solution with each row divided by its case's residual noise ``row_sigma``, from the SVD of its
+    column-scaled form; inf for parameters with weight in the directions the data do not determine.
+    Returns (errors, names of the undetermined)."""
     p = theta.size
     typical = layout.typical(G0)  # a step for parameters at zero: a millionth of their usual size
     h = 1e-6 * np.maximum(np.abs(theta), typical)
@@ -271,6 +281,7 @@ def _standard_errors(residual, theta, s2, layout, G0):
         e = np.zeros(p)
         e[j] = h[j]
         J[:, j] = (residual(theta + e) - residual(theta - e)) / (2.0 * h[j])
+    J = J / row_sigma[:, None]
     norms = np.linalg.norm(J, axis=0)
     safe = np.where(norms > 0, norms, 1.0)
     try:
@@ -281,7 +292,7 @@ def _standard_errors(residual, theta, s2, layout, G0):
     keep = S > 1e-7 * S[0] if S.size else np.zeros(0, bool)
     inv = np.where(keep, 1.0 / np.where(keep, S, 1.0) ** 2, 0.0)
     cov_scaled = (Vt.T * inv) @ Vt
-    var = s2 * np.diag(cov_scaled) / safe**2
+    var = np.diag(cov_scaled) / safe**2
     se = np.sqrt(np.maximum(var, 0.0))
     # a parameter with weight in a null direction (or a zero column) is undetermined
     null_weight = np.sum(Vt[~keep] ** 2, axis=0) if (~keep).any() else np.zeros(p)
