@@ -160,7 +160,8 @@ def _case_weights(c: LoadCase, G0: float, relative: bool) -> np.ndarray:
     return base * np.sqrt(c.weight / P.size)
 
 
-def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=True) -> FitResult:
+def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=True,
+                   _data_starts=True) -> FitResult:
     """Fit one parameter set of a model to the data of one or several load cases at once.
 
     Starts and bounds come from the model's registry entry (``core.materials``; Ogden's from variable
@@ -192,7 +193,8 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
     weights = [_case_weights(c, G0, relative) for c in cases]
     data = tuple((c.case, c.stretch, c.stress_Pa, w) for c, w in zip(cases, weights))
     lam_max = max(float(c.stretch.max()) for c in cases)
-    ctx = FitContext(G0, layout.terms, cases[0].case, lam_max, data)
+    # _data_starts=False: the starts that ignore the data (the benchmark's baseline)
+    ctx = FitContext(G0, layout.terms, cases[0].case, lam_max, data if _data_starts else ())
     target = np.concatenate([c.stress_Pa * w for c, w in zip(cases, weights)])
 
     def predicted(theta):
@@ -257,7 +259,7 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
     if _check_terms and layout.terms > 1:
         reason = _dead_or_duplicate(out, G0)
         if reason:
-            sound = fit_load_cases(cases, model, layout.terms - 1, relative)
+            sound = fit_load_cases(cases, model, layout.terms - 1, relative, _data_starts=_data_starts)
             while sound.fewer_terms is not None:  # that one may have a term too many as well
                 sound = sound.fewer_terms
             out.fewer_terms = sound
