@@ -40,6 +40,7 @@ def test_plain_numbers_are_si_and_relative_permittivity():
 @pytest.mark.parametrize("model, block", [
     ("mooney_rivlin", 'C10 = "10 kPa"\nC01 = "2 kPa"'),
     ("yeoh", 'C1 = "10 kPa"\nC2 = "-0.1 kPa"\nC3 = "0.005 kPa"'),
+    ("arruda_boyce", 'mu = "12 kPa"\nlambda_lock = 5.0'),
 ])
 def test_invariant_models_load_and_run(model, block):
     from degcli.core.cycles import run_seed_cycle
@@ -50,6 +51,24 @@ def test_invariant_models_load_and_run(model, block):
     assert abs(r.balance_residual[0]) < 1e-12 and r.harvested_J[0] > 0
     with pytest.raises(ConfigError, match="not a parameter of the"):
         parse_config(tomllib.loads(text.replace("[material.breakdown]", 'alpha = [2.0]\n[material.breakdown]')))
+
+
+def test_arruda_boyce_runs_in_every_command(tmp_path):
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    text = SEED_TEXT.replace('model = "ogden"', 'model = "arruda_boyce"').replace(
+        'mu = ["29.54 kPa"]              # lists of equal length, one entry per term\nalpha = [1.615]',
+        'mu = "12 kPa"\nlambda_lock = 5.0')
+    cfg = tmp_path / "ab.toml"
+    cfg.write_text(text)
+    runner = CliRunner()
+    for args in (["cycle", "run", str(cfg), "--no-plot", "--json"], ["limits", str(cfg), "--json"],
+                 ["sweep", "lambda_lock", "--from", "3", "--to", "8", "--steps", "4", "-c", str(cfg), "--no-plot",
+                  "--json"]):
+        res = runner.invoke(app, args)
+        assert res.exit_code in (0, 3), res.output
 
 
 def test_model_whose_stress_turns_negative_is_refused():
