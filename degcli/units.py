@@ -1,6 +1,7 @@
 """Values with units: a plain number is SI; a string such as "40 mm" is converted with pint.
 
-pint is imported only when a string needs it (it costs ~0.4 s to load).
+pint is imported only when a string needs it, without the scipy and dask integrations it would load, and
+its parsed registry is cached on disk (see :func:`_registry`).
 """
 
 from __future__ import annotations
@@ -56,9 +57,40 @@ class UnitError(ValueError):
 
 @lru_cache(maxsize=1)
 def _registry():
-    import pint
+    pint = _import_pint()
+    try:
+        # the parsed definitions are cached on disk: ~20 ms instead of ~200 ms from the second start on
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:  # no writable cache folder: parse the definitions every time
+        return pint.UnitRegistry()
 
-    return pint.UnitRegistry()
+
+def _import_pint():
+    """pint, imported without the optional integrations it would load when they are installed: it imports
+    scipy and dask at import time (over a second with dask), and deg uses neither through pint."""
+    import sys
+
+    if "pint" in sys.modules:
+        return sys.modules["pint"]
+    import importlib.util
+
+    blocked = [name for name in ("scipy",) if name not in sys.modules]
+    original = importlib.util.find_spec
+
+    def find_spec(name, package=None):
+        return None if name == "dask" or name.startswith("dask.") else original(name, package)
+
+    for name in blocked:
+        sys.modules[name] = None  # "import scipy" inside pint raises ImportError: pint runs without it
+    importlib.util.find_spec = find_spec
+    try:
+        import pint
+    finally:
+        importlib.util.find_spec = original
+        for name in blocked:
+            if sys.modules.get(name, 0) is None:
+                del sys.modules[name]
+    return pint
 
 
 def parse_quantity(value, dimension: str) -> float:
@@ -120,7 +152,7 @@ def _parse(value, dimension: str) -> float:
     try:
         factor = ureg.Quantity(1.0, ureg.parse_units(unit.replace("\u00b7", "*")))
     except Exception as exc:  # pint raises many kinds (undefined unit, syntax, tokenizer, assertion)
-        import pint
+        pint = _import_pint()
 
         close = ""
         if isinstance(exc, pint.errors.UndefinedUnitError):
