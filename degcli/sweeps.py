@@ -120,18 +120,114 @@ def check_axes(design: Design, axes: list[Axis], what: str = "the sweep range") 
                               f"{exc.detail}") from None
 
 
-def run_sweep(design: Design, axes: list[Axis], progress=None) -> dict[str, np.ndarray]:
-    """Every design of the grid (first axis slowest), flattened: the swept values, then the summary
-    columns of the design's cycle shape (see ``core.batch``)."""
-    from .core.batch import summarise_cycles
+def grid_size(axes: list[Axis]) -> int:
+    return int(np.prod([a.values.size for a in axes], dtype=np.int64))
+
+
+def grid_chunk(axes: list[Axis], start: int, stop: int) -> dict[str, np.ndarray]:
+    """The swept values of the designs start..stop-1 of the grid (first axis slowest), from their indices:
+    a chunk is built without building the whole grid."""
+    shape = tuple(a.values.size for a in axes)
+    sub = np.unravel_index(np.arange(start, stop, dtype=np.int64), shape)
+    return {a.path: a.values[k] for a, k in zip(axes, sub)}
+
+
+@dataclass
+class SweepSummary:
+    """What a streamed sweep keeps while its rows go to the sinks: the number of designs, the best design
+    within limits (its index and row) and the rows at ``kept`` indices (a table's subsample)."""
+
+    size: int
+    best: int | None = None
+    best_row: dict | None = None
+    kept: dict | None = None  # column -> values at the kept indices, in index order
+    kept_index: np.ndarray | None = None
+    within_limits: int = 0
+
+
+def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int | None = None,
+                 workers: int | None = None, progress=None) -> SweepSummary:
+    """Run every design of the grid in chunks of ``chunk`` designs on a thread pool, and hand each chunk's
+    columns (the swept values, then the shape's summary columns, see ``core.batch``) to every sink
+    (``sink.write(columns)``, in grid order). Memory stays bounded by the chunks in flight, whatever the
+    size of the sweep. keep: the indices whose rows the summary keeps."""
+    import os
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .core.batch import DEFAULT_CHUNK, summarise
+    from .core.cycles import SHAPES
 
     check_axes(design, axes)
-    grids = np.meshgrid(*[a.values for a in axes], indexing="ij")
-    n = grids[0].size
-    overrides = {a.path: g.ravel() for a, g in zip(axes, grids)}
-    membrane, spec = design.batch(n, overrides)
-    out = summarise_cycles(membrane, spec, design.shape, progress=progress)
-    return {**overrides, **out}
+    n = grid_size(axes)
+    chunk = chunk or DEFAULT_CHUNK
+    run = SHAPES[design.shape].run
+    keep = np.unique(np.asarray(keep, dtype=np.int64))
+    summary = SweepSummary(n, kept={}, kept_index=keep)
+    best_value = -np.inf
+
+    def work(start):
+        stop = min(start + chunk, n)
+        overrides = grid_chunk(axes, start, stop)
+        membrane, spec = design.batch(stop - start, overrides)
+        return start, {**overrides, **summarise(run(membrane, spec))}
+
+    workers = workers or os.cpu_count() or 1
+    done = 0
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        pending = deque()
+        starts = iter(range(0, n, chunk))
+        for start in starts:  # a bounded window of chunks in flight
+            pending.append(pool.submit(work, start))
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            start, cols = pending.popleft().result()
+            nxt = next(starts, None)
+            if nxt is not None:
+                pending.append(pool.submit(work, nxt))
+            for sink in sinks:
+                sink.write(cols)
+            m = len(cols["within_limits"])
+            h = np.where(cols["within_limits"] & np.isfinite(cols["energy_J.harvested"]),
+                         cols["energy_J.harvested"], -np.inf)
+            summary.within_limits += int(np.count_nonzero(cols["within_limits"]))
+            j = int(np.argmax(h)) if m else 0
+            if m and h[j] > best_value:  # the first best in grid order wins ties
+                best_value = float(h[j])
+                summary.best = start + j
+                summary.best_row = {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()}
+            sel = keep[(keep >= start) & (keep < start + m)] - start
+            if sel.size:
+                for k, v in cols.items():
+                    summary.kept.setdefault(k, []).append(v[sel])
+            done += m
+            if progress is not None:
+                progress(done)
+    summary.kept = {k: np.concatenate(v) for k, v in summary.kept.items()}
+    return summary
+
+
+class MemorySink:
+    """Collects every row of a sweep in memory (for small sweeps: the API, tables, figures, JSON)."""
+
+    def __init__(self):
+        self.parts: dict[str, list] = {}
+
+    def write(self, cols):
+        for k, v in cols.items():
+            self.parts.setdefault(k, []).append(np.asarray(v))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {k: np.concatenate(v) for k, v in self.parts.items()}
+
+
+def run_sweep(design: Design, axes: list[Axis], progress=None) -> dict[str, np.ndarray]:
+    """Every design of the grid (first axis slowest), flattened: the swept values, then the summary
+    columns of the design's cycle shape (see ``core.batch``), in memory."""
+    sink = MemorySink()
+    stream_sweep(design, axes, [sink], progress=progress)
+    return sink.columns()
 
 
 def best_index(columns: dict[str, np.ndarray]) -> int | None:

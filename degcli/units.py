@@ -106,10 +106,12 @@ def _parse_string(value: str, dimension: str) -> float:
 
 
 _NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
-_ATOM = r"[A-Za-z_\u00b5\u03bc\u03a9\u00b0]+(?:\s*(?:\^|\*\*)\s*[+-]?\d+)?"
+_NAME = r"[A-Za-z_\u00b5\u03bc\u03a9\u00b0\u03b5][A-Za-z0-9_\u00b5\u03bc\u03a9\u00b0\u03b5]*"
+_POWER = r"(?:\s*(?:\^|\*\*)\s*[+-]?\d+|[\u207a\u207b]?[\u2070\u00b9\u00b2\u00b3\u2074-\u2079]+)?"
+_ATOM = _NAME + _POWER  # a unit name (mm, kPa, epsilon_0) with an integer power (^3, **-3, ³, ⁻³)
 #: one number, then optionally one unit: names joined by *, /, a middle dot or spaces, each with an
 #: optional integer power ("40 mm", "960 kg/m^3", "4.8e-11 F/m", "1e-14 S/m")
-_QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*((?:{_ATOM})(?:\s*[*/\u00b7]\s*{_ATOM}|\s+{_ATOM})*)?\s*$")
+_QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*(%|(?:{_ATOM})(?:\s*[*/\u00b7]\s*{_ATOM}|\s+{_ATOM})*)?\s*$")
 #: the largest whole number read (beyond it a float would overflow)
 LARGEST = 1e300
 

@@ -82,6 +82,9 @@ def test_noiseless_data_recovered_to_1e_6(model, truth, terms, case):
     fit = fit_tensile(lam, synthetic(model, truth, lam, 0.0, 0, case), model, terms, case)
     for name, v in truth.items():
         got = np.atleast_1d(fit.parameters[name])
+        if model == "ogden" and case == "planar":  # pure shear cannot tell (mu, alpha) from (-mu, -alpha)
+            got = np.abs(got)
+            assert any("cannot tell" in w for w in fit.warnings)
         assert np.allclose(got, np.atleast_1d(v), rtol=1e-6, atol=0), (name, got, v)
 
 
@@ -353,3 +356,64 @@ def test_an_unstable_model_within_the_cycle_is_refused(tmp_path):
     res = runner.invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
     assert res.exit_code == 1
     assert "not stable (Drucker)" in res.stderr and "stress falls with stretch between" in res.stderr
+
+
+def test_joint_errors_with_different_noise_and_point_counts():
+    # uniaxial: 60 points at 1 kPa noise; biaxial: 12 points at 8 kPa: the sandwich covariance, not a pooled one
+    g = Hyperelastic("gent", {"mu": 2.5e4, "Jlim": 60.0})
+    rng = np.random.default_rng(3)
+    lu, lb = np.linspace(1.1, 5.0, 60), np.linspace(1.05, 3.0, 12)
+    est, ses = [], []
+    for _ in range(200):
+        cases = [LoadCase("uniaxial", lu, g.stress(lu, "uniaxial") + 1e3 * rng.standard_normal(60)),
+                 LoadCase("biaxial", lb, g.stress(lb, "biaxial") + 8e3 * rng.standard_normal(12))]
+        f = fit_load_cases(cases, "gent", 1)
+        est.append([f.parameters["mu"], f.parameters["Jlim"]])
+        ses.append([f.stderr["mu"], f.stderr["Jlim"]])
+    ratio = np.std(est, axis=0) / np.median(ses, axis=0)
+    assert np.all(np.abs(ratio - 1) < 0.2), ratio
+
+
+def test_noiseless_data_have_vanishing_errors():
+    lam = np.linspace(1.1, 5.0, 25)
+    fit = fit_tensile(lam, synthetic("ogden", {"mu": [2e4], "alpha": [2.0]}, lam, 0.0, 0), "ogden", 1)
+    assert fit.stderr["mu"][0] < 1e-6 * 2e4 and not fit.warnings
+
+
+def test_a_live_term_with_a_tiny_modulus_is_not_called_dead():
+    truth = {"mu": [30e3, 50.0], "alpha": [1.5, 5.0]}
+    lam = np.linspace(1.1, 3.0, 25)
+    fit = fit_tensile(lam, synthetic("ogden", truth, lam, 0.003, 0), "ogden", 2)
+    assert fit.fewer_terms is None and not any("dead" in w for w in fit.warnings)
+
+
+def test_more_terms_never_fit_worse():
+    cases = _cases(TWO, ["biaxial"], 0.01, 4)
+    rmse = [fit_load_cases(cases, "ogden", k).rmse_Pa for k in (1, 2, 3)]
+    assert rmse[1] <= rmse[0] * (1 + 1e-9) and rmse[2] <= rmse[1] * (1 + 1e-9)
+
+
+def test_many_terms_do_not_crash_and_too_many_are_refused(tmp_path):
+    data = DATA / "synthetic_vhb4910_uniaxial.csv"
+    res = runner.invoke(app, ["fit", "tensile", str(data), "--terms", "7"])
+    assert res.exit_code == 1 and "--terms: need 1 to 6 terms" in res.stderr
+
+
+def test_a_written_two_term_fit_reads_back(tmp_path):
+    data = DATA / "synthetic_vhb4910_uniaxial.csv"
+    res = runner.invoke(app, ["fit", "tensile", str(data), "--terms", "2", "--write", str(tmp_path / "t.toml")])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["cycle", "run", str(tmp_path / "t.toml"), "--no-plot"])
+    assert res.exit_code == 0, res.output
+
+
+def test_units_of_the_columns_option_hold_for_bare_headers(tmp_path):
+    lam = np.linspace(1.1, 4.0, 20)
+    P = synthetic("ogden", SEED, lam, 0.0, 0)
+    L0, w, t = 0.02, 0.01, 0.001
+    p = tmp_path / "fd.csv"
+    p.write_text("displacement,force\n" + "\n".join(f"{(x - 1) * L0 * 1e3:.9g},{y * w * t:.9g}" for x, y in zip(lam, P)))
+    res = runner.invoke(app, ["fit", "tensile", str(p), "--columns", "displacement_mm,force_N", "--gauge-length", "20 mm",
+                              "--width", "10 mm", "--thickness", "1 mm", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["parameters"]["mu"][0] == pytest.approx(29.54e3, rel=1e-5)

@@ -270,8 +270,44 @@ def test_an_internal_error_exits_70_with_one_line(monkeypatch, capsys):
     assert err.count("\n") == 0 and "internal error" in err and "deg cycle run --no-plot" in err
     assert "ZeroDivisionError" not in err and "Traceback" not in err
     monkeypatch.setenv("DEG_DEBUG", "1")
-    with pytest.raises(ZeroDivisionError):
+    with pytest.raises(SystemExit) as exc:
         cli_main.main(["cycle", "run", "--no-plot"])
+    assert exc.value.code == 70
+    assert "Traceback" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (["cycle", "runn"], 1, "deg: error: No such command 'runn'"),
+    (["fit", "tensile", "x.csv", "--model", "nope"], 1, "'nope' is not one of"),
+    (["sweep"], 1, "Missing argument"),
+    (["limits", "--warn-margin", "abc"], 1, "--warn-margin"),
+    ([], 0, ""),
+    (["cycle"], 0, ""),
+])
+def test_usage_errors_are_bad_input_in_one_line(capsys, args, code, message):
+    from degcli.cli import main as cli_main
+
+    with pytest.raises(SystemExit) as exc:
+        cli_main.main(args)
+    assert exc.value.code == code
+    err = capsys.readouterr().err.strip()
+    if code:
+        assert err.count("\n") == 0 and message in err
+    else:
+        assert err == ""
+
+
+def test_exit_codes_through_main(capsys, tmp_path):
+    from conftest import write_seed_config
+    from degcli.cli import main as cli_main
+
+    with pytest.raises(SystemExit) as exc:
+        cli_main.main(["limits"])
+    assert exc.value.code == 0
+    cfg = write_seed_config(tmp_path, "cv", [("lambda_m = ", 'shape = "constant_voltage"\nlambda_m = ')])
+    with pytest.raises(SystemExit) as exc:
+        cli_main.main(["limits", str(cfg)])
+    assert exc.value.code == 3
 
 
 def test_gent_tends_to_neo_hookean_for_a_large_jlim():

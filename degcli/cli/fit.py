@@ -15,6 +15,8 @@ app = typer.Typer(help="Fit material parameters from test data (tensile, breakdo
                   no_args_is_help=True)
 
 DEFAULT_FIT_OUT = Path("deg-out") / "fit"
+#: the most terms a fit takes (each more term multiplies the starts; published fits use up to 3 or 4)
+MAX_TERMS = 6
 
 
 def model_name(value: str) -> str:
@@ -47,12 +49,17 @@ def _quantity(value: str | None, dim: str, option: str) -> float | None:
 
     if value is None:
         return None
+    from ..units import range_problem
+
     try:
         v = parse_quantity(value, dim)
     except UnitError as exc:
         fail(f"{option}: {exc}")
     if not v > 0:
         fail(f"{option}: must be positive, got {value!r}")
+    problem = range_problem(v, dim)
+    if problem:
+        fail(f"{option}: {problem}")
     return v
 
 
@@ -97,6 +104,18 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
                   else f"updated {write} (previous version kept as {backup})")
     for f in figures:
         con.print(f"saved {f}")
+
+
+def _column_scale(column, option_unit: str, dimension: str) -> float:
+    """The factor to SI of a column read without a unit in its header, from the unit --columns gives."""
+    from ..units import UnitError, parse_quantity
+
+    if column.unit or not option_unit:
+        return 1.0
+    try:
+        return parse_quantity(f"1 {option_unit}", dimension)
+    except UnitError:
+        fail(f"--columns: {option_unit!r} is not a unit of {dimension}")
 
 
 def _load_case_spec(entry: str, default_case: str):
@@ -150,8 +169,8 @@ def tensile(
     from ..present.report import json_value
     from ..units import SI_UNITS
 
-    if terms < 1:
-        fail(f"--terms: need at least 1, got {terms}")
+    if not 1 <= terms <= MAX_TERMS:
+        fail(f"--terms: need 1 to {MAX_TERMS} terms, got {terms}")
     if terms != 1 and not MODELS[model].has_terms:
         fail(f"--terms: the {model} model has no terms (got --terms {terms})")
     cases = []
@@ -160,7 +179,7 @@ def tensile(
             names = [c.strip() for c in columns.split(",")]
             if len(names) != 2:
                 fail(f"--columns: give two columns, displacement then force (got {columns!r})")
-            (disp, _), (force, _) = split_header(names[0]), split_header(names[1])
+            (disp, disp_unit), (force, force_unit) = split_header(names[0]), split_header(names[1])
             L0 = _quantity(gauge_length, "length", "--gauge-length")
             w = _quantity(width, "length", "--width")
             t = _quantity(thickness, "length", "--thickness")
@@ -170,8 +189,11 @@ def tensile(
             path, case, weight = _load_case_spec(entry, mode.value)
             if columns is not None:
                 cols, line_no = read_columns(path, {disp: "length", force: "force"})
-                stretch = 1.0 + cols[disp].values / L0
-                stress = cols[force].values / (w * t)
+                # a unit in --columns holds for a header cell that gives none
+                d_vals = cols[disp].values * _column_scale(cols[disp], disp_unit, "length")
+                f_vals = cols[force].values * _column_scale(cols[force], force_unit, "force")
+                stretch = 1.0 + d_vals / L0
+                stress = f_vals / (w * t)
             else:
                 cols, line_no = read_columns(path, {"stretch": "dimensionless", "stress": "pressure"})
                 stretch, stress = cols["stretch"].values, cols["stress"].values

@@ -46,17 +46,43 @@ def main(argv: list[str] | None = None):
     warnings.simplefilter("ignore", RuntimeWarning)
     # numpy's RankWarning (ill-conditioned fits are reported in words), without importing numpy for --help
     warnings.filterwarnings("ignore", message=".*poorly conditioned.*")
+    try:  # typer vendors click from 0.16 on
+        from typer._click import exceptions as click_exceptions
+    except ImportError:
+        from click import exceptions as click_exceptions
+
+    no_args = getattr(click_exceptions, "NoArgsIsHelpError", ())
     try:
-        app(args=args, prog_name="deg")
+        code = app(args=args, prog_name="deg", standalone_mode=False)
+        if isinstance(code, int) and not isinstance(code, bool):  # typer.Exit(code), returned outside standalone mode
+            raise SystemExit(code)
+    except typer.Exit as exc:
+        raise SystemExit(exc.exit_code) from None
+    except no_args as exc:  # `deg` or `deg cycle` alone: the help
+        typer.echo(exc.ctx.get_help())
+        raise SystemExit(0) from None
+    except click_exceptions.UsageError as exc:
+        # a mistyped command or option is bad input too: one line, exit 1
+        where = f" (see {exc.ctx.command_path} --help)" if exc.ctx is not None else ""
+        typer.echo(f"deg: error: {exc.format_message()}{where}", err=True)
+        raise SystemExit(1) from None
+    except typer.Abort:
+        typer.echo("deg: aborted", err=True)
+        raise SystemExit(1) from None
+    except click_exceptions.ClickException as exc:
+        typer.echo(f"deg: error: {exc.format_message()}", err=True)
+        raise SystemExit(1) from None
     except SystemExit:
         raise
     except KeyboardInterrupt:
         typer.echo("deg: interrupted", err=True)
         raise SystemExit(130) from None
     except Exception:
-        if debug:
-            raise
         command = "deg " + " ".join(shlex.quote(a) for a in args)
+        if debug:
+            import traceback
+
+            traceback.print_exc()
         typer.echo(f"deg: internal error (a bug in deg, not in your input): please report it with the command "
-                   f"`{command}`; add --debug for the traceback", err=True)
+                   f"`{command}`" + ("" if debug else "; add --debug for the traceback"), err=True)
         raise SystemExit(EXIT_INTERNAL) from None

@@ -11,6 +11,11 @@ from .common import console, fail, load, out_dir_for, progress_bar, refuse_overw
 from .cycle import FigureFormat
 
 
+#: the most designs a --json document holds, and a sweep keeps in memory (tables, figures, --csv)
+JSON_LIMIT = 100_000
+MEMORY_LIMIT = 2_000_000
+
+
 def sweep(
     param: Annotated[str, typer.Argument(help="Parameter to sweep: lambda_m, phi_in, L3, mu, ... or a dotted path (cycle.lambda_m, material.mu.0).")],
     start: Annotated[Optional[str], typer.Option("--from", help="First value (units allowed: \"0.5 kV\").")] = None,
@@ -24,7 +29,8 @@ def sweep(
     log2: Annotated[bool, typer.Option("--log2", help="Logarithmic spacing on the second axis.")] = False,
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="TOML config (default: the bundled seed config).")] = None,
     csv_path: Annotated[Optional[Path], typer.Option("--csv", help="Write every design to this CSV file (SI units).")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --csv file.")] = False,
+    out_data: Annotated[Optional[Path], typer.Option("--out-data", help="Stream every design to this .parquet (or .csv) file as it is computed, in bounded memory; needs pyarrow (the [scale] extra).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --csv or --out-data file.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print every design as JSON instead of tables.")] = False,
     out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure (default: deg-out/<config name>/).")] = None,
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
@@ -46,25 +52,52 @@ def sweep(
         # validate every axis (its options named) before any work
         for k, ax in enumerate(axes):
             make_axis(design, *ax, option_suffix="2" if k else "")
+        n = 1
+        for ax in axes:
+            n *= ax[3]
+        if as_json and n > JSON_LIMIT:
+            raise ConfigError(f"--json: {n} designs are too many for one JSON document (at most {JSON_LIMIT}); "
+                              "stream them with --out-data FILE.parquet")
+        in_memory = n <= MEMORY_LIMIT
+        if not in_memory and csv_path is not None:
+            raise ConfigError(f"--csv: {n} designs are more than a sweep holds in memory ({MEMORY_LIMIT}); stream "
+                              "them with --out-data FILE.csv or FILE.parquet")
+        sink = None
+        if out_data is not None:
+            from ..sinks import FileSink
+
+            sink = FileSink(out_data)  # checks the suffix and that pyarrow is installed
     except ConfigError as exc:
         fail(str(exc))
     if csv_path is not None:
         refuse_overwrite(csv_path, force, "--csv")
+    if out_data is not None:
+        refuse_overwrite(out_data, force, "--out-data")
 
-    n = 1
-    for ax in axes:
-        n *= ax[3]
     progress, stop = progress_bar(n, "designs", enabled=not as_json)
 
-    from ..api import sweep as run
+    from ..present.tables import subsample
+    from ..sinks import sweep_metadata
+    from ..sweeps import MemorySink, stream_sweep
 
+    grid = [make_axis(design, *ax, option_suffix="2" if k else "") for k, ax in enumerate(axes)]
+    memory = MemorySink() if in_memory else None
+    sinks = [x for x in (memory, sink) if x is not None]
     try:
-        table = run(design, axes, progress=progress)
+        if sink is not None:
+            sink.metadata = sweep_metadata(design, grid)
+            with sink:
+                summary = stream_sweep(design, grid, sinks, keep=subsample(n, 21), progress=progress)
+        else:
+            summary = stream_sweep(design, grid, sinks, keep=subsample(n, 21), progress=progress)
     except ConfigError as exc:
         fail(str(exc))
+    except OSError as exc:
+        fail(f"--out-data: cannot write {out_data} ({exc.strerror or exc})")
     finally:
         stop()
-    cols, best, grid = table.columns, table.best, table.axes
+    best = summary.best
+    cols = memory.columns() if memory is not None else None
 
     if csv_path is not None:
         try:
@@ -73,7 +106,9 @@ def sweep(
             fail(f"--csv: cannot write {csv_path} ({exc.strerror or exc})")
 
     figures = []
-    if not no_plot:
+    if not no_plot and cols is None:
+        warn(f"no figure for {n} designs (more than {MEMORY_LIMIT}): plot them from {out_data}")
+    elif not no_plot:
         from ..core.cycles import SHAPES
         from ..present.sweep_figures import save_sweep_figure
 
@@ -100,20 +135,26 @@ def sweep(
     con = console()
     shape = " x ".join(str(a.values.size) for a in grid)
     con.print(f"[bold]{design.name}[/bold]: sweep of {', '.join(a.path for a in grid)} ({shape} = {n} designs)")
-    con.print(sweep_table(grid, cols, best))
+    if cols is not None:
+        con.print(sweep_table(grid, cols, best))
+    else:
+        con.print(sweep_table(grid, summary.kept, best, index=summary.kept_index, total=n, best_row=summary.best_row))
     if best is None:
         con.print("[red]no design of the sweep is within limits[/red]")
     else:
-        where = ", ".join(f"{a.path} = {cols[a.path][best]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
+        row = summary.best_row
+        where = ", ".join(f"{a.path} = {row[a.path]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
         from ..core.cycles import SHAPES
         from ..present.report import event_label
 
         event = SHAPES[design.shape].event_column
-        how = f" ({event_label(event)} {cols[event][best]})" if event in cols else ""
-        con.print(f"[bold green]best[/bold green]: {where} harvests {cols['energy_J.harvested'][best]:.6g} J "
+        how = f" ({event_label(event)} {row[event]})" if event in row else ""
+        con.print(f"[bold green]best[/bold green]: {where} harvests {row['energy_J.harvested']:.6g} J "
                   f"per cycle{how}")
     if csv_path is not None:
         con.print(f"wrote {csv_path} ({n} rows)")
+    if out_data is not None:
+        con.print(f"wrote {out_data} ({n} rows, {sink.format})")
     for w in design.warnings():
         warn(w)
     for f in figures:

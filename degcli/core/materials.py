@@ -411,15 +411,24 @@ def _ogden_fit_starts(ctx: FitContext):
         from scipy.optimize import nnls
 
         grid = np.array(_OGDEN_ALPHA_GRID)
+        if math.comb(grid.size, K) > 1500:  # many terms: a coarser grid keeps the solves few
+            grid = grid[::2]
         # one column per exponent: the weighted stress of a term with mu = sign(alpha), all cases stacked
-        cols = np.concatenate([np.stack([np.sign(a) * ogden_stress(lam, [1.0], [a], case) * w for a in grid], axis=1)
-                               for case, lam, _, w in ctx.data], axis=0)
+        with np.errstate(all="ignore"):
+            cols = np.concatenate([np.stack([np.sign(a) * ogden_stress(lam, [1.0], [a], case) * w for a in grid],
+                                            axis=1) for case, lam, _, w in ctx.data], axis=0)
         target = np.concatenate([P * w for _, _, P, w in ctx.data])
-        ok = np.all(np.isfinite(cols), axis=0)
+        ok = np.all(np.isfinite(cols), axis=0) & np.any(cols != 0, axis=0)
+        scale = np.where(ok, np.linalg.norm(np.where(np.isfinite(cols), cols, 0.0), axis=0), 1.0)
+        scale = np.where(scale > 0, scale, 1.0)
+        cols = np.where(np.isfinite(cols), cols, 0.0) / scale  # columns of unit norm: nnls is well scaled
         scored = []
         for combo in itertools.combinations(np.flatnonzero(ok), K):
-            nu, rnorm = nnls(cols[:, combo], target)
-            scored.append((rnorm, combo, nu))
+            try:
+                nu, rnorm = nnls(cols[:, combo], target)
+            except RuntimeError:  # no convergence for this combination: skip it
+                continue
+            scored.append((rnorm, combo, nu / scale[list(combo)]))
         scored.sort(key=lambda t: t[0])
         for _, combo, nu in scored[:_OGDEN_STARTS_KEPT if K > 1 else 3]:
             alphas = grid[list(combo)]
@@ -442,7 +451,8 @@ def _gent_max_stretch(case="biaxial", mu=None, Jlim=None):
 
 register_model(HyperelasticModel(
     "ogden", ogden_energy, ogden_stress, ogden_stress_derivative, ogden_shear_modulus,
-    (Parameter("mu", "pressure", per_term=True, constraint=None, description="term moduli mu_k"),
+    (Parameter("mu", "pressure", per_term=True, constraint=None, description="term moduli mu_k",
+               valid=(1e-15, 1e12)),  # a term with a large exponent may have a tiny modulus
      Parameter("alpha", "dimensionless", per_term=True, constraint=None, description="term exponents alpha_k",
                valid=(1e-6, 50.0))),
     "N-term Ogden, W = sum mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)",

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.materials import LOAD_CASES, MODELS, FitContext, Hyperelastic
+from ..core.materials import LOAD_CASES, MODELS, FitContext, FitStart, Hyperelastic
 
 #: small-strain slope of each load case, P ~ k G (lam - 1)
 _NEO_SHAPE = {"uniaxial": lambda l: l - l**-2, "planar": lambda l: l - l**-3, "biaxial": lambda l: l - l**-5}
@@ -206,14 +206,31 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
         r = predicted(theta) - target
         return np.where(np.isfinite(r), r, 1e6)
 
+    lower_fit = None
+    starts = list(MODELS[model].starts(ctx))
+    if _check_terms and layout.terms > 1:
+        # the fit with one term less, then the same plus a vanishing term, is a start: a fit with more
+        # terms is never worse than one with fewer
+        lower_fit = fit_load_cases(cases, model, layout.terms - 1, relative, _data_starts=_data_starts)
+        extra = MODELS[model].starts(FitContext(G0, 1, ctx.case, lam_max, data if _data_starts else ()))
+        for one in list(extra)[:2]:
+            values = {k: list(np.atleast_1d(lower_fit.parameters[k])) + [np.atleast_1d(one.values[k])[0] * 1e-3
+                                                                         if k == "mu" else np.atleast_1d(one.values[k])[0]]
+                      for k in lower_fit.parameters}
+            signs = np.sign(values["alpha"]) if "alpha" in values else None
+            if signs is not None:
+                from ..core.materials import _ogden_bounds
+
+                lo_b, hi_b = _ogden_bounds(signs, G0)
+                starts.append(FitStart(values, lo_b, hi_b))
     best = None
-    for start in MODELS[model].starts(ctx):
+    for start in starts:
         lo, hi = layout.flat(start.lower), layout.flat(start.upper)
         theta0 = layout.flat(start.values)
         theta0 = np.clip(theta0, lo + 1e-12 * np.abs(theta0), hi)
         try:
             res = least_squares(residual, theta0, bounds=(lo, hi), x_scale="jac", ftol=1e-12, xtol=1e-12,
-                                gtol=1e-12, max_nfev=200 * theta0.size)
+                                gtol=1e-12, max_nfev=60 * theta0.size)
         except ValueError:
             continue
         if best is None or res.cost < best.cost:
@@ -224,14 +241,13 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
         raise DataError(f"no start of the {model} fit converged on this data; check its units and range")
     theta = layout.canonical(best.x)
     n, p = target.size, theta.size
-    # the noise of each case's weighted residuals, from its own residuals (cases may differ in noise)
+    # the variance of each case's weighted residuals, from its own residuals (cases may differ in noise)
     r = residual(theta)
     sizes = [c.stretch.size for c in cases]
     parts = np.split(r, np.cumsum(sizes)[:-1])
-    row_sigma = np.concatenate([np.full(k, np.sqrt(np.sum(rc**2) / max(k - p * k / n, 1e-9 * k)))
-                                for rc, k in zip(parts, sizes)])
-    row_sigma = np.where(row_sigma > 0, row_sigma, np.sqrt(2.0 * best.cost / max(n - p, 1)) or 1.0)
-    se, null = _standard_errors(residual, theta, row_sigma, layout, G0)
+    row_var = np.concatenate([np.full(k, np.sum(rc**2) / max(k - p * k / n, 1e-9 * k))
+                              for rc, k in zip(parts, sizes)])
+    se, null = _standard_errors(residual, theta, row_var, layout, G0)
     parameters, stderr = layout.lists(theta), layout.lists(se)
     mat = Hyperelastic(model, layout.params(theta))
     per_case = []
@@ -256,12 +272,16 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
                             "Jacobian is rank-deficient there): their standard errors are infinite; "
                             "fit another load case too")
     out.warnings += _warnings(out)
-    if _check_terms and layout.terms > 1:
+    if model == "ogden" and all(c.case == "planar" for c in cases):
+        out.warnings.append("pure shear cannot tell an Ogden term (mu, alpha) from (-mu, -alpha): both give the same "
+                            "planar stress and differ in every other load case; fit another load case too")
+    if lower_fit is not None:
         reason = _dead_or_duplicate(out, G0)
-        if reason:
-            sound = fit_load_cases(cases, model, layout.terms - 1, relative, _data_starts=_data_starts)
-            while sound.fewer_terms is not None:  # that one may have a term too many as well
-                sound = sound.fewer_terms
+        sound = lower_fit
+        while sound.fewer_terms is not None:  # that one may have a term too many as well
+            sound = sound.fewer_terms
+        # a term too many only when the smaller fit follows the data as well (RMSE within 1 %)
+        if reason and sound.rmse_Pa <= 1.01 * out.rmse_Pa + 1e-12 * max(abs(out.shear_modulus_Pa), 1.0):
             out.fewer_terms = sound
             out.warnings.append(f"{reason}: this is a fit with fewer terms in disguise; the {sound.terms}-term fit "
                                 f"gives RMSE {sound.rmse_Pa:.4g} Pa (this one {out.rmse_Pa:.4g} Pa): "
@@ -270,11 +290,12 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
     return out
 
 
-def _standard_errors(residual, theta, row_sigma, layout, G0):
-    """Standard errors of the parameters: ``cov = (J^T J)^-1`` of the Jacobian (central differences) at the
-    solution with each row divided by its case's residual noise ``row_sigma``, from the SVD of its
-    column-scaled form; inf for parameters with weight in the directions the data do not determine.
-    Returns (errors, names of the undetermined)."""
+def _standard_errors(residual, theta, row_var, layout, G0):
+    """Standard errors of the parameters from the sandwich covariance of the weighted least squares,
+    ``cov = (J^T J)^-1 J^T diag(row_var) J (J^T J)^-1`` (J: the Jacobian of the weighted residuals, by
+    central differences; row_var: each row's residual variance, per case), computed from the SVD of the
+    column-scaled J; for one case it is ``s^2 (J^T J)^-1``. inf for parameters with weight in the
+    directions the data do not determine. Returns (errors, names of the undetermined)."""
     p = theta.size
     typical = layout.typical(G0)  # a step for parameters at zero: a millionth of their usual size
     h = 1e-6 * np.maximum(np.abs(theta), typical)
@@ -283,7 +304,6 @@ def _standard_errors(residual, theta, row_sigma, layout, G0):
         e = np.zeros(p)
         e[j] = h[j]
         J[:, j] = (residual(theta + e) - residual(theta - e)) / (2.0 * h[j])
-    J = J / row_sigma[:, None]
     norms = np.linalg.norm(J, axis=0)
     safe = np.where(norms > 0, norms, 1.0)
     try:
@@ -292,8 +312,10 @@ def _standard_errors(residual, theta, row_sigma, layout, G0):
         return np.full(p, np.inf), layout.names()
     # central differences carry ~1e-10 relative noise: singular values below 1e-7 of the largest are zero
     keep = S > 1e-7 * S[0] if S.size else np.zeros(0, bool)
-    inv = np.where(keep, 1.0 / np.where(keep, S, 1.0) ** 2, 0.0)
-    cov_scaled = (Vt.T * inv) @ Vt
+    inv = np.where(keep, 1.0 / np.where(keep, S, 1.0), 0.0)
+    A = Vt.T * inv  # V S^-1 (kept directions)
+    middle = (U * row_var[:, None]).T @ U  # U^T D U
+    cov_scaled = A @ middle @ A.T
     var = np.diag(cov_scaled) / safe**2
     se = np.sqrt(np.maximum(var, 0.0))
     # a parameter with weight in a null direction (or a zero column) is undetermined
@@ -305,15 +327,18 @@ def _standard_errors(residual, theta, row_sigma, layout, G0):
 
 
 def _dead_or_duplicate(fit: FitResult, G0: float) -> str | None:
-    """Why a multi-term Ogden-like fit has a term too many, or None."""
+    """Why a multi-term Ogden-like fit has a term too many, or None: a term whose stress is negligible
+    over the data (dead), or two terms with the same exponent (one term split in two)."""
     mu = np.atleast_1d(np.asarray(fit.parameters.get("mu", []), float))
     alpha = np.atleast_1d(np.asarray(fit.parameters.get("alpha", []), float))
     if mu.size < 2 or mu.size != alpha.size:
         return None
-    contrib = np.abs(mu * alpha)
+    total = max(float(np.max(np.abs(fit.predict(c.stretch, c.case)))) for c in fit.cases)
     for k in range(mu.size):
-        if abs(mu[k]) <= 1e-9 * G0 or contrib[k] <= 1e-7 * contrib.sum():
-            return f"term {k} is dead (mu.{k} = {mu[k]:.3g} Pa sits at its bound)"
+        term = Hyperelastic(fit.model, {"mu": mu[[k]], "alpha": alpha[[k]]})
+        largest = max(float(np.max(np.abs(term.stress(c.stretch, c.case)))) for c in fit.cases)
+        if largest <= 1e-6 * total:
+            return f"term {k} is dead (its stress is under 1e-6 of the total over the data; mu.{k} = {mu[k]:.3g} Pa)"
     for i in range(mu.size):
         for j in range(i + 1, mu.size):
             if abs(alpha[i] - alpha[j]) <= 1e-3 * max(abs(alpha[i]), abs(alpha[j])):

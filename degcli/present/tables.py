@@ -75,7 +75,8 @@ def energy_table(result, doc: dict) -> Table:
     return t
 
 
-def _subsample(n: int, rows: int) -> list[int]:
+def subsample(n: int, rows: int) -> list[int]:
+    """The indices a table shows of n rows: every row when few, else rows spread evenly."""
     if n <= rows:
         return list(range(n))
     import numpy as np
@@ -87,18 +88,34 @@ SWEEP_EXTRA = (("d_prime_event", "d' event", 1, None), ("states.c.breakdown_marg
                ("states.c.tension_margin_Pa", "s - s_min at c [kPa]", 1e3, ".4g"))
 
 
-def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
-    """A readable subsample of a sweep (every design when few), the best design marked."""
+def sweep_table(axes, cols: dict, best: int | None, rows: int = 21, index=None, total: int | None = None,
+                best_row: dict | None = None) -> Table:
+    """A readable subsample of a sweep (every design when few), the best design marked.
+
+    cols: every design's columns; or, with ``index``, only the rows at those indices of a sweep of
+    ``total`` designs (a streamed sweep), the best design's row given as ``best_row``."""
     import numpy as np
 
-    n = len(cols["energy_J.harvested"])
-    picks = _subsample(n, rows)
-    if best is not None and best not in picks:
-        picks = sorted(picks + [best])
+    if index is not None:  # rows of a streamed sweep: make them look like a whole sweep's columns
+        index = list(np.asarray(index).tolist())
+        if best is not None and best not in index and best_row is not None:
+            pos = int(np.searchsorted(index, best))
+            index.insert(pos, best)
+            cols = {k: np.insert(np.asarray(v, dtype=object if np.asarray(v).dtype == object else float), pos,
+                                 best_row[k]) for k, v in cols.items()}
+        lookup = {i: j for j, i in enumerate(index)}
+        n = total
+        picks = index
+        cols = {k: _Indexed(v, lookup) for k, v in cols.items()}
+    else:
+        n = len(cols["energy_J.harvested"])
+        picks = subsample(n, rows)
+        if best is not None and best not in picks:
+            picks = sorted(picks + [best])
     t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left")
     for a in axes:
         t.add_column(escape(f"{a.path} [{a.unit}]" if a.unit else a.path), justify="right")
-    per_g = bool(np.isfinite(cols["energy_density.J_per_g"][:1]).any())
+    per_g = bool(np.isfinite(np.asarray(cols["energy_density.J_per_g"][picks[0]], float)).any()) if picks else False
     t.add_column(escape("harvested [J]"), justify="right")
     if per_g:
         t.add_column(escape("[J/g]"), justify="right")
@@ -123,6 +140,16 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21) -> Table:
             row[-1] += " [bold green]<- best[/bold green]"
         t.add_row(*row, style=style)
     return t
+
+
+class _Indexed:
+    """Rows of a column at some indices of a sweep, read by their index in the sweep."""
+
+    def __init__(self, values, lookup):
+        self.values, self.lookup = values, lookup
+
+    def __getitem__(self, i):
+        return self.values[self.lookup[i]]
 
 
 LIMIT_WORDS = {"breakdown": "breakdown", "tension": "tension", "instability": "instability (EMI)",
