@@ -124,7 +124,7 @@ class BreakdownConfig(_Strict):
         try:
             parse_quantity(f"1 {self.unit}", "electric field")
         except UnitError:
-            raise ValueError(f"unit: {self.unit!r} is not a unit of electric field") from None
+            raise ValueError(f"unit: {_short(self.unit)} is not a unit of electric field") from None
         return self
 
     @property
@@ -167,7 +167,7 @@ def _model_parameters(model: str, given: dict) -> dict:
         for k, v in enumerate(values):
             key = f"{p.name}.{k}" if isinstance(raw, list) else p.name
             if isinstance(v, (list, dict)):
-                raise ValueError(f"{key}: expected a number or a value with units, got {v!r}")
+                raise ValueError(f"{key}: expected a number or a value with units, got {_short(v)}")
             try:
                 x = parse_quantity(v, p.dimension)
             except UnitError as exc:
@@ -222,7 +222,7 @@ class MaterialConfig(_Strict):
             return rest  # "model: missing" follows
         if model not in model_names():
             expected = ", ".join(repr(m) for m in model_names())
-            raise ValueError(f"model: {model!r} is not one of {expected}")
+            raise ValueError(f"model: {_short(model)} is not one of {expected}")
         return {**rest, "parameters": _model_parameters(model, given)}
 
     @model_validator(mode="after")
@@ -293,7 +293,7 @@ class CycleConfig(_Strict):
     @model_validator(mode="after")
     def _check(self):
         if self.shape not in shape_names():
-            raise ValueError(f"shape: {self.shape!r} is not one of {', '.join(map(repr, shape_names()))}")
+            raise ValueError(f"shape: {_short(self.shape)} is not one of {', '.join(map(repr, shape_names()))}")
         if self.phi_in is None and "phi_in" not in shape_inputs_unused(self.shape):
             raise ValueError(f"phi_in: missing (the {self.shape} cycle is primed at phi_in)")
         if self.lambda_min <= 0:

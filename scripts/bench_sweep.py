@@ -6,7 +6,12 @@ the same designs; and compares the two. Ends with one line:
 
     bench_sweep: batch=<designs/s> scalar=<designs/s> speedup=<x> max_rel_diff=<x> peak_MB=<x>
 
-Usage: python scripts/bench_sweep.py [--steps N] [--sample M]
+With ``--designs N --out-data FILE.parquet`` it instead streams an N-design grid (lambda_m x phi_in x L3)
+to the file, in bounded memory, and times the same sweep with no output in the same process:
+
+    bench_sweep_stream: designs=<n> rate=<designs/s> parquet_over_none=<x> peak_MB=<x>
+
+Usage: python scripts/bench_sweep.py [--steps N] [--sample M] [--designs N --out-data FILE]
 """
 
 from __future__ import annotations
@@ -28,7 +33,11 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=1000, help="grid points per axis (N x N designs)")
     ap.add_argument("--sample", type=int, default=1000, help="designs run one at a time by the scalar path")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--designs", type=float, default=None, help="stream this many designs (e.g. 1e8)")
+    ap.add_argument("--out-data", default=None, help="the .parquet (or .csv) file of --designs")
     args = ap.parse_args(argv)
+    if args.designs is not None:
+        return stream(int(args.designs), args.out_data)
 
     design = Design.load()
     axes = [make_axis(design, "lambda_m", steps=args.steps),
@@ -72,6 +81,33 @@ def main(argv=None):
     print(f"bench_sweep: batch={batch_rate:.0f} scalar={scalar_rate:.0f} speedup={batch_rate / scalar_rate:.1f} "
           f"max_rel_diff={max_rel:.3g} peak_MB={peak_mb:.0f}")
     return 0 if events_equal else 1
+
+
+def stream(total: int, out_data: str | None) -> int:
+    from degcli.sinks import FileSink, sweep_metadata
+    from degcli.sweeps import grid_size, stream_sweep
+
+    design = Design.load()
+    side = max(2, round(total ** (1 / 3)))
+    axes = [make_axis(design, "lambda_m", steps=side), make_axis(design, "phi_in", "0.5 kV", "6 kV", steps=side),
+            make_axis(design, "L3", "0.5 mm", "2 mm", steps=max(2, round(total / side**2)))]
+    n = grid_size(axes)
+    t0 = time.perf_counter()
+    none = stream_sweep(design, axes)
+    t_none = time.perf_counter() - t0
+    t_file = float("nan")
+    if out_data:
+        t0 = time.perf_counter()
+        with FileSink(out_data, sweep_metadata(design, axes)) as sink:
+            with_file = stream_sweep(design, axes, [sink])
+        t_file = time.perf_counter() - t0
+        assert with_file.best == none.best
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(f"{n} designs ({' x '.join(str(a.values.size) for a in axes)}): no output {t_none:.2f} s "
+          f"({n / t_none:,.0f} designs/s); to {out_data}: {t_file:.2f} s; best design {none.best}")
+    print(f"bench_sweep_stream: designs={n} rate={n / t_none:.0f} parquet_over_none={t_file / t_none:.3f} "
+          f"peak_MB={peak_mb:.0f}")
+    return 0
 
 
 if __name__ == "__main__":

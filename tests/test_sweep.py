@@ -16,7 +16,7 @@ from degcli.config import ConfigError
 from degcli.design import Design
 from degcli.core.batch import summarise_cycles
 from degcli.core.cycles import run_seed_cycle
-from degcli.sweeps import check_axes, make_axis, run_sweep
+from degcli.sweeps import best_index, check_axes, make_axis, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -150,3 +150,64 @@ def test_bench_script_runs_on_a_small_grid(capsys):
     assert bench_sweep.main(["--steps", "12", "--sample", "10"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("bench_sweep: batch=") and "max_rel_diff=" in last and "peak_MB=" in last
+
+
+# --- streamed sweeps and their files ------------------------------------------------------------------
+
+def test_streamed_sweep_to_parquet_equals_the_in_memory_sweep(tmp_path):
+    pytest.importorskip("pyarrow")
+    from degcli.sinks import read_sweep
+
+    out = tmp_path / "s.parquet"
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "40", "--and", "phi_in", "--from2", "0.5 kV", "--to2",
+                              "6 kV", "--steps2", "30", "--out-data", str(out), "--no-plot"])
+    assert res.exit_code == 0, res.output
+    table, meta = read_sweep(out)
+    design = Design.load()
+    axes = [make_axis(design, "lambda_m", steps=40), make_axis(design, "phi_in", "0.5 kV", "6 kV", steps=30)]
+    cols = run_sweep(design, axes)
+    assert table.num_rows == 1200 and table.schema.names == list(cols)
+    for k, v in cols.items():
+        got = table[k].to_numpy(zero_copy_only=False)
+        if v.dtype.kind == "f":
+            assert np.array_equal(got, v, equal_nan=True), k
+        else:
+            assert list(got) == list(v), k
+    assert [p["path"] for p in meta["parameters"]] == ["cycle.lambda_m", "cycle.phi_in"]
+    assert meta["parameters"][1]["unit"] == "V" and meta["shape"] == "seed"
+
+
+def test_a_sweep_bigger_than_memory_streams_and_keeps_the_best(tmp_path, monkeypatch):
+    pytest.importorskip("pyarrow")
+    from degcli.cli import sweep as sweep_cli
+
+    monkeypatch.setattr(sweep_cli, "MEMORY_LIMIT", 100)
+    out = tmp_path / "s.csv"
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "300", "--out-data", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "no figure for 300 designs" in res.stderr
+    full = run_sweep(Design.load(), [make_axis(Design.load(), "lambda_m", steps=300)])
+    best = best_index(full)
+    assert f"cycle.lambda_m = {full['cycle.lambda_m'][best]:.6g}" in res.stdout
+    assert len(out.read_text().splitlines()) == 301
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out-data", "x.txt"], "--out-data: x.txt: give a .parquet or .csv file"),
+    (["--steps", "400", "--and", "phi_in", "--steps2", "400", "--json"], "--json: 160000 designs are too many"),
+])
+def test_streaming_bad_input(tmp_path, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["sweep", "lambda_m", *args, "--no-plot"])
+    assert res.exit_code == 1 and message in res.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_out_data_is_not_overwritten_without_force(tmp_path):
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "s.parquet"
+    out.write_text("keep me")
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "5", "--out-data", str(out), "--no-plot"])
+    assert res.exit_code == 1 and out.read_text() == "keep me"
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "5", "--out-data", str(out), "--no-plot", "--force"])
+    assert res.exit_code == 0 and out.read_bytes()[:4] == b"PAR1"
