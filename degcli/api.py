@@ -230,6 +230,20 @@ class SweepResult:
         return {k: v[self.best].item() if hasattr(v[self.best], "item") else v[self.best]
                 for k, v in self.columns.items()}
 
+    def to_xarray(self):
+        """The grid as an xarray Dataset: one dimension per swept parameter (its values as the coordinate,
+        its SI unit as the ``units`` attribute), every other column a variable (xarray is an optional
+        extra, imported only here)."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("to_xarray needs xarray: pip install -e '.[scale]' (or pip install xarray)") from None
+        dims = [a.path for a in self.axes]
+        shape = [a.values.size for a in self.axes]
+        coords = {a.path: (a.path, a.values, {"units": a.unit}) for a in self.axes}
+        data = {k: (dims, np.asarray(v).reshape(shape)) for k, v in self.columns.items() if k not in dims}
+        return xr.Dataset(data, coords, attrs={"config": self.design.name, "shape": self.design.shape})
+
     def to_pandas(self):
         """A pandas DataFrame of the columns (pandas is an optional extra, imported only here)."""
         try:

@@ -132,6 +132,72 @@ def grid_chunk(axes: list[Axis], start: int, stop: int) -> dict[str, np.ndarray]
     return {a.path: a.values[k] for a, k in zip(axes, sub)}
 
 
+#: sampling methods of a box: scipy.stats.qmc's Latin hypercube and Sobol sequence, or plain random
+SAMPLE_METHODS = ("lhs", "sobol", "random")
+
+
+@dataclass
+class Sample:
+    """n designs sampled in the box of the axes (each axis from its first to its last value; log-uniform on
+    a logarithmic axis), for sensitivity studies: ``method`` one of SAMPLE_METHODS, reproducible by
+    ``seed``. The points are drawn once; chunks are slices of them."""
+
+    axes: list
+    size: int
+    method: str = "lhs"
+    seed: int = 0
+
+    def __post_init__(self):
+        from scipy.stats import qmc
+
+        if self.method not in SAMPLE_METHODS:
+            raise ConfigError(f"--method: {self.method!r} is not one of {', '.join(SAMPLE_METHODS)}")
+        if not 1 <= self.size <= 10**8:
+            raise ConfigError(f"--sample: need 1 to 100000000 designs, got {self.size}")
+        d = len(self.axes)
+        if self.method == "lhs":
+            u = qmc.LatinHypercube(d=d, seed=self.seed).random(self.size)
+        elif self.method == "sobol":
+            u = qmc.Sobol(d=d, scramble=True, seed=self.seed).random(self.size)
+        else:
+            u = np.random.default_rng(self.seed).random((self.size, d))
+        self.points = {}
+        for k, a in enumerate(self.axes):
+            lo, hi = float(a.values[0]), float(a.values[-1])
+            if a.log:
+                self.points[a.path] = np.exp(np.log(lo) + u[:, k] * (np.log(hi) - np.log(lo)))
+            else:
+                self.points[a.path] = lo + u[:, k] * (hi - lo)
+
+    def chunk(self, start: int, stop: int) -> dict:
+        return {path: v[start:stop] for path, v in self.points.items()}
+
+
+def parse_axis_spec(design: Design, spec: str, default_steps: int) -> tuple:
+    """An axis from ``NAME``, ``NAME=LOW..HIGH``, ``NAME=LOW..HIGH:STEPS`` or ``...:STEPS:log`` (units allowed
+    in the bounds): (name, low, high, steps, log) for :func:`make_axis`."""
+    name, eq, rest = spec.partition("=")
+    name = name.strip()
+    if not eq:
+        return name, None, None, default_steps, False
+    log = False
+    parts = rest.rsplit(":", 2)
+    if len(parts) >= 2 and parts[-1].strip().lower() == "log":
+        log = True
+        parts = parts[:-1]
+    steps = default_steps
+    if len(parts) >= 2 and parts[-1].strip().isdigit():
+        steps = int(parts[-1])
+        rng = ":".join(parts[:-1])
+    else:
+        rng = ":".join(parts)
+    lo, sep, hi = rng.partition("..")
+    if not sep or not lo.strip() or not hi.strip():
+        raise ConfigError(f"PARAM: {spec!r}: give NAME=LOW..HIGH[:STEPS[:log]] (e.g. lambda_m=1.5..5:200, "
+                          "\"L3=0.2 mm..2 mm:50\")")
+    return name, lo.strip(), hi.strip(), steps, log
+
+
 @dataclass
 class SweepSummary:
     """What a streamed sweep keeps while its rows go to the sinks: the number of designs, the best design
@@ -158,8 +224,10 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
     from .core.batch import DEFAULT_CHUNK, summarise
     from .core.cycles import SHAPES
 
+    plan = axes if isinstance(axes, Sample) else None
+    axes = plan.axes if plan is not None else axes
     check_axes(design, axes)
-    n = grid_size(axes)
+    n = plan.size if plan is not None else grid_size(axes)
     chunk = chunk or DEFAULT_CHUNK
     run = SHAPES[design.shape].run
     keep = np.unique(np.asarray(keep, dtype=np.int64))
@@ -168,7 +236,7 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
 
     def work(start):
         stop = min(start + chunk, n)
-        overrides = grid_chunk(axes, start, stop)
+        overrides = plan.chunk(start, stop) if plan is not None else grid_chunk(axes, start, stop)
         membrane, spec = design.batch(stop - start, overrides)
         return start, {**overrides, **summarise(run(membrane, spec))}
 

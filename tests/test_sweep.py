@@ -211,3 +211,46 @@ def test_out_data_is_not_overwritten_without_force(tmp_path):
     assert res.exit_code == 1 and out.read_text() == "keep me"
     res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "5", "--out-data", str(out), "--no-plot", "--force"])
     assert res.exit_code == 0 and out.read_bytes()[:4] == b"PAR1"
+
+
+def test_n_dimensional_grid_from_the_command_line():
+    res = runner.invoke(app, ["sweep", "lambda_m=1.5..5:4", "phi_in=0.5 kV..6 kV:3:log", "L3=0.5 mm..2 mm:2",
+                              "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["parameters"] == ["cycle.lambda_m", "cycle.phi_in", "geometry.L3"] and doc["shape"] == [4, 3, 2]
+    phi = sorted({p["cycle.phi_in"] for p in doc["points"]})
+    assert phi == pytest.approx([500.0, np.sqrt(500.0 * 6000.0), 6000.0])
+    # the same designs as the API's grid, in the same order
+    design = Design.load()
+    axes = [make_axis(design, "lambda_m", 1.5, 5, 4), make_axis(design, "phi_in", "0.5 kV", "6 kV", 3, True),
+            make_axis(design, "L3", "0.5 mm", "2 mm", 2)]
+    cols = run_sweep(design, axes)
+    assert [p["energy_J.harvested"] for p in doc["points"]] == pytest.approx(list(cols["energy_J.harvested"]), rel=1e-15)
+
+
+def test_sampled_sweep_is_reproducible_and_inside_the_box():
+    args = ["sweep", "lambda_m=1.5..5", "phi_in=0.5 kV..6 kV", "--sample", "300", "--seed", "4", "--json", "--no-plot"]
+    a = json.loads(runner.invoke(app, args).stdout)
+    b = json.loads(runner.invoke(app, args).stdout)
+    assert a == b and a["sample"] == {"method": "lhs", "seed": 4, "designs": 300}
+    lam = np.array([p["cycle.lambda_m"] for p in a["points"]])
+    assert lam.min() >= 1.5 and lam.max() <= 5.0
+    # a Latin hypercube puts exactly one point in each of 300 equal strata of every axis
+    strata = np.floor((lam - 1.5) / 3.5 * 300).astype(int)
+    assert len(set(strata.tolist())) == 300
+    res = runner.invoke(app, ["sweep", "lambda_m=1.5..5", "--sample", "10", "--method", "grid", "--no-plot"])
+    assert res.exit_code == 1 and "--method: 'grid' is not one of lhs, sobol, random" in res.stderr
+
+
+def test_a_grid_as_an_xarray_dataset():
+    xr = pytest.importorskip("xarray")
+    import degcli as deg
+
+    table = deg.sweep(deg.load(), [("lambda_m", 1.5, 5.0, 5), ("phi_in", "0.5 kV", "6 kV", 4)])
+    ds = table.to_xarray()
+    assert isinstance(ds, xr.Dataset)
+    assert ds["energy_J.harvested"].dims == ("cycle.lambda_m", "cycle.phi_in")
+    assert ds["cycle.phi_in"].attrs["units"] == "V"
+    assert float(ds["energy_J.harvested"].isel({"cycle.lambda_m": 4, "cycle.phi_in": 3})) == pytest.approx(
+        table.columns["energy_J.harvested"][-1])

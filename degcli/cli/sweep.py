@@ -17,7 +17,7 @@ MEMORY_LIMIT = 2_000_000
 
 
 def sweep(
-    param: Annotated[str, typer.Argument(help="Parameter to sweep: lambda_m, phi_in, L3, mu, ... or a dotted path (cycle.lambda_m, material.mu.0).")],
+    params: Annotated[list[str], typer.Argument(metavar="PARAM...", help="Parameters to sweep: NAME (lambda_m, phi_in, L3, mu, ... or a dotted path such as cycle.lambda_m) with --from/--to, or NAME=LOW..HIGH[:STEPS[:log]] each (lambda_m=1.5..5:200 \"L3=0.2 mm..2 mm:50\"): an N-dimensional grid.")],
     start: Annotated[Optional[str], typer.Option("--from", help="First value (units allowed: \"0.5 kV\").")] = None,
     stop: Annotated[Optional[str], typer.Option("--to", help="Last value.")] = None,
     steps: Annotated[int, typer.Option("--steps", help="Points per axis.")] = 100,
@@ -35,18 +35,35 @@ def sweep(
     out: Annotated[Optional[Path], typer.Option("--out", help="Folder for the figure (default: deg-out/<config name>/).")] = None,
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figure.")] = False,
+    sample: Annotated[Optional[int], typer.Option("--sample", help="Instead of the grid, this many designs sampled in its box (sensitivity studies).")] = None,
+    method: Annotated[str, typer.Option("--method", help="Sampling of --sample: lhs (Latin hypercube), sobol or random.")] = "lhs",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
 ):
-    """Sweep one parameter (or two, with --and): harvest, d' event and margins for every design."""
+    """Sweep parameters over a grid (one, two with --and, or N as NAME=LOW..HIGH:STEPS), or --sample a box:
+    harvest, events and margins for every design."""
     design = load(config)
     from ..config import ConfigError
-    from ..sweeps import make_axis
+    from ..sweeps import Sample, make_axis, parse_axis_spec
 
     try:
-        axes = [(param, start, stop, steps, log)]
+        axes = []
+        for k, spec in enumerate(params):
+            name, lo, hi, n_steps, lg = parse_axis_spec(design, spec, steps)
+            if k == 0 and lo is None:  # the classic form: the first parameter's range from the options
+                lo, hi, lg = start, stop, log
+            elif lo is None and k > 0:
+                raise ConfigError(f"PARAM: {spec!r}: a second parameter needs its range, NAME=LOW..HIGH[:STEPS]")
+            axes.append((name, lo, hi, n_steps, lg))
+        if len(params) > 1 and (start is not None or stop is not None) and "=" in params[0]:
+            raise ConfigError("--from/--to: give the ranges in NAME=LOW..HIGH form when sweeping several parameters")
+        paths = [design.resolve(a[0]) for a in axes]
+        dup = next((p for p in paths if paths.count(p) > 1), None)
+        if dup:
+            raise ConfigError(f"PARAM: {dup} is given twice")
         if param2 is not None:
             axes.append((param2, start2, stop2, steps2 or steps, log2))
-            if design.resolve(param2) == design.resolve(param):
-                raise ConfigError(f"--and: {design.resolve(param2)} is already the first parameter")
+            if design.resolve(param2) in paths:
+                raise ConfigError(f"--and: {design.resolve(param2)} is already swept")
         elif any(v is not None for v in (start2, stop2, steps2)):
             raise ConfigError("--from2/--to2/--steps2 need a second parameter (--and)")
         # validate every axis (its options named) before any work
@@ -55,6 +72,11 @@ def sweep(
         n = 1
         for ax in axes:
             n *= ax[3]
+        plan = None
+        if sample is not None:
+            grid_axes = [make_axis(design, *ax, option_suffix="2" if k else "") for k, ax in enumerate(axes)]
+            plan = Sample(grid_axes, sample, method, seed)
+            n = sample
         if as_json and n > JSON_LIMIT:
             raise ConfigError(f"--json: {n} designs are too many for one JSON document (at most {JSON_LIMIT}); "
                               "stream them with --out-data FILE.parquet")
@@ -80,16 +102,18 @@ def sweep(
     from ..sinks import sweep_metadata
     from ..sweeps import MemorySink, stream_sweep
 
-    grid = [make_axis(design, *ax, option_suffix="2" if k else "") for k, ax in enumerate(axes)]
+    grid = plan.axes if plan is not None else [make_axis(design, *ax, option_suffix="2" if k else "")
+                                               for k, ax in enumerate(axes)]
+    target = plan if plan is not None else grid
     memory = MemorySink() if in_memory else None
     sinks = [x for x in (memory, sink) if x is not None]
     try:
         if sink is not None:
             sink.metadata = sweep_metadata(design, grid)
             with sink:
-                summary = stream_sweep(design, grid, sinks, keep=subsample(n, 21), progress=progress)
+                summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress)
         else:
-            summary = stream_sweep(design, grid, sinks, keep=subsample(n, 21), progress=progress)
+            summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress)
     except ConfigError as exc:
         fail(str(exc))
     except OSError as exc:
@@ -106,8 +130,12 @@ def sweep(
             fail(f"--csv: cannot write {csv_path} ({exc.strerror or exc})")
 
     figures = []
-    if not no_plot and cols is None:
+    if not no_plot and plan is not None:
+        pass  # a sample has no grid to draw on: its rows are the data (--out-data)
+    elif not no_plot and cols is None:
         warn(f"no figure for {n} designs (more than {MEMORY_LIMIT}): plot them from {out_data}")
+    elif not no_plot and len(grid) > 2:
+        pass  # more than two swept parameters: no map to draw
     elif not no_plot:
         from ..core.cycles import SHAPES
         from ..present.sweep_figures import save_sweep_figure
@@ -123,7 +151,9 @@ def sweep(
         from ..present.report import dumps, json_value
 
         doc = {
-            "config": design.name, "parameters": [a.path for a in grid], "shape": [a.values.size for a in grid],
+            "config": design.name, "parameters": [a.path for a in grid],
+            "shape": [n] if plan is not None else [a.values.size for a in grid],
+            "sample": None if plan is None else {"method": plan.method, "seed": plan.seed, "designs": n},
             "best": None if best is None else {k: json_value(v[best]) for k, v in cols.items()},
             "points": [{k: json_value(v[i]) for k, v in cols.items()} for i in range(n)],
             "figures": figures,
@@ -133,7 +163,7 @@ def sweep(
     from ..present.tables import sweep_table
 
     con = console()
-    shape = " x ".join(str(a.values.size) for a in grid)
+    shape = (f"{plan.method} sample" if plan is not None else " x ".join(str(a.values.size) for a in grid))
     con.print(f"[bold]{design.name}[/bold]: sweep of {', '.join(a.path for a in grid)} ({shape} = {n} designs)")
     if cols is not None:
         con.print(sweep_table(grid, cols, best))
