@@ -211,8 +211,57 @@ class SweepSummary:
     within_limits: int = 0
 
 
+def run_chunk(design: Design, target, start: int, stop: int) -> dict:
+    """The summary columns of designs start..stop-1 of a grid (a list of axes) or a Sample: the unit of
+    work of every runner (threads here, dask workers elsewhere)."""
+    from .core.batch import summarise
+    from .core.cycles import SHAPES
+
+    overrides = target.chunk(start, stop) if isinstance(target, Sample) else grid_chunk(target, start, stop)
+    membrane, spec = design.batch(stop - start, overrides)
+    return {**overrides, **summarise(SHAPES[design.shape].run(membrane, spec))}
+
+
+class DaskRunner:
+    """Runs the chunks of a sweep on dask.distributed: ``"dask"`` starts a local cluster of threads,
+    ``"tcp://HOST:8786"`` (or any address) connects to a running scheduler, or give a ``Client``. Results
+    come back in grid order through a bounded window, so the client holds a few chunks at a time; the
+    numbers are those of the built-in runner, bit for bit (each design depends on itself alone)."""
+
+    def __init__(self, scheduler):
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise ConfigError("--scheduler: running on dask needs dask.distributed: pip install -e \".[scale]\" "
+                              "(or pip install \"dask[distributed]\")") from None
+        self._own = not hasattr(scheduler, "submit")
+        if not self._own:
+            self.client = scheduler
+        elif scheduler == "dask":
+            self.client = Client(processes=False, dashboard_address=None)
+        else:
+            try:
+                self.client = Client(scheduler, timeout=3)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"--scheduler: cannot reach the dask scheduler at {scheduler} ({exc})") from None
+
+    def window(self) -> int:
+        workers = self.client.scheduler_info().get("workers", {})
+        return max(2, 2 * sum(w.get("nthreads", 1) for w in workers.values()))
+
+    def submit(self, design, target, start, stop):
+        if not hasattr(self, "_shared"):  # the design and the grid (or sample) go to the workers once
+            self._shared = self.client.scatter([design, target], broadcast=True)
+        design_f, target_f = self._shared
+        return self.client.submit(run_chunk, design_f, target_f, start, stop, pure=False)
+
+    def close(self):
+        if self._own:
+            self.client.close()
+
+
 def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int | None = None,
-                 workers: int | None = None, progress=None) -> SweepSummary:
+                 workers: int | None = None, progress=None, scheduler=None) -> SweepSummary:
     """Run every design of the grid in chunks of ``chunk`` designs on a thread pool, and hand each chunk's
     columns (the swept values, then the shape's summary columns, see ``core.batch``) to every sink
     (``sink.write(columns)``, in grid order). Memory stays bounded by the chunks in flight, whatever the
@@ -221,39 +270,42 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
     from collections import deque
     from concurrent.futures import ThreadPoolExecutor
 
-    from .core.batch import DEFAULT_CHUNK, summarise
-    from .core.cycles import SHAPES
+    from .core.batch import DEFAULT_CHUNK
 
     plan = axes if isinstance(axes, Sample) else None
     axes = plan.axes if plan is not None else axes
     check_axes(design, axes)
     n = plan.size if plan is not None else grid_size(axes)
     chunk = chunk or DEFAULT_CHUNK
-    run = SHAPES[design.shape].run
     keep = np.unique(np.asarray(keep, dtype=np.int64))
     summary = SweepSummary(n, kept={}, kept_index=keep)
     best_value = -np.inf
 
-    def work(start):
-        stop = min(start + chunk, n)
-        overrides = plan.chunk(start, stop) if plan is not None else grid_chunk(axes, start, stop)
-        membrane, spec = design.batch(stop - start, overrides)
-        return start, {**overrides, **summarise(run(membrane, spec))}
+    target = plan if plan is not None else axes
 
     workers = workers or os.cpu_count() or 1
     done = 0
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    if scheduler is not None:
+        runner = DaskRunner(scheduler)
+        submit, window, close = ((lambda st: runner.submit(design, target, st, min(st + chunk, n))),
+                                 runner.window(), runner.close)
+    else:
+        pool = ThreadPoolExecutor(max_workers=workers)
+        submit, window, close = ((lambda st: pool.submit(run_chunk, design, target, st, min(st + chunk, n))),
+                                 2 * workers, (lambda: pool.shutdown()))
+    try:
         pending = deque()
         starts = iter(range(0, n, chunk))
         for start in starts:  # a bounded window of chunks in flight
-            pending.append(pool.submit(work, start))
-            if len(pending) >= 2 * workers:
+            pending.append((start, submit(start)))
+            if len(pending) >= window:
                 break
         while pending:
-            start, cols = pending.popleft().result()
+            start, future = pending.popleft()
+            cols = future.result()
             nxt = next(starts, None)
             if nxt is not None:
-                pending.append(pool.submit(work, nxt))
+                pending.append((nxt, submit(nxt)))
             for sink in sinks:
                 sink.write(cols)
             m = len(cols["within_limits"])
@@ -272,6 +324,8 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
             done += m
             if progress is not None:
                 progress(done)
+    finally:
+        close()
     summary.kept = {k: np.concatenate(v) for k, v in summary.kept.items()}
     return summary
 

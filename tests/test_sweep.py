@@ -254,3 +254,30 @@ def test_a_grid_as_an_xarray_dataset():
     assert ds["cycle.phi_in"].attrs["units"] == "V"
     assert float(ds["energy_J.harvested"].isel({"cycle.lambda_m": 4, "cycle.phi_in": 3})) == pytest.approx(
         table.columns["energy_J.harvested"][-1])
+
+
+def test_a_sweep_on_a_dask_cluster_of_two_processes_equals_the_built_in_runner():
+    distributed = pytest.importorskip("dask.distributed")
+    from degcli.sweeps import MemorySink, stream_sweep
+
+    design = Design.load()
+    axes = [make_axis(design, "lambda_m", steps=30), make_axis(design, "phi_in", "0.5 kV", "6 kV", steps=20)]
+    here = MemorySink()
+    a = stream_sweep(design, axes, [here], chunk=64)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        there = MemorySink()
+        b = stream_sweep(design, axes, [there], chunk=64, scheduler=client)
+    assert a.best == b.best and a.within_limits == b.within_limits
+    x, y = here.columns(), there.columns()
+    assert list(x) == list(y)
+    for k in x:
+        if x[k].dtype.kind == "f":
+            assert np.array_equal(x[k], y[k], equal_nan=True), k
+        else:
+            assert np.array_equal(x[k], y[k]), k
+
+
+def test_scheduler_errors_are_one_line():
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "3", "--no-plot", "--scheduler", "tcp://127.0.0.1:1"])
+    assert res.exit_code == 1 and "--scheduler: cannot reach the dask scheduler" in res.stderr

@@ -38,6 +38,7 @@ def sweep(
     sample: Annotated[Optional[int], typer.Option("--sample", help="Instead of the grid, this many designs sampled in its box (sensitivity studies).")] = None,
     method: Annotated[str, typer.Option("--method", help="Sampling of --sample: lhs (Latin hypercube), sobol or random.")] = "lhs",
     seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run the chunks on dask: \"dask\" (threads on this machine) or a dask.distributed scheduler address, tcp://HOST:8786 (the [scale] extra).")] = None,
 ):
     """Sweep parameters over a grid (one, two with --and, or N as NAME=LOW..HIGH:STEPS), or --sample a box:
     harvest, events and margins for every design."""
@@ -111,9 +112,11 @@ def sweep(
         if sink is not None:
             sink.metadata = sweep_metadata(design, grid)
             with sink:
-                summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress)
+                summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress,
+                                       scheduler=scheduler)
         else:
-            summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress)
+            summary = stream_sweep(design, target, sinks, keep=subsample(n, 21), progress=progress,
+                                   scheduler=scheduler)
     except ConfigError as exc:
         fail(str(exc))
     except OSError as exc:
