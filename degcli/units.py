@@ -150,6 +150,63 @@ def _parse(value, dimension: str) -> float:
     magnitude = float(number)
     if unit is None:
         return _finite(magnitude, value)  # a bare number in a string: SI, like a plain number
+    scale = _scale_to_si(unit, dimension, value)
+    return _finite(float(magnitude * scale), value)
+
+
+def _scale_to_si(unit: str, dimension: str, value) -> float:
+    """The factor from ``unit`` to the SI unit of ``dimension``, by pint; remembered on disk (keyed by pint's
+    version), so that a start whose units were all seen before does not import pint at all."""
+    cache = _scale_cache()
+    key = f"{dimension}|{unit}"
+    if key in cache:
+        return cache[key]
+    scale = _pint_scale(unit, dimension, value)
+    cache[key] = scale
+    _save_scale_cache(cache)
+    return scale
+
+
+@lru_cache(maxsize=1)
+def _scale_cache() -> dict:
+    import json
+
+    path = _scale_cache_path()
+    try:
+        data = json.loads(path.read_text(encoding="utf-8")) if path is not None else {}
+        return {k: float(v) for k, v in data.items() if isinstance(k, str) and isinstance(v, (int, float))}
+    except (OSError, ValueError):
+        return {}
+
+
+def _scale_cache_path():
+    import os
+    from importlib.metadata import PackageNotFoundError, version
+    from pathlib import Path
+
+    try:
+        pint_version = version("pint")
+    except PackageNotFoundError:
+        return None
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "deg" / f"unit-scales-pint-{pint_version}.json"
+
+
+def _save_scale_cache(cache: dict) -> None:
+    import json
+
+    path = _scale_cache_path()
+    if path is None:
+        return
+    try:
+        from .files import write_text
+
+        write_text(path, json.dumps(cache, sort_keys=True))
+    except OSError:
+        pass  # no writable cache folder: pint is asked every time
+
+
+def _pint_scale(unit: str, dimension: str, value) -> float:
     ureg = _registry()
     try:
         factor = ureg.Quantity(1.0, ureg.parse_units(unit.replace("\u00b7", "*")))
@@ -165,8 +222,7 @@ def _parse(value, dimension: str) -> float:
             close = f" (did you mean {names[0]!r}?)" if names else ""
         raise UnitError(f"{_show(value)} is not a number with a known unit: {unit!r} is not a unit{close}") from None
     try:
-        scale = factor.to(SI_UNITS[dimension]).magnitude
+        return float(factor.to(SI_UNITS[dimension]).magnitude)
     except Exception:
         article = "an" if dimension[0] in "aeiou" else "a"
         raise UnitError(f"{_show(value)} is not {article} {dimension}") from None
-    return _finite(float(magnitude * scale), value)
