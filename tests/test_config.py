@@ -147,3 +147,20 @@ def test_malformed_toml_names_line_and_column(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match="no such file"):
         Design.load(tmp_path / "nope.toml")
+
+
+def test_unit_factors_are_remembered_on_disk(tmp_path, monkeypatch):
+    from degcli import units
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    units._scale_cache.cache_clear()
+    units._parse_string.cache_clear()
+    assert units.parse_quantity("40 mm", "length") == pytest.approx(0.04)
+    assert list((tmp_path / "deg").iterdir())
+    # a new process: the factor comes from the file, pint is not asked
+    units._scale_cache.cache_clear()
+    units._parse_string.cache_clear()
+    monkeypatch.setattr(units, "_pint_scale", lambda *a: pytest.fail("pint asked again"))
+    assert units.parse_quantity("40 mm", "length") == pytest.approx(0.04)
+    units._scale_cache.cache_clear()
+    units._parse_string.cache_clear()
