@@ -262,10 +262,12 @@ class DaskRunner:
 
 def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int | None = None,
                  workers: int | None = None, progress=None, scheduler=None) -> SweepSummary:
-    """Run every design of the grid in chunks of ``chunk`` designs on a thread pool, and hand each chunk's
-    columns (the swept values, then the shape's summary columns, see ``core.batch``) to every sink
-    (``sink.write(columns)``, in grid order). Memory stays bounded by the chunks in flight, whatever the
-    size of the sweep. keep: the indices whose rows the summary keeps."""
+    """Run every design of the grid (a list of axes) or of a :class:`Sample` in chunks of ``chunk`` designs,
+    and hand each chunk's columns (the swept values, then the shape's summary columns, see ``core.batch``)
+    to every sink (``sink.write(columns)``, in grid order). Memory stays bounded by the chunks in flight,
+    whatever the size of the sweep. keep: the indices whose rows the summary keeps. The chunks run on a
+    thread pool of ``workers`` threads, or on dask (``scheduler``: "dask", an address, or a Client; see
+    :class:`DaskRunner`)."""
     import os
     from collections import deque
     from concurrent.futures import ThreadPoolExecutor
