@@ -10,7 +10,7 @@ import typer
 
 from .common import CONFIG_HELP, console, out_dir_for, fail, load, warn
 
-app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True)
+app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True, rich_markup_mode=None)
 
 
 class FigureFormat(str, Enum):

@@ -12,7 +12,7 @@ from .common import console, fail, warn
 from .cycle import FigureFormat
 
 app = typer.Typer(help="Fit material parameters from test data (tensile, breakdown, permittivity).",
-                  no_args_is_help=True)
+                  no_args_is_help=True, rich_markup_mode=None)
 
 DEFAULT_FIT_OUT = Path("deg-out") / "fit"
 #: the most terms a fit takes (each more term multiplies the starts; published fits use up to 3 or 4)

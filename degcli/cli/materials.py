@@ -9,7 +9,7 @@ import typer
 from .common import console, fail
 
 app = typer.Typer(help="Bundled material parameter sets (use one in a config with material.preset = NAME).",
-                  invoke_without_command=True)
+                  invoke_without_command=True, rich_markup_mode=None)
 
 
 @app.callback()

@@ -17,7 +17,7 @@ MEMORY_LIMIT = 2_000_000
 
 
 def sweep(
-    params: Annotated[list[str], typer.Argument(metavar="PARAM...", help="Parameters to sweep: NAME (lambda_m, phi_in, L3, mu, ... or a dotted path such as cycle.lambda_m) with --from/--to, or NAME=LOW..HIGH[:STEPS[:log]] each (lambda_m=1.5..5:200 \"L3=0.2 mm..2 mm:50\"): an N-dimensional grid.")],
+    params: Annotated[list[str], typer.Argument(metavar="PARAM", help="Parameters to sweep: NAME (lambda_m, phi_in, L3, mu, ... or a dotted path such as cycle.lambda_m) with --from/--to, or NAME=LOW..HIGH[:STEPS[:log]] each (lambda_m=1.5..5:200 \"L3=0.2 mm..2 mm:50\"): an N-dimensional grid.")],
     start: Annotated[Optional[str], typer.Option("--from", help="First value (units allowed: \"0.5 kV\").")] = None,
     stop: Annotated[Optional[str], typer.Option("--to", help="Last value.")] = None,
     steps: Annotated[int, typer.Option("--steps", help="Points per axis.")] = 100,
