@@ -273,6 +273,8 @@ class FitContext:
     case: str
     lam_max: float
     data: tuple = ()
+    #: the parameters of the fit with one term less, when there is one: a start of this fit
+    previous: dict | None = None
 
     def scale(self, kind: str) -> float:
         if kind == "modulus":
@@ -435,6 +437,17 @@ def _ogden_fit_starts(ctx: FitContext):
             signs = np.sign(alphas)
             values = {"mu": [float(s * max(v, 1e-6 * G0)) for s, v in zip(signs, nu)], "alpha": [float(a) for a in alphas]}
             yield FitStart(values, *_ogden_bounds(signs, G0))
+        if ctx.previous is not None:  # the smaller fit plus a vanishing term of the best single exponents
+            singles = []
+            for j in np.flatnonzero(ok):
+                try:
+                    nu, rnorm = nnls(cols[:, [j]], target)
+                except RuntimeError:
+                    continue
+                singles.append((rnorm, grid[j], float(nu[0] / scale[j])))
+            singles.sort(key=lambda t: t[0])
+            for _, a, nu in singles[:2]:
+                yield _with_vanishing_term(ctx.previous, a, np.sign(a) * max(nu, 1e-6 * G0), G0)
         return
     signs_all = [(1,)] if K == 1 else [(1,) + rest for rest in itertools.product((1, -1), repeat=K - 1)]
     for signs in signs_all:
@@ -443,6 +456,17 @@ def _ogden_fit_starts(ctx: FitContext):
             values = {"mu": [s * 2.0 * G0 / (a * K) for s, a in zip(signs, alphas)],
                       "alpha": [s * a for s, a in zip(signs, alphas)]}
             yield FitStart(values, lower, upper)
+    if ctx.previous is not None:
+        for a in _OGDEN_START_ALPHAS[:2]:
+            yield _with_vanishing_term(ctx.previous, a, 2.0 * G0 / a, G0)
+
+
+def _with_vanishing_term(previous: dict, alpha: float, mu: float, G0: float) -> FitStart:
+    """A start: the terms of a smaller fit and one more (alpha, mu / 1000), so that a fit with more terms
+    is never worse than the one with fewer."""
+    values = {"mu": list(np.atleast_1d(previous["mu"])) + [1e-3 * mu],
+              "alpha": list(np.atleast_1d(previous["alpha"])) + [float(alpha)]}
+    return FitStart(values, *_ogden_bounds(np.sign(values["alpha"]), G0))
 
 
 def _gent_max_stretch(case="biaxial", mu=None, Jlim=None):

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.materials import LOAD_CASES, MODELS, FitContext, FitStart, Hyperelastic
+from ..core.materials import LOAD_CASES, MODELS, FitContext, Hyperelastic
 
 #: small-strain slope of each load case, P ~ k G (lam - 1)
 _NEO_SHAPE = {"uniaxial": lambda l: l - l**-2, "planar": lambda l: l - l**-3, "biaxial": lambda l: l - l**-5}
@@ -193,8 +193,14 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
     weights = [_case_weights(c, G0, relative) for c in cases]
     data = tuple((c.case, c.stretch, c.stress_Pa, w) for c, w in zip(cases, weights))
     lam_max = max(float(c.stretch.max()) for c in cases)
+    lower_fit = None
+    if _check_terms and layout.terms > 1:
+        # the fit with one term less: a start of this one (see the model's fit_starts), and what a dead
+        # or duplicate term is compared with
+        lower_fit = fit_load_cases(cases, model, layout.terms - 1, relative, _data_starts=_data_starts)
     # _data_starts=False: the starts that ignore the data (the benchmark's baseline)
-    ctx = FitContext(G0, layout.terms, cases[0].case, lam_max, data if _data_starts else ())
+    ctx = FitContext(G0, layout.terms, cases[0].case, lam_max, data if _data_starts else (),
+                     None if lower_fit is None else lower_fit.parameters)
     target = np.concatenate([c.stress_Pa * w for c, w in zip(cases, weights)])
 
     def predicted(theta):
@@ -206,25 +212,8 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
         r = predicted(theta) - target
         return np.where(np.isfinite(r), r, 1e6)
 
-    lower_fit = None
-    starts = list(MODELS[model].starts(ctx))
-    if _check_terms and layout.terms > 1:
-        # the fit with one term less, then the same plus a vanishing term, is a start: a fit with more
-        # terms is never worse than one with fewer
-        lower_fit = fit_load_cases(cases, model, layout.terms - 1, relative, _data_starts=_data_starts)
-        extra = MODELS[model].starts(FitContext(G0, 1, ctx.case, lam_max, data if _data_starts else ()))
-        for one in list(extra)[:2]:
-            values = {k: list(np.atleast_1d(lower_fit.parameters[k])) + [np.atleast_1d(one.values[k])[0] * 1e-3
-                                                                         if k == "mu" else np.atleast_1d(one.values[k])[0]]
-                      for k in lower_fit.parameters}
-            signs = np.sign(values["alpha"]) if "alpha" in values else None
-            if signs is not None:
-                from ..core.materials import _ogden_bounds
-
-                lo_b, hi_b = _ogden_bounds(signs, G0)
-                starts.append(FitStart(values, lo_b, hi_b))
     best = None
-    for start in starts:
+    for start in MODELS[model].starts(ctx):
         lo, hi = layout.flat(start.lower), layout.flat(start.upper)
         theta0 = layout.flat(start.values)
         theta0 = np.clip(theta0, lo + 1e-12 * np.abs(theta0), hi)
