@@ -82,6 +82,7 @@ Permittivity = quantity("permittivity")
 Density = quantity("density")
 Number = quantity("dimensionless")
 Stretch = quantity("dimensionless", valid=STRETCH_RANGE)
+SafetyFactor = quantity("dimensionless", valid=(1e-9, 1e3))
 
 
 def field_dim(model: type[BaseModel], name: str) -> Dim | None:
@@ -286,7 +287,7 @@ class CycleConfig(_Strict):
     lambda_min: Stretch = 1.0
     phi_in: Voltage | None = None
     phi_out: Voltage | None = None
-    breakdown_safety: quantity("dimensionless", valid=(1e-9, 1e3)) = 1.0
+    breakdown_safety: SafetyFactor = 1.0
     min_stress: Pressure = 0.0
     mechanical_control: Literal["stretch", "force"] = "stretch"
 

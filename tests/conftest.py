@@ -32,6 +32,18 @@ SEED_BREAKDOWN_MV = [-0.16667, 2.5257, 9.7024, 16.4]
 SEED_EPS = 4.832e-11
 
 
+#: a parameter set of every registered model (two for Ogden), for tests over all models
+MODEL_PARAMS = {
+    "ogden": ("ogden", {"mu": [29.54e3], "alpha": [1.615]}),
+    "ogden2": ("ogden", {"mu": [20e3, -2e3], "alpha": [1.5, -2.0]}),
+    "neo_hookean": ("neo_hookean", {"mu": 2e4}),
+    "gent": ("gent", {"mu": 2e4, "Jlim": 120.0}),
+    "mooney_rivlin": ("mooney_rivlin", {"C10": 8e3, "C01": 1.5e3}),
+    "yeoh": ("yeoh", {"C1": 9e3, "C2": -60.0, "C3": 2.0}),
+    "arruda_boyce": ("arruda_boyce", {"mu": 1.5e4, "lambda_lock": 5.0}),
+}
+
+
 def make_membrane(model="ogden", params=None, eps=SEED_EPS, breakdown_MV=SEED_BREAKDOWN_MV,
                   L=(0.04, 0.04, 1e-3), n=1, density=np.nan, rupture=np.inf):
     """A batch of n identical membranes (seed film by default)."""

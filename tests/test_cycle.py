@@ -9,7 +9,7 @@ from degcli.core import verdict
 from degcli.core.cycles import CycleSpec, run_seed_cycle
 from degcli.core.legs import boundary_path
 
-from conftest import make_membrane
+from conftest import MODEL_PARAMS, make_membrane
 
 
 def reference_energies(m, spec, result, points=400001):
@@ -80,14 +80,7 @@ designs = st.fixed_dictionaries({
     "min_stress": st.one_of(st.just(0.0), st.floats(0.0, 8e3)),
 })
 
-PARAMS = {
-    "ogden": ("ogden", {"mu": [29.54e3], "alpha": [1.615]}),
-    "ogden2": ("ogden", {"mu": [20e3, -2e3], "alpha": [1.5, -2.0]}),
-    "neo_hookean": ("neo_hookean", {"mu": 2e4}),
-    "gent": ("gent", {"mu": 2e4, "Jlim": 120.0}),
-    "mooney_rivlin": ("mooney_rivlin", {"C10": 8e3, "C01": 1.5e3}),
-    "yeoh": ("yeoh", {"C1": 9e3, "C2": -60.0, "C3": 2.0}),
-}
+PARAMS = {k: v for k, v in MODEL_PARAMS.items() if k != "arruda_boyce"}
 
 
 def _run(d):

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from conftest import make_membrane, write_seed_config
+from conftest import MODEL_PARAMS, make_membrane, write_seed_config
 from degcli.cli.main import app
 from degcli.core import limits
 from degcli.core.cycles import SHAPES, CycleSpec, run_cycle
@@ -22,15 +22,7 @@ from degcli.core.verdict import verdict
 runner = CliRunner()
 TEXTBOOK = ("constant_charge", "constant_voltage", "constant_field", "envelope")
 
-PARAMS = {
-    "ogden": ("ogden", {"mu": [29.54e3], "alpha": [1.615]}),
-    "ogden2": ("ogden", {"mu": [20e3, -2e3], "alpha": [1.5, -2.0]}),
-    "neo_hookean": ("neo_hookean", {"mu": 2e4}),
-    "gent": ("gent", {"mu": 2e4, "Jlim": 120.0}),
-    "mooney_rivlin": ("mooney_rivlin", {"C10": 8e3, "C01": 1.5e3}),
-    "yeoh": ("yeoh", {"C1": 9e3, "C2": -60.0, "C3": 2.0}),
-    "arruda_boyce": ("arruda_boyce", {"mu": 1.5e4, "lambda_lock": 5.0}),
-}
+PARAMS = MODEL_PARAMS
 
 
 def _spec(**kw):
