@@ -61,7 +61,7 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
     dslopes = [[] for _ in ys]  # (df/dy at the stage) * d(stage)/d(y0), for the sensitivity
     dts = [_expand(dt, y) for y in ys]
     hgs = [d * GAMMA for d in dts]
-    every_step = bool(np.all(dt > 0))
+    every_step = bool((dt > 0).all())
     last_dz = [None] * len(ys)
     for i, row in enumerate(A):
         ti = t + C[i] * dt
@@ -82,7 +82,7 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
                 fz, dfz = g_of(z)
                 step = (z - rhs - hg * fz) / (1.0 - hg * dfz)
                 z = z - step
-                if np.all(np.abs(step) <= NEWTON_RTOL * (1.0 + np.abs(z))):
+                if (np.abs(step) <= NEWTON_RTOL * (1.0 + np.abs(z))).all():  # the method: no numpy wrapper per iteration
                     break
             # the stage's slope from its (solved) equation: no further evaluation
             if every_step:

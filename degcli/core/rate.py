@@ -59,7 +59,7 @@ class Ramp:
     def at(self, t):
         """(stretch [-], stretch rate [1/s]) at times t [s] (shape (n,) or (points, n)); a leg of no
         duration stays at its start."""
-        u = np.clip((t - self.start_s) * self._per_s, 0.0, 1.0)
+        u = np.minimum(np.maximum((t - self.start_s) * self._per_s, 0.0), 1.0)  # np.clip's wrapper costs more
         span = self.lam_to - self.lam_from
         if not self._cosine:
             return self.lam_from + span * u, span * self._per_s + 0.0 * u

@@ -15,6 +15,10 @@ from ..membrane import Membrane
 from ..rate import DEFAULT_STEPS, branches_of, cycle_ramps, cycles_to_steady_state, leakage_of, periodic_steady_state
 from .base import SHAPES, CycleResult, CycleSpec, batch_size
 
+#: batches up to this size compute the first cycle from a relaxed film with the steady one (in one batch,
+#: almost free where the per-step overhead dominates); larger ones when it is first asked for
+FIRST_CYCLE_ALONG_UP_TO = 16
+
 
 def constant_leg(leg, stress_Pa):
     """An instantaneous leg (priming, discharge) with the branches' stress it carries, constant along it [Pa]."""
@@ -62,11 +66,23 @@ class InTime(CycleResult):
         ramps = cycle_ramps(spec, n)
         relaxed = np.log(spec.lambda_min)[:, None] * np.ones((n, branches.count))
         steady = periodic_steady_state(branches, ramps, relaxed, steps)
-        main = cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps)
+        together = n <= FIRST_CYCLE_ALONG_UP_TO
+        if together:  # the steady and the first cycle as one batch of 2n: about the cost of one for small n
+            twice = np.concatenate([np.arange(n), np.arange(n)])
+            m2, s2 = membrane.take(twice), spec.take(twice)
+            both = cls._one_cycle(m2, s2, branches_of(m2, 2 * n), leakage_of(m2, 2 * n), cycle_ramps(s2, 2 * n),
+                                  np.concatenate([steady.e, relaxed]), steps)
+            main, first = both.take(np.arange(n)), both.take(np.arange(n, 2 * n))
+            main, first = replace(main, membrane=membrane, spec=spec), replace(first, membrane=membrane, spec=spec)
+        else:
+            main = cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps)
         to_steady = cycles_to_steady_state(relaxed, steady)
         main = replace(main, steady_found=steady.found, steady_change=steady.change,
                        steady_iterations=np.full(n, steady.iterations), cycles_to_steady=to_steady, steps=steps)
-        return main._exact_where_elastic()
+        main = main._exact_where_elastic()
+        if together:
+            main.__dict__["first_cycle"] = replace(first, steps=steps)._exact_where_elastic()  # the cached_property
+        return main
 
     def _exact_where_elastic(self) -> "InTime":
         """The cycle with the designs whose film dissipates nothing given the elastic engine's, exactly."""
