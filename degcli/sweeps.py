@@ -273,6 +273,10 @@ def run_task(design: Design, target, start: int, stop: int, keep: np.ndarray, pa
     return summarise_chunk(cols, start, keep), (cols if rows else None)
 
 
+#: how long a --scheduler ADDRESS is tried before the sweep gives up on it [s]
+CONNECT_TIMEOUT_S = 3.0
+
+
 class DaskRunner:
     """Runs the chunks of a sweep on dask.distributed: ``"dask"`` starts a local cluster of threads,
     ``"tcp://HOST:8786"`` (or any address) connects to a running scheduler, or give a ``Client``. Results
@@ -292,7 +296,7 @@ class DaskRunner:
             self.client = Client(processes=False, dashboard_address=None)
         else:
             try:
-                self.client = Client(scheduler, timeout=3)
+                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
             except (OSError, TimeoutError, ValueError) as exc:
                 raise ConfigError(f"--scheduler: cannot reach the dask scheduler at {scheduler} ({exc})") from None
 

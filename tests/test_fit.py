@@ -71,6 +71,7 @@ def test_two_term_ogden_first_term_recovered_second_flagged():
     ("neo_hookean", {"mu": 2.2e4}, 1),
     ("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, 1),
     ("yeoh", {"C1": 1e4, "C2": -50.0, "C3": 2.0}, 1),
+    ("arruda_boyce", {"mu": 1.2e4, "lambda_lock": 4.0}, 1),
 ])
 @pytest.mark.parametrize("case", ["uniaxial", "planar", "biaxial"])
 def test_noiseless_data_recovered_to_1e_6(model, truth, terms, case):
@@ -227,10 +228,9 @@ MC = [
     ("neo_hookean", {"mu": 2.2e4}, ["uniaxial"]),
     ("mooney_rivlin", {"C10": 1e4, "C01": 2e3}, ["uniaxial", "biaxial"]),
     ("yeoh", {"C1": 1e4, "C2": -50.0, "C3": 2.0}, ["uniaxial"]),
-    ("gent", {"mu": 2.5e4, "Jlim": 60.0}, ["biaxial"]),
     ("arruda_boyce", {"mu": 1.2e4, "lambda_lock": 4.0}, ["uniaxial", "planar"]),
     ("ogden", SEED, ["uniaxial"]),
-]
+]  # gent: test_joint_errors_with_different_noise_and_point_counts, unequal noise across two cases
 
 
 @pytest.mark.parametrize("model, truth, case_names", MC, ids=[m[0] for m in MC])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -24,6 +25,14 @@ from degcli.design import Design
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
+
+
+@functools.lru_cache(maxsize=1)
+def example_run():
+    """The example's cycle through the API, computed once for the tests that only read it."""
+    return deg.run_cycle(deg.load(EXAMPLE))
+
+
 runner = CliRunner()
 
 G = np.array([26.06e3, 26.53e3, 10.83e3])
@@ -303,7 +312,7 @@ def test_cycle_run_in_time_from_the_command_line(tmp_path):
     assert doc["efficiency"] == pytest.approx(e["harvested"] / mech, rel=1e-12)
     assert set(doc["first_cycle"]["energy_J"]) == set(e)
     assert abs(doc["balance_residual"]) < 1e-6 and doc["within_limits"]
-    run = deg.run_cycle(deg.load(EXAMPLE))
+    run = example_run()
     assert run.power_W == pytest.approx(doc["power_W"], rel=1e-12) and run.dissipated_J["viscous"] > 0
     assert run.first_cycle.harvested_J == pytest.approx(doc["first_cycle"]["energy_J"]["harvested"], rel=1e-12)
 
@@ -314,7 +323,7 @@ def test_figures_of_a_cycle_in_time_hold_the_loop_the_slow_cycle_and_the_time_se
     matplotlib.use("Agg")
     from degcli.present import figures
 
-    result = deg.run_cycle(deg.load(EXAMPLE)).result
+    result = example_run().result
     saved = figures.save_cycle_figures(result, "x", tmp_path)
     assert sorted(p.name for p in saved) == ["stress_stretch.png", "time_series.png", "voltage_charge.png"]
     ax = figures.stress_stretch(result)

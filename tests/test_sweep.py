@@ -357,6 +357,7 @@ def test_log_by_name_bad_input(args, message):
     assert res.exit_code == 1 and message in res.stderr, res.output
 
 
-def test_scheduler_errors_are_one_line():
+def test_scheduler_errors_are_one_line(monkeypatch):
+    monkeypatch.setattr("degcli.sweeps.CONNECT_TIMEOUT_S", 0.3)
     res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "3", "--no-plot", "--scheduler", "tcp://127.0.0.1:1"])
     assert res.exit_code == 1 and "--scheduler: cannot reach the dask scheduler" in res.stderr
