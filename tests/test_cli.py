@@ -1,6 +1,7 @@
 """The `deg` command: tables, JSON, figures, exit status and start-up cost."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -117,6 +118,21 @@ def test_help_imports_neither_matplotlib_nor_scipy():
     assert "cycle" in proc.stdout
     imported = {line.split("|")[-1].strip().split(".")[0] for line in proc.stderr.splitlines() if "|" in line}
     assert "matplotlib" not in imported and "scipy" not in imported
+
+
+def test_a_second_start_imports_neither_pint_scipy_dask_nor_matplotlib(tmp_path):
+    # the first start fills the unit cache (pint computes each unit's SI factor); later ones read it
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
+    cmd = [sys.executable, "-X", "importtime", "-m", "degcli", "cycle", "run", "--no-plot"]
+    first = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
+    second = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
+    assert "harvested" in second.stdout and second.stdout == first.stdout
+
+    def imported(proc):
+        return {line.split("|")[-1].strip().split(".")[0] for line in proc.stderr.splitlines() if "|" in line}
+
+    assert "pint" in imported(first)
+    assert not imported(second) & {"pint", "scipy", "dask", "matplotlib", "pandas", "pyarrow", "xarray"}
 
 
 def test_no_plot_never_imports_matplotlib():
