@@ -265,6 +265,11 @@ class Optimum:
         return OBJECTIVES[self.problem.objective][1]
 
     @property
+    def objective_per_cycle(self) -> bool:
+        """The objective is an energy per cycle (not a power or an efficiency)."""
+        return OBJECTIVES[self.problem.objective][0].startswith("energy per cycle")
+
+    @property
     def fraction_of_envelope(self) -> float:
         return float(self.run.result.fraction_of_envelope[0])
 
@@ -328,9 +333,12 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     from .api import CycleRun
 
     check_seed(seed)
-    smallest = 1e-14
-    if problem.design.runs_in_time:  # each design costs milliseconds, not microseconds: a smaller search
-        popsize, maxiter, smallest = min(popsize, 8), min(maxiter, 40), 1e-9
+    smallest, scales, ftol = 1e-14, 4, 0.0
+    if problem.design.runs_in_time:
+        # a batch of up to ~100 designs in time costs about as much as one (the time steps' overhead), so
+        # the search takes few, wide batches: a few generations of a large population, a polish that polls
+        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative)
+        popsize, maxiter, smallest, scales, ftol = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9
 
     t0 = time.perf_counter()
     d = len(problem.variables)
@@ -358,7 +366,7 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     de = differential_evolution(f, [(0.0, 1.0)] * d, vectorized=True, updating="deferred", seed=seed,
                                 popsize=popsize, maxiter=maxiter, tol=1e-6, atol=0.0, polish=False,
                                 init="latinhypercube", x0=u0, callback=callback)
-    u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun), smallest=smallest)
+    u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun), smallest=smallest, scales=scales, ftol=ftol)
     x = problem.to_physical(u[None, :])[0]
     result, obj, ok, _ = problem.evaluate(x[None, :])
     best = {v.path: float(xi) for v, xi in zip(problem.variables, x)}
@@ -369,23 +377,26 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
                    problem.evaluations, time.perf_counter() - t0, generation)
 
 
-def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int = 200):
+def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int = 200, scales: int = 4,
+            ftol: float = 0.0):
     """A bounded compass search from the evolved optimum, each round one batch: the points
-    u +- step * (1, 1/2, 1/4, 1/8) e_k for every k; move to the best of them when it is better, else
-    quarter the step. It closes in on an optimum that sits on the edge of the limits (where the
-    objective stops, not where its gradient vanishes) as fast as on a smooth one."""
+    u +- step * 2^-j e_k for every k and j < scales; move to the best of them when it is better, and
+    unless it gained more than ``ftol`` (relative), shrink the step by 2^(scales - 2) (the next poll
+    overlaps the finest two scales of this one). It closes in on an optimum that sits on the edge of the
+    limits (where the objective stops, not where its gradient vanishes) as fast as on a smooth one."""
     d = u.size
-    offsets = np.concatenate([s * np.eye(d) * f_ for f_ in (1.0, 0.5, 0.25, 0.125) for s in (1.0, -1.0)])
+    offsets = np.concatenate([s * np.eye(d) * 0.5**j for j in range(scales) for s in (1.0, -1.0)])
     for _ in range(rounds):
         if step < smallest:
             break
         cand = np.clip(u + step * offsets, 0.0, 1.0)
         fc = f(cand.T)
         k = int(np.argmin(fc))
-        if fc[k] < fu:
+        gain = fu - fc[k]
+        if gain > 0:
             u, fu = cand[k], float(fc[k])
-        else:
-            step /= 4.0
+        if not gain > ftol * abs(fu):
+            step *= 0.5 ** (scales - 2)
     return u, fu
 
 

@@ -408,9 +408,10 @@ def run_sweep(design: Design, axes: list[Axis], progress=None) -> dict[str, np.n
     return sink.columns()
 
 
-def best_index(columns: dict[str, np.ndarray]) -> int | None:
-    """The design that harvests most among those within limits (None when none is)."""
-    h = columns["energy_J.harvested"]
+def best_index(columns: dict[str, np.ndarray], column: str = "energy_J.harvested") -> int | None:
+    """The design with the largest ``column`` (the energy harvested per cycle; ``power_W`` for the best
+    power of cycles run in time) among those within limits (None when none is)."""
+    h = columns[column]
     ok = columns["within_limits"] & np.isfinite(h)
     if not ok.any():
         return None

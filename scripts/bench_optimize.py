@@ -9,13 +9,20 @@ Ends with one line:
 
     bench_optimize: phi_in_fraction=<x> opt_J=<J> sweep_J=<J> rel_gain=<x> opt_s=<s> sweep_s=<s> speedup=<x>
 
-Usage: python scripts/bench_optimize.py [--steps N] [--seed S]
+With --in-time, the same two searches for the average power of the example cycle run in time
+(configs/vhb4910_viscoelastic.toml, lambda_m = 3..5), against a sweep of --in-time-steps points per
+axis; one more line:
+
+    bench_optimize_in_time: one_W=<W> one_s=<s> opt_W=<W> sweep_W=<W> rel_gain=<x> opt_s=<s> sweep_s=<s>
+
+Usage: python scripts/bench_optimize.py [--steps N] [--seed S] [--in-time [--in-time-steps N]]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -23,11 +30,15 @@ from degcli.design import Design
 from degcli.optimization import Problem, optimize, parse_variable
 from degcli.sweeps import best_index, make_axis, run_sweep
 
+EXAMPLE_IN_TIME = Path(__file__).resolve().parents[1] / "configs" / "vhb4910_viscoelastic.toml"
+
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1000, help="sweep points per axis (N x N designs)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--in-time", action="store_true", help="also the power of a cycle run in time")
+    ap.add_argument("--in-time-steps", type=int, default=40, help="sweep points per axis of --in-time")
     args = ap.parse_args(argv)
     design = Design.load()
 
@@ -69,6 +80,33 @@ def main(argv=None):
     print(f"bench_optimize: phi_in_fraction={one.fraction_of_envelope:.6f} opt_J={two.objective:.8g} "
           f"sweep_J={sweep_J:.8g} rel_gain={gain:.2e} opt_s={t_opt:.2f} sweep_s={t_sweep:.2f} "
           f"speedup={t_sweep / t_opt:.1f}")
+    if args.in_time:
+        in_time(args.in_time_steps, args.seed)
+
+
+def in_time(steps: int, seed: int):
+    design = Design.load(EXAMPLE_IN_TIME)
+    one = optimize(Problem(design, [parse_variable(design, "phi_in")], "power"), seed=seed)
+    print(f"in time, 1-D: phi_in = {one.best['cycle.phi_in']:.6g} V gives {one.objective:.7g} W at "
+          f"{one.run.result.frequency_Hz[0]:g} Hz, within limits: {one.feasible}; {one.evaluations} designs in "
+          f"{one.seconds:.2f} s")
+    variables = [parse_variable(design, "phi_in"), parse_variable(design, "lambda_m=3..5")]
+    two = optimize(Problem(design, variables, "power"), seed=seed)
+    print(f"in time, 2-D: phi_in = {two.best['cycle.phi_in']:.6g} V, lambda_m = {two.best['cycle.lambda_m']:.6g} "
+          f"gives {two.objective:.7g} W; binding: {', '.join(two.binding)}; {two.evaluations} designs, "
+          f"{two.seconds:.2f} s")
+    axes = [make_axis(design, "phi_in", variables[0].lower, variables[0].upper, steps=steps),
+            make_axis(design, "lambda_m", 3.0, 5.0, steps=steps)]
+    t0 = time.perf_counter()
+    cols = run_sweep(design, axes)
+    t_sweep = time.perf_counter() - t0
+    b = best_index(cols, "power_W")
+    sweep_W = float(cols["power_W"][b])
+    print(f"in time, sweep {steps} x {steps}: best phi_in = {cols['cycle.phi_in'][b]:.6g} V, lambda_m = "
+          f"{cols['cycle.lambda_m'][b]:.6g} gives {sweep_W:.7g} W in {t_sweep:.2f} s")
+    print(f"bench_optimize_in_time: one_W={one.objective:.7g} one_s={one.seconds:.2f} opt_W={two.objective:.7g} "
+          f"sweep_W={sweep_W:.7g} rel_gain={(two.objective - sweep_W) / sweep_W:.2e} opt_s={two.seconds:.2f} "
+          f"sweep_s={t_sweep:.2f}")
 
 
 if __name__ == "__main__":

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 import degcli as deg
 from conftest import write_seed_config
 from degcli.cli.main import app
-from degcli.optimization import Problem, optimize, parse_margin, parse_variable, with_margins
+from degcli.optimization import Problem, _polish, optimize, parse_margin, parse_variable, with_margins
 from degcli.sweeps import best_index, make_axis, run_sweep
 
 runner = CliRunner()
@@ -48,6 +49,27 @@ def test_two_parameters_beat_a_dense_sweep_of_the_same_box(seed):
     assert opt.feasible and opt.objective >= best * (1 - 1e-4)
     assert opt.best["cycle.lambda_m"] == pytest.approx(5.0)
     assert "cycle.lambda_m at its upper bound" in opt.binding
+
+
+def test_the_polish_closes_in_on_an_optimum_on_the_edge_of_the_limits():
+    # the objective rises up to a limit at u = 0.7 + 1e-4 pi and stops there (outside: a large penalty)
+    edge = 0.7 + 1e-4 * np.pi
+    rounds = {}
+    for scales, ftol in ((4, 0.0), (12, 0.0), (12, 1e-9)):
+        batches = []
+
+        def f(U):
+            u = np.asarray(U, float)[0]
+            batches.append(u.size)
+            return np.where(u <= edge, -u, 10.0 + u)
+
+        u, fu = _polish(f, np.array([0.69]), -0.69, smallest=1e-9, scales=scales, ftol=ftol)
+        assert u[0] <= edge and fu == -u[0]
+        assert edge - u[0] < (1e-9 if ftol == 0 else 1e-8 * edge)  # a round gaining under ftol ends the refining
+        assert set(batches) == {2 * scales}
+        rounds[scales, ftol] = len(batches)
+    # twelve scales per poll take fewer rounds (batches) than four, and fewer still with a gain tolerance
+    assert rounds[4, 0.0] > rounds[12, 0.0] > rounds[12, 1e-9]
 
 
 def test_the_search_is_deterministic_for_a_seed(seed):

@@ -110,7 +110,8 @@ def optimize(
             warn(f"--write: nothing written to {write} (no feasible design)")
         raise typer.Exit(code)
     frac = doc["fraction_of_envelope"]
-    con.print(f"[bold green]optimum[/bold green]: {doc['objective']:.7g} {opt.objective_unit} per cycle, "
+    con.print(f"[bold green]optimum[/bold green]: {doc['objective']:.7g} {opt.objective_unit}"
+              + (" per cycle, " if opt.objective_per_cycle else ", ")
               + ("" if frac is None else f"{frac:.4%} of the envelope; ")
               + f"binding: {', '.join(doc['binding']) or 'nothing'}")
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")

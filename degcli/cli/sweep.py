@@ -188,9 +188,9 @@ def sweep(
         con.print(f"[bold green]best[/bold green]: {where} harvests {row['energy_J.harvested']:.6g} J "
                   f"per cycle{how}")
     if cols is not None and "power_W" in cols:
-        from ..present.sweep_figures import best_power_index
+        from ..sweeps import best_index
 
-        bp = best_power_index(cols)
+        bp = best_index(cols, "power_W")
         if bp is not None:
             where = ", ".join(f"{a.path} = {cols[a.path][bp]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
             con.print(f"[bold green]best power[/bold green]: {where}: {cols['power_W'][bp] * 1e3:.6g} mW "

@@ -125,14 +125,6 @@ def sweep_2d(axes, points, best, title=None, event_column=None, ax=None):
     return fig
 
 
-def best_power_index(points) -> int | None:
-    """The design of a sweep of cycles run in time with the largest average power within limits (None
-    when none is)."""
-    p = points["power_W"]
-    ok = points["within_limits"] & np.isfinite(p)
-    return int(np.argmax(np.where(ok, p, -np.inf))) if ok.any() else None
-
-
 def sweep_rate_1d(axis, points, title=None, axes=None):
     """A sweep of cycles run in time against one parameter (typically the frequency): energy per cycle,
     average power and efficiency, the best-power design marked, designs beyond a limit crossed.
@@ -146,7 +138,9 @@ def sweep_rate_1d(axis, points, title=None, axes=None):
     fig = axes[0].figure
     x = points[axis.path]
     ok = points["within_limits"]
-    best = best_power_index(points)
+    from ..sweeps import best_index
+
+    best = best_index(points, "power_W")
     rows = (("energy_J.harvested", 1e3, "harvested per cycle [mJ]", "tab:blue"),
             ("power_W", 1e3, "average power [mW]", "tab:green"),
             ("efficiency", 1.0, "efficiency [-]", "tab:orange"))
