@@ -201,7 +201,9 @@ def parse_axis_spec(design: Design, spec: str, default_steps: int) -> tuple:
 @dataclass
 class SweepSummary:
     """What a streamed sweep keeps while its rows go to the sinks: the number of designs, the best design
-    within limits (its index and row) and the rows at ``kept`` indices (a table's subsample)."""
+    within limits (its index and row), for cycles run in time the design of the largest average power
+    within limits (``best_power``, its row and value), and the rows at ``kept`` indices (a table's
+    subsample)."""
 
     size: int
     best: int | None = None
@@ -210,6 +212,9 @@ class SweepSummary:
     kept_index: np.ndarray | None = None
     within_limits: int = 0
     best_value: float = -np.inf
+    best_power: int | None = None
+    best_power_row: dict | None = None
+    best_power_value: float = -np.inf
 
     def add(self, part: "ChunkSummary") -> None:
         """Fold in a chunk's summary; chunks come in grid order, so the first best in grid order wins ties."""
@@ -218,6 +223,10 @@ class SweepSummary:
             self.best_value = part.best_value
             self.best = part.start + part.best
             self.best_row = part.best_row
+        if part.best_power is not None and part.best_power_value > self.best_power_value:
+            self.best_power_value = part.best_power_value
+            self.best_power = part.start + part.best_power
+            self.best_power_row = part.best_power_row
         for k, v in part.kept.items():
             self.kept.setdefault(k, []).append(v)
 
@@ -234,19 +243,29 @@ class ChunkSummary:
     best_value: float
     best_row: dict | None
     kept: dict
+    best_power: int | None = None
+    best_power_value: float = -np.inf
+    best_power_row: dict | None = None
+
+
+def _best_in_chunk(cols: dict, column: str):
+    """(index, value, row) of the chunk's design with the largest ``column`` within limits; (None, -inf,
+    None) when none is."""
+    j = best_index(cols, column) if len(cols["within_limits"]) else None
+    if j is None:
+        return None, -np.inf, None
+    return j, float(cols[column][j]), {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()}
 
 
 def summarise_chunk(cols: dict, start: int, keep: np.ndarray) -> ChunkSummary:
     """Reduce a chunk's columns (``keep``: indices in the whole sweep whose rows to keep)."""
     ok = cols["within_limits"]
     m = len(ok)
-    h = np.where(ok & np.isfinite(cols["energy_J.harvested"]), cols["energy_J.harvested"], -np.inf)
-    j = int(np.argmax(h)) if m else 0
-    best = j if m and h[j] > -np.inf else None
-    row = None if best is None else {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()}
+    best, value, row = _best_in_chunk(cols, "energy_J.harvested")
+    power = _best_in_chunk(cols, "power_W") if "power_W" in cols else (None, -np.inf, None)
     sel = keep[(keep >= start) & (keep < start + m)] - start
     kept = {k: v[sel] for k, v in cols.items()} if sel.size else {}
-    return ChunkSummary(start, m, int(np.count_nonzero(ok)), best, float(h[j]) if m else -np.inf, row, kept)
+    return ChunkSummary(start, m, int(np.count_nonzero(ok)), best, value, row, kept, *power)
 
 
 def run_chunk(design: Design, target, start: int, stop: int) -> dict:

@@ -363,6 +363,15 @@ def test_a_frequency_sweep_marks_the_best_power(tmp_path):
     assert [ax.get_ylabel() for ax in fig.axes] == ["harvested per cycle [mJ]", "average power [mW]", "efficiency [-]"]
     line = fig.axes[1].get_lines()[0]
     assert line.get_ydata() == pytest.approx(table["power_W"] * 1e3)
+    # a streamed sweep (rows to a file, not held) keeps the best power by reduction, like the best harvest
+    args = ["sweep", "frequency=0.01 Hz..10 Hz:5:log", "-c", str(EXAMPLE), "--no-plot"]
+    streamed = runner.invoke(app, args + ["--out-data", str(tmp_path / "f.csv")])
+    assert streamed.exit_code == 0, streamed.output
+    best_line = next(x for x in res.stdout.splitlines() if x.startswith("best power"))
+    assert best_line in streamed.stdout.splitlines()
+    doc = json.loads(runner.invoke(app, args + ["--json"]).stdout)
+    ok = table["within_limits"]
+    assert doc["best_power"]["power_W"] == pytest.approx(np.max(table["power_W"][ok]), rel=1e-12)
 
 
 def test_viscoelastic_parameters_sweep_like_any_other():

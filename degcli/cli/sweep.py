@@ -161,6 +161,8 @@ def sweep(
             "shape": [n] if plan is not None else [a.values.size for a in grid],
             "sample": None if plan is None else {"method": plan.method, "seed": plan.seed, "designs": n},
             "best": None if best is None else {k: json_value(v[best]) for k, v in cols.items()},
+            **({"best_power": None if summary.best_power is None else
+                {k: json_value(v[summary.best_power]) for k, v in cols.items()}} if "power_W" in cols else {}),
             "points": [{k: json_value(v[i]) for k, v in cols.items()} for i in range(n)],
             "figures": figures,
         }
@@ -187,14 +189,11 @@ def sweep(
         how = f" ({event_label(event)} {row[event]})" if event in row else ""
         con.print(f"[bold green]best[/bold green]: {where} harvests {row['energy_J.harvested']:.6g} J "
                   f"per cycle{how}")
-    if cols is not None and "power_W" in cols:
-        from ..sweeps import best_index
-
-        bp = best_index(cols, "power_W")
-        if bp is not None:
-            where = ", ".join(f"{a.path} = {cols[a.path][bp]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
-            con.print(f"[bold green]best power[/bold green]: {where}: {cols['power_W'][bp] * 1e3:.6g} mW "
-                      f"({cols['energy_J.harvested'][bp]:.6g} J per cycle, efficiency {cols['efficiency'][bp]:.4g})")
+    row = summary.best_power_row  # cycles run in time: the best average power, kept like the best harvest
+    if row is not None:
+        where = ", ".join(f"{a.path} = {row[a.path]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
+        con.print(f"[bold green]best power[/bold green]: {where}: {row['power_W'] * 1e3:.6g} mW "
+                  f"({row['energy_J.harvested']:.6g} J per cycle, efficiency {row['efficiency']:.4g})")
     if csv_path is not None:
         con.print(f"wrote {csv_path} ({n} rows)")
     if out_data is not None:
