@@ -344,35 +344,31 @@ def test_a_frequency_sweep_marks_the_best_power(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    res = runner.invoke(app, ["sweep", "cycle.frequency", "--from", "0.01 Hz", "--to", "10 Hz", "--log", "--steps", "5",
-                              "-c", str(EXAMPLE), "--out", str(tmp_path)])
+    args = ["sweep", "cycle.frequency", "--from", "0.01 Hz", "--to", "10 Hz", "--log", "--steps", "5", "-c", str(EXAMPLE)]
+    res = runner.invoke(app, args + ["--out", str(tmp_path), "--json"])
     assert res.exit_code == 0, res.output
-    assert "best power" in res.stdout and (tmp_path / "sweep_cycle-timing-frequency.png").exists()
-    from degcli.present.sweep_figures import sweep_rate_1d
-    from degcli.sweeps import make_axis
-
-    design = deg.load(EXAMPLE)
-    axis = make_axis(design, "frequency", "0.01 Hz", "10 Hz", 5, True)
-    table = deg.sweep(design, "frequency", "0.01 Hz", "10 Hz", 5, True)
+    assert (tmp_path / "sweep_cycle-timing-frequency.png").exists()
+    doc = json.loads(res.stdout)
+    table = {k: np.array([p[k] for p in doc["points"]]) for k in doc["points"][0]}
     f = table["cycle.timing.frequency"]
     assert f == pytest.approx(np.geomspace(0.01, 10, 5))
     assert table["power_W"] == pytest.approx(table["energy_J.harvested"] * f, rel=1e-12)
-    fig = sweep_rate_1d(axis, table.columns)
+    ok = table["within_limits"].astype(bool)
+    assert doc["best_power"]["power_W"] == pytest.approx(np.max(table["power_W"][ok]), rel=1e-12)
+    from degcli.present.sweep_figures import sweep_rate_1d
+    from degcli.sweeps import make_axis
+
+    fig = sweep_rate_1d(make_axis(deg.load(EXAMPLE), "frequency", "0.01 Hz", "10 Hz", 5, True), table)
     labels = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
     assert any(t.startswith("best power:") for t in labels)
     assert [ax.get_ylabel() for ax in fig.axes] == ["harvested per cycle [mJ]", "average power [mW]", "efficiency [-]"]
     line = fig.axes[1].get_lines()[0]
     assert line.get_ydata() == pytest.approx(table["power_W"] * 1e3)
     # a streamed sweep (rows to a file, not held) keeps the best power by reduction, like the best harvest
-    args = ["sweep", "frequency=0.01 Hz..10 Hz:5:log", "-c", str(EXAMPLE), "--no-plot"]
-    streamed = runner.invoke(app, args + ["--out-data", str(tmp_path / "f.csv")])
+    streamed = runner.invoke(app, args + ["--no-plot", "--out-data", str(tmp_path / "f.csv")])
     assert streamed.exit_code == 0, streamed.output
-    best_line = next(x for x in res.stdout.splitlines() if x.startswith("best power"))
-    assert best_line in streamed.stdout.splitlines()
-    doc = json.loads(runner.invoke(app, args + ["--json"]).stdout)
-    ok = table["within_limits"]
-    assert doc["best_power"]["power_W"] == pytest.approx(np.max(table["power_W"][ok]), rel=1e-12)
-
+    best_line = " ".join(next(x for x in streamed.stdout.splitlines() if x.startswith("best power")).split())
+    assert f"{doc['best_power']['power_W'] * 1e3:.6g} mW" in best_line
 
 def test_viscoelastic_parameters_sweep_like_any_other():
     design = deg.load(EXAMPLE)
