@@ -239,6 +239,24 @@ def test_every_shape_runs_in_time(shape):
     assert [s.key for s in r.states] == ["a", "b", "c", "d"] and r.time_series(1)["time_s"][-1] == pytest.approx(0.5)
 
 
+def test_the_envelope_in_time_under_force_control_keeps_to_the_instability_limit():
+    """Very slow: the elastic envelope under force control (its edge has the instability curve); at 1 Hz,
+    prestretched, within every limit (its edge once ignored instability and converted 4.4x the envelope)."""
+    from degcli.core.cycles import rate_shapes
+    from degcli.core.verdict import verdict
+
+    membrane, spec = Design.load().batch()
+    elastic = run_cycle(membrane, replace(spec, force_control=True), "envelope")
+    membrane, spec = seed_in_time(n=2, frequency=np.array([1e-7, 1.0]), leakage=None, force_control=True,
+                                  lambda_min=np.array([1.0, 2.5]))
+    r = rate_shapes()["envelope"].run(membrane, spec, steps=80)
+    assert r.harvested_J[0] == pytest.approx(elastic.harvested_J[0], rel=1e-4)
+    # (returned to lambda = 1 at any finite rate the film is slack by the branches' lag, 1e-4 Pa here)
+    assert verdict(r).within_limits[1] and np.all(np.abs(r.balance_residual) < 1e-6)
+    stretch_control = rate_shapes()["envelope"].run(membrane, replace(spec, force_control=False), steps=80)
+    assert r.harvested_J[1] < 0.5 * stretch_control.harvested_J[1]  # instability binds at lambda_m here
+
+
 def test_the_steady_state_is_the_fixed_point_of_the_cycle_map():
     membrane, spec = seed_in_time(n=3, frequency=np.array([0.02, 1.0, 20.0]))
     spec = spec.broadcast(3)

@@ -318,21 +318,29 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     return out.series(e), LegEnergies(mech, np.zeros(n), visc, leak)
 
 
-def curves_sq(membrane: Membrane, bounds, lam, branch_stress):
+#: the limit curves of the edge: tension, breakdown, output voltage (CURVE_NAMES) and instability
+EDGE_CURVES = len(CURVE_NAMES) + 1
+
+
+def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None):
     """The charge limits as D^2 [C^2/m^4] with the branches' stress (tension, breakdown, output
-    voltage), stacked on a new first axis."""
-    out = np.empty((3,) + np.shape(lam))
+    voltage, and the instability of the equilibrium spring where ``force`` (force control; inf
+    elsewhere: as the elastic edge has it), stacked on a new first axis."""
+    out = np.empty((EDGE_CURVES,) + np.shape(lam))
     # the branches' stress adds to the film's: as if s_min were lowered by it
     out[0] = limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa - branch_stress)
     out[1] = limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety)
     out[2] = limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V)
+    out[3] = np.inf
+    if force is not None and np.any(force):
+        out[3] = np.where(force, limits.emi_boundary_sq(membrane, lam), np.inf)
     return out
 
 
 def _slack(membrane, branches, bounds, lam, e, D):
     """The open circuit's least slack min_k (D_k^2 / D^2) - 1 and the curve giving it (D > 0)."""
     s_br = branches.stress(lam, e) if branches.count else 0.0 * lam
-    c = curves_sq(membrane, bounds, lam, s_br)
+    c = curves_sq(membrane, bounds, lam, s_br)[:len(CURVE_NAMES)]  # the events of an open circuit
     k = np.argmin(c, axis=0)
     low = np.take_along_axis(c, k[None], axis=0)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -397,23 +405,29 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
 
 class _Edge:
     """The edge of the allowable region as a relaxation follows it: D^2 = max(0, min(cap, limit curves)),
-    ``cap`` the charge held so far (the circuit never puts charge back). Modes: 0 held at the cap, 1..3
-    on the tension, breakdown, output-voltage curve, 4 no charge left."""
+    ``cap`` the charge held so far (the circuit never puts charge back). Modes: 0 held at the cap, 1..4
+    on the tension, breakdown, output-voltage, instability (force control) curve, 5 (``EMPTY``) no
+    charge left."""
 
-    def __init__(self, membrane, branches, leakage, bounds, ramp):
+    EMPTY = EDGE_CURVES + 1
+
+    def __init__(self, membrane, branches, leakage, bounds, ramp, force=None):
         self.membrane, self.branches, self.leakage, self.bounds, self.ramp = membrane, branches, leakage, bounds, ramp
-        self.eps = membrane.permittivity_F_per_m * np.ones(np.size(ramp.start_s))
+        n = np.size(ramp.start_s)
+        self.force = np.zeros(n, bool) if force is None else np.broadcast_to(np.asarray(force, bool), (n,))
+        self.eps = membrane.permittivity_F_per_m * np.ones(n)
         self.flow = _flow(branches, ramp)
 
     def take(self, J) -> "_Edge":
         return _Edge(self.membrane.take(J), self.branches.take(J),
-                     None if self.leakage is None else self.leakage.take(J), self.bounds.take(J), self.ramp.take(J))
+                     None if self.leakage is None else self.leakage.take(J), self.bounds.take(J), self.ramp.take(J),
+                     self.force[J])
 
     def levels(self, t, e, cap_sq):
         """(stretch, rate, branch stress, the candidates for D^2 (cap, three curves) stacked)."""
         lam, lam_dot = self.ramp.at(t)
         s_br = self.branches.stress(lam, e) if self.branches.count else 0.0 * lam
-        c = curves_sq(self.membrane, self.bounds, lam, s_br)
+        c = curves_sq(self.membrane, self.bounds, lam, s_br, self.force)
         return lam, lam_dot, s_br, np.concatenate([np.broadcast_to(cap_sq, lam.shape)[None], c])
 
     def mode(self, t, e, cap_sq):
@@ -422,7 +436,7 @@ class _Edge:
         tied = v.copy()
         tied[0] = v[0] * (1.0 + 1e-12) + 1e-300
         k = np.argmin(tied, axis=0)
-        return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, 4, k), v
+        return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, self.EMPTY, k), v
 
     def displacement(self, t, e, cap_sq):
         lam, lam_dot, s_br, v = self.levels(t, e, cap_sq)
@@ -437,17 +451,17 @@ class _Edge:
         (e_new,), st, _ = sdirk_step([self.flow], [e], t, dt)
         return e_new, quadrature(st, lambda tt, ee: self.rates(tt, ee, cap_sq), dt)
 
-    @staticmethod
-    def _leave(v, mode):
+    @classmethod
+    def _leave(cls, v, mode):
         """How far the edge is from leaving ``mode`` (positive while it holds, zero where it leaves): the gap
-        to the nearest other level, or to zero charge; for no charge (mode 4), how far the levels are below 0."""
+        to the nearest other level, or to zero charge; for no charge (EMPTY), how far the levels are below 0."""
         cols = np.arange(v.shape[1])
         lowest = np.min(v, axis=0)
-        on = v[np.minimum(mode, 3), cols]
+        on = v[np.minimum(mode, EDGE_CURVES), cols]
         others = v.copy()
         others[0] = v[0] * (1.0 + 1e-12) + 1e-300  # the cap ties with the curve it was taken from
-        others[np.minimum(mode, 3), cols] = np.inf
-        return np.where(mode == 4, -lowest, np.minimum(np.min(others, axis=0) - on, on))
+        others[np.minimum(mode, EDGE_CURVES), cols] = np.inf
+        return np.where(mode == cls.EMPTY, -lowest, np.minimum(np.min(others, axis=0) - on, on))
 
     def split_step(self, t, e, dt, cap_sq, mode0, mode1, corners: int = 3):
         """A step with corners of the edge inside (the active level changes): each corner found (a root of
@@ -479,10 +493,11 @@ class _Edge:
             # the mode after a corner: the level it met, or no charge
             cols = np.arange(n)
             others = v.copy()
-            others[np.minimum(mode, 3), cols] = np.inf
+            on = np.minimum(mode, EDGE_CURVES)
+            others[on, cols] = np.inf
             met = np.argmin(others, axis=0)
-            hit_zero = (mode != 4) & (np.abs(v[np.minimum(mode, 3), cols]) <= np.abs(others[met, cols] - v[np.minimum(mode, 3), cols]))
-            new = np.where(mode == 4, np.argmin(v, axis=0), np.where(hit_zero, 4, met))
+            hit_zero = (mode != self.EMPTY) & (np.abs(v[on, cols]) <= np.abs(others[met, cols] - v[on, cols]))
+            new = np.where(mode == self.EMPTY, np.argmin(v, axis=0), np.where(hit_zero, self.EMPTY, met))
             mode = np.where(turn, new, mode)
             done = done + frac * (1.0 - done)
             if np.all(done >= 1.0):
@@ -495,14 +510,15 @@ class _Edge:
 
 
 def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | None, bounds, ramp: Ramp, e0, D0,
-                   t0, t1, steps: int):
+                   t0, t1, steps: int, force=None):
     """A leg from t0 to t1 on which the circuit draws charge off as the edge of the allowable region
     requires (D never above the lowest limit curve, never put back), ending with the discharge of what
     is left. Leakage through the film is made up by the circuit. A step with a corner of the edge in it
-    (the active curve changes) is split at the corner. Returns (Series, LegEnergies per volume); the
-    electrical work includes the final discharge."""
+    (the active curve changes) is split at the corner. ``force``: per design, under force control (the
+    instability curve counts). Returns (Series, LegEnergies per volume); the electrical work includes the
+    final discharge."""
     n = np.size(t0)
-    edge = _Edge(membrane, branches, leakage, bounds, ramp)
+    edge = _Edge(membrane, branches, leakage, bounds, ramp, force)
     eps = edge.eps
     dt = (t1 - t0) / steps
     e = np.array(e0, float)

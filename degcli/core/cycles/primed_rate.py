@@ -7,7 +7,8 @@
 
 The circuit on c -> d: open (constant charge; leakage alone moves it), the battery phi_in (constant
 voltage), the true field of c (constant field), or the edge of the allowable region with the branches'
-stress in the tension limit (the envelope, charged at c to that edge). Each shape is a row of
+stress in the tension limit and, under force control, the equilibrium spring's instability limit (the
+envelope, charged at c to that edge, as the elastic envelope is). Each shape is a row of
 ``LAWS``; the rest is :class:`~degcli.core.cycles.in_time.InTime`'s.
 """
 
@@ -43,8 +44,9 @@ class RatePrimedCycle(InTime):
         zero = np.zeros(n)
         s_ab, w_ab = run_stretch(membrane, branches, up, e0, steps)
         s_b = s_ab.branch_stress[-1]
+        force = np.broadcast_to(np.asarray(spec.force_control, bool), (n,))
         if cls.law == "edge":  # charged at c to the lowest limit, the branches' stress in the tension one
-            D_c = np.sqrt(np.maximum(np.min(curves_sq(membrane, spec.bounds, lam_2, s_b), axis=0), 0.0))
+            D_c = np.sqrt(np.maximum(np.min(curves_sq(membrane, spec.bounds, lam_2, s_b, force), axis=0), 0.0))
         else:
             D_c = membrane.displacement_at_voltage(lam_2, spec.phi_in_V) * np.ones(n)
         t_c, t_d = down.start_s, down.start_s + down.duration_s
@@ -53,7 +55,7 @@ class RatePrimedCycle(InTime):
             guarantees = frozenset()
         elif cls.law == "edge":
             s_cd, w_cd = run_along_edge(membrane, branches, leakage, spec.bounds, down, s_ab.e_end, D_c, t_c, t_d,
-                                        steps)
+                                        steps, force)
             # run_along_edge discharges what is left; here d -> a does
             w_cd = replace(w_cd, electrical=w_cd.electrical + s_cd.D[-1] ** 2 / (2.0 * eps * s_cd.lam[-1] ** 4))
             guarantees = frozenset({limits.BREAKDOWN})
