@@ -392,10 +392,10 @@ def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int =
         cand = np.clip(u + step * offsets, 0.0, 1.0)
         fc = f(cand.T)
         k = int(np.argmin(fc))
-        gain = fu - fc[k]
+        gain, worth = fu - fc[k], ftol * abs(fu) if ftol else 0.0  # the gain a round must make, from before it
         if gain > 0:
             u, fu = cand[k], float(fc[k])
-        if not gain > ftol * abs(fu):
+        if not gain > worth:
             step *= 0.5 ** (scales - 2)
     return u, fu
 

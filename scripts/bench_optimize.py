@@ -101,6 +101,8 @@ def in_time(steps: int, seed: int):
     cols = run_sweep(design, axes)
     t_sweep = time.perf_counter() - t0
     b = best_index(cols, "power_W")
+    if b is None:
+        raise SystemExit("bench_optimize: no design of the in-time sweep is within limits")
     sweep_W = float(cols["power_W"][b])
     print(f"in time, sweep {steps} x {steps}: best phi_in = {cols['cycle.phi_in'][b]:.6g} V, lambda_m = "
           f"{cols['cycle.lambda_m'][b]:.6g} gives {sweep_W:.7g} W in {t_sweep:.2f} s")

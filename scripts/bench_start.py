@@ -21,6 +21,7 @@ import argparse
 import importlib.util
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -69,8 +70,11 @@ def imports(args, cwd):
 
 def worktree(rev: str) -> Path:
     path = Path(tempfile.mkdtemp(prefix="deg-bench-start-")) / "checkout"
-    subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-f", str(path), rev], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    res = subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-f", str(path), rev],
+                         capture_output=True, text=True)
+    if res.returncode:
+        path.parent.rmdir()
+        raise SystemExit(f"bench_start: --baseline {rev}: {res.stderr.strip().splitlines()[-1]}")
     return path
 
 
@@ -103,6 +107,7 @@ def main(argv=None):
         if "baseline" in checkouts:
             subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(checkouts["baseline"])],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            shutil.rmtree(checkouts["baseline"].parent, ignore_errors=True)
     print(f"python: {sys.executable}; dask installed: {importlib.util.find_spec('dask') is not None}")
     line = f"bench_start: cycle_run_cpu_s={median['current', 'cycle_run']:.3f} help_cpu_s={median['current', 'help']:.3f}"
     if args.baseline:

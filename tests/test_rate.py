@@ -382,11 +382,28 @@ def test_a_frequency_sweep_marks_the_best_power(tmp_path):
     assert [ax.get_ylabel() for ax in fig.axes] == ["harvested per cycle [mJ]", "average power [mW]", "efficiency [-]"]
     line = fig.axes[1].get_lines()[0]
     assert line.get_ydata() == pytest.approx(table["power_W"] * 1e3)
-    # a streamed sweep (rows to a file, not held) keeps the best power by reduction, like the best harvest
+    # the best-power line comes from the sweep's reduction (as for a sweep too large to hold), here with a file
     streamed = runner.invoke(app, args + ["--no-plot", "--out-data", str(tmp_path / "f.csv")])
     assert streamed.exit_code == 0, streamed.output
     best_line = " ".join(next(x for x in streamed.stdout.splitlines() if x.startswith("best power")).split())
     assert f"{doc['best_power']['power_W'] * 1e3:.6g} mW" in best_line
+
+
+def test_the_best_power_is_reduced_across_chunks_like_the_best_harvest():
+    from degcli.sweeps import SweepSummary, best_index, summarise_chunk
+
+    rng = np.random.default_rng(5)
+    n = 23
+    cols = {"x": np.arange(n, dtype=float), "energy_J.harvested": rng.random(n), "power_W": rng.random(n),
+            "within_limits": rng.random(n) < 0.6}
+    cols["power_W"][3] = np.nan
+    cols["within_limits"][8:12] = False  # a chunk with no design within limits
+    summary = SweepSummary(n, kept={})
+    for start in range(0, n, 4):
+        part = {k: v[start:start + 4] for k, v in cols.items()}
+        summary.add(summarise_chunk(part, start, np.array([], int)))
+    assert summary.best == best_index(cols) and summary.best_power == best_index(cols, "power_W")
+    assert summary.best_power_row["x"] == summary.best_power and summary.best_power != summary.best
 
 def test_viscoelastic_parameters_sweep_like_any_other():
     design = deg.load(EXAMPLE)

@@ -424,7 +424,7 @@ class _Edge:
                      self.force[J])
 
     def levels(self, t, e, cap_sq):
-        """(stretch, rate, branch stress, the candidates for D^2 (cap, three curves) stacked)."""
+        """(stretch, rate, branch stress, the candidates for D^2 (the cap, then the EDGE_CURVES curves) stacked)."""
         lam, lam_dot = self.ramp.at(t)
         s_br = self.branches.stress(lam, e) if self.branches.count else 0.0 * lam
         c = curves_sq(self.membrane, self.bounds, lam, s_br, self.force)

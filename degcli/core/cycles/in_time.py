@@ -81,8 +81,17 @@ class InTime(CycleResult):
                        steady_iterations=np.full(n, steady.iterations), cycles_to_steady=to_steady, steps=steps)
         main = main._exact_where_elastic()
         if together:
-            main.__dict__["first_cycle"] = replace(first, steps=steps)._exact_where_elastic()  # the cached_property
+            main.__dict__["first_cycle"] = main._as_first_cycle(first)  # what the cached_property would hold
         return main
+
+    def _as_first_cycle(self, first: "InTime") -> "InTime":
+        """The first cycle of this film as a result of its own: the film's approach to its steady state
+        (found, iterations, cycles to it) as this cycle's, exact where elastic, its own first cycle."""
+        first = replace(first, steady_found=self.steady_found, steady_change=self.steady_change,
+                        steady_iterations=self.steady_iterations, cycles_to_steady=self.cycles_to_steady,
+                        steps=self.steps)._exact_where_elastic()
+        first.__dict__["first_cycle"] = first
+        return first
 
     def _exact_where_elastic(self) -> "InTime":
         """The cycle with the designs whose film dissipates nothing given the elastic engine's, exactly."""
@@ -135,7 +144,7 @@ class InTime(CycleResult):
         relaxed = np.log(self.spec.lambda_min)[:, None] * np.ones((n, branches.count))
         first = self._one_cycle(self.membrane, self.spec, branches, leakage, cycle_ramps(self.spec, n), relaxed,
                                 self.steps)
-        return first._exact_where_elastic()
+        return self._as_first_cycle(first)
 
     @cached_property
     def elastic_reference(self) -> CycleResult:
