@@ -333,6 +333,10 @@ def test_cycle_run_in_time_from_the_command_line(tmp_path):
     run = example_run()
     assert run.power_W == pytest.approx(doc["power_W"], rel=1e-12) and run.dissipated_J["viscous"] > 0
     assert run.first_cycle.harvested_J == pytest.approx(doc["first_cycle"]["energy_J"]["harvested"], rel=1e-12)
+    first = run.first_cycle.to_dict()  # the first cycle's own document: its film's approach to the steady state
+    assert first["energy_J"]["harvested"] == doc["first_cycle"]["energy_J"]["harvested"]
+    assert first["cycles_to_steady_state"] == doc["cycles_to_steady_state"]
+    assert first["steady_state"]["viscous_stretch_at_a"] == pytest.approx([2.5] * 3)  # relaxed at lambda_min
 
 
 def test_figures_of_a_cycle_in_time_hold_the_loop_the_slow_cycle_and_the_time_series(tmp_path):
