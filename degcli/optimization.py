@@ -13,7 +13,9 @@ A problem is a design, the parameters to vary (each with bounds), an objective a
 The search is ``scipy.optimize.differential_evolution`` over the box (scaled to the unit cube), every
 generation evaluated as one batch (``vectorized=True``), then a bounded compass search, again a batch per
 round; a design outside the limits scores worse than any design inside them, graded by how far outside
-it is.
+it is. Last, SLSQP with every limit's slack as a constraint follows the limits that bind (where they
+curve across the axes the compass search stalls short of the optimum), and the compass search closes in
+from there.
 Deterministic for a given seed.
 """
 
@@ -209,9 +211,10 @@ class Problem:
         """Unit-cube points (S, d) -> parameter values (S, d)."""
         return self.lower + np.clip(U, 0.0, 1.0) * (self.upper - self.lower)
 
-    def evaluate(self, X):
+    def evaluate(self, X, slacks: bool = False):
         """Designs at parameter values X (S, d): (result, objective (S,), within limits (S,), deficit (S,):
-        how far the worst violated limit is past its boundary, 0 within limits)."""
+        how far the worst violated limit is past its boundary, 0 within limits), and with ``slacks`` every
+        check's least slack (ratio - 1; (S, checks), held within +-10)."""
         from .core.cycles import run_cycle
         from .core.verdict import verdict
 
@@ -227,7 +230,11 @@ class Problem:
         obj = np.asarray(getattr(result, OBJECTIVES[self.objective][2]), float) * np.ones(X.shape[0])
         ok = v.within_limits & np.isfinite(obj)
         self.evaluations += X.shape[0]
-        return result, obj, ok, np.where(np.isfinite(deficit), deficit, 1e6)
+        out = result, obj, ok, np.where(np.isfinite(deficit), deficit, 1e6)
+        if slacks:
+            S = np.stack([np.broadcast_to(c.slack, (X.shape[0],)) for c in v.checks], axis=1)
+            out += (np.clip(np.nan_to_num(S, nan=-10.0), -10.0, 10.0),)
+        return out
 
     def score(self, U, scale: float):
         """What the search minimises, at unit-cube points U (S, d)."""
@@ -333,12 +340,13 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     from .api import CycleRun
 
     check_seed(seed)
-    smallest, scales, ftol = 1e-14, 4, 0.0
+    smallest, scales, ftol, refine_iterations = 1e-14, 4, 0.0, 40
     if problem.design.runs_in_time:
         # a batch of up to ~100 designs in time costs about as much as one (the time steps' overhead), so
         # the search takes few, wide batches: a few generations of a large population, a polish that polls
-        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative)
-        popsize, maxiter, smallest, scales, ftol = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9
+        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative), fewer
+        # constrained steps
+        popsize, maxiter, smallest, scales, ftol, refine_iterations = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9, 12
 
     t0 = time.perf_counter()
     d = len(problem.variables)
@@ -367,6 +375,10 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
                                 popsize=popsize, maxiter=maxiter, tol=1e-6, atol=0.0, polish=False,
                                 init="latinhypercube", x0=u0, callback=callback)
     u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun), smallest=smallest, scales=scales, ftol=ftol)
+    if fu < 0:  # a design within limits: follow the limits that bind to the optimum, then close in again
+        v, fv = _refine(problem, u, fu, scale, maxiter=refine_iterations)
+        if fv < fu:
+            u, fu = _polish(f, v, fv, step=1e-4, smallest=smallest, scales=scales, ftol=ftol)
     x = problem.to_physical(u[None, :])[0]
     result, obj, ok, _ = problem.evaluate(x[None, :])
     best = {v.path: float(xi) for v, xi in zip(problem.variables, x)}
@@ -398,6 +410,43 @@ def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int =
         if not gain > worth:
             step *= 0.5 ** (scales - 2)
     return u, fu
+
+
+def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 40, h: float = 1e-7, margin: float = 1e-9):
+    """A constrained local search from u: SLSQP on the unit cube, the objective and every check's slack
+    (slack >= margin: within that limit) with forward-difference derivatives, each point and its d
+    neighbours one batch. Where the optimum lies on a limit that curves across the axes the compass search
+    stalls short of it; this follows the limit. Returns the best point within limits it evaluated, or
+    (u, fu) if none is better (the compass search then closes in from it: SLSQP's iterates may stray a
+    little outside the limits)."""
+    from scipy.optimize import minimize
+
+    d = u.size
+    cache = {}
+    best = [u, fu]
+
+    def at(x):
+        key = np.asarray(x, float).tobytes()
+        if key not in cache:
+            x = np.clip(np.asarray(x, float), 0.0, 1.0)
+            steps = np.where(x + h <= 1.0, h, -h)  # stay in the box
+            X = np.vstack([x, x + np.diag(steps)])
+            _, obj, ok, _, S = problem.evaluate(problem.to_physical(X), slacks=True)
+            f = np.where(np.isfinite(obj), -obj / scale, _OUTSIDE)
+            k = int(np.argmin(np.where(ok, f, np.inf)))
+            if ok[k] and f[k] < best[1]:
+                best[:] = [X[k], float(f[k])]
+            g = S - margin  # aim a little inside the limits
+            cache[key] = (f[0], (f[1:] - f[0]) / steps, g[0], ((g[1:] - g[0]) / steps[:, None]).T)
+        return cache[key]
+
+    try:
+        minimize(lambda x: at(x)[0], u, jac=lambda x: at(x)[1], method="SLSQP", bounds=[(0.0, 1.0)] * d,
+                 constraints=[{"type": "ineq", "fun": lambda x: at(x)[2], "jac": lambda x: at(x)[3]}],
+                 options={"maxiter": maxiter, "ftol": 1e-14})
+    except (ValueError, np.linalg.LinAlgError):
+        pass
+    return best[0], best[1]
 
 
 @dataclass(frozen=True)

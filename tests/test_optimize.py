@@ -51,6 +51,20 @@ def test_two_parameters_beat_a_dense_sweep_of_the_same_box(seed):
     assert "cycle.lambda_m at its upper bound" in opt.binding
 
 
+def test_an_optimum_on_a_limit_that_curves_across_the_axes(seed):
+    # constant charge from a prestretch: tension at d binds along a curve phi_in(lambda_m) across the box,
+    # on which the harvest still rises towards the corner at the lowest phi_in; a compass search alone
+    # stalls on the curve 0.2 % short of it
+    design = seed.replace(shape="constant_charge", lambda_min=2.0)
+    variables = [parse_variable(design, "phi_in"), parse_variable(design, "lambda_m=2.5..8")]
+    opt = optimize(Problem(design, variables), seed=0)
+    assert opt.feasible and "tension" in opt.binding and "cycle.phi_in at its lower bound" in opt.binding
+    cols = run_sweep(design, [make_axis(design, "phi_in", variables[0].lower, variables[0].upper, steps=200),
+                              make_axis(design, "lambda_m", 2.5, 8.0, steps=200)])
+    assert opt.objective >= float(cols["energy_J.harvested"][best_index(cols)])
+    assert opt.objective == pytest.approx(0.0692469136, rel=1e-8)
+
+
 def test_the_polish_closes_in_on_an_optimum_on_the_edge_of_the_limits():
     # the objective rises up to a limit at u = 0.7 + 1e-4 pi and stops there (outside: a large penalty)
     edge = 0.7 + 1e-4 * np.pi
