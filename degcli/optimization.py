@@ -344,9 +344,9 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     if problem.design.runs_in_time:
         # a batch of up to ~100 designs in time costs about as much as one (the time steps' overhead), so
         # the search takes few, wide batches: a few generations of a large population, a polish that polls
-        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative), fewer
-        # constrained steps
-        popsize, maxiter, smallest, scales, ftol, refine_iterations = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9, 12
+        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative); no SLSQP,
+        # whose one point per step would cost a batch each (2-D: 99 s instead of 42 s, for nothing better)
+        popsize, maxiter, smallest, scales, ftol, refine_iterations = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9, 0
 
     t0 = time.perf_counter()
     d = len(problem.variables)
@@ -375,7 +375,7 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
                                 popsize=popsize, maxiter=maxiter, tol=1e-6, atol=0.0, polish=False,
                                 init="latinhypercube", x0=u0, callback=callback)
     u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun), smallest=smallest, scales=scales, ftol=ftol)
-    if fu < 0:  # a design within limits: follow the limits that bind to the optimum, then close in again
+    if fu < 0 and d > 1 and refine_iterations:  # within limits: follow the binding limits (in 1-D none curves)
         v, fv = _refine(problem, u, fu, scale, maxiter=refine_iterations)
         if fv < fu:
             u, fu = _polish(f, v, fv, step=1e-4, smallest=smallest, scales=scales, ftol=ftol)
