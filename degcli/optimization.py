@@ -340,7 +340,7 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     from .api import CycleRun
 
     check_seed(seed)
-    smallest, scales, ftol, refine_iterations = 1e-14, 4, 0.0, 40
+    smallest, scales, ftol, refine_iterations = 1e-14, 4, 0.0, 200
     if problem.design.runs_in_time:
         # a batch of up to ~100 designs in time costs about as much as one (the time steps' overhead), so
         # the search takes few, wide batches: a few generations of a large population, a polish that polls
@@ -412,9 +412,10 @@ def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int =
     return u, fu
 
 
-def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 40, h: float = 1e-7, margin: float = 1e-9):
+def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float = 1e-7):
     """A constrained local search from u: SLSQP on the unit cube, the objective and every check's slack
-    (slack >= margin: within that limit) with forward-difference derivatives, each point and its d
+    (slack >= 0: within that limit; a limit the cycle rides has slack 0 throughout, so no margin can be
+    asked) with forward-difference derivatives, each point and its d
     neighbours one batch. Where the optimum lies on a limit that curves across the axes the compass search
     stalls short of it; this follows the limit. Returns the best point within limits it evaluated, or
     (u, fu) if none is better (the compass search then closes in from it: SLSQP's iterates may stray a
@@ -436,7 +437,7 @@ def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 40, h: float =
             k = int(np.argmin(np.where(ok, f, np.inf)))
             if ok[k] and f[k] < best[1]:
                 best[:] = [X[k], float(f[k])]
-            g = S - margin  # aim a little inside the limits
+            g = S
             cache[key] = (f[0], (f[1:] - f[0]) / steps, g[0], ((g[1:] - g[0]) / steps[:, None]).T)
         return cache[key]
 
