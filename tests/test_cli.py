@@ -141,3 +141,15 @@ def test_no_plot_never_imports_matplotlib():
             "assert r.exit_code == 0, r.output; print('matplotlib' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"
+
+
+def test_brackets_in_names_paths_and_sources_are_shown_not_read_as_markup(tmp_path):
+    cfg = tmp_path / "run[1].toml"
+    cfg.write_text((ROOT / "configs" / "vhb4910.toml").read_text().replace('name = "VHB 4910"', 'name = "VHB [batch 7]"', 1))
+    out = tmp_path / "figs[a]"
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.stdout.split())
+    assert "run[1]: VHB [batch 7]" in text and f"saved {out / 'stress_stretch.png'}" in text
+    listing = " ".join(runner.invoke(app, ["materials"]).stdout.replace("│", " ").split())
+    assert "see [material.viscoelastic] and [material.leakage]" in listing

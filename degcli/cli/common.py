@@ -78,6 +78,13 @@ def progress_bar(total: int, what: str, enabled: bool = True):
     return update, bar.stop
 
 
+def esc(value) -> str:
+    """Text from a config, a data file or a path, for a rich line: its brackets shown, not read as markup."""
+    from rich.markup import escape
+
+    return escape(str(value))
+
+
 def console():
     from rich.console import Console
 

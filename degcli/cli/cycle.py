@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, out_dir_for, fail, load, warn
+from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, warn
 
 app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True, rich_markup_mode=None)
 
@@ -51,7 +51,7 @@ def run(
     from ..present.tables import energy_table, states_table
 
     con = console()
-    con.print(f"[bold]{design.name}[/bold]: {design.material_name}, {design.model} model"
+    con.print(f"[bold]{esc(design.name)}[/bold]: {esc(design.material_name)}, {design.model} model"
               + ("" if design.shape == "seed" else f", {design.shape} cycle"))
     con.print(states_table(run.result, doc))
     con.print(energy_table(run.result, doc))
@@ -77,7 +77,7 @@ def run(
     for w in doc["warnings"]:
         warn(w)
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")
 
 
 @app.command("compare")
@@ -120,9 +120,9 @@ def compare(
 
     con = console()
     c = design.config.cycle
-    con.print(f"[bold]{design.name}[/bold]: {design.material_name}, stretch {c.lambda_min:g} -> {c.lambda_m:g}")
+    con.print(f"[bold]{esc(design.name)}[/bold]: {esc(design.material_name)}, stretch {c.lambda_min:g} -> {c.lambda_m:g}")
     con.print(compare_table(doc))
     for name, why in doc["skipped"].items():
         warn(f"{name} cycle not run: {why}")
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, fail, warn, load
+from .common import console, esc, fail, load, warn
 from .cycle import FigureFormat
 
 app = typer.Typer(help="Fit material parameters from test data (tensile, breakdown, permittivity).",
@@ -100,10 +100,10 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
     typer.echo(toml_text)
     if written is not None:
         backup, created = written
-        con.print(f"created {write} from the bundled seed config, with the fitted values" if created
-                  else f"updated {write} (previous version kept as {backup})")
+        con.print(f"created {esc(write)} from the bundled seed config, with the fitted values" if created
+                  else f"updated {esc(write)} (previous version kept as {esc(backup)})")
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")
 
 
 def _column_scale(column, option_unit: str, dimension: str) -> float:

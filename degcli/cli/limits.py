@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, out_dir_for, fail, load, warn
+from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, warn
 from .cycle import FigureFormat
 
 EXIT_VIOLATION = 3
@@ -71,7 +71,7 @@ def limits(
     control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
                if force else "stretch control: the driver imposes the stretch, so instability (EMI) is "
                "reported but does not fail a design")
-    con.print(f"[bold]{name}[/bold]: {cfg.material.name}; {control}")
+    con.print(f"[bold]{esc(name)}[/bold]: {esc(cfg.material.name)}; {control}")
     con.print(limits_table(report.result, doc, warn_margin))
     con.print(window_table(doc))
     w = doc["window"]
@@ -116,5 +116,5 @@ def limits(
                   + (f" (and {len(doc['violations']) - 1} more: " + "; ".join(doc["violations"][1:]) + ")"
                      if len(doc["violations"]) > 1 else ""))
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")
     raise typer.Exit(code)

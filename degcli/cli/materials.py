@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from .common import console, fail
+from .common import console, esc, fail
 
 app = typer.Typer(help="Bundled material parameter sets (use one in a config with material.preset = NAME).",
                   invoke_without_command=True, rich_markup_mode=None)
@@ -26,11 +26,9 @@ def materials(ctx: typer.Context):
         t.add_column(col, overflow="fold")
     for name in preset_names():
         m = preset_material(name)
-        t.add_row(name, m.get("name", ""), m.get("model", ""), m.get("added", ""), m.get("source", ""))
+        t.add_row(*(esc(x) for x in (name, m.get("name", ""), m.get("model", ""), m.get("added", ""), m.get("source", ""))))
     console().print(t)
-    from rich.markup import escape
-
-    console().print(escape('use one in a config with [material] preset = "NAME"; keys beside it override it'))
+    console().print(esc('use one in a config with [material] preset = "NAME"; keys beside it override it'))
 
 
 @app.command("show")

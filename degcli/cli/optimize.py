@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
+from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
 from .cycle import FigureFormat
 from .limits import EXIT_VIOLATION
 
@@ -92,7 +92,7 @@ def optimize(
     from ..present.tables import optimum_table
 
     con = console()
-    con.print(f"[bold]{design.name}[/bold]: maximise {opt.objective_name} of the {design.shape} cycle over "
+    con.print(f"[bold]{esc(design.name)}[/bold]: maximise {opt.objective_name} of the {design.shape} cycle over "
               + ", ".join(v.path for v in variables)
               + (f", with margins {', '.join(m.describe() for m in margins)}" if margins else ""))
     con.print(optimum_table(doc, opt.problem.variables))
@@ -117,7 +117,7 @@ def optimize(
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
     if written is not None:
         backup, created = written
-        con.print(f"wrote {write}" + ("" if created else f" (previous version kept as {backup})"))
+        con.print(f"wrote {esc(write)}" + ("" if created else f" (previous version kept as {esc(backup)})"))
 
 
 def _pareto_values(text: str, steps: int, margins):
@@ -212,12 +212,12 @@ def _run_pareto(design, variables, objective, margins, trace, values, seed, csv_
     from ..present.tables import pareto_table
 
     con = console()
-    con.print(f"[bold]{design.name}[/bold]: best {objective} of the {design.shape} cycle against the {trace} margin")
+    con.print(f"[bold]{esc(design.name)}[/bold]: best {objective} of the {design.shape} cycle against the {trace} margin")
     con.print(pareto_table(doc, variables))
     if csv_path is not None:
-        con.print(f"wrote {csv_path} ({len(rows)} rows)")
+        con.print(f"wrote {esc(csv_path)} ({len(rows)} rows)")
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")
     if not feasible:
         con.print("[bold red]infeasible: no margin value of the range admits a design within the limits[/bold red]")
         raise typer.Exit(EXIT_VIOLATION)

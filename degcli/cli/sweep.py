@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
+from .common import console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
 from .cycle import FigureFormat
 
 
@@ -172,7 +172,7 @@ def sweep(
 
     con = console()
     shape = (f"{plan.method} sample" if plan is not None else " x ".join(str(a.values.size) for a in grid))
-    con.print(f"[bold]{design.name}[/bold]: sweep of {', '.join(a.path for a in grid)} ({shape} = {n} designs)")
+    con.print(f"[bold]{esc(design.name)}[/bold]: sweep of {', '.join(a.path for a in grid)} ({shape} = {n} designs)")
     if cols is not None:
         con.print(sweep_table(grid, cols, best))
     else:
@@ -195,15 +195,15 @@ def sweep(
         con.print(f"[bold green]best power[/bold green]: {where}: {row['power_W'] * 1e3:.6g} mW "
                   f"({row['energy_J.harvested']:.6g} J per cycle, efficiency {row['efficiency']:.4g})")
     if csv_path is not None:
-        con.print(f"wrote {csv_path} ({n} rows)")
+        con.print(f"wrote {esc(csv_path)} ({n} rows)")
     if out_data is not None:
         parts = (f" in {sink.part_count} part{'s' * (sink.part_count != 1)}, each written by its worker"
                  if sink.parts else "")
-        con.print(f"wrote {out_data}{'/' if sink.parts else ''} ({n} rows{parts}, {sink.format})")
+        con.print(f"wrote {esc(out_data)}{'/' if sink.parts else ''} ({n} rows{parts}, {sink.format})")
     for w in design.warnings():
         warn(w)
     for f in figures:
-        con.print(f"saved {f}")
+        con.print(f"saved {esc(f)}")
 
 
 def _log_markers(design, params: list[str], log: bool):
