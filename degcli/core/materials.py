@@ -115,16 +115,15 @@ def arruda_boyce(I1, I2, mu, lambda_lock):
 
     E. M. Arruda, M. C. Boyce, J. Mech. Phys. Solids 41 (1993) 389-412.
     """
-    w, w1, w11 = 0.0 * I1, 0.0 * I1, 0.0 * I1
     beta = 1.0 / np.asarray(lambda_lock, float) ** 2
-    for i, c in enumerate(_AB_C, start=1):
-        k = c * beta ** (i - 1)
-        w = w + k * (I1**i - 3.0**i)
-        w1 = w1 + k * i * I1 ** (i - 1)
+    k = [c * beta ** (i - 1) for i, c in enumerate(_AB_C, start=1)]  # W / mu = sum_i k_i (I1^i - 3^i)
+    p, p3, w1, w11 = k[4], k[4], 5.0 * k[4], 20.0 * k[4]  # Horner: P(x) = sum_i k_i x^i, P', P''
+    for i in (4, 3, 2, 1):
+        p, p3, w1 = p * I1 + k[i - 1], p3 * 3.0 + k[i - 1], w1 * I1 + i * k[i - 1]
         if i > 1:
-            w11 = w11 + k * i * (i - 1) * I1 ** (i - 2)
+            w11 = w11 * I1 + i * (i - 1) * k[i - 1]
     zero = 0.0 * I1
-    return mu * w, mu * w1, zero, mu * w11, zero, zero
+    return mu * (p * I1 - p3 * 3.0), mu * w1, zero, mu * w11, zero, zero
 
 
 def _arruda_boyce_shear_modulus(mu, lambda_lock):
