@@ -154,6 +154,36 @@ def test_mutated_configs(tmp_path_factory, edit_list, command):
         assert all(abs(r["balance_residual"]) < 1e-9 for r in doc["rows"])
 
 
+IN_TIME = tomllib.loads((SEED_CONFIG.parent / "vhb4910_viscoelastic.toml").read_text())
+IN_TIME["material"]["viscoelastic"] = {"shear_moduli": ["26.06 kPa", "26.53 kPa", "10.83 kPa"],
+                                       "relaxation_times": ["0.6074 s", "6.56 s", "61.25 s"]}
+IN_TIME_PATHS = [p for p in _paths(IN_TIME) if p[:2] in (("material", "viscoelastic"), ("material", "leakage"),
+                                                           ("cycle", "timing"))]
+IN_TIME_PATHS += [("cycle", "timing", "period"), ("cycle", "lambda_min"), ("material", "viscoelastic", "load_case"),
+                  ("material", "leakage", "sigma_0"), ("material", "leakage", "field_scale")]
+TIMES = st.sampled_from(["1e-9 s", "1e9 s", "0 s", "-1 s", "nan s", "1 s", "1 kPa", "1e300 s"])
+MODULI = st.sampled_from(["0 kPa", "-1 kPa", "1e12 Pa", "1e-300 Pa", "26 kPa", "1 s", "inf kPa"])
+in_time_edits = st.lists(st.one_of(
+    st.tuples(st.just("set"), st.sampled_from(IN_TIME_PATHS), values),
+    st.tuples(st.just("del"), st.sampled_from(IN_TIME_PATHS), st.none()),
+    st.tuples(st.just("set"), st.just(("material", "viscoelastic", "relaxation_times")), st.lists(TIMES, max_size=4)),
+    st.tuples(st.just("set"), st.just(("material", "viscoelastic", "shear_moduli")), st.lists(MODULI, max_size=4)),
+    st.tuples(st.just("set"), st.just(("cycle", "shape")), st.sampled_from(SHAPES)),
+), min_size=1, max_size=3)
+
+
+@settings(FUZZ, max_examples=EXAMPLES or 12)  # a design in time costs about a second
+@given(edit_list=in_time_edits)
+def test_mutated_configs_in_time(tmp_path_factory, edit_list):
+    folder = tmp_path_factory.mktemp("cfg")
+    cfg = folder / "design.toml"
+    cfg.write_text(_dump(_apply(IN_TIME, edit_list)))
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"])
+    doc = _check(res, json_out=True)
+    if doc is not None:
+        assert abs(doc["balance_residual"]) < 1e-6
+
+
 # --- options -------------------------------------------------------------------------------------------
 
 option_values = st.one_of(st.sampled_from(CARELESS_STRINGS), st.text(max_size=10),
