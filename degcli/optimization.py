@@ -340,13 +340,14 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     from .api import CycleRun
 
     check_seed(seed)
-    smallest, scales, ftol, refine_iterations = 1e-14, 4, 0.0, 200
+    smallest, scales, ftol, refine_iterations, refine_ftol = 1e-14, 4, 0.0, 200, 1e-14
     if problem.design.runs_in_time:
         # a batch of up to ~100 designs in time costs about as much as one (the time steps' overhead), so
         # the search takes few, wide batches: a few generations of a large population, a polish that polls
-        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative); no SLSQP,
-        # whose one point per step would cost a batch each (2-D: 99 s instead of 42 s, for nothing better)
-        popsize, maxiter, smallest, scales, ftol, refine_iterations = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9, 0
+        # twelve scales at once and stops refining once a round gains less than 1e-9 (relative); SLSQP's
+        # points cost a batch each, so it is held to 30 steps and a looser tolerance
+        popsize, maxiter, smallest, scales, ftol = max(popsize, 40), min(maxiter, 8), 1e-9, 12, 1e-9
+        refine_iterations, refine_ftol = 30, 1e-10
 
     t0 = time.perf_counter()
     d = len(problem.variables)
@@ -376,7 +377,7 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
                                 init="latinhypercube", x0=u0, callback=callback)
     u, fu = _polish(f, np.clip(de.x, 0.0, 1.0), float(de.fun), smallest=smallest, scales=scales, ftol=ftol)
     if fu < 0 and d > 1 and refine_iterations:  # within limits: follow the binding limits (in 1-D none curves)
-        v, fv = _refine(problem, u, fu, scale, maxiter=refine_iterations)
+        v, fv = _refine(problem, u, fu, scale, maxiter=refine_iterations, ftol=refine_ftol)
         if fv < fu:
             u, fu = _polish(f, v, fv, step=1e-4, smallest=smallest, scales=scales, ftol=ftol)
     x = problem.to_physical(u[None, :])[0]
@@ -412,7 +413,7 @@ def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int =
     return u, fu
 
 
-def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float = 1e-7):
+def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float = 1e-7, ftol: float = 1e-14):
     """A constrained local search from u: SLSQP on the unit cube, the objective and every check's slack
     (slack >= 0: within that limit; a limit the cycle rides has slack 0 throughout, so no margin can be
     asked) with forward-difference derivatives, each point and its d
@@ -444,7 +445,7 @@ def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float 
     try:
         minimize(lambda x: at(x)[0], u, jac=lambda x: at(x)[1], method="SLSQP", bounds=[(0.0, 1.0)] * d,
                  constraints=[{"type": "ineq", "fun": lambda x: at(x)[2], "jac": lambda x: at(x)[3]}],
-                 options={"maxiter": maxiter, "ftol": 1e-14})
+                 options={"maxiter": maxiter, "ftol": ftol})
     except (ValueError, np.linalg.LinAlgError):
         pass
     return best[0], best[1]

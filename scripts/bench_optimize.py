@@ -14,6 +14,10 @@ With --in-time, the same two searches for the average power of the example cycle
 axis; one more line:
 
     bench_optimize_in_time: one_W=<W> one_s=<s> opt_W=<W> sweep_W=<W> rel_gain=<x> opt_s=<s> sweep_s=<s>
+        curved_W=<W> curved_s=<s>
+
+(the last: constant charge from lambda_min = 2 over phi_in and lambda_m, a tension limit that curves
+across the axes)
 
 Usage: python scripts/bench_optimize.py [--steps N] [--seed S] [--in-time [--in-time-steps N]]
 """
@@ -106,9 +110,16 @@ def in_time(steps: int, seed: int):
     sweep_W = float(cols["power_W"][b])
     print(f"in time, sweep {steps} x {steps}: best phi_in = {cols['cycle.phi_in'][b]:.6g} V, lambda_m = "
           f"{cols['cycle.lambda_m'][b]:.6g} gives {sweep_W:.7g} W in {t_sweep:.2f} s")
+    # a limit that curves across the axes: constant charge from a prestretch, tension binding along phi_in(lambda_m)
+    cc = design.replace(shape="constant_charge", lambda_min=2.0)
+    curved = optimize(Problem(cc, [parse_variable(cc, "phi_in"), parse_variable(cc, "lambda_m=2.5..8")], "power"),
+                      seed=seed)
+    print(f"in time, constant charge from lambda_min = 2: phi_in = {curved.best['cycle.phi_in']:.6g} V, lambda_m = "
+          f"{curved.best['cycle.lambda_m']:.6g} gives {curved.objective:.7g} W; binding: {', '.join(curved.binding)}; "
+          f"{curved.evaluations} designs, {curved.seconds:.2f} s")
     print(f"bench_optimize_in_time: one_W={one.objective:.7g} one_s={one.seconds:.2f} opt_W={two.objective:.7g} "
           f"sweep_W={sweep_W:.7g} rel_gain={(two.objective - sweep_W) / sweep_W:.2e} opt_s={two.seconds:.2f} "
-          f"sweep_s={t_sweep:.2f}")
+          f"sweep_s={t_sweep:.2f} curved_W={curved.objective:.7g} curved_s={curved.seconds:.2f}")
 
 
 if __name__ == "__main__":
