@@ -143,6 +143,15 @@ def test_cli_json_document():
     assert doc["within_limits"] and doc["fraction_of_envelope"] >= 0.999
     assert doc["energy_J"]["harvested"] == pytest.approx(doc["objective"])
     assert doc["evaluations"] > 0 and doc["seconds"] > 0
+    from rich.console import Console
+
+    from degcli.present.tables import optimum_table
+
+    variables = [parse_variable(deg.load(), "phi_in")]
+    for in_time, label in ((False, "envelope over the same stretches "), (True, "(infinitely slow)")):
+        con = Console(record=True, width=120)
+        con.print(optimum_table(doc, variables, in_time))
+        assert label in con.export_text()
 
 
 def test_cli_infeasible_exits_3(tmp_path):

@@ -95,7 +95,8 @@ def optimize(
     con.print(f"[bold]{esc(design.name)}[/bold]: maximise {opt.objective_name} of the {design.shape} cycle over "
               + ", ".join(v.path for v in variables)
               + (f", with margins {', '.join(m.describe() for m in margins)}" if margins else ""))
-    con.print(optimum_table(doc, opt.problem.variables))
+    in_time = opt.problem.design.runs_in_time
+    con.print(optimum_table(doc, opt.problem.variables, in_time))
     if not doc["within_limits"]:
         fail_msg = "no design within the bounds meets every limit" + (" and margin" if margins else "")
         con.print(f"[bold red]infeasible: {fail_msg}[/bold red]; the closest violates "
@@ -112,7 +113,7 @@ def optimize(
     frac = doc["fraction_of_envelope"]
     con.print(f"[bold green]optimum[/bold green]: {doc['objective']:.7g} {opt.objective_unit}"
               + (" per cycle, " if opt.objective_per_cycle else ", ")
-              + ("" if frac is None else f"{frac:.4%} of the envelope; ")
+              + ("" if frac is None else f"{frac:.4%} of the {'infinitely slow ' * in_time}envelope; ")
               + f"binding: {', '.join(doc['binding']) or 'nothing'}")
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
     if written is not None:

@@ -288,8 +288,9 @@ def _si(x, unit):
     return f"{x:.7g} {unit}".rstrip() if x is not None else "n/a"
 
 
-def optimum_table(doc: dict, variables) -> Table:
-    """The optimum: each varied parameter with its bounds, then the objective and the energies."""
+def optimum_table(doc: dict, variables, in_time: bool = False) -> Table:
+    """The optimum: each varied parameter with its bounds, then the objective and the energies (``in_time``:
+    the envelope is the infinitely slow cycle's)."""
     t = Table(title="Optimum", title_justify="left")
     t.add_column("parameter")
     t.add_column("value", justify="right")
@@ -301,7 +302,8 @@ def optimum_table(doc: dict, variables) -> Table:
     t.add_row(f"[bold]{escape(doc['objective_name'])}[/bold]", f"[bold]{escape(_si(doc['objective'], doc['objective_unit']))}[/bold]", "")
     if doc["objective_name"] != "harvested":
         t.add_row("harvested per cycle", escape(_si(doc["energy_J"]["harvested"], "J")), "")
-    t.add_row("envelope over the same stretches", escape(_si(doc["envelope_J"], "J")), "")
+    t.add_row("envelope over the same stretches" + (" (infinitely slow)" if in_time else ""),
+              escape(_si(doc["envelope_J"], "J")), "")
     frac = doc["fraction_of_envelope"]
     t.add_row("fraction of the envelope", "n/a" if frac is None else f"{frac:.4%}", "")
     return t
