@@ -330,7 +330,8 @@ def _binding(problem: Problem, result, u) -> list[str]:
 def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 300, x0=None,
              progress=None) -> Optimum:
     """Maximise the problem's objective: differential evolution over the unit cube (each generation one
-    batch), then a bounded compass search from its best point (each round one batch).
+    batch), then a bounded compass search from its best point (each round one batch), then, for two or
+    more parameters, SLSQP along the binding limits (:func:`_refine`) and the compass search again.
 
     x0: a starting point (parameter values, SI), e.g. the previous optimum of a Pareto trace;
     progress: optional callable(generation, maxiter).
@@ -416,11 +417,10 @@ def _polish(f, u, fu, step: float = 0.02, smallest: float = 1e-14, rounds: int =
 def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float = 1e-7, ftol: float = 1e-14):
     """A constrained local search from u: SLSQP on the unit cube, the objective and every check's slack
     (slack >= 0: within that limit; a limit the cycle rides has slack 0 throughout, so no margin can be
-    asked) with forward-difference derivatives, each point and its d
-    neighbours one batch. Where the optimum lies on a limit that curves across the axes the compass search
-    stalls short of it; this follows the limit. Returns the best point within limits it evaluated, or
-    (u, fu) if none is better (the compass search then closes in from it: SLSQP's iterates may stray a
-    little outside the limits)."""
+    asked) with forward-difference derivatives, each point and its d neighbours one batch. Where the
+    optimum lies on a limit that curves across the axes the compass search stalls short of it; this
+    follows the limit. Returns the best point within limits it evaluated, or (u, fu) if none is better
+    (the compass search then closes in from it: SLSQP's iterates may stray a little outside the limits)."""
     from scipy.optimize import minimize
 
     d = u.size
@@ -438,8 +438,7 @@ def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float 
             k = int(np.argmin(np.where(ok, f, np.inf)))
             if ok[k] and f[k] < best[1]:
                 best[:] = [X[k], float(f[k])]
-            g = S
-            cache[key] = (f[0], (f[1:] - f[0]) / steps, g[0], ((g[1:] - g[0]) / steps[:, None]).T)
+            cache[key] = (f[0], (f[1:] - f[0]) / steps, S[0], ((S[1:] - S[0]) / steps[:, None]).T)
         return cache[key]
 
     try:
