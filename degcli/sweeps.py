@@ -370,7 +370,9 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
         parts = [(s.part_path(start // chunk), s.format, s.metadata) for s in remote]
         return (design, target, start, stop, keep[(keep >= start) & (keep < stop)], parts, bool(local))
 
-    workers = workers or os.cpu_count() or 1
+    # a chunk in time is bound by the steps' Python overhead, which holds the GIL: threads only contend
+    # (2048 designs in chunks of 1024: 385 designs/s in one thread, 227 in two)
+    workers = workers or (1 if design.runs_in_time else os.cpu_count() or 1)
     done = 0
     if scheduler is not None:
         runner = DaskRunner(scheduler)

@@ -17,8 +17,10 @@ from .membrane import Membrane
 from .verdict import verdict
 
 DEFAULT_CHUNK = 16384
-#: designs per chunk of cycles run in time: each keeps its legs sampled in time (steps x designs arrays)
-RATE_CHUNK = 256
+#: designs per chunk of cycles run in time: each keeps its legs sampled in time (steps x designs arrays,
+#: ~100 MB at this size); a chunk's time is mostly the steps' Python overhead, paid once per chunk
+#: (measured, 2048 designs in one thread: 193 designs/s in chunks of 256, 385 of 1024, 450 of 2048)
+RATE_CHUNK = 2048
 
 def summarise(result) -> dict[str, np.ndarray]:
     """The per-design summary columns of a batch of cycles (SI): harvest, the shape's own columns
