@@ -12,7 +12,13 @@ Ends with one line:
 
     bench_rate: designs=<n> seconds=<s> per_design_cycle_ms=<ms> solve_ivp_per_cycle_ms=<ms> speedup=<x> max_rel_diff=<x> max_residual=<x>
 
-Usage: python scripts/bench_rate.py [--designs N] [--loop M]
+With --sweep N, also a streamed sweep (``sweeps.stream_sweep``) of N values of phi_in on the example
+configs/vhb4910_viscoelastic.toml with the default chunks and threads, against chunks of 256 on two
+threads (the earlier default), in the same process; one more line:
+
+    bench_rate_sweep: designs=<n> rate=<designs/s> rate_256x2=<designs/s> ratio=<x>
+
+Usage: python scripts/bench_rate.py [--designs N] [--loop M] [--sweep N]
 """
 
 from __future__ import annotations
@@ -99,6 +105,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--designs", type=int, default=200, help="frequencies of the sweep")
     ap.add_argument("--loop", type=int, default=6, help="designs the solve_ivp loop runs")
+    ap.add_argument("--sweep", type=int, default=0, help="also a streamed sweep of this many designs")
     args = ap.parse_args(argv)
 
     base = Design.load()
@@ -138,7 +145,27 @@ def main(argv=None):
     print(f"bench_rate: designs={n} seconds={seconds:.3f} per_design_cycle_ms={per_cycle_ms:.4f} "
           f"solve_ivp_per_cycle_ms={loop_ms:.2f} speedup={loop_ms / per_cycle_ms:.1f} max_rel_diff={rel:.3g} "
           f"max_residual={resid:.3g}")
+    if args.sweep:
+        sweep(args.sweep)
     return 0
+
+
+def sweep(n: int):
+    from pathlib import Path
+
+    from degcli.design import Design
+    from degcli.sweeps import make_axis, stream_sweep
+
+    design = Design.load(Path(__file__).resolve().parents[1] / "configs" / "vhb4910_viscoelastic.toml")
+    axes = [make_axis(design, "phi_in", "1 kV", "5.9 kV", steps=n)]
+    rates = {}
+    for label, kw in (("default", {}), ("256x2", {"chunk": 256, "workers": 2})):
+        t0 = time.perf_counter()
+        stream_sweep(design, axes, **kw)
+        rates[label] = n / (time.perf_counter() - t0)
+        print(f"streamed sweep of {n} phi_in values in time, {label}: {rates[label]:.0f} designs/s")
+    print(f"bench_rate_sweep: designs={n} rate={rates['default']:.0f} rate_256x2={rates['256x2']:.0f} "
+          f"ratio={rates['default'] / rates['256x2']:.2f}")
 
 
 if __name__ == "__main__":
