@@ -9,7 +9,7 @@ A parameter is a numeric value of the design by its dotted path (``cycle.lambda_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -198,74 +198,68 @@ def parse_axis_spec(design: Design, spec: str, default_steps: int) -> tuple:
     return name, lo.strip(), hi.strip(), steps, log
 
 
+#: the columns a streamed sweep keeps the best design of (within limits): the harvest per cycle, and the
+#: average power of cycles run in time
+BEST_COLUMNS = ("energy_J.harvested", "power_W")
+
+
 @dataclass
 class SweepSummary:
-    """What a streamed sweep keeps while its rows go to the sinks: the number of designs, the best design
-    within limits (its index and row), for cycles run in time the design of the largest average power
-    within limits (``best_power``, its row and value), and the rows at ``kept`` indices (a table's
-    subsample)."""
+    """What a streamed sweep keeps while its rows go to the sinks: the number of designs, those within
+    limits, per column of ``BEST_COLUMNS`` the sweep has the best design within limits (``bests``: column
+    -> (index, value, row); ``best``, ``best_row``: the harvest's, ``best_power``, ``best_power_row``: the
+    power's), and the rows at ``kept`` indices (a table's subsample)."""
 
     size: int
-    best: int | None = None
-    best_row: dict | None = None
     kept: dict | None = None  # column -> values at the kept indices, in index order
     kept_index: np.ndarray | None = None
     within_limits: int = 0
-    best_value: float = -np.inf
-    best_power: int | None = None
-    best_power_row: dict | None = None
-    best_power_value: float = -np.inf
+    bests: dict = field(default_factory=dict)
 
     def add(self, part: "ChunkSummary") -> None:
         """Fold in a chunk's summary; chunks come in grid order, so the first best in grid order wins ties."""
         self.within_limits += part.within_limits
-        if part.best is not None and part.best_value > self.best_value:
-            self.best_value = part.best_value
-            self.best = part.start + part.best
-            self.best_row = part.best_row
-        if part.best_power is not None and part.best_power_value > self.best_power_value:
-            self.best_power_value = part.best_power_value
-            self.best_power = part.start + part.best_power
-            self.best_power_row = part.best_power_row
+        for column, (j, value, row) in part.bests.items():
+            if column not in self.bests or value > self.bests[column][1]:
+                self.bests[column] = (part.start + j, value, row)
         for k, v in part.kept.items():
             self.kept.setdefault(k, []).append(v)
+
+    def _best(self, column, k):
+        return self.bests[column][k] if column in self.bests else None
+
+    best = property(lambda self: self._best("energy_J.harvested", 0))
+    best_row = property(lambda self: self._best("energy_J.harvested", 2))
+    best_power = property(lambda self: self._best("power_W", 0))
+    best_power_row = property(lambda self: self._best("power_W", 2))
 
 
 @dataclass
 class ChunkSummary:
-    """The reduction of one chunk (computed where the chunk is): designs, those within limits, the best
-    within limits (index in the chunk, value, row) and the rows at the kept indices."""
+    """The reduction of one chunk (computed where the chunk is): designs, those within limits, per column
+    of ``BEST_COLUMNS`` the chunk has the best design within limits (column -> (index in the chunk, value,
+    row)), and the rows at the kept indices."""
 
     start: int
     size: int
     within_limits: int
-    best: int | None
-    best_value: float
-    best_row: dict | None
+    bests: dict
     kept: dict
-    best_power: int | None = None
-    best_power_value: float = -np.inf
-    best_power_row: dict | None = None
-
-
-def _best_in_chunk(cols: dict, column: str):
-    """(index, value, row) of the chunk's design with the largest ``column`` within limits; (None, -inf,
-    None) when none is."""
-    j = best_index(cols, column) if len(cols["within_limits"]) else None
-    if j is None:
-        return None, -np.inf, None
-    return j, float(cols[column][j]), {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()}
 
 
 def summarise_chunk(cols: dict, start: int, keep: np.ndarray) -> ChunkSummary:
     """Reduce a chunk's columns (``keep``: indices in the whole sweep whose rows to keep)."""
     ok = cols["within_limits"]
     m = len(ok)
-    best, value, row = _best_in_chunk(cols, "energy_J.harvested")
-    power = _best_in_chunk(cols, "power_W") if "power_W" in cols else (None, -np.inf, None)
+    bests = {}
+    for column in BEST_COLUMNS:
+        j = best_index(cols, column) if m and column in cols else None
+        if j is not None:
+            bests[column] = (j, float(cols[column][j]),
+                             {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()})
     sel = keep[(keep >= start) & (keep < start + m)] - start
     kept = {k: v[sel] for k, v in cols.items()} if sel.size else {}
-    return ChunkSummary(start, m, int(np.count_nonzero(ok)), best, value, row, kept, *power)
+    return ChunkSummary(start, m, int(np.count_nonzero(ok)), bests, kept)
 
 
 def run_chunk(design: Design, target, start: int, stop: int) -> dict:
@@ -348,17 +342,16 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
     Each chunk is reduced where it is computed; a partitioned file sink (``sinks.FileSink(parts=True)``)
     is written there too, one part per chunk, so when no other sink needs the rows only the chunk's
     summary comes back."""
-    import os
     from collections import deque
     from concurrent.futures import ThreadPoolExecutor
 
-    from .core.batch import DEFAULT_CHUNK, RATE_CHUNK
+    from .core.batch import chunking
 
     plan = axes if isinstance(axes, Sample) else None
     axes = plan.axes if plan is not None else axes
     check_axes(design, axes)
     n = plan.size if plan is not None else grid_size(axes)
-    chunk = chunk or (RATE_CHUNK if design.runs_in_time else DEFAULT_CHUNK)
+    chunk, workers = chunking(design.runs_in_time, chunk, workers)
     keep = np.unique(np.asarray(keep, dtype=np.int64))
     summary = SweepSummary(n, kept={}, kept_index=keep)
     target = plan if plan is not None else axes
@@ -370,9 +363,6 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
         parts = [(s.part_path(start // chunk), s.format, s.metadata) for s in remote]
         return (design, target, start, stop, keep[(keep >= start) & (keep < stop)], parts, bool(local))
 
-    # a chunk in time is bound by the steps' Python overhead, which holds the GIL: threads only contend
-    # (2048 designs in chunks of 1024: 385 designs/s in one thread, 227 in two)
-    workers = workers or (1 if design.runs_in_time else os.cpu_count() or 1)
     done = 0
     if scheduler is not None:
         runner = DaskRunner(scheduler)

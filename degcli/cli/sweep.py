@@ -181,7 +181,7 @@ def sweep(
         con.print("[red]no design of the sweep is within limits[/red]")
     else:
         row = summary.best_row
-        where = ", ".join(f"{a.path} = {row[a.path]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
+        where = _where(grid, row)
         from ..core.cycles import SHAPES
         from ..present.report import event_label
 
@@ -191,8 +191,7 @@ def sweep(
                   f"per cycle{how}")
     row = summary.best_power_row  # cycles run in time: the best average power, kept like the best harvest
     if row is not None:
-        where = ", ".join(f"{a.path} = {row[a.path]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
-        con.print(f"[bold green]best power[/bold green]: {where}: {row['power_W'] * 1e3:.6g} mW "
+        con.print(f"[bold green]best power[/bold green]: {_where(grid, row)}: {row['power_W'] * 1e3:.6g} mW "
                   f"({row['energy_J.harvested']:.6g} J per cycle, efficiency {row['efficiency']:.4g})")
     if csv_path is not None:
         con.print(f"wrote {esc(csv_path)} ({n} rows)")
@@ -204,6 +203,11 @@ def sweep(
         warn(w)
     for f in figures:
         con.print(f"saved {esc(f)}")
+
+
+def _where(grid, row) -> str:
+    """A design's swept values, as "path = value unit, ..."."""
+    return ", ".join(f"{a.path} = {row[a.path]:.6g}{(' ' + a.unit) if a.unit else ''}" for a in grid)
 
 
 def _log_markers(design, params: list[str], log: bool):

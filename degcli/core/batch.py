@@ -22,6 +22,16 @@ DEFAULT_CHUNK = 16384
 #: (measured, 2048 designs in one thread: 193 designs/s in chunks of 256, 385 of 1024, 450 of 2048)
 RATE_CHUNK = 2048
 
+
+def chunking(in_time: bool, chunk: int | None = None, workers: int | None = None) -> tuple[int, int]:
+    """Designs per chunk and threads of a run of many designs (``chunk``, ``workers`` kept when given).
+    Cycles run in time: RATE_CHUNK on one thread, since a chunk is bound by the time steps' Python
+    overhead, which holds the GIL, so threads only contend (2048 designs in chunks of 1024: 385 designs/s
+    in one thread, 227 in two). Elastic cycles: DEFAULT_CHUNK on every core."""
+    if in_time:
+        return chunk or RATE_CHUNK, workers or 1
+    return chunk or DEFAULT_CHUNK, workers or os.cpu_count() or 1
+
 def summarise(result) -> dict[str, np.ndarray]:
     """The per-design summary columns of a batch of cycles (SI): harvest, the shape's own columns
     (``CycleResult.summary_columns``), the verdict and the balance residual."""
@@ -34,17 +44,16 @@ def summarise(result) -> dict[str, np.ndarray]:
     }
 
 
-def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", chunk: int = DEFAULT_CHUNK,
+def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", chunk: int | None = None,
                      workers: int | None = None, progress=None) -> dict[str, np.ndarray]:
     """Run a cycle shape for a batch of n designs (membrane and spec arrays of shape (n,)).
 
-    chunk: designs per chunk (bounds memory); workers: threads (default: the machine's cores);
+    chunk: designs per chunk (bounds memory), workers: threads (defaults: :func:`chunking`);
     progress: optional callable(done_designs) called as chunks finish.
     Returns the summary columns (see :func:`summarise`), arrays of shape (n,).
     """
     n = int(np.size(spec.lambda_m))
-    if runs_in_time(membrane, spec):
-        chunk = min(chunk, RATE_CHUNK)
+    chunk, workers = chunking(runs_in_time(membrane, spec), chunk, workers)
     starts = list(range(0, n, chunk))
     run = shape_class(membrane, spec, shape).run
     out: dict[str, np.ndarray] = {}
@@ -53,7 +62,6 @@ def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", c
         idx = np.arange(start, min(start + chunk, n))
         return idx, summarise(run(membrane.take(idx), spec.take(idx)))
 
-    workers = workers or os.cpu_count() or 1
     done = 0
     with ThreadPoolExecutor(max_workers=min(workers, max(1, len(starts)))) as pool:
         for idx, part in pool.map(work, starts):
