@@ -35,6 +35,15 @@ def new_figure(figsize=(7.2, 5.2), ncols: int = 1):
     return fig, axes
 
 
+def stacked_figure(rows: int, figsize, height_ratios=None):
+    """A figure outside pyplot with ``rows`` axes stacked on one shared x axis: (figure, axes)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    kw = {} if height_ratios is None else {"gridspec_kw": {"height_ratios": list(height_ratios)}}
+    return fig, fig.subplots(rows, 1, sharex=True, **kw)
+
+
 def _ax(ax, figsize=(7.2, 5.2)):
     if ax is None:
         return new_figure(figsize)[1]
@@ -404,10 +413,7 @@ def time_series(result: CycleResult, axes=None, i: int = 0, title: str | None = 
     [uC] against time [s] (the charging at b and the discharge at a are steps). Draws into four stacked
     ``axes`` sharing the time axis (a new figure's when None); returns them."""
     if axes is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7.2, 8.0), layout="constrained")
-        axes = fig.subplots(4, 1, sharex=True)
+        axes = stacked_figure(4, (7.2, 8.0))[1]
     ts = result.time_series(i)
     t = ts["time_s"]
     rows = (("stretch", 1.0, "stretch $\\lambda$ [-]"), ("nominal_stress_Pa", 1e-3, "stress $s$ [kPa]"),

@@ -7,10 +7,9 @@ import numpy as np
 
 
 def _two_panels(title, xlabel, ylabel, rlabel):
-    from matplotlib.figure import Figure
+    from .figures import stacked_figure
 
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
+    fig, (ax, axr) = stacked_figure(2, (7.0, 6.0), (3, 1.2))
     ax.set_title(title)
     ax.set_ylabel(ylabel)
     axr.set_xlabel(xlabel)
@@ -68,11 +67,9 @@ def permittivity_figure(fit, title):
 
 def viscoelastic_figure(time_s, stretch, stress_Pa, fit, title: str):
     """A viscoelastic fit: measured and fitted stress against time, the stretch beneath."""
-    from .figures import new_figure
+    from .figures import stacked_figure
 
-    fig, _ = new_figure((7.2, 6.0))
-    fig.clear()
-    ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, ax2) = stacked_figure(2, (7.2, 6.0), (3, 1))
     ax.plot(time_s, stress_Pa / 1e3, ".", color="0.5", markersize=3, label="data")
     ax.plot(time_s, fit.model_stress_Pa / 1e3, color="tab:blue", linewidth=1.8,
             label=f"fit: {len(fit.shear_moduli_Pa)} branches, RMSE {fit.rmse_Pa / 1e3:.3g} kPa")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import new_figure, save_figure
+from .figures import new_figure, save_figure, stacked_figure
 from .report import event_label
 
 EVENT_COLOURS = {"tension": "tab:blue", "breakdown": "tab:red", "output_voltage": "tab:purple",
@@ -24,10 +24,7 @@ def sweep_1d(axis, points, best, title=None, event_column=None, axes=None):
     axes: two matplotlib axes (harvest, margins) or None for a new figure. Returns the figure.
     """
     if axes is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7.2, 6.4), layout="constrained")
-        ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+        fig, (ax, ax2) = stacked_figure(2, (7.2, 6.4), (3, 2))
     else:
         ax, ax2 = axes
         fig = ax.figure
@@ -131,10 +128,7 @@ def sweep_rate_1d(axis, points, title=None, axes=None):
 
     axes: three matplotlib axes, or None for a new figure. Returns the figure."""
     if axes is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7.2, 8.0), layout="constrained")
-        axes = fig.subplots(3, 1, sharex=True)
+        axes = stacked_figure(3, (7.2, 8.0))[1]
     fig = axes[0].figure
     x = points[axis.path]
     ok = points["within_limits"]
