@@ -188,9 +188,8 @@ def state_violations(result: CycleResult, key: str, i: int = 0) -> list[str]:
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
     lam, D = result.stretch[key][one], result.displacement[key][one]
-    off = np.asarray(result.stress_offset_Pa(key))
     sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa,
-                stress_offset_Pa=off[one] if off.ndim else off)
+                stress_offset_Pa=result.stress_offset_Pa(key, one))
     out = [n for n in (limits.TENSION, limits.BREAKDOWN) if violated(sl[n][0])]
     phi_out = float(spec.phi_out_V[0])
     if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):

@@ -238,9 +238,9 @@ class CycleResult:
     def nominal_stress_Pa(self, state):
         return self.membrane.nominal_stress(self.stretch[state], self.displacement[state]) + self.stress_offset_Pa(state)
 
-    def stress_offset_Pa(self, state):
-        """The stress a state carries besides s(lam, D) [Pa]: 0 for an elastic film (a rate-dependent
-        cycle's viscoelastic branches)."""
+    def stress_offset_Pa(self, state, idx=None):
+        """The stress a state carries besides s(lam, D) [Pa], of the designs ``idx`` (None: all): 0 for an
+        elastic film (a rate-dependent cycle's viscoelastic branches)."""
         return 0.0
 
     def true_field_V_per_m(self, state):

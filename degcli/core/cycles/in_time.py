@@ -151,8 +151,9 @@ class InTime(CycleResult):
         """The same design cycled infinitely slowly (W_eq alone, no leakage): the elastic engine's cycle."""
         return SHAPES[self.shape].run(self.membrane.elastic(), self.spec)
 
-    def stress_offset_Pa(self, state):
-        return self.state_stress_offset_Pa[state]
+    def stress_offset_Pa(self, state, idx=None):
+        offset = self.state_stress_offset_Pa[state]
+        return offset if idx is None else np.asarray(offset)[idx]
 
     def energy_items(self):
         items = super().energy_items()
