@@ -17,7 +17,7 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
@@ -489,10 +489,8 @@ def _known_keys(model: type[BaseModel], loc: tuple) -> list[str]:
         field = current.model_fields.get(part) if isinstance(part, str) else None
         if field is None:
             return []
-        import typing
-
         ann = field.annotation
-        models = [a for a in (ann, *typing.get_args(ann)) if isinstance(a, type) and issubclass(a, BaseModel)]
+        models = [a for a in (ann, *get_args(ann)) if isinstance(a, type) and issubclass(a, BaseModel)]
         if not models:  # also inside X | None
             return []
         current = models[0]

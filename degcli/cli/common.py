@@ -78,6 +78,11 @@ def progress_bar(total: int, what: str, enabled: bool = True):
     return update, bar.stop
 
 
+#: what `deg cycle run` and `deg limits` say of a cycle in time whose film goes slack with no charge on it
+SLACK_WITHOUT_CHARGE = ("the film goes slack with no charge on it: its viscoelastic branches lag behind the "
+                        "return (prestretch it, lambda_min > 1, or cycle slower)")
+
+
 def esc(value) -> str:
     """Text from a config, a data file or a path, for a rich line: its brackets shown, not read as markup."""
     from rich.markup import escape

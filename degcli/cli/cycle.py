@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, warn
+from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, out_dir_for, warn
 
 app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True, rich_markup_mode=None)
 
@@ -65,8 +65,7 @@ def run(
                   f"{doc['steady_state']['change']:.2e} after {doc['steady_state']['iterations']} iterations): the "
                   "figures are of the last cycle computed[/red]")
     if doc.get("slack_without_charge"):
-        con.print("[yellow]the film goes slack with no charge on it: its viscoelastic branches lag behind the "
-                  "return (prestretch it, lambda_min > 1, or cycle slower)[/yellow]")
+        con.print(f"[yellow]{SLACK_WITHOUT_CHARGE}[/yellow]")
     if doc.get("infeasible"):
         con.print(f"[red]infeasible design: state c is already beyond the {doc['d_prime_event']} limit; "
                   "it is discharged at once to the edge of the allowable region[/red]")

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, warn
+from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, out_dir_for, warn
 from .cycle import FigureFormat
 
 EXIT_VIOLATION = 3
@@ -107,8 +107,7 @@ def limits(
         con.print(f"limits along the cycle run in time at {doc['frequency_Hz']:.4g} Hz (its periodic steady state), "
                   "with the stress of the viscoelastic branches in the tension limit")
     if doc.get("slack_without_charge"):
-        con.print("[yellow]the film goes slack with no charge on it: its viscoelastic branches lag behind the "
-                  "return (prestretch it, lambda_min > 1, or cycle slower)[/yellow]")
+        con.print(f"[yellow]{SLACK_WITHOUT_CHARGE}[/yellow]")
     if doc["within_limits"]:
         con.print("[bold green]verdict: the cycle is within all limits[/bold green]")
     else:
