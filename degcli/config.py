@@ -474,9 +474,9 @@ def check_design_domain(cfg: DegConfig) -> None:
         bad = np.flatnonzero(~(ds > 0))
         if bad.size:
             first, last = taut[bad[0]], taut[bad[-1]]
-            raise ValueError(f"material: the {m.model} model is not stable (Drucker) in equal-biaxial tension: "
-                             f"its stress falls with stretch between {first:.4g} and {last:.4g}, inside the "
-                             f"cycle's stretches [{lo:g}, {hi:g}]; refit it on data that reach them")
+            raise ValueError(f"material: the {m.model} model is unstable (Drucker) in equal-biaxial tension: "
+                             f"its stress falls between stretch {first:.4g} and {last:.4g}, inside the cycle's "
+                             f"[{lo:g}, {hi:g}]; refit on data reaching them")
 
 
 # --- loading and error messages -------------------------------------------------------

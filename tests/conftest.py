@@ -10,6 +10,14 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+from hypothesis import settings  # noqa: E402
+
+# "ci" (the default): the same examples every run, so a fresh checkout passes or fails the same way;
+# "fuzz": fresh examples, many of them, for searching (HYPOTHESIS_PROFILE=fuzz python -m pytest tests/test_fuzz.py)
+settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+settings.register_profile("fuzz", derandomize=False, deadline=None, max_examples=1000, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
 from degcli.core.breakdown import BreakdownFit  # noqa: E402
 from degcli.core.materials import Hyperelastic  # noqa: E402
 from degcli.core.membrane import Membrane  # noqa: E402

@@ -82,7 +82,6 @@ def test_an_unknown_model_names_the_registered_ones(tmp_path):
     assert res.exit_code != 0 and "ogden" in res.output
 
 
-@register_shape
 @dataclass(frozen=True)
 class TwoBattery(CycleResult):
     """Prime at lambda_m from phi_in, relax on open circuit up to phi_out, then at phi_out to lambda_min."""
@@ -112,9 +111,11 @@ class TwoBattery(CycleResult):
         return cls(membrane, spec, stretch, D, legs)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _unregister_two_battery():
-    yield
+@pytest.fixture(autouse=True)
+def two_battery_shape():
+    """The shape registered for each test of this module only: no other test sees it, in any order."""
+    register_shape(TwoBattery)
+    yield TwoBattery
     unregister_shape("test_two_battery")
 
 

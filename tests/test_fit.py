@@ -355,7 +355,7 @@ def test_an_unstable_model_within_the_cycle_is_refused(tmp_path):
                                                    ("alpha = [1.615]", "alpha = [0.3]")])
     res = runner.invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
     assert res.exit_code == 1
-    assert "not stable (Drucker)" in res.stderr and "stress falls with stretch between" in res.stderr
+    assert "unstable (Drucker)" in res.stderr and "stress falls between stretch" in res.stderr
 
 
 def test_joint_errors_with_different_noise_and_point_counts():

@@ -18,7 +18,7 @@ import tomllib
 
 import pytest
 import tomlkit
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -26,7 +26,8 @@ from conftest import SEED_CONFIG
 from degcli.cli.main import app
 
 runner = CliRunner()
-EXAMPLES = int(os.environ.get("DEG_FUZZ", "0") or 0)
+#: examples per test: DEG_FUZZ, else many under the exploratory profile, else each test's own count
+EXAMPLES = int(os.environ.get("DEG_FUZZ", "0") or (1000 if os.environ.get("HYPOTHESIS_PROFILE") == "fuzz" else 0))
 SEED = tomllib.loads(SEED_CONFIG.read_text())
 FUZZ = settings(max_examples=EXAMPLES or 70, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -194,6 +195,7 @@ option_values = st.one_of(st.sampled_from(CARELESS_STRINGS), st.text(max_size=10
 @given(kind=st.sampled_from(["sweep", "limits", "optimize", "dead_load"]), a=option_values, b=option_values,
        param=st.sampled_from(["lambda_m", "phi_in", "L3", "mu", "phi_out", "min_stress", "nope", "alpha",
                               "material.breakdown.coefficients.3", "cycle.shape"]))
+@example(kind="optimize", a=".1", b="3", param="alpha")  # once printed a 261-character line
 def test_careless_options(tmp_path_factory, kind, a, b, param):
     folder = tmp_path_factory.mktemp("opt")
     if kind == "sweep":
