@@ -1,14 +1,17 @@
 """The upper edge of the allowable region and the most energy a cycle can convert (Koh et al. 2011).
 
-Since the nominal stress ``s(lam, D) = s_mech - D^2 / (eps lam^5)`` falls with the charge, the allowable
+Since the work conjugate ``dF/dlambda1 = W' - D^2 a' / (eps a^3)`` falls with the charge, the allowable
 states at a stretch are ``0 <= D <= D_up(lam)``, with
 
-    D_up(lam)^2 = max(0, min(D_T^2, D_B^2 / S^2, D_V^2 [phi_out set], D_EMI^2 [force control]))
+    D_up(lam)^2 = max(0, min(D_T^2, D_B^2 / S^2, D_V^2 [phi_out set], D_T2^2 [clamped lambda2],
+                             D_EMI^2 [force control]))
 
-(``core.limits``). The cycle that stretches uncharged and relaxes along ``D_up`` encloses the whole
-region between the two curves, so no cycle within the limits converts more:
+(``core.limits``, the rows of its table). The cycle that stretches uncharged and relaxes along ``D_up``
+encloses the whole region between the two curves, so no cycle within the limits converts more:
 
-    envelope_J = V0 * integral over [lambda_min, min(lambda_m, lambda_rupture)] of 2 D_up^2 / (eps lam^5) dlam
+    envelope_J = V0 * integral over [lambda_min, min(lambda_m, lambda_rupture)] of D_up^2 a' / (eps a^3) dlam
+
+(``2 D_up^2 / (eps lam^5)`` equal-biaxially).
 
 K. H. Koh, C. Keplinger, T. Li, S. Bauer, Z. Suo, "Dielectric elastomer generators: how much energy can
 be converted?", IEEE/ASME Trans. Mechatronics 16 (2011) 33-41.
@@ -23,23 +26,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import limits
-from .legs import (
-    CURVE_INSTABILITY,
-    CURVE_OUTPUT,
-    FLAT,
-    ON_OR_INSIDE_BOUNDARY,
-    Leg,
-    _curves_sq,
-    _linear,
-    _potentials,
-)
+from .legs import FLAT, ON_OR_INSIDE_BOUNDARY, Leg, _linear, _piece_work
 from .membrane import Membrane
 from .roots import find_root
 
 #: the limits of the upper edge, in the order of the rows of :func:`edge_curves_sq` (row k is the
-#: path mode k of ``core.legs``)
-assert (CURVE_OUTPUT, CURVE_INSTABILITY) == (2, 3)
-EDGE_LIMITS = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE, limits.INSTABILITY)
+#: path mode k of ``core.legs``): the whole table
+EDGE_LIMITS = limits.CHARGE_LIMIT_NAMES
 #: path mode of a piece with no charge allowed (row of the zero curve)
 ZERO = len(EDGE_LIMITS)
 #: scan points that bracket the corners of the edge between lambda_min and lambda_m
@@ -54,16 +47,12 @@ def _force(spec, n):
 
 def edge_curves_sq(membrane: Membrane, spec, lam):
     """Each charge limit's boundary D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
-    first axis in the order of ``EDGE_LIMITS``; inf for a limit that does not count (no phi_out; the
-    instability boundary outside force control)."""
+    first axis in the order of ``EDGE_LIMITS``; inf for a limit that does not count (no phi_out; a free
+    lambda2; the instability boundary outside force control)."""
     lam = np.asarray(lam, float)
-    three = _curves_sq(membrane, spec.bounds, lam)
-    n = three.shape[-1] if three.ndim > 1 else 1
-    force = _force(spec, n) if three.ndim > 1 else np.asarray(spec.force_control, bool)
-    emi = np.full(three.shape[1:], np.inf)
-    if np.any(force):
-        emi = np.where(force, limits.emi_boundary_sq(membrane, lam), np.inf)
-    return np.concatenate([three, emi[None]], axis=0)
+    n = lam.shape[-1] if lam.ndim else 1
+    force = _force(spec, n) if lam.ndim else np.asarray(spec.force_control, bool)
+    return limits.curves_sq(membrane, spec.bounds, lam, force, rows=len(EDGE_LIMITS))
 
 
 def upper_edge_sq(membrane: Membrane, spec, lam):
@@ -83,10 +72,10 @@ def _values(membrane, spec, x):
     return np.concatenate([raw, np.zeros((1,) + raw.shape[1:])], axis=0)
 
 
-def _potential(membrane, spec, mode, lam):
-    """Per-volume (mechanical, electrical) potentials of pieces of the edge [J/m^3]."""
-    legs_mode = np.where(mode == ZERO, FLAT, mode)  # rows 0..3 are the legs' curve modes
-    return _potentials(membrane, spec.bounds, legs_mode, np.zeros_like(lam), lam)
+def _work(membrane, spec, mode, lam_from, lam_to):
+    """Per-volume (mechanical, electrical) work of pieces of the edge [J/m^3]."""
+    legs_mode = np.where(mode == ZERO, FLAT, mode)  # the rows are the legs' curve modes
+    return _piece_work(membrane, spec.bounds, legs_mode, np.zeros_like(lam_to), lam_from, lam_to)
 
 
 def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = EDGE_SCAN_POINTS,
@@ -107,10 +96,9 @@ def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = 
 
     def close(sel, t, new_mode):
         m, s = membrane.take(sel), spec.take(sel)
-        p1 = _potential(m, s, mode[sel], t)
-        p0 = _potential(m, s, mode[sel], seg_start[sel])
-        mech[sel] += p1[0] - p0[0]
-        elec[sel] += p1[1] - p0[1]
+        w_mech, w_elec = _work(m, s, mode[sel], seg_start[sel], t)
+        mech[sel] += w_mech
+        elec[sel] += w_elec
         seg_start[sel] = t
         mode[sel] = new_mode
 
@@ -205,7 +193,7 @@ def envelope_energy_J(membrane: Membrane, spec, scan_points: int = EDGE_SCAN_POI
         sel = np.flatnonzero(ok)
         m, s = membrane.take(sel), spec.take(sel)
         mech_edge, _ = edge_work(m, s, top[sel], bottom[sel], scan_points)
-        w = m.material.strain_energy
+        w = m.strain_energy
         out[sel] = (m.volume_m3 * (w(top[sel]) - w(bottom[sel]) + mech_edge)) * np.ones(sel.size)
     return out
 

@@ -2,12 +2,13 @@
 
 Every leg reports the work done ON the film, per design of a batch [J]:
 
-- mechanical ``W_leg = V0 * integral 2 s dlam``,
+- mechanical ``W_leg = V0 * integral (s1 dlambda1 + s2 dlambda2)`` (``2 s dlam`` equal-biaxially),
 - electrical ``E_leg = V0 * integral E_nom dD`` (= integral phi dQ).
 
-Since W(lam, D) is a state function, ``W_leg + E_leg = V0 * (W(end) - W(start))``
-for every leg. Energies are exact closed forms: differences of a per-mode
-"potential" evaluated at the ends of each smooth piece of the path.
+Since F(lam, D) is a state function, ``W_leg + E_leg = V0 * (F(end) - F(start))``
+for every leg. Energies are closed forms where the loading mode has them: differences of a
+per-piece "potential" evaluated at the ends of each smooth piece of the path; elsewhere
+Gauss-Legendre quadrature of a smooth piece (its corners are found first).
 
 Leg builders here are the vocabulary of cycles; ``cycle.py`` composes them.
 """
@@ -24,14 +25,19 @@ from .membrane import Membrane
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one
-# boundary curve at a time, or holds its charge (open circuit) at a fixed level.
+# boundary curve at a time (a row of ``limits.CHARGE_LIMITS``), or holds its charge (open circuit)
+# at a fixed level.
 FLAT = -1
-CURVE_TENSION = 0
-CURVE_BREAKDOWN = 1
-CURVE_OUTPUT = 2
+CURVE_TENSION = limits.ROW[limits.TENSION]
+CURVE_BREAKDOWN = limits.ROW[limits.BREAKDOWN]
+CURVE_OUTPUT = limits.ROW[limits.OUTPUT_VOLTAGE]
+CURVE_TRANSVERSE = limits.ROW[limits.TRANSVERSE_TENSION]
 #: the instability (EMI) boundary as a path mode (the upper edge under force control, ``core.envelope``)
-CURVE_INSTABILITY = 3
-CURVE_NAMES = (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE)
+CURVE_INSTABILITY = limits.ROW[limits.INSTABILITY]
+#: the curves an open-circuit relaxation can meet
+CURVE_NAMES = limits.CHARGE_LIMIT_NAMES[:limits.OPEN_CIRCUIT_EVENTS]
+#: curves that reach zero charge where even the uncharged film is slack
+TENSION_CURVES = (CURVE_TENSION, CURVE_TRANSVERSE)
 EVENT_RELAXED = "relaxed"
 #: what can end an open-circuit relaxation; event code k names EVENT_NAMES[k], -1 is "relaxed"
 EVENT_NAMES = CURVE_NAMES + (EVENT_RELAXED,)
@@ -48,7 +54,7 @@ DEFAULT_SCAN_POINTS = 32
 
 #: Limits that hold along a leg by construction (no need to check its interior).
 NO_CHARGE = frozenset({limits.BREAKDOWN, limits.INSTABILITY})
-ON_OR_INSIDE_BOUNDARY = frozenset({limits.BREAKDOWN, limits.TENSION})
+ON_OR_INSIDE_BOUNDARY = frozenset({limits.BREAKDOWN, limits.TENSION, limits.TRANSVERSE_TENSION})
 
 
 @dataclass(frozen=True)
@@ -140,9 +146,10 @@ def stretch_at_fixed_charge(name, membrane: Membrane, lam_start, lam_end, D) -> 
 
 
 def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Leg:
-    """Charge or discharge at fixed stretch: no mechanical work, E_leg = V0 (D1^2 - D0^2)/(2 eps lam^4)."""
+    """Charge or discharge at fixed stretch: no mechanical work, E_leg = V0 (D1^2 - D0^2)/(2 eps a^2)."""
     lam, D_start, D_end = _arrays(lam, D_start, D_end)
-    elec = membrane.volume_m3 * (D_end**2 - D_start**2) / (2.0 * membrane.permittivity_F_per_m * lam**4)
+    a = membrane.areal_stretch(lam)
+    elec = membrane.volume_m3 * (D_end**2 - D_start**2) / (2.0 * membrane.permittivity_F_per_m * a * a)
 
     def path(points, idx):
         return _linear(lam, lam, points, idx), _linear(D_start, D_end, points, idx)
@@ -151,40 +158,44 @@ def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Le
 
 
 def stretch_at_fixed_voltage(name, membrane: Membrane, lam_start, lam_end, voltage_V) -> Leg:
-    """Stretch or relax connected to a battery (phi fixed, D = k lam^4, k = eps phi / L3), closed forms:
-    mechanical ``V0 [dW_mech - k^2 d(lam^4) / (2 eps)]``, electrical ``V0 (phi / L3) k d(lam^4)``."""
+    """Stretch or relax connected to a battery (phi fixed, D = k a^2, k = eps phi / L3), closed forms:
+    mechanical ``V0 [dW - k^2 d(a^2) / (2 eps)]``, electrical ``V0 (phi / L3) k d(a^2)``."""
     lam_start, lam_end, voltage_V = _arrays(lam_start, lam_end, voltage_V)
     eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
     k = eps * voltage_V / membrane.L3_m
-    d4 = lam_end**4 - lam_start**4
-    m = membrane.material
-    mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - k**2 * d4 / (2.0 * eps))
+    a0, a1 = membrane.areal_stretch(lam_start), membrane.areal_stretch(lam_end)
+    d4 = a1 * a1 - a0 * a0
+    mech = V0 * (membrane.strain_energy(lam_end) - membrane.strain_energy(lam_start) - k**2 * d4 / (2.0 * eps))
     elec = V0 * voltage_V / membrane.L3_m * k * d4
 
     def path(points, idx):
         lam = _linear(lam_start, lam_end, points, idx)
-        return lam, np.atleast_1d(_pick(k * np.ones_like(lam_start), idx)) * lam**4
+        sel = slice(None) if idx is None else np.atleast_1d(idx)
+        a = membrane.loading.take(sel).areal_stretch(lam)
+        return lam, np.atleast_1d(_pick(k * np.ones_like(lam_start), idx)) * a * a
 
-    return Leg(name, lam_start, k * lam_start**4, lam_end, k * lam_end**4, mech, elec, path)
+    return Leg(name, lam_start, k * a0 * a0, lam_end, k * a1 * a1, mech, elec, path)
 
 
 def stretch_at_fixed_true_field(name, membrane: Membrane, lam_start, lam_end, field_V_per_m) -> Leg:
-    """Stretch or relax at a fixed true field E (D = eps lam^2 E), closed forms:
-    mechanical ``V0 [dW_mech - 2 eps E^2 d(ln lam)]``, electrical ``V0 2 eps E^2 d(ln lam)``."""
+    """Stretch or relax at a fixed true field E (D = eps a E), closed forms:
+    mechanical ``V0 [dW - eps E^2 d(ln a)]``, electrical ``V0 eps E^2 d(ln a)`` (equal-biaxially
+    ``ln a = 2 ln lam``)."""
     lam_start, lam_end, field_V_per_m = _arrays(lam_start, lam_end, field_V_per_m)
     eps, V0 = membrane.permittivity_F_per_m, membrane.volume_m3
-    dlog = np.log(lam_end) - np.log(lam_start)
-    m = membrane.material
-    mech = V0 * (m.strain_energy(lam_end) - m.strain_energy(lam_start) - 2.0 * eps * field_V_per_m**2 * dlog)
-    elec = V0 * 2.0 * eps * field_V_per_m**2 * dlog
+    a0, a1 = membrane.areal_stretch(lam_start), membrane.areal_stretch(lam_end)
+    dlog = np.log(a1) - np.log(a0)
+    mech = V0 * (membrane.strain_energy(lam_end) - membrane.strain_energy(lam_start)
+                 - eps * field_V_per_m**2 * dlog)
+    elec = V0 * eps * field_V_per_m**2 * dlog
     k = eps * field_V_per_m * np.ones_like(lam_start + lam_end)
 
     def path(points, idx):
         lam = _linear(lam_start, lam_end, points, idx)
-        return lam, np.atleast_1d(_pick(k, idx)) * lam**2
+        sel = slice(None) if idx is None else np.atleast_1d(idx)
+        return lam, np.atleast_1d(_pick(k, idx)) * membrane.loading.take(sel).areal_stretch(lam)
 
-    return Leg(name, lam_start, eps * lam_start**2 * field_V_per_m, lam_end, eps * lam_end**2 * field_V_per_m,
-               mech, elec, path)
+    return Leg(name, lam_start, eps * a0 * field_V_per_m, lam_end, eps * a1 * field_V_per_m, mech, elec, path)
 
 
 @dataclass(frozen=True)
@@ -204,71 +215,105 @@ class BoundaryLimits:
 
 
 def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
-    """Boundary curves D^2 [C^2/m^4], stacked on a new first axis: (tension, breakdown, output)."""
-    lam = np.asarray(lam, dtype=float)
-    out = np.empty((3,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
-    out[0] = limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa)
-    out[1] = limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety)
-    if np.isnan(bounds.output_voltage_V).all():
-        out[2] = np.inf  # no output battery: skip evaluating the curve
-    else:
-        out[2] = limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V)
-    return out
+    """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``)."""
+    return limits.curves_sq(membrane, bounds, lam)
 
 
 def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam):
-    return np.stack(
-        [
-            limits.tension_boundary_sq_derivative(membrane, lam, bounds.min_stress_Pa),
-            limits.breakdown_boundary_sq_derivative(membrane, lam, bounds.breakdown_safety),
-            limits.output_voltage_boundary_sq_derivative(membrane, lam, bounds.output_voltage_V),
-        ]
-    )
+    return limits.curves_sq_derivative(membrane, bounds, lam)
 
 
-def _potentials(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
-    """Per-volume mechanical and electrical potentials [J/m^3] of each path mode at stretch lam.
+#: Gauss-Legendre nodes and weights on [0, 1] for pieces with no closed form (a smooth piece: its corners
+#: are found first); 2 panels of 16 integrate the work to ~1e-15 relative (tests)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+_QUAD_PANELS = 2
 
-    The work per volume on a smooth piece from l0 to l1 is F(l1) - F(l0):
-      flat (D^2 = c):     mech  W_mech + c / (2 eps lam^4)                      elec 0
-      tension (s = s_m):  mech  2 s_m lam                                       elec W_mech - 5/2 s_m lam + lam s_mech / 2
-      breakdown:          mech  W_mech - 2 eps/S^2 G(lam)                       elec eps/S^2 (2 G(lam) + E_B^2 / 2)
-      output voltage:     mech  W_mech - k^2 lam^4 / (2 eps)                    elec (phi_out / L3) k lam^4
-      instability (EMI):  mech  4/3 W_mech - 2/3 lam s_mech                     elec 2/3 lam s_mech - W_mech / 3 + lam^2 s_mech' / 6
-    with G an antiderivative of E_B^2/lam and k = eps phi_out / L3; on the EMI curve
-    D^2 = eps lam^6 s_mech' / 3, so 2 D^2 / (eps lam^5) = 2/3 lam s_mech' integrates by parts.
-    """
+
+def _curve_sq_of_mode(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
+    """D^2 [C^2/m^4] on each piece at stretch lam: the held level (FLAT) or the curve the piece follows."""
+    out = np.broadcast_to(np.asarray(level_sq, float), np.shape(lam)).copy()
+    for k, c in enumerate(limits.CHARGE_LIMITS):
+        m = mode == k
+        if np.any(m):
+            out[m] = np.broadcast_to(c.curve_sq(membrane, lam, bounds), np.shape(lam))[m]
+    return out
+
+
+def _field_potential(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
+    """Per-volume potential Q [J/m^3] of the charge's part of the mechanical work along each piece: the work
+    along a piece from l0 to l1 is dW + dQ, with -dQ the integral of D^2 a' / (eps a^3) on the piece's curve
+    (the work conjugate is W' - D^2 a' / (eps a^3)); nan where the mode has no closed form:
+      flat (D^2 = c):       c / (2 eps a^2)
+      tension (s1 = s_m):   the loading mode's work along it, minus W (2 s_m lam - W equal-biaxially)
+      breakdown:            -2 eps/S^2 G(sqrt(a)),  G an antiderivative of E_B(u)^2 / u
+      output voltage:       -k^2 a^2 / (2 eps),  k = eps phi_out / L3
+      instability (EMI):    -(lam W' - W) / (2p - 1)  for a = c lam^p (-(2 lam s_mech - W) / 3 equal-biaxially)
+    since along the breakdown curve D^2 a' / (eps a^3) = eps E_B^2 a' / (S^2 a) = 2 eps/S^2 E_B(u)^2 / u du/dlam."""
+    L, mat = membrane.loading, membrane.material
     eps = membrane.permittivity_F_per_m
-    w = membrane.material.strain_energy(lam)
-    mech = np.empty_like(lam)
-    elec = np.zeros_like(lam)
-
+    out = np.full(np.shape(lam), np.nan)
+    a = None
     m = mode == FLAT
     if m.any():
-        mech[m] = (w + level_sq / (2.0 * eps * lam**4))[m]
+        a = membrane.areal_stretch(lam)
+        out[m] = (level_sq / (2.0 * eps * a * a))[m]
     m = mode == CURVE_TENSION
     if m.any():
-        s_min = bounds.min_stress_Pa * np.ones_like(lam)
-        mech[m] = 2.0 * s_min[m] * lam[m]
-        elec[m] = (w - 2.5 * s_min * lam + 0.5 * lam * membrane.material.stress(lam))[m]
+        t = L.tension_work(mat, lam, bounds.min_stress_Pa)
+        if t is not None:
+            out[m] = (t - membrane.strain_energy(lam))[m]
     m = mode == CURVE_BREAKDOWN
     if m.any():
-        g = membrane.breakdown.square_over_stretch_antiderivative(lam)
-        eb = membrane.breakdown.field(lam)
-        kb = eps / bounds.breakdown_safety**2
-        mech[m] = (w - 2.0 * kb * g)[m]
-        elec[m] = (kb * (2.0 * g + 0.5 * eb**2))[m]
+        g = membrane.breakdown.square_over_stretch_antiderivative(L.breakdown_stretch(lam))
+        out[m] = np.broadcast_to(-2.0 * eps / bounds.breakdown_safety**2 * g, np.shape(lam))[m]
     m = mode == CURVE_OUTPUT
     if m.any():
+        a = membrane.areal_stretch(lam) if a is None else a
         k = eps * bounds.output_voltage_V / membrane.L3_m
-        mech[m] = (w - k**2 * lam**4 / (2.0 * eps))[m]
-        elec[m] = (bounds.output_voltage_V / membrane.L3_m * k * lam**4)[m]
+        out[m] = np.broadcast_to(-k**2 * a * a / (2.0 * eps), np.shape(lam))[m]
     m = mode == CURVE_INSTABILITY
-    if m.any():
-        s = membrane.material.stress(lam)
-        ds = membrane.material.stress_derivative(lam)
-        mech[m] = (4.0 / 3.0 * w - 2.0 / 3.0 * lam * s)[m]
-        elec[m] = (2.0 / 3.0 * lam * s - w / 3.0 + lam**2 * ds / 6.0)[m]
+    p = L.areal_exponent()
+    if m.any() and p is not None:
+        out[m] = (-(lam * L.work_stress(mat, lam) - membrane.strain_energy(lam)) / (2.0 * p - 1.0))[m]
+    return out
+
+
+def _quadrature_field_work(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, l_from, l_to):
+    """-integral of D^2 a' / (eps a^3) from l_from to l_to on each piece's curve [J/m^3], by Gauss-Legendre
+    quadrature (the charge's part of the mechanical work, where no closed form is known)."""
+    edges = np.linspace(0.0, 1.0, _QUAD_PANELS + 1)
+    t = np.concatenate([lo + (hi - lo) * 0.5 * (_GL_X + 1.0) for lo, hi in zip(edges[:-1], edges[1:])])
+    wts = np.concatenate([(hi - lo) * 0.5 * _GL_W for lo, hi in zip(edges[:-1], edges[1:])])
+    span = l_to - l_from
+    lam = l_from + span * t[:, None]
+    d2 = np.maximum(_curve_sq_of_mode(membrane, bounds, np.broadcast_to(mode, lam.shape), level_sq, lam), 0.0)
+    a, da, _ = membrane.loading.areal(lam)
+    return -span * np.tensordot(wts, d2 * da / (membrane.permittivity_F_per_m * a**3), axes=1)
+
+
+def _piece_work(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, l_from, l_to):
+    """(mechanical, electrical) work per volume [J/m^3] done ON the film along pieces of a path from l_from
+    to l_to (arrays (n,) over the designs of the membrane): each follows its mode's curve, or holds D^2 =
+    level_sq (FLAT). Mechanical dW + dQ (:func:`_field_potential`); electrical the change of the Maxwell
+    energy D^2 / (2 eps a^2) minus dQ (F is a state function)."""
+    mode = np.asarray(mode)
+    l_from, l_to = np.broadcast_arrays(np.asarray(l_from, float), np.asarray(l_to, float))
+    level_sq = np.broadcast_to(np.asarray(level_sq, float), l_from.shape)
+    dq = _field_potential(membrane, bounds, mode, level_sq, l_to) - _field_potential(membrane, bounds, mode,
+                                                                                      level_sq, l_from)
+    open_form = np.isnan(dq) & (mode != FLAT)
+    if open_form.any():
+        j = np.flatnonzero(open_form)
+        whole = j.size == l_from.size
+        sub = membrane if whole else membrane.take(j)
+        b = bounds if whole else bounds.take(j)
+        dq[j] = _quadrature_field_work(sub, b, mode[j], level_sq[j], l_from[j], l_to[j])
+    mech = membrane.strain_energy(l_to) - membrane.strain_energy(l_from) + dq
+    eps = membrane.permittivity_F_per_m
+    a_to, a_from = membrane.areal_stretch(l_to), membrane.areal_stretch(l_from)
+    d_to = np.maximum(_curve_sq_of_mode(membrane, bounds, mode, level_sq, l_to), 0.0)
+    d_from = np.maximum(_curve_sq_of_mode(membrane, bounds, mode, level_sq, l_from), 0.0)
+    elec = np.where(mode == FLAT, 0.0, d_to / (2.0 * eps * a_to * a_to) - d_from / (2.0 * eps * a_from * a_from) - dq)
     return mech, elec
 
 
@@ -369,18 +414,13 @@ def relax_along_boundary(
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
         falling = np.ones(ev.size, dtype=bool)  # (the output curve always falls)
-        on = np.flatnonzero(ok & (j == CURVE_TENSION))
-        if on.size:
-            sel, lam_n = ev[on], nodes[:, ev[on]]
-            # d(D_T^2)/dlam = 5 D_T^2 / lam + eps lam^5 s_mech', reusing D_T^2 from the scan
-            d = 5.0 * followed[:, on] / lam_n + eps[sel] * lam_n**5 * membrane.take(sel).material.stress_derivative(lam_n)
-            falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
-        on = np.flatnonzero(ok & (j == CURVE_BREAKDOWN))
-        if on.size:
-            sel = ev[on]
-            d = limits.breakdown_boundary_sq_derivative(membrane.take(sel), nodes[:, sel],
-                                                        bounds.take(sel).breakdown_safety)
-            falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
+        for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
+            on = np.flatnonzero(ok & (j == curve_row))
+            if on.size:
+                sel = ev[on]
+                row = limits.CHARGE_LIMITS[curve_row]
+                d = row.derivative(membrane.take(sel), nodes[:, sel], bounds.take(sel))
+                falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
         simple[ev] = ok & falling
 
     mode_top = np.full(n, FLAT)
@@ -390,17 +430,14 @@ def relax_along_boundary(
     if fast.size:
         m, b = membrane.take(fast), bounds.take(fast)
         lv, top, bottom, lam_d, e = level[fast], lam_top[fast], lam_bottom[fast], d_lam[fast], event[fast]
-        p_top = _potentials(m, b, mode_top[fast], lv, top)
-        p_d = _potentials(m, b, mode_top[fast], lv, lam_d)
-        mech[0, fast], elec[0, fast] = p_d[0] - p_top[0], p_d[1] - p_top[1]
+        mech[0, fast], elec[0, fast] = _piece_work(m, b, mode_top[fast], lv, top, lam_d)
         on_curve = e >= 0
         mode_on = np.where(on_curve, e, FLAT)
-        p_start = _potentials(m, b, mode_on, lv, lam_d)
-        p_end = _potentials(m, b, mode_on, lv, bottom)
-        mech[1, fast], elec[1, fast] = p_end[0] - p_start[0], p_end[1] - p_start[1]
+        mech[1, fast], elec[1, fast] = _piece_work(m, b, mode_on, lv, lam_d, bottom)
         bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
         bottom_sq = np.where(on_curve, bottom_c[np.maximum(e, 0), np.arange(fast.size)], lv)
-        elec[1, fast] += -bottom_sq / (2.0 * eps[fast] * bottom**4)
+        a_b = m.areal_stretch(bottom)
+        elec[1, fast] += -bottom_sq / (2.0 * eps[fast] * a_b * a_b)
 
     slow = np.flatnonzero(~simple)
     if slow.size:
@@ -475,7 +512,8 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
         j = np.argmin(curve[:, 0, :], axis=0)
         event[s] = j[s]
         new_level = fmin[0]
-        elec[1, s] += (new_level[s] - level[s]) / (2.0 * eps[s] * lam_top[s] ** 4)
+        a_top = membrane.areal_stretch(lam_top)
+        elec[1, s] += (new_level[s] - level[s]) / (2.0 * eps[s] * a_top[s] ** 2)
         leg[s] = 1
         on_zero = s & (raw[j, 0, idx_all] <= 0.0)
         mode[s] = j[s]
@@ -487,11 +525,10 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
         if sel.size == 0:
             return
         m, b = sub(sel)
-        p_end = _potentials(m, b, mode[sel], level[sel], t)
-        p_start = _potentials(m, b, mode[sel], level[sel], seg_start[sel])
+        w_mech, w_elec = _piece_work(m, b, mode[sel], level[sel], seg_start[sel], t)
         lg = leg[sel]
-        np.add.at(mech, (lg, sel), p_end[0] - p_start[0])
-        np.add.at(elec, (lg, sel), p_end[1] - p_start[1])
+        np.add.at(mech, (lg, sel), w_mech)
+        np.add.at(elec, (lg, sel), w_elec)
         seg_start[sel] = t
 
     tiny = np.finfo(float).tiny
@@ -520,7 +557,8 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
             if on.any():
                 i = np.where(on, mode, 0)
                 cur_lo = curve[i, k, idx_all]
-                others = np.where(np.arange(3)[:, None] == i[None, :], np.inf, curve[:, k, :]).min(axis=0)
+                others = np.where(np.arange(curve.shape[0])[:, None] == i[None, :], np.inf,
+                                  curve[:, k, :]).min(axis=0)
 
                 # crossing: another curve is lower at the bottom of the interval
                 sel = np.flatnonzero(on & (others < cur_lo))
@@ -553,11 +591,12 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
                     cand_t[sel[better]], cand_kind[sel[better]] = t[better], 3
 
                 # zero: the tension curve reaches D = 0 (slack even when uncharged below it)
-                sel = np.flatnonzero(on & (i == CURVE_TENSION) & (raw[0, k] < 0.0))
+                sel = np.flatnonzero(on & np.isin(i, TENSION_CURVES) & (raw[i, k, idx_all] < 0.0))
                 if sel.size:
+                    ii = i[sel]
 
-                    def g(x, j, sel=sel):
-                        return curves_at(x, sel[j], clamp=False)[0]
+                    def g(x, j, sel=sel, ii=ii):
+                        return curves_at(x, sel[j], clamp=False)[ii[j], np.arange(j.size)]
 
                     fb = np.maximum(g(cursor[sel], np.arange(sel.size)), tiny)
                     t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
@@ -605,7 +644,8 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
     close_segments(idx_all, lam_bottom)
     bottom_c = np.maximum(_curves_sq(membrane, bounds, lam_bottom), 0.0)
     bottom_sq = np.where(mode == FLAT, level, bottom_c[np.maximum(mode, 0), idx_all])
-    elec[1] += -bottom_sq / (2.0 * eps * lam_bottom**4)
+    a_b = membrane.areal_stretch(lam_bottom)
+    elec[1] += -bottom_sq / (2.0 * eps * a_b * a_b)
 
     return d_lam, event, started_outside, mech, elec, bottom_sq
 

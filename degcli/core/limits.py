@@ -1,23 +1,35 @@
-"""Limits of the allowable states, as curves in the (stretch, displacement) plane.
+"""Limits of the allowable states, as curves in the (stretch, displacement) plane: the one table.
 
-Each boundary is given as the *square* of the nominal displacement, ``D_X(lam)**2``
-[C^2/m^4], with its derivative in stretch: squares are smooth where the
-boundaries themselves have square-root points (``D_T`` at the slack stretch).
+Each charge limit is given as the *square* of the nominal displacement, ``D_X(lam)**2``
+[C^2/m^4], with its derivative in the driven stretch: squares are smooth where the
+boundaries themselves have square-root points (``D_T`` at the slack stretch). With the areal
+stretch ``a = lambda1 lambda2`` of the loading mode (``core.kinematics``):
 
-- loss of tension     s >= s_min      D_T^2 = eps lam^5 (s_mech - s_min)   (may be < 0: slack even uncharged)
-- breakdown           E <= E_B / S    D_B^2 = (eps lam^2 E_B / S)^2
-- output voltage      phi <= phi_out  D_V^2 = (eps lam^4 phi_out / L3)^2
-- instability (EMI)   D^2 < eps lam^6 s_mech' / 3   (voltage control only)
-- rupture             lam <= lam_rupture
+- loss of tension            s1 >= s_min      D_T^2  = eps a^2 lambda1 (W_1 - s_min)   (may be < 0)
+- transverse tension         s2 >= s_min      D_T2^2 = eps a^2 lambda2 (W_2 - s_min)   (a clamped lambda2)
+- breakdown                  E <= E_B / S     D_B^2  = (eps a E_B(sqrt(a)) / S)^2
+- output voltage             phi <= phi_out   D_V^2  = (eps a^2 phi_out / L3)^2
+- instability (EMI)          D^2 < eps W'' a^4 / (a'^2 + a a'')                       (force control)
+- rupture                    max(lambda1, lambda2) <= lam_rupture
+
+Equal-biaxially (a = lam^2): D_T^2 = eps lam^5 (s_mech - s_min), D_B = eps lam^2 E_B / S,
+D_V = eps lam^4 phi_out / L3, D_EMI^2 = eps lam^6 s_mech' / 3 (MODEL.md section 3).
+
+:data:`CHARGE_LIMITS` is the table: the rows of :func:`curves_sq` in order, with which loading modes
+and which mechanical control each applies to. An open circuit's events are its first
+``OPEN_CIRCUIT_EVENTS`` rows; the upper edge of the allowable region (the envelope) is all of them.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from .membrane import Membrane
 
 TENSION = "tension"
+TRANSVERSE_TENSION = "transverse_tension"
 BREAKDOWN = "breakdown"
 OUTPUT_VOLTAGE = "output_voltage"
 INSTABILITY = "instability"
@@ -28,38 +40,85 @@ FIT_RANGE = "breakdown_fit_range"
 BOUNDARY_RTOL = 1e-9
 
 
+@dataclass(frozen=True)
+class ChargeLimit:
+    """A row of the table: a limit on the charge, its curve D^2(lam) and derivative (functions of the
+    membrane, the stretches and the cycle's bounds), and when it counts: ``clamped_only`` (only where the
+    rig holds lambda2), ``force_only`` (only under force control)."""
+
+    name: str
+    curve_sq: object
+    derivative: object
+    clamped_only: bool = False
+    force_only: bool = False
+
+    def applies(self, membrane: Membrane) -> bool:
+        return membrane.loading.clamped or not self.clamped_only
+
+
+def _areal(membrane: Membrane, lam):
+    return membrane.loading.areal(lam)
+
+
 def tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0):
-    """D_T(lam)^2 = eps lam^5 (s_mech(lam) - s_min) [C^2/m^4]."""
+    """D_T(lam)^2 = eps a^2 lambda1 (W_1 - s_min) [C^2/m^4]: s1 = s_min."""
     lam = np.asarray(lam, dtype=float)
-    return membrane.permittivity_F_per_m * lam**5 * (membrane.material.stress(lam) - min_stress_Pa)
+    a = membrane.areal_stretch(lam)
+    return membrane.permittivity_F_per_m * a * a * lam * (membrane.loading.stress(membrane.material, lam)
+                                                          - min_stress_Pa)
 
 
 def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
     """d(D_T^2)/dlam [C^2/m^4]."""
     lam = np.asarray(lam, dtype=float)
-    m = membrane.material
-    return membrane.permittivity_F_per_m * (
-        5.0 * lam**4 * (m.stress(lam) - min_stress_Pa) + lam**5 * m.stress_derivative(lam)
-    )
+    a, da, _ = _areal(membrane, lam)
+    L, m = membrane.loading, membrane.material
+    return membrane.permittivity_F_per_m * ((2.0 * a * da * lam + a * a) * (L.stress(m, lam) - min_stress_Pa)
+                                            + a * a * lam * L.stress_derivative(m, lam))
+
+
+def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0):
+    """D_T2(lam)^2 = eps a^2 lambda2 (W_2 - s_min) [C^2/m^4]: s2 = s_min (inf where lambda2 is not held)."""
+    lam = np.asarray(lam, dtype=float)
+    L = membrane.loading
+    if not L.clamped:
+        return np.full(np.broadcast_shapes(lam.shape, np.shape(min_stress_Pa)), np.inf)
+    a = membrane.areal_stretch(lam)
+    l2 = L.transverse_stretch(lam)
+    return membrane.permittivity_F_per_m * a * a * l2 * (L.transverse_stress(membrane.material, lam) - min_stress_Pa)
+
+
+def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
+    """d(D_T2^2)/dlam [C^2/m^4] (0 where lambda2 is not held)."""
+    lam = np.asarray(lam, dtype=float)
+    L, m = membrane.loading, membrane.material
+    if not L.clamped:
+        return np.zeros(np.broadcast_shapes(lam.shape, np.shape(min_stress_Pa)))
+    a, da, _ = _areal(membrane, lam)
+    l2, dl2, _ = L.transverse(lam)
+    return membrane.permittivity_F_per_m * ((2.0 * a * da * l2 + a * a * dl2) * (L.transverse_stress(m, lam)
+                                                                               - min_stress_Pa)
+                                            + a * a * l2 * L.transverse_stress_derivative(m, lam))
 
 
 def breakdown_boundary_sq(membrane: Membrane, lam, safety=1.0):
-    """D_B(lam)^2 / S^2 = (eps lam^2 E_B(lam) / S)^2 [C^2/m^4]."""
+    """D_B(lam)^2 / S^2 = (eps a E_B(sqrt(a)) / S)^2 [C^2/m^4]."""
     lam = np.asarray(lam, dtype=float)
-    return (membrane.permittivity_F_per_m * lam**2 * membrane.breakdown.field(lam) / safety) ** 2
+    return (membrane.permittivity_F_per_m * membrane.areal_stretch(lam) * membrane.breakdown_field(lam) / safety) ** 2
 
 
 def breakdown_boundary_sq_derivative(membrane: Membrane, lam, safety=1.0):
     """d(D_B^2 / S^2)/dlam [C^2/m^4]."""
     lam = np.asarray(lam, dtype=float)
-    eb = membrane.breakdown.field(lam)
-    deb = membrane.breakdown.derivative(lam)
+    a, da, _ = _areal(membrane, lam)
+    eb = membrane.breakdown_field(lam)
+    deb = membrane.breakdown_field_derivative(lam)
     k = (membrane.permittivity_F_per_m / safety) ** 2
-    return k * (4.0 * lam**3 * eb**2 + 2.0 * lam**4 * eb * deb)
+    return 2.0 * k * a * eb * (da * eb + a * deb)
 
 
 def output_voltage_boundary_sq(membrane: Membrane, lam, output_voltage_V):
-    """D_V(lam)^2 = (eps lam^4 phi_out / L3)^2 [C^2/m^4]; inf where phi_out is nan (unset)."""
+    """D_V(lam)^2 = (eps a^2 phi_out / L3)^2 [C^2/m^4]; inf where phi_out is nan (unset)."""
     lam = np.asarray(lam, dtype=float)
     d = membrane.displacement_at_voltage(lam, output_voltage_V)
     return np.where(np.isnan(d), np.inf, d**2)
@@ -68,42 +127,161 @@ def output_voltage_boundary_sq(membrane: Membrane, lam, output_voltage_V):
 def output_voltage_boundary_sq_derivative(membrane: Membrane, lam, output_voltage_V):
     """d(D_V^2)/dlam [C^2/m^4] (0 where phi_out is unset)."""
     lam = np.asarray(lam, dtype=float)
+    a, da, _ = _areal(membrane, lam)
     k = membrane.permittivity_F_per_m * output_voltage_V / membrane.L3_m
-    return np.where(np.isnan(k), 0.0, 8.0 * k**2 * lam**7)
+    return np.where(np.isnan(k), 0.0, 4.0 * k**2 * a**3 * da)
 
 
 def emi_boundary_sq(membrane: Membrane, lam):
-    """D_EMI(lam)^2 = eps lam^6 s_mech'(lam) / 3 [C^2/m^4]: stable under voltage control below it."""
+    """D_EMI(lam)^2 = eps W'' a^4 / (a'^2 + a a'') [C^2/m^4]: stable under force control and voltage control
+    below it (the Hessian of F - phi D / L3 over lambda1 and D; equal-biaxially eps lam^6 s_mech' / 3)."""
     lam = np.asarray(lam, dtype=float)
-    return membrane.permittivity_F_per_m * lam**6 * membrane.material.stress_derivative(lam) / 3.0
+    a, da, dda = _areal(membrane, lam)
+    return (membrane.permittivity_F_per_m * membrane.loading.work_stiffness(membrane.material, lam) * a**4
+            / (da * da + a * dda))
+
+
+def emi_boundary_sq_derivative(membrane: Membrane, lam, step=1e-6):
+    """d(D_EMI^2)/dlam [C^2/m^4], by a central difference (the edge only asks where it turns)."""
+    lam = np.asarray(lam, dtype=float)
+    h = step * lam
+    return (emi_boundary_sq(membrane, lam + h) - emi_boundary_sq(membrane, lam - h)) / (2.0 * h)
 
 
 def breakdown_stress(membrane: Membrane, lam, safety=1.0):
-    """The breakdown boundary in the stress-stretch plane, s_B = s_mech - eps (E_B/S)^2 / lam [Pa] (seed eq. 20)."""
+    """The breakdown boundary in the stress-stretch plane, s1 on D_B [Pa] (equal-biaxially the seed's
+    eq. 20, s_mech - eps (E_B/S)^2 / lam)."""
     lam = np.asarray(lam, dtype=float)
-    eb = membrane.breakdown.field(lam) / safety
-    return membrane.material.stress(lam) - membrane.permittivity_F_per_m * eb**2 / lam
+    return membrane.nominal_stress(lam, np.sqrt(breakdown_boundary_sq(membrane, lam, safety)))
+
+
+# --- the table --------------------------------------------------------------------------------
+
+
+def _tension(m, lam, b):
+    return tension_boundary_sq(m, lam, b.min_stress_Pa)
+
+
+def _tension_d(m, lam, b):
+    return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
+
+
+def _transverse(m, lam, b):
+    return transverse_tension_boundary_sq(m, lam, b.min_stress_Pa)
+
+
+def _transverse_d(m, lam, b):
+    return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
+
+
+def _breakdown(m, lam, b):
+    return breakdown_boundary_sq(m, lam, b.breakdown_safety)
+
+
+def _breakdown_d(m, lam, b):
+    return breakdown_boundary_sq_derivative(m, lam, b.breakdown_safety)
+
+
+def _output(m, lam, b):
+    if np.isnan(b.output_voltage_V).all():  # no output battery: skip evaluating the curve
+        return np.full(np.broadcast_shapes(np.shape(lam), np.shape(b.output_voltage_V)), np.inf)
+    return output_voltage_boundary_sq(m, lam, b.output_voltage_V)
+
+
+def _output_d(m, lam, b):
+    return output_voltage_boundary_sq_derivative(m, lam, b.output_voltage_V)
+
+
+def _emi(m, lam, b):
+    return emi_boundary_sq(m, lam)
+
+
+def _emi_d(m, lam, b):
+    return emi_boundary_sq_derivative(m, lam)
+
+
+#: The charge limits, in the order of the rows of :func:`curves_sq`.
+CHARGE_LIMITS = (
+    ChargeLimit(TENSION, _tension, _tension_d),
+    ChargeLimit(BREAKDOWN, _breakdown, _breakdown_d),
+    ChargeLimit(OUTPUT_VOLTAGE, _output, _output_d),
+    ChargeLimit(TRANSVERSE_TENSION, _transverse, _transverse_d, clamped_only=True),
+    ChargeLimit(INSTABILITY, _emi, _emi_d, force_only=True),
+)
+CHARGE_LIMIT_NAMES = tuple(c.name for c in CHARGE_LIMITS)
+#: rows of :func:`curves_sq` that can end an open circuit (instability cannot: the charge is held)
+OPEN_CIRCUIT_EVENTS = len(CHARGE_LIMITS) - 1
+#: the row of each limit
+ROW = {c.name: k for k, c in enumerate(CHARGE_LIMITS)}
+
+
+def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRCUIT_EVENTS,
+              tension_offset_Pa=0.0):
+    """The first ``rows`` charge limits' D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
+    first axis in the order of :data:`CHARGE_LIMITS`; inf for a limit that does not count (no phi_out, a
+    free lambda2, the instability outside force control). ``bounds``: ``legs.BoundaryLimits``; force:
+    per design, under force control; tension_offset_Pa: a stress the film carries besides its own
+    (viscoelastic branches), which lowers s_min by as much in both tension limits."""
+    lam = np.asarray(lam, dtype=float)
+    shape = np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa), np.shape(tension_offset_Pa))
+    out = np.empty((rows,) + shape)
+    if np.ndim(tension_offset_Pa) or np.any(tension_offset_Pa):
+        from dataclasses import replace
+
+        bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
+    for k, c in enumerate(CHARGE_LIMITS[:rows]):
+        if not c.applies(membrane) or (c.force_only and (force is None or not np.any(force))):
+            out[k] = np.inf
+        elif c.force_only:
+            out[k] = np.where(force, c.curve_sq(membrane, lam, bounds), np.inf)
+        else:
+            out[k] = c.curve_sq(membrane, lam, bounds)
+    return out
+
+
+def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS):
+    """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count)."""
+    lam = np.asarray(lam, dtype=float)
+    out = np.zeros((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
+    for k, c in enumerate(CHARGE_LIMITS[:rows]):
+        if c.applies(membrane):
+            out[k] = c.derivative(membrane, lam, bounds)
+    return out
+
+
+def state_limit_names(membrane: Membrane) -> tuple[str, ...]:
+    """The limits a state of this film is checked against (instability counted under force control only)."""
+    names = [BREAKDOWN, TENSION]
+    if membrane.loading.clamped:
+        names.append(TRANSVERSE_TENSION)
+    return tuple(names) + (INSTABILITY, RUPTURE)
 
 
 # --- margins of a state (arrays broadcast) ------------------------------------------------
 
 
 def breakdown_ratio(membrane: Membrane, lam, D, safety=1.0):
-    """E_B(lam) / (safety * E): above 1 within the limit, inf with no charge [-]."""
+    """E_B(lambda_eq) / (safety * E): above 1 within the limit, inf with no charge [-]."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     E = np.abs(membrane.true_field(lam, D))
     with np.errstate(divide="ignore"):
-        return np.where(E > 0, membrane.breakdown.field(lam) / (safety * np.where(E > 0, E, 1.0)), np.inf)
+        return np.where(E > 0, membrane.breakdown_field(lam) / (safety * np.where(E > 0, E, 1.0)), np.inf)
 
 
 def tension_margin(membrane: Membrane, lam, D, min_stress_Pa=0.0):
-    """s - s_min [Pa]: non-negative within the limit."""
+    """s1 - s_min [Pa]: non-negative within the limit."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     return membrane.nominal_stress(lam, D) - min_stress_Pa
 
 
+def transverse_tension_margin(membrane: Membrane, lam, D, min_stress_Pa=0.0):
+    """s2 - s_min [Pa]: non-negative within the limit (a clamped lambda2)."""
+    lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
+    return membrane.transverse_stress(lam, D) - min_stress_Pa
+
+
 def emi_ratio(membrane: Membrane, lam, D):
-    """D_EMI(lam) / D: above 1 stable under voltage control, inf with no charge, 0 where s_mech' <= 0 [-]."""
+    """D_EMI(lam) / D: above 1 stable under voltage control, inf with no charge, 0 where W'' <= 0 [-]."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     d2 = emi_boundary_sq(membrane, lam)
     D = np.abs(D)
@@ -112,6 +290,8 @@ def emi_ratio(membrane: Membrane, lam, D):
 
 
 def rupture_ratio(membrane: Membrane, lam):
-    """lam_rupture / lam: above 1 within the limit, inf when the material gives none [-]."""
+    """lam_rupture / max(lambda1, lambda2): above 1 within the limit, inf when the material gives none [-]."""
     lam = np.asarray(lam, dtype=float)
-    return membrane.rupture_stretch / lam
+    if membrane.loading.symmetric:
+        return membrane.rupture_stretch / lam
+    return membrane.rupture_stretch / np.maximum(lam, membrane.transverse_stretch(lam))

@@ -3,10 +3,11 @@ at lambda_m, and the free membrane's pull-in.
 
 Every charge limit is compared as a ratio of displacements, so that all are on one scale:
 
-    breakdown    E_B / (S E)   = D_B / (S D)
-    tension      D_T / D       (s - s_min is reported too, in Pa)
-    instability  D_EMI / D
-    rupture      lam_rupture / lam
+    breakdown           E_B / (S E)   = D_B / (S D)
+    tension             D_T / D       (s1 - s_min is reported too, in Pa)
+    transverse tension  D_T2 / D      (a clamped lambda2: pure shear)
+    instability         D_EMI / D
+    rupture             lam_rupture / max(lambda1, lambda2)
 
 A ratio above 1 is within the limit. The *slack* of a limit is its ratio minus 1; with no
 charge, the tension slack is (s - s_min) / G (G: small-strain shear modulus) and the charge
@@ -24,7 +25,13 @@ from .cycles.base import CycleResult
 from .membrane import Membrane
 from .roots import find_root
 
+#: the limits of an equal-biaxial film's states (``limit_names`` gives a film's own)
 LIMIT_NAMES = (limits.BREAKDOWN, limits.TENSION, limits.INSTABILITY, limits.RUPTURE)
+
+
+def limit_names(membrane: Membrane | None = None) -> tuple[str, ...]:
+    """The limits a state of this film is checked against (its loading mode's)."""
+    return LIMIT_NAMES if membrane is None else limits.state_limit_names(membrane)
 
 
 @dataclass(frozen=True)
@@ -39,24 +46,28 @@ class Margins:
     rupture_ratio: np.ndarray
     in_fit_range: np.ndarray
     slack: dict  # limit name -> slack array
+    #: s2 - s_min [Pa] where lambda2 is clamped (None elsewhere)
+    transverse_tension_margin_Pa: np.ndarray | None = None
 
     def binding(self, force_control: bool) -> np.ndarray:
         """Per state, the limit with least slack among those that can fail the design."""
-        names = counted_limits(force_control)
+        names = [n for n in counted_limits(force_control, self.slack) if n in self.slack]
         stack = np.stack([np.broadcast_to(self.slack[n], np.shape(self.stretch)) for n in names])
         return np.array(names, dtype=object)[np.argmin(stack, axis=0)]
 
 
-def counted_limits(force_control: bool) -> list[str]:
-    """The limits that fail a design: instability only under force control."""
-    return [n for n in LIMIT_NAMES if force_control or n != limits.INSTABILITY]
+def counted_limits(force_control: bool, names=LIMIT_NAMES) -> list[str]:
+    """The limits (of ``names``) that fail a design: instability only under force control."""
+    return [n for n in names if force_control or n != limits.INSTABILITY]
 
 
-def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=LIMIT_NAMES,
+def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None,
            stress_offset_Pa=0.0) -> dict:
-    """Slack (ratio - 1) of each limit in ``names`` at states (lam, D); arrays broadcast (a batch's
-    design axis last). With no charge the tension slack is (s - s_min) / G. stress_offset_Pa: stress the
-    states carry besides s(lam, D) (viscoelastic branches), added to the film's."""
+    """Slack (ratio - 1) of each limit in ``names`` (default: the film's, :func:`limit_names`) at states
+    (lam, D); arrays broadcast (a batch's design axis last). With no charge a tension slack is
+    (s - s_min) / G. stress_offset_Pa: stress the states carry besides s(lam, D) (viscoelastic branches),
+    added to the film's."""
+    names = limit_names(membrane) if names is None else names
     lam = np.asarray(lam, float)
     D = np.abs(np.asarray(D, float))
     charged = D > 0
@@ -69,15 +80,23 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=LIMI
     with np.errstate(divide="ignore", invalid="ignore"):
         if limits.BREAKDOWN in names:
             out[limits.BREAKDOWN] = limits.breakdown_ratio(membrane, lam, D, safety) - 1.0
-        if limits.TENSION in names:
-            s_free = membrane.material.stress(lam) + stress_offset_Pa - min_stress_Pa  # one evaluation, both forms
+        for name in (limits.TENSION, limits.TRANSVERSE_TENSION):
+            if name not in names:
+                continue
+            L = membrane.loading
+            a = L.areal_stretch(lam)
+            if name == limits.TENSION:  # D_T^2 = eps a^2 l1 (W_1 - s_min): one evaluation, both forms
+                s_free, arm = L.stress(membrane.material, lam), lam
+            else:  # D_T2^2 = eps a^2 l2 (W_2 - s_min)
+                s_free, arm = L.transverse_stress(membrane.material, lam), L.transverse_stretch(lam)
+            s_free = s_free + stress_offset_Pa - min_stress_Pa
             uncharged = s_free / membrane.material.shear_modulus()
             if charged.any():
-                t2 = membrane.permittivity_F_per_m * lam**5 * s_free  # D_T^2
+                t2 = membrane.permittivity_F_per_m * a * a * arm * s_free
                 ratio = np.sqrt(np.maximum(t2, 0.0)) / safeD
-                out[limits.TENSION] = np.where(charged, ratio - 1.0, uncharged)
+                out[name] = np.where(charged, ratio - 1.0, uncharged)
             else:
-                out[limits.TENSION] = uncharged + 0.0 * D
+                out[name] = uncharged + 0.0 * D
         if limits.INSTABILITY in names:
             out[limits.INSTABILITY] = limits.emi_ratio(membrane, lam, D) - 1.0
         if limits.RUPTURE in names:
@@ -99,9 +118,13 @@ def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, str
     emi = limits.emi_ratio(membrane, lam, D)
     rup = limits.rupture_ratio(membrane, lam) * np.ones_like(lam)
     lo, hi = membrane.breakdown.stretch_range
-    in_range = (lam >= lo * (1 - 1e-12)) & (lam <= hi * (1 + 1e-12))
+    u = membrane.loading.breakdown_stretch(lam)  # the stretch the breakdown fit is evaluated at
+    in_range = (u >= lo * (1 - 1e-12)) & (u <= hi * (1 + 1e-12))
+    transverse = None
+    if membrane.loading.clamped:
+        transverse = limits.transverse_tension_margin(membrane, lam, D, min_stress_Pa) + stress_offset_Pa
     return Margins(lam, bd, tension_ratio, tension_margin, emi, rup, in_range,
-                   slacks(membrane, lam, D, safety, min_stress_Pa, stress_offset_Pa=stress_offset_Pa))
+                   slacks(membrane, lam, D, safety, min_stress_Pa, stress_offset_Pa=stress_offset_Pa), transverse)
 
 
 def violated(slack) -> np.ndarray:
@@ -121,6 +144,8 @@ class Window:
     fraction_used: float
     phi_in_V: float
     charge_C: float
+    #: before the clamped direction goes slack (pure shear; nan where lambda2 is free)
+    phi_in_max_transverse_tension_V: float = np.nan
 
 
 def operating_window(result: CycleResult, i: int = 0, force_control: bool | None = None) -> Window:
@@ -135,6 +160,9 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     D_T = np.sqrt(np.maximum(limits.tension_boundary_sq(m, lam, spec.min_stress_Pa), 0.0))
     D_E = np.sqrt(np.maximum(limits.emi_boundary_sq(m, lam), 0.0))
     candidates = {limits.BREAKDOWN: D_B, limits.TENSION: D_T}
+    if m.loading.clamped:
+        candidates[limits.TRANSVERSE_TENSION] = np.sqrt(np.maximum(
+            limits.transverse_tension_boundary_sq(m, lam, spec.min_stress_Pa), 0.0))
     if force_control:
         candidates[limits.INSTABILITY] = D_E
     binding = min(candidates, key=lambda k: float(candidates[k][0]))
@@ -146,13 +174,16 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     phi_max = volts(D_max)
     phi_in = float(np.ravel(spec.phi_in_V)[0])
     charge = float(m.charge(m.displacement_at_voltage(lam, phi_in))[0])
+    transverse = candidates.get(limits.TRANSVERSE_TENSION)
     return Window(phi_max, float(m.charge(D_max)[0]), binding, volts(D_B), volts(D_T), volts(D_E),
-                  phi_in / phi_max if phi_max > 0 else np.inf, phi_in, charge)
+                  phi_in / phi_max if phi_max > 0 else np.inf, phi_in, charge,
+                  np.nan if transverse is None else volts(transverse))
 
 
 @dataclass(frozen=True)
 class PullIn:
-    """The membrane under voltage control and an equal-biaxial dead load (nominal stress s_P; 0: free):
+    """The membrane under voltage control and a dead load along 1 (nominal stress s_P, on both in-plane
+    directions of an equal-biaxial film; 0: free):
     the voltage peak (pull-in) and, for stiffening films, the minimum after it (the lower fold, where the
     film snaps through). start_stretch: where the load alone holds the uncharged film. nan where the
     curve has none in the range searched."""
@@ -167,13 +198,15 @@ class PullIn:
 
 def loaded_membrane_voltage(membrane: Membrane, lam, dead_stress_Pa=0.0):
     """Voltage of the membrane in equilibrium at stretch lam under a dead load of nominal stress s_P
-    (Zhao & Suo 2007): s_mech - eps (phi/L3)^2 lam^3 = s_P, so phi = L3 sqrt((s_mech - s_P) / (eps lam^3)) [V];
-    nan where s_mech < s_P (the load alone stretches the film further)."""
+    (Zhao & Suo 2007): s1 = W_1 - eps (phi/L3)^2 a^2 / lam = s_P, so phi = L3 sqrt((W_1 - s_P) lam / (eps a^2))
+    [V] (equal-biaxially L3 sqrt((s_mech - s_P) / (eps lam^3))); nan where W_1 < s_P (the load alone
+    stretches the film further)."""
     lam = np.asarray(lam, dtype=float)
-    s = membrane.material.stress(lam) - dead_stress_Pa
+    s = membrane.loading.stress(membrane.material, lam) - dead_stress_Pa
+    a = membrane.areal_stretch(lam)
     with np.errstate(invalid="ignore"):
-        return np.where(s >= 0, membrane.L3_m * np.sqrt(np.maximum(s, 0.0) / (membrane.permittivity_F_per_m * lam**3)),
-                        np.nan)
+        return np.where(s >= 0, membrane.L3_m * np.sqrt(np.maximum(s, 0.0) * lam / (membrane.permittivity_F_per_m
+                                                                                  * a * a)), np.nan)
 
 
 def free_membrane_voltage(membrane: Membrane, lam):
@@ -185,16 +218,18 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
             dead_stress_Pa: float = 0.0) -> PullIn:
     """Stationary points of the voltage-stretch curve under a dead load s_P (one design; 0: free).
 
-    d/dlam ((s_mech - s_P) / lam^3) = 0, i.e. lam s_mech' = 3 (s_mech - s_P); with s_P = 0 exactly the EMI
-    criterion D^2 = eps lam^6 s_mech' / 3 on the tension curve. The curve starts where s_mech = s_P.
+    d/dlam ((W_1 - s_P) lam / a^2) = 0, i.e. lam W_1' + (W_1 - s_P)(1 - 2 lam a'/a) = 0 (equal-biaxially
+    lam s_mech' = 3 (s_mech - s_P); with s_P = 0 exactly the EMI criterion D^2 = eps lam^6 s_mech' / 3 on
+    the tension curve). The curve starts where W_1 = s_P.
     """
     m = membrane
-    top = float(np.ravel(m.material.max_stretch())[0])
+    L = m.loading
+    top = float(np.ravel(L.max_stretch(m.material))[0])
     hi = min(lam_max or 20.0, 0.999 * top if np.isfinite(top) else np.inf)
     s_P = float(dead_stress_Pa)
 
     def excess(x, idx=None):
-        return m.material.stress(np.asarray(x, float)) - s_P
+        return L.stress(m.material, np.asarray(x, float)) - s_P
 
     start = 1.0
     if s_P > 0:
@@ -207,7 +242,8 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
 
     def h(x, idx=None):
         x = np.asarray(x, float)
-        return x * m.material.stress_derivative(x) - 3.0 * excess(x)
+        a, da, _ = L.areal(x)
+        return x * L.stress_derivative(m.material, x) + excess(x) * (1.0 - 2.0 * x * da / a)
 
     hv = h(lam)
     out = [np.nan, np.nan, np.nan, np.nan]
@@ -227,7 +263,7 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
 def pull_in_curve(membrane: Membrane, p: PullIn, points: int = 400):
     """The voltage-stretch curve of a :func:`pull_in` analysis (one design), from where the load alone
     holds the film to past the fold: (stretch, voltage [V]) arrays."""
-    top = float(np.ravel(membrane.material.max_stretch())[0])
+    top = float(np.ravel(membrane.loading.max_stretch(membrane.material))[0])
     start = p.start_stretch if np.isfinite(p.start_stretch) else 1.0
     ends = [x for x in (p.snap_stretch, p.stretch) if np.isfinite(x)]
     hi = 1.5 * max(ends) if ends else 3.0 * start

@@ -67,6 +67,22 @@ def invariants(lam, case="biaxial"):
             4.0 + 20.0 * lam**-6, 12.0 * lam**2 + 12.0 * lam**-4)
 
 
+def planar_invariants(l1, l2):
+    """I1, I2 of the stretches (l1, l2, 1/(l1 l2)) and their partial derivatives in l1 and l2 [-].
+
+    Returns ((I1, I1_1, I1_2, I1_11, I1_12, I1_22), (I2, I2_1, I2_2, I2_11, I2_12, I2_22)).
+    """
+    l1, l2 = np.asarray(l1, dtype=float), np.asarray(l2, dtype=float)
+    a1, a2 = 1.0 / (l1 * l1), 1.0 / (l2 * l2)  # l1^-2, l2^-2
+    q = a1 * a2  # lambda3^2
+    i1 = (l1 * l1 + l2 * l2 + q, 2.0 * l1 - 2.0 * q / l1, 2.0 * l2 - 2.0 * q / l2,
+          2.0 + 6.0 * q * a1, 4.0 * q / (l1 * l2), 2.0 + 6.0 * q * a2)
+    p = l1 * l1 * l2 * l2  # lambda3^-2
+    i2 = (a1 + a2 + p, -2.0 * a1 / l1 + 2.0 * p / l1, -2.0 * a2 / l2 + 2.0 * p / l2,
+          6.0 * a1 * a1 + 2.0 * l2 * l2, 4.0 * l1 * l2, 6.0 * a2 * a2 + 2.0 * l1 * l1)
+    return i1, i2
+
+
 # --- invariant-based strain energies: W(I1, I2) and its derivatives -----------------------------
 # Each returns (W, W_1, W_2, W_11, W_12, W_22), derivatives with respect to I1 and I2 [Pa].
 
@@ -152,6 +168,20 @@ def _invariant_model(W):
     return energy, stress, stress_derivative
 
 
+def _invariant_planar(W):
+    """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) [J/m^3, Pa] from W(I1, I2)."""
+
+    def planar(l1, l2, **p):
+        (i1, i1_1, i1_2, i1_11, i1_12, i1_22), (i2, i2_1, i2_2, i2_11, i2_12, i2_22) = planar_invariants(l1, l2)
+        w, w1, w2, w11, w12, w22 = W(i1, i2, **p)
+        return (w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2,
+                w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22 * i2_1**2 + w1 * i1_11 + w2 * i2_11,
+                w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22 * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
+                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22 * i2_2**2 + w1 * i1_22 + w2 * i2_22)
+
+    return planar
+
+
 # --- Ogden, N terms (the seed's convention), in principal stretches ---------------------------------
 
 #: exponents e_i of the principal stretches lam^e_i of each load case
@@ -212,6 +242,20 @@ def ogden_stress_derivative(lam, mu, alpha, case="biaxial"):
     lam, mu, alpha = _terms(lam, mu, alpha)
     powers = _powers(lam**alpha, case)
     return _sum_terms(mu * sum(e * (e * alpha - 1.0) * x for e, x in powers) / (lam * lam)) / _DIRECTIONS[case]
+
+
+def ogden_planar(l1, l2, mu, alpha):
+    """Ogden W(l1, l2) (lambda3 = 1/(l1 l2)) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22):
+    ``W_1 = sum mu_k (l1^a - l3^a) / l1``, ``W_11 = sum mu_k ((a - 1) l1^a + (a + 1) l3^a) / l1^2``,
+    ``W_12 = sum mu_k a l3^a / (l1 l2)`` (a = alpha_k)."""
+    l1, mu, alpha = _terms(l1, mu, alpha)
+    l2 = np.asarray(l2, dtype=float)[..., None]
+    p1, p2 = l1**alpha, l2**alpha
+    p3 = 1.0 / (p1 * p2)
+    return (_sum_terms(mu / alpha * (p1 + p2 + p3 - 3.0)), _sum_terms(mu * (p1 - p3) / l1),
+            _sum_terms(mu * (p2 - p3) / l2), _sum_terms(mu * ((alpha - 1.0) * p1 + (alpha + 1.0) * p3) / (l1 * l1)),
+            _sum_terms(mu * alpha * p3 / (l1 * l2)),
+            _sum_terms(mu * ((alpha - 1.0) * p2 + (alpha + 1.0) * p3) / (l2 * l2)))
 
 
 def ogden_shear_modulus(mu, alpha):
@@ -297,7 +341,8 @@ class HyperelasticModel:
     """A registered model: its functions, its parameters and how to check and fit them.
 
     energy, stress, stress_derivative: ``f(lam, case="biaxial", **params)`` [J/m^3, Pa, Pa];
-    shear_modulus: ``f(**params)`` [Pa]; check: ``f(**params) -> message or None`` for constraints
+    planar: ``f(l1, l2, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``, the energy of any planar stretch
+    (l1, l2, 1/(l1 l2)) and its partial derivatives [J/m^3, Pa] (``core.kinematics``); shear_modulus: ``f(**params)`` [Pa]; check: ``f(**params) -> message or None`` for constraints
     that couple parameters (the message starts with the key it names); max_stretch:
     ``f(case, **params)``, the largest stretch where the model is defined (none: unbounded);
     fit_starts: ``f(FitContext) -> iterable of FitStart``, when the per-parameter starts do not suffice.
@@ -313,6 +358,7 @@ class HyperelasticModel:
     check: Callable | None = None
     max_stretch: Callable | None = None
     fit_starts: Callable | None = None
+    planar: Callable | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -372,7 +418,8 @@ def invariant_model(name, W, parameters, shear_modulus, description="", **kw) ->
     """A model from ``W(I1, I2, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``: energy, stress and
     stress derivative of every load case follow."""
     e, s, ds = _invariant_model(W)
-    return HyperelasticModel(name, e, s, ds, shear_modulus, tuple(parameters), description, **kw)
+    return HyperelasticModel(name, e, s, ds, shear_modulus, tuple(parameters), description,
+                             planar=_invariant_planar(W), **kw)
 
 
 def _ogden_check(mu, alpha):
@@ -479,7 +526,7 @@ register_model(HyperelasticModel(
      Parameter("alpha", "dimensionless", per_term=True, constraint=None, description="term exponents alpha_k",
                valid=(1e-6, 50.0))),
     "N-term Ogden, W = sum mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)",
-    check=_ogden_check, fit_starts=_ogden_fit_starts,
+    check=_ogden_check, fit_starts=_ogden_fit_starts, planar=ogden_planar,
 ))
 register_model(invariant_model(
     "neo_hookean", neo_hookean, (Parameter("mu", description="shear modulus"),),
@@ -551,6 +598,10 @@ class Hyperelastic:
     def stress_derivative(self, lam, case="biaxial"):
         """d stress / d lam [Pa]."""
         return self.spec.stress_derivative(np.asarray(lam, dtype=float), case=case, **self.params)
+
+    def planar(self, l1, l2):
+        """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) [J/m^3, Pa]."""
+        return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""

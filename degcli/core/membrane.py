@@ -1,17 +1,20 @@
-"""Electromechanics of the equal-biaxially stretched membrane.
+"""Electromechanics of a stretched membrane (MODEL.md sections 2 and 9).
 
-A state is the in-plane stretch ``lam`` [-] and the nominal electric displacement
-``D = Q / A0`` [C/m^2] (charge per *reference* electrode area). Everything
-follows from the free energy per unit reference volume
+A state is the driven stretch ``lam`` (lambda1) [-] and the nominal electric displacement
+``D = Q / A0`` [C/m^2] (charge per *reference* electrode area); the loading mode
+(``core.kinematics``) gives the transverse stretch and the areal stretch ``a = lambda1 lambda2``.
+Everything follows from the free energy per unit reference volume
 
-    W(lam, D) = W_mech(lam) + D**2 / (2 eps lam**4)            [J/m^3]
+    F(lam, D) = W(lam, lambda2) + D**2 / (2 eps a**2)           [J/m^3]
 
-    s     = (1/2) dW/dlam = s_mech(lam) - D**2 / (eps lam**5)  nominal stress [Pa]
-    E_nom = dW/dD = D / (eps lam**4) = phi / L3                nominal field [V/m]
-    E     = D / (eps lam**2) = phi lam**2 / L3                 true field [V/m]
-    C     = eps lam**4 A0 / L3                                 capacitance [F]
+    s1    = dF/dlambda1 = W_1 - D**2 / (eps a**2 lam)            nominal stress along 1 [Pa]
+    s2    = dF/dlambda2 = W_2 - D**2 / (eps a**2 lambda2)        nominal stress along 2 [Pa]
+    E_nom = dF/dD = D / (eps a**2) = phi / L3                   nominal field [V/m]
+    E     = D / (eps a) = phi a / L3                            true field [V/m]
+    C     = eps a**2 A0 / L3                                    capacitance [F]
 
-Arrays broadcast; the design axis of a batch is the last axis of ``lam``.
+Equal-biaxially (a = lam**2) these are s = s_mech - D**2 / (eps lam**5), E = D / (eps lam**2),
+C = eps lam**4 A0 / L3. Arrays broadcast; the design axis of a batch is the last axis of ``lam``.
 """
 
 from __future__ import annotations
@@ -21,36 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .breakdown import BreakdownFit
+from .kinematics import EQUIBIAXIAL, Loading
 from .materials import Hyperelastic
 from .viscoelastic import Branches, Leakage
 
 
 def _a(x):
     return np.asarray(x, dtype=float)
-
-
-def free_energy_density(w_mech_J_per_m3, lam, D, eps):
-    """W(lam, D) [J/m^3] from W_mech [J/m^3], stretch, D [C/m^2] and permittivity [F/m]."""
-    lam, D = _a(lam), _a(D)
-    return w_mech_J_per_m3 + D**2 / (2.0 * eps * lam**4)
-
-
-def nominal_stress(s_mech_Pa, lam, D, eps):
-    """s = s_mech - D^2 / (eps lam^5) [Pa]."""
-    lam, D = _a(lam), _a(D)
-    return s_mech_Pa - D**2 / (eps * lam**5)
-
-
-def nominal_field(lam, D, eps):
-    """E_nom = D / (eps lam^4) [V/m]."""
-    lam, D = _a(lam), _a(D)
-    return D / (eps * lam**4)
-
-
-def true_field(lam, D, eps):
-    """E = D / (eps lam^2) [V/m]: the field that breaks the film down."""
-    lam, D = _a(lam), _a(D)
-    return D / (eps * lam**2)
 
 
 @dataclass(frozen=True)
@@ -62,6 +42,7 @@ class Membrane:
     permittivity_F_per_m [F/m]; L1_m, L2_m, L3_m reference length, width, thickness [m];
     density_kg_per_m3 [kg/m^3] (nan when unknown); rupture_stretch [-] (inf when none).
     branches, leakage: its dissipation (``core.viscoelastic``), None for an elastic, insulating film.
+    loading: how it is stretched (``core.kinematics``; equal-biaxial by default).
     """
 
     material: Hyperelastic
@@ -74,6 +55,7 @@ class Membrane:
     rupture_stretch: np.ndarray = np.inf
     branches: "Branches | None" = None
     leakage: "Leakage | None" = None
+    loading: Loading = EQUIBIAXIAL
 
     # --- geometry ---------------------------------------------------------------
     @property
@@ -91,27 +73,73 @@ class Membrane:
         """Film mass [kg] (nan when no density is given)."""
         return self.density_kg_per_m3 * self.volume_m3
 
-    # --- state functions --------------------------------------------------------
+    # --- state functions (lam: the driven stretch lambda1) ---------------------------------
+    def transverse_stretch(self, lam):
+        """lambda2 [-]."""
+        return self.loading.transverse_stretch(lam)
+
+    def thickness_stretch(self, lam):
+        """lambda3 = 1 / (lambda1 lambda2) [-]."""
+        return 1.0 / self.loading.areal_stretch(lam)
+
+    def areal_stretch(self, lam):
+        """a = lambda1 lambda2 [-]."""
+        return self.loading.areal_stretch(lam)
+
+    def strain_energy(self, lam):
+        """W along the loading mode [J/m^3]."""
+        return self.loading.energy(self.material, lam)
+
     def free_energy_density(self, lam, D):
-        """W(lam, D) [J/m^3]."""
-        return free_energy_density(self.material.strain_energy(lam), lam, D, self.permittivity_F_per_m)
+        """F(lam, D) [J/m^3]."""
+        a = self.loading.areal_stretch(lam)
+        return self.strain_energy(lam) + _a(D) ** 2 / (2.0 * self.permittivity_F_per_m * a * a)
 
     def nominal_stress(self, lam, D):
-        """s(lam, D) [Pa]."""
-        return nominal_stress(self.material.stress(lam), lam, D, self.permittivity_F_per_m)
+        """s1(lam, D) [Pa]: along the driven direction."""
+        lam = _a(lam)
+        a = self.loading.areal_stretch(lam)
+        return self.loading.stress(self.material, lam) - _a(D) ** 2 / (self.permittivity_F_per_m * a * a * lam)
+
+    def transverse_stress(self, lam, D):
+        """s2(lam, D) [Pa]: along the transverse direction."""
+        lam = _a(lam)
+        a = self.loading.areal_stretch(lam)
+        l2 = self.loading.transverse_stretch(lam)
+        return self.loading.transverse_stress(self.material, lam) - _a(D) ** 2 / (
+            self.permittivity_F_per_m * a * a * l2)
+
+    def work_stress(self, lam, D):
+        """dF/dlambda1 along the mode at fixed D [Pa]: the mechanical work per volume is its integral
+        over lambda1 (2 s equal-biaxially, s1 in pure shear)."""
+        lam = _a(lam)
+        a, da, _ = self.loading.areal(lam)
+        return self.loading.work_stress(self.material, lam) - _a(D) ** 2 * da / (self.permittivity_F_per_m * a**3)
 
     def nominal_field(self, lam, D):
-        """E_nom(lam, D) [V/m]."""
-        return nominal_field(lam, D, self.permittivity_F_per_m)
+        """E_nom(lam, D) = D / (eps a^2) [V/m]."""
+        a = self.loading.areal_stretch(lam)
+        return _a(D) / (self.permittivity_F_per_m * a * a)
 
     def true_field(self, lam, D):
-        """E(lam, D) [V/m]."""
-        return true_field(lam, D, self.permittivity_F_per_m)
+        """E(lam, D) = D / (eps a) [V/m]: the field that breaks the film down."""
+        return _a(D) / (self.permittivity_F_per_m * self.loading.areal_stretch(lam))
+
+    def breakdown_field(self, lam):
+        """E_B at the breakdown stretch sqrt(lambda1 lambda2) [V/m]."""
+        return self.breakdown.field(self.loading.breakdown_stretch(lam))
+
+    def breakdown_field_derivative(self, lam):
+        """d E_B / d lambda1 along the mode [V/m]."""
+        lam = _a(lam)
+        a, da, _ = self.loading.areal(lam)
+        u = self.loading.breakdown_stretch(lam)
+        return self.breakdown.derivative(u) * da / (2.0 * u)
 
     def capacitance(self, lam):
-        """C(lam) = eps lam^4 A0 / L3 [F]."""
-        lam = _a(lam)
-        return self.permittivity_F_per_m * lam**4 * self.area_m2 / self.L3_m
+        """C(lam) = eps a^2 A0 / L3 [F]."""
+        a = self.loading.areal_stretch(lam)
+        return self.permittivity_F_per_m * a * a * self.area_m2 / self.L3_m
 
     def voltage(self, lam, D):
         """phi = E_nom L3 [V]."""
@@ -122,9 +150,13 @@ class Membrane:
         return _a(D) * self.area_m2
 
     def displacement_at_voltage(self, lam, voltage_V):
-        """D such that the film at stretch lam holds voltage phi: D = eps lam^4 phi / L3 [C/m^2]."""
-        lam = _a(lam)
-        return self.permittivity_F_per_m * lam**4 * voltage_V / self.L3_m
+        """D such that the film at stretch lam holds voltage phi: D = eps a^2 phi / L3 [C/m^2]."""
+        a = self.loading.areal_stretch(lam)
+        return self.permittivity_F_per_m * a * a * voltage_V / self.L3_m
+
+    def displacement_at_true_field(self, lam, field_V_per_m):
+        """D such that the true field is E: D = eps a E [C/m^2]."""
+        return self.permittivity_F_per_m * self.loading.areal_stretch(lam) * field_V_per_m
 
     def __post_init__(self):
         for f in ("permittivity_F_per_m", "L1_m", "L2_m", "L3_m", "density_kg_per_m3", "rupture_stretch"):
@@ -143,6 +175,7 @@ class Membrane:
             pick(self.rupture_stretch),
             None if self.branches is None else self.branches.take(idx),
             None if self.leakage is None else self.leakage.take(idx),
+            self.loading.take(idx),
         )
 
     @property

@@ -34,13 +34,16 @@ def curve(membrane: Membrane, lam, D) -> Curve:
 
 def limit_curves(membrane: Membrane, spec, lam, instability: bool = False) -> dict[str, Curve]:
     """The boundary of each limit on the stretches lam (one design): breakdown (D_B / S), tension (D_T,
-    0 where even the uncharged film is slack), output voltage (when phi_out is set) and optionally
-    the instability (EMI) boundary."""
+    0 where even the uncharged film is slack), transverse tension (a clamped lambda2), output voltage
+    (when phi_out is set) and optionally the instability (EMI) boundary."""
     lam = np.asarray(lam, float)
     D = {
         limits.BREAKDOWN: np.sqrt(limits.breakdown_boundary_sq(membrane, lam, spec.breakdown_safety)),
         limits.TENSION: np.sqrt(np.maximum(limits.tension_boundary_sq(membrane, lam, spec.min_stress_Pa), 0.0)),
     }
+    if membrane.loading.clamped:
+        D[limits.TRANSVERSE_TENSION] = np.sqrt(np.maximum(
+            limits.transverse_tension_boundary_sq(membrane, lam, spec.min_stress_Pa), 0.0))
     if not np.isnan(spec.phi_out_V).all():
         D[limits.OUTPUT_VOLTAGE] = membrane.displacement_at_voltage(lam, spec.phi_out_V)
     if instability:
@@ -64,4 +67,5 @@ def allowable_edge(membrane: Membrane, spec, lam, force_control: bool = False) -
 
 def stretch_limits(membrane: Membrane) -> tuple[float, float]:
     """(rupture stretch, largest stretch where the model is defined) of one design; inf when none."""
-    return float(np.ravel(membrane.rupture_stretch)[0]), float(np.ravel(membrane.material.max_stretch())[0])
+    return (float(np.ravel(membrane.rupture_stretch)[0]),
+            float(np.ravel(membrane.loading.max_stretch(membrane.material))[0]))

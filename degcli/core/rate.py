@@ -318,29 +318,21 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     return out.series(e), LegEnergies(mech, np.zeros(n), visc, leak)
 
 
-#: the limit curves of the edge: tension, breakdown, output voltage (CURVE_NAMES) and instability
-EDGE_CURVES = len(CURVE_NAMES) + 1
+#: the limit curves of the edge: the whole table of ``limits.CHARGE_LIMITS`` (CURVE_NAMES, then instability)
+EDGE_CURVES = len(limits.CHARGE_LIMITS)
 
 
 def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None):
-    """The charge limits as D^2 [C^2/m^4] with the branches' stress (tension, breakdown, output
-    voltage, and the instability of the equilibrium spring where ``force`` (force control; inf
-    elsewhere: as the elastic edge has it), stacked on a new first axis."""
-    out = np.empty((EDGE_CURVES,) + np.shape(lam))
-    # the branches' stress adds to the film's: as if s_min were lowered by it
-    out[0] = limits.tension_boundary_sq(membrane, lam, bounds.min_stress_Pa - branch_stress)
-    out[1] = limits.breakdown_boundary_sq(membrane, lam, bounds.breakdown_safety)
-    out[2] = limits.output_voltage_boundary_sq(membrane, lam, bounds.output_voltage_V)
-    out[3] = np.inf
-    if force is not None and np.any(force):
-        out[3] = np.where(force, limits.emi_boundary_sq(membrane, lam), np.inf)
-    return out
+    """The charge limits as D^2 [C^2/m^4] with the branches' stress (the rows of ``limits.curves_sq``: the
+    branches' stress adds to the film's, as if s_min were lowered by it; the instability of the
+    equilibrium spring where ``force`` (force control; inf elsewhere: as the elastic edge has it)."""
+    return limits.curves_sq(membrane, bounds, lam, force, rows=EDGE_CURVES, tension_offset_Pa=branch_stress)
 
 
 def _slack(membrane, branches, bounds, lam, e, D):
     """The open circuit's least slack min_k (D_k^2 / D^2) - 1 and the curve giving it (D > 0)."""
     s_br = branches.stress(lam, e) if branches.count else 0.0 * lam
-    c = curves_sq(membrane, bounds, lam, s_br)[:len(CURVE_NAMES)]  # the events of an open circuit
+    c = limits.curves_sq(membrane, bounds, lam, tension_offset_Pa=s_br)  # the events of an open circuit
     k = np.argmin(c, axis=0)
     low = np.take_along_axis(c, k[None], axis=0)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -405,8 +397,8 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
 
 class _Edge:
     """The edge of the allowable region as a relaxation follows it: D^2 = max(0, min(cap, limit curves)),
-    ``cap`` the charge held so far (the circuit never puts charge back). Modes: 0 held at the cap, 1..4
-    on the tension, breakdown, output-voltage, instability (force control) curve, 5 (``EMPTY``) no
+    ``cap`` the charge held so far (the circuit never puts charge back). Modes: 0 held at the cap, 1..EDGE_CURVES
+    on the curves of ``limits.CHARGE_LIMITS`` in order (instability under force control only), ``EMPTY`` no
     charge left."""
 
     EMPTY = EDGE_CURVES + 1

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import limits
 from .cycles.base import CycleResult
-from .margins import LIMIT_NAMES, Margins, counted_limits, slacks, state_margins, violated
+from .margins import Margins, counted_limits, limit_names, slacks, state_margins, violated
 
 #: Samples along each leg at which the verdict (and the worst margins of a leg) are evaluated.
 VERDICT_POINTS = 32
@@ -67,9 +67,9 @@ class Verdict:
         return out
 
 
-def _counted(spec, n):
+def _counted(membrane, spec, n):
     force = np.broadcast_to(np.asarray(spec.force_control, bool), (n,))
-    return {name: (force if name == limits.INSTABILITY else np.ones(n, bool)) for name in LIMIT_NAMES}, force
+    return {name: (force if name == limits.INSTABILITY else np.ones(n, bool)) for name in limit_names(membrane)}, force
 
 
 def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None):
@@ -102,10 +102,11 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
 
     m, spec = result.membrane, result.spec
     n = result.size
-    counted, force = _counted(spec, n)
+    counted, force = _counted(m, spec, n)
     checks = []
     cols = np.arange(n)
-    names_counted = [x for x in LIMIT_NAMES if x != limits.INSTABILITY or force.any()]
+    names_all = limit_names(m)
+    names_counted = [x for x in names_all if x != limits.INSTABILITY or force.any()]
     for k, state in enumerate(result.states):
         lam, D = result.stretch[state.key], result.displacement[state.key]
         sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names_counted,
@@ -116,7 +117,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
             checks.append(_Check("state", state.label, name, violated(s) & counted[name],
                                  np.broadcast_to(lam, (n,)), q, s))
         leg = result.legs[k]
-        names = [x for x in LIMIT_NAMES if x not in leg.guarantees
+        names = [x for x in names_all if x not in leg.guarantees
                  and (x != limits.INSTABILITY or force.any()) and x != limits.RUPTURE]
         if names:
             lam, D = leg_samples(result, k, points)
@@ -169,15 +170,19 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
                                           leg_offset_samples(result, k, points, one))
         lam, D, off = lam[:, 0], D[:, 0], off[:, 0]
         mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, off)
-        slack_min = {n: float(np.min(mg.slack[n])) for n in LIMIT_NAMES}
-        binding = min(counted_limits(force), key=lambda n: slack_min[n])
-        j = int(np.argmin(mg.slack[binding]))
+        slack_min = {n: float(np.min(mg.slack[n])) for n in limit_names(m)}
+        binding = min(counted_limits(force, limit_names(m)), key=lambda n: slack_min[n])
+        sl = np.asarray(mg.slack[binding])
+        # the first sample at the least slack: a leg that rides a limit ties along it to rounding
+        j = int(np.argmax(sl <= sl.min() + limits.BOUNDARY_RTOL)) if np.isfinite(sl.min()) else int(np.argmin(sl))
         worst = Margins(
             stretch=np.array(lam[j]),
             breakdown_ratio=np.min(mg.breakdown_ratio), tension_ratio=np.min(mg.tension_ratio),
             tension_margin_Pa=np.min(mg.tension_margin_Pa), emi_ratio=np.min(mg.emi_ratio),
             rupture_ratio=np.min(mg.rupture_ratio), in_fit_range=np.all(mg.in_fit_range),
             slack={n: np.array(v) for n, v in slack_min.items()},
+            transverse_tension_margin_Pa=(None if mg.transverse_tension_margin_Pa is None
+                                          else np.min(mg.transverse_tension_margin_Pa)),
         )
         out[leg.name] = LegWorst(worst, float(lam[j]), binding)
     return out
@@ -190,7 +195,7 @@ def state_violations(result: CycleResult, key: str, i: int = 0) -> list[str]:
     lam, D = result.stretch[key][one], result.displacement[key][one]
     sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa,
                 stress_offset_Pa=result.stress_offset_Pa(key, one))
-    out = [n for n in (limits.TENSION, limits.BREAKDOWN) if violated(sl[n][0])]
+    out = [n for n in (limits.TENSION, limits.TRANSVERSE_TENSION, limits.BREAKDOWN) if n in sl and violated(sl[n][0])]
     phi_out = float(spec.phi_out_V[0])
     if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):
         out.append(limits.OUTPUT_VOLTAGE)

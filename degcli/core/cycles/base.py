@@ -247,7 +247,19 @@ class CycleResult:
         return self.membrane.true_field(self.stretch[state], self.displacement[state])
 
     def breakdown_field_V_per_m(self, state):
-        return self.membrane.breakdown.field(self.stretch[state])
+        return self.membrane.breakdown_field(self.stretch[state])
+
+    def transverse_stretch(self, state):
+        """lambda2 at a state [-]."""
+        return self.membrane.transverse_stretch(self.stretch[state])
+
+    def thickness_stretch(self, state):
+        """lambda3 = 1 / (lambda1 lambda2) at a state [-]."""
+        return self.membrane.thickness_stretch(self.stretch[state])
+
+    def transverse_stress_Pa(self, state):
+        """s2 at a state [Pa] (the branches' stress added, as in s1)."""
+        return self.membrane.transverse_stress(self.stretch[state], self.displacement[state]) + self.stress_offset_Pa(state)
 
     # --- one design ---------------------------------------------------------------------
     def take(self, idx) -> "CycleResult":
@@ -316,6 +328,9 @@ def runs_in_time(membrane: Membrane, spec: CycleSpec) -> bool:
 def shape_class(membrane: Membrane, spec: CycleSpec, shape: str = "seed") -> type[CycleResult]:
     """The class that computes a shape for a batch: its form in time when the film dissipates."""
     if runs_in_time(membrane, spec):
+        if membrane.loading.name != "equibiaxial":
+            raise ValueError(f"cycles in time are computed for equal-biaxial films only; this film is loaded in "
+                             f"{membrane.loading.label}")
         shapes = rate_shapes()
         if shape not in shapes:
             raise ValueError(f"the {shape} cycle has no rate-dependent form (shapes run in time: "
