@@ -362,10 +362,20 @@ class TimingConfig(_Strict):
         return self.frequency if self.frequency is not None else 1.0 / self.period
 
 
+def loading_names() -> tuple[str, ...]:
+    from .core.kinematics import LOADINGS
+
+    return tuple(LOADINGS)
+
+
 class CycleConfig(_Strict):
-    """The cycle: its shape (default: the seed's), stretch to lambda_m, prime at phi_in, relax; optional phi_out."""
+    """The cycle: its shape (default: the seed's), stretch to lambda_m, prime at phi_in, relax; optional phi_out.
+    loading: how the film is stretched (``core.kinematics``), with the clamped transverse stretch of a
+    pure-shear strip."""
 
     shape: str = "seed"
+    loading: str = "equibiaxial"
+    transverse_stretch: Stretch | None = None
     lambda_m: Stretch
     lambda_min: Stretch = 1.0
     phi_in: Voltage | None = None
@@ -379,6 +389,18 @@ class CycleConfig(_Strict):
     def _check(self):
         if self.shape not in shape_names():
             raise ValueError(f"shape: {_short(self.shape)} is not one of {', '.join(map(repr, shape_names()))}")
+        if self.loading not in loading_names():
+            close = difflib.get_close_matches(str(self.loading), loading_names(), n=1, cutoff=0.5)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"loading: {_short(self.loading)} is not one of "
+                             f"{', '.join(map(repr, loading_names()))}{hint}")
+        if self.transverse_stretch is not None:
+            if self.loading != "pure_shear":
+                raise ValueError(f"transverse_stretch: only a pure-shear strip has one (loading = \"pure_shear\"); "
+                                 f"this film is loaded {self.loading}")
+            if self.transverse_stretch < 1:
+                raise ValueError(f"transverse_stretch: must be at least 1 (the clamped width is held stretched, "
+                                 f"not compressed), got {self.transverse_stretch:g}")
         if self.phi_in is None and "phi_in" not in shape_inputs_unused(self.shape):
             raise ValueError(f"phi_in: missing (the {self.shape} cycle is primed at phi_in)")
         if self.lambda_min <= 0:
@@ -421,6 +443,9 @@ def check_timing(cfg: DegConfig) -> None:
     if c.timing is None:
         raise ValueError(f"cycle.timing: missing; [material.{blocks[0]}] needs the cycle's timing "
                          "([cycle.timing] frequency = \"0.5 Hz\" or period = \"2 s\")")
+    if c.loading != "equibiaxial":
+        raise ValueError(f"cycle.loading: cycles in time ([material.{blocks[0]}]) are computed for "
+                         f"equal-biaxial films only so far, not {c.loading}")
     from .core.cycles import rate_shapes
 
     shapes = rate_shapes()
@@ -455,9 +480,13 @@ def check_design_domain(cfg: DegConfig) -> None:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is {eb_si[bad[0]]:.3g} V/m at stretch "
             f"{lam[bad[0]]:.4g}, outside the valid range ({lo_e:g} to {hi_e:g} V/m)")
+    from .core.kinematics import loading
+
     m = cfg.material
     mat = Hyperelastic(m.model, m.parameters)
-    lock = float(np.ravel(mat.max_stretch())[0])
+    mode = loading(cfg.cycle.loading, cfg.cycle.transverse_stretch)
+    tension = "equal-biaxial" if mode.symmetric else mode.label
+    lock = float(np.ravel(mode.max_stretch(mat))[0])
     if hi >= lock:
         detail = ", ".join(f"{k}={v:g}" for k, v in m.parameters.items() if not isinstance(v, list))
         raise ValueError(f"cycle.lambda_m: the {m.model} film locks at stretch {lock:.4g} ({detail}); "
@@ -465,16 +494,16 @@ def check_design_domain(cfg: DegConfig) -> None:
     taut = lam[lam > 1.0]
     if taut.size:
         with np.errstate(all="ignore"):
-            s = mat.stress(taut)
-            ds = mat.stress_derivative(taut)
+            s = mode.stress(mat, taut)
+            ds = mode.stress_derivative(mat, taut)
         bad = np.flatnonzero(~(s > 0))
         if bad.size:
-            raise ValueError(f"material: the {m.model} model's equal-biaxial stress is not positive at "
+            raise ValueError(f"material: the {m.model} model's {tension} stress is not positive at "
                              f"stretch {taut[bad[0]]:.4g} (a stretched film must pull back); check its parameters")
         bad = np.flatnonzero(~(ds > 0))
         if bad.size:
             first, last = taut[bad[0]], taut[bad[-1]]
-            raise ValueError(f"material: the {m.model} model is unstable (Drucker) in equal-biaxial tension: "
+            raise ValueError(f"material: the {m.model} model is unstable (Drucker) in {tension} tension: "
                              f"its stress falls between stretch {first:.4g} and {last:.4g}, inside the cycle's "
                              f"[{lo:g}, {hi:g}]; refit on data reaching them")
 

@@ -47,7 +47,10 @@ class ParameterInfo:
 
 
 #: Settings that are not numbers, which :meth:`Design.replace` also changes: name -> dotted path.
-SETTINGS = {"shape": "cycle.shape", "mechanical_control": "cycle.mechanical_control"}
+SETTINGS = {"shape": "cycle.shape", "mechanical_control": "cycle.mechanical_control", "loading": "cycle.loading"}
+
+#: Parameters a loading mode alone has: dotted path -> (the mode, its value when unset)
+_MODE_PARAMETERS = {"cycle.transverse_stretch": ("pure_shear", 1.0)}
 
 #: Keys that say the same thing: setting one removes the others.
 _EXCLUSIVE = {"material.permittivity": ("relative_permittivity",),
@@ -107,6 +110,11 @@ class Design:
         return self.config.cycle.shape
 
     @property
+    def loading(self) -> str:
+        """The loading mode's name (``core.kinematics``)."""
+        return self.config.cycle.loading
+
+    @property
     def force_control(self) -> bool:
         return self.config.cycle.mechanical_control == "force"
 
@@ -116,10 +124,13 @@ class Design:
         unused = self.shape_class.unused_inputs
         out = [f"cycle.{key}: set but not used by the {self.shape} cycle ({self.shape_class.description})"
                for key in sorted(unused) if getattr(cyc, key, None) is not None]
-        if mat.fitted_load_cases is not None and "biaxial" not in mat.fitted_load_cases:
+        from .core.kinematics import LOADINGS
+
+        case = LOADINGS[self.loading].fit_case
+        if mat.fitted_load_cases is not None and case not in mat.fitted_load_cases:
             out.append(f"material: the {mat.model} model was fitted on {' and '.join(mat.fitted_load_cases)} data "
-                       "only, and the cycle is equal-biaxial: a fit can be far off in another load case; "
-                       "fit biaxial data too")
+                       f"only, and the cycle is {LOADINGS[self.loading].label}: a fit can be far off in another "
+                       f"load case; fit {case} data too")
         if mat.fitted_stretch_range is not None:
             lo, hi = mat.fitted_stretch_range
             if cyc.lambda_m > hi * (1 + 1e-9) or cyc.lambda_min < lo * (1 - 1e-9):
@@ -180,7 +191,13 @@ class Design:
                 v = getattr(section, key)
                 if table == "material" and key == "permittivity":
                     v = section.permittivity_F_per_m
-                put(f"{table}.{key}", dim.dimension, dim.unset if v is None else v)
+                path = f"{table}.{key}"
+                if path in _MODE_PARAMETERS:  # a parameter of one loading mode: the others have none
+                    mode, default = _MODE_PARAMETERS[path]
+                    if cfg.cycle.loading == mode:
+                        put(path, dim.dimension, default if v is None else v)
+                    continue
+                put(path, dim.dimension, dim.unset if v is None else v)
         for k, c in enumerate(cfg.material.breakdown.coefficients):
             put(f"material.breakdown.coefficients.{k}", "dimensionless", c)  # in the config's breakdown unit
         ve, lk, tm = cfg.material.viscoelastic, cfg.material.leakage, cfg.cycle.timing
@@ -226,6 +243,10 @@ class Design:
             return aliases[name]
         if name.endswith(".0") and name[:-2] in paths:  # a scalar parameter by its list form
             return name[:-2]
+        for path, (mode, _) in _MODE_PARAMETERS.items():
+            if name in (path, path.rpartition(".")[2]):
+                raise ConfigError(f"{path}: only a {mode} film has it (cycle.loading = {mode!r}); this film is "
+                                  f"loaded {self.loading}")
         close = difflib.get_close_matches(name, list(aliases) + list(paths), n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]}?)" if close else ""
         shown = ", ".join(list(aliases)[:8]) + (", ..." if len(aliases) > 8 else "")
@@ -238,6 +259,7 @@ class Design:
         (breakdown coefficients in the config's unit); the others stay scalars."""
         from .core.breakdown import BreakdownFit
         from .core.cycles import CycleSpec
+        from .core.kinematics import loading
         from .core.materials import MODELS, Hyperelastic
         from .core.membrane import Membrane
         from .core.viscoelastic import Branches, Leakage
@@ -267,6 +289,8 @@ class Design:
             breakdown=BreakdownFit(coeffs * m.breakdown.scale_to_V_per_m, tuple(m.breakdown.stretch_range)),
             L1_m=col("geometry.L1"), L2_m=col("geometry.L2"), L3_m=col("geometry.L3"),
             density_kg_per_m3=col("material.density"), rupture_stretch=col("material.rupture_stretch"),
+            loading=loading(self.loading, col("cycle.transverse_stretch") if "cycle.transverse_stretch" in values
+                            else None),
         )
         ve, lk, tm = m.viscoelastic, m.leakage, self.config.cycle.timing
         if ve is not None:

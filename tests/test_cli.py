@@ -16,9 +16,10 @@ from conftest import write_seed_config
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
-JSON_KEYS = {"config", "material", "states", "d_prime_event", "energy_J", "energy_density",
+JSON_KEYS = {"config", "material", "loading", "states", "d_prime_event", "energy_J", "energy_density",
              "balance_residual", "ideal_violations", "figures"}
-STATE_KEYS = {"stretch", "charge_C", "voltage_V", "nominal_stress_Pa", "true_field_V_per_m", "breakdown_field_V_per_m"}
+STATE_KEYS = {"stretch", "charge_C", "voltage_V", "nominal_stress_Pa", "true_field_V_per_m", "breakdown_field_V_per_m",
+              "transverse_stretch", "thickness_stretch", "transverse_stress_Pa"}
 ENERGY_KEYS = {"stretch_work", "charging_stored", "charging_from_source", "relax_work_c_to_d",
                "mechanical_work_d_to_a", "electrical_out_d_to_a", "harvested", "harvested_ideal"}
 

@@ -98,3 +98,12 @@ def console():
 
 def is_terminal() -> bool:
     return sys.stdout.isatty()
+
+
+def loading_phrase(doc: dict) -> str:
+    """How a heading names a document's loading mode: nothing for the equal-biaxial film (the default)."""
+    mode = doc.get("loading", "equibiaxial")
+    if mode == "equibiaxial":
+        return ""
+    extra = f", lambda2 = {doc['transverse_stretch']:g}" if "transverse_stretch" in doc else ""
+    return f", {mode.replace('_', ' ')}{extra}"

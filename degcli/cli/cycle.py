@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, out_dir_for, warn
+from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, loading_phrase, out_dir_for, warn
 
 app = typer.Typer(help="Compute a DEG cycle.", no_args_is_help=True, rich_markup_mode=None)
 
@@ -52,7 +52,7 @@ def run(
 
     con = console()
     con.print(f"[bold]{esc(design.name)}[/bold]: {esc(design.material_name)}, {design.model} model"
-              + ("" if design.shape == "seed" else f", {design.shape} cycle"))
+              + ("" if design.shape == "seed" else f", {design.shape} cycle") + loading_phrase(doc))
     con.print(states_table(run.result, doc))
     con.print(energy_table(run.result, doc))
     resid = doc["balance_residual"]

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, out_dir_for, warn
+from .common import CONFIG_HELP, SLACK_WITHOUT_CHARGE, console, esc, fail, load, loading_phrase, out_dir_for, warn
 from .cycle import FigureFormat
 
 EXIT_VIOLATION = 3
@@ -71,17 +71,17 @@ def limits(
     control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
                if force else "stretch control: the driver imposes the stretch, so instability (EMI) is "
                "reported but does not fail a design")
-    con.print(f"[bold]{esc(name)}[/bold]: {esc(cfg.material.name)}; {control}")
+    con.print(f"[bold]{esc(name)}[/bold]: {esc(cfg.material.name)}{loading_phrase(doc)}; {control}")
     con.print(limits_table(report.result, doc, warn_margin))
     con.print(window_table(doc))
     w = doc["window"]
     if w["phi_in_V"] is None:
         con.print(f"At lambda_m = {cfg.cycle.lambda_m:g} the {design.shape} cycle charges the film to the edge: "
-                  f"{w['charge_max_C'] * 1e6:.4g} uC ({w['phi_in_max_V'] / 1e3:.4g} kV), bounded by {w['binding']}.")
+                  f"{w['charge_max_C'] * 1e6:.4g} uC ({w['phi_in_max_V'] / 1e3:.4g} kV), bounded by {w['binding'].replace('_', ' ')}.")
     else:
         con.print(f"At lambda_m = {cfg.cycle.lambda_m:g}, phi_in = {w['phi_in_V'] / 1e3:.4g} kV loads "
                   f"Q_m = {w['charge_C'] * 1e6:.4g} uC; the film can take up to {w['charge_max_C'] * 1e6:.4g} uC "
-                  f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding']}.")
+                  f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding'].replace('_', ' ')}.")
     if doc["envelope_J"] is not None:
         con.print(f"The allowable region between stretch {cfg.cycle.lambda_min:g} and {cfg.cycle.lambda_m:g} holds "
                   f"{doc['envelope_J']:.6g} J per cycle; this cycle converts {doc['fraction_of_envelope']:.2%} of it.")

@@ -45,6 +45,9 @@ class Loading:
     clamped: ClassVar[bool] = False
     #: in-plane directions that work alike (s1 = s2): the equal-biaxial film's nominal stress is W'/2
     symmetric: ClassVar[bool] = False
+    #: the load case of a tensile test that stretches the film this way (``deg fit``): a fit on other cases
+    #: only is extrapolated
+    fit_case: ClassVar[str] = ""
 
     # --- what a mode gives ---------------------------------------------------------------
     def transverse(self, l1):
@@ -139,6 +142,7 @@ class Equibiaxial(Loading):
     name: ClassVar[str] = "equibiaxial"
     label: ClassVar[str] = "equal-biaxial"
     symmetric: ClassVar[bool] = True
+    fit_case: ClassVar[str] = "biaxial"
 
     def transverse(self, l1):
         l1 = _a(l1)
@@ -190,6 +194,7 @@ class PureShear(Loading):
     name: ClassVar[str] = "pure_shear"
     label: ClassVar[str] = "pure shear"
     clamped: ClassVar[bool] = True
+    fit_case: ClassVar[str] = "planar"
 
     def __post_init__(self):
         object.__setattr__(self, "transverse_stretch_value", _a(self.transverse_stretch_value))

@@ -17,6 +17,7 @@ from ..core.cycles import CycleResult
 
 BREAKDOWN_STYLE = dict(color="red", linestyle=":", linewidth=2.0)
 TENSION_STYLE = dict(color="0.35", linestyle="--", linewidth=1.2)
+TRANSVERSE_STYLE = dict(color="tab:green", linestyle=(0, (3, 1, 1, 1)), linewidth=1.4)
 OUTPUT_STYLE = dict(color="tab:purple", linestyle="-.", linewidth=1.2)
 EMI_STYLE = dict(color="tab:orange", linestyle="--", linewidth=1.2)
 RUPTURE_STYLE = dict(color="tab:brown", linestyle=(0, (5, 2, 1, 2)), linewidth=1.4)
@@ -77,7 +78,11 @@ def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False
     ax.plot(lam, curves[limits.BREAKDOWN].nominal_stress_Pa / 1e3,
             label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
     s_min = float(np.ravel(spec.min_stress_Pa)[0])
-    ax.axhline(s_min / 1e3, label=f"loss of tension, s = {s_min / 1e3:g} kPa", **TENSION_STYLE)
+    s_name = "s" if membrane.loading.symmetric else "s1"
+    ax.axhline(s_min / 1e3, label=f"loss of tension, {s_name} = {s_min / 1e3:g} kPa", **TENSION_STYLE)
+    if limits.TRANSVERSE_TENSION in curves:
+        ax.plot(lam, curves[limits.TRANSVERSE_TENSION].nominal_stress_Pa / 1e3,
+                label=f"clamped direction slack, s2 = {s_min / 1e3:g} kPa", **TRANSVERSE_STYLE)
     if limits.OUTPUT_VOLTAGE in curves:
         ax.plot(lam, curves[limits.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
                 **OUTPUT_STYLE)
@@ -93,6 +98,7 @@ def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=Fals
     """The same limits mapped into the voltage-charge plane [uC, kV]."""
     styles = {limits.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
               limits.TENSION: (TENSION_STYLE, "loss of tension"),
+              limits.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, "clamped direction slack (s2 = s_min)"),
               limits.INSTABILITY: (EMI_STYLE, "instability (EMI), voltage control")}
     for name, c in planes.limit_curves(membrane, spec, lam, instability).items():
         if name == limits.OUTPUT_VOLTAGE:
@@ -170,7 +176,8 @@ def _draw_region(ax, plane: str, result: CycleResult, i=0):
     return edge, free
 
 
-def _fit_region_axes(ax, plane: str, edge, free, paths, region_only: bool = False):
+def _fit_region_axes(ax, plane: str, edge, free, paths, region_only: bool = False,
+                     stress_labels=("stretch $\\lambda$ [-]", "nominal stress $s$ [kPa]")):
     """Axis limits that show the region and every path drawn over it (region_only: the region up to the
     cycle's top stretch, with room around it; paths far outside are cut at the frame)."""
     if region_only:
@@ -200,8 +207,8 @@ def _fit_region_axes(ax, plane: str, edge, free, paths, region_only: bool = Fals
         ax.set_xlim(0, 1.05 * max(float(np.max(q_all)), 1e-9))
         ax.set_ylim(0, 1.12 * max(float(np.max(v_all)), 1e-9))
     if plane == "stress":
-        ax.set_xlabel("stretch $\\lambda$ [-]")
-        ax.set_ylabel("nominal stress $s$ [kPa]")
+        ax.set_xlabel(stress_labels[0])
+        ax.set_ylabel(stress_labels[1])
     else:
         ax.set_xlabel("charge $Q$ [uC]")
         ax.set_ylabel("voltage $\\phi$ [kV]")
@@ -228,9 +235,10 @@ def region(result: CycleResult, axes=None, i: int = 0, title: str | None = None)
         edge, free = _draw_region(ax, plane, result, i)
         for k, c in enumerate(paths):
             _plot_path(ax, plane, c, label="cycle" if k == 0 else None, **CYCLE_STYLE)
-        _fit_region_axes(ax, plane, edge, free, paths)
+        _fit_region_axes(ax, plane, edge, free, paths, stress_labels=_stress_labels(result))
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=9)
+    title = _mode_title(result, title)
     if title:
         fig.suptitle(title)
     return fig
@@ -330,6 +338,23 @@ def _stretch_span(result: CycleResult, i):
     return min(lam), max(lam)
 
 
+def _stress_labels(result: CycleResult) -> tuple[str, str]:
+    """The stress plane's axis labels: lambda and s equal-biaxially, the driven direction's lambda1 and s1
+    in another loading mode."""
+    if result.membrane.loading.symmetric:
+        return "stretch $\\lambda$ [-]", "nominal stress $s$ [kPa]"
+    return "stretch $\\lambda_1$ [-]", "nominal stress $s_1$ [kPa]"
+
+
+def _mode_title(result: CycleResult, title: str | None) -> str | None:
+    """A title with the loading mode named (none for the equal-biaxial film, the default)."""
+    L = result.membrane.loading
+    if title is None or L.symmetric:
+        return title
+    extra = "".join(f", $\\lambda_2$ = {float(np.ravel(v)[0]):g}" for v in L.parameters().values())
+    return f"{title}\n{L.label}{extra}"
+
+
 def _finish(ax, xlabel, ylabel, title, legend_loc):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -369,7 +394,7 @@ def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None =
         s_ref = float(result.nominal_stress_Pa(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.stretch[st.key][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), s_ref,
                        f" {st.label}: s = {s_ref:.4g} kPa")
-    return _finish(ax, "stretch $\\lambda$ [-]", "nominal stress $s$ [kPa]", title, "upper left")
+    return _finish(ax, *_stress_labels(result), _mode_title(result, title), "upper left")
 
 
 def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
@@ -400,7 +425,7 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     for st in result.reference_states:
         v_ref = float(result.voltage_V(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.charge_C(st.key)[i] * 1e6), v_ref, f"{st.label}: {v_ref:.4g} kV ", ha="right")
-    return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", title, "upper right")
+    return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", _mode_title(result, title), "upper right")
 
 
 def _rate_label(result: CycleResult, i) -> str:

@@ -59,9 +59,18 @@ def state_rows(result: CycleResult, i: int = 0) -> dict[str, dict[str, float]]:
             "nominal_stress_Pa": _f(result.nominal_stress_Pa(s.key), i),
             "true_field_V_per_m": _f(result.true_field_V_per_m(s.key), i),
             "breakdown_field_V_per_m": _f(result.breakdown_field_V_per_m(s.key), i),
+            "transverse_stretch": _f(result.transverse_stretch(s.key), i),
+            "thickness_stretch": _f(result.thickness_stretch(s.key), i),
+            "transverse_stress_Pa": _f(result.transverse_stress_Pa(s.key), i),
         }
         for s in result.all_states()
     }
+
+
+def loading_rows(result: CycleResult, i: int = 0) -> dict:
+    """The loading mode of design i: its name, and its design values (pure shear: the transverse stretch)."""
+    L = result.membrane.loading
+    return {"loading": L.name, **{k: _f(v, i) for k, v in L.parameters().items()}}
 
 
 def rate_rows(result: CycleResult, i: int = 0) -> dict:
@@ -132,6 +141,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         "config": config_name,
         "material": material_name,
         "shape": result.shape,
+        **loading_rows(result, i),
         "states": state_rows(result, i),
         "legs": leg_rows(result, i),
         **result.document_extras(i),
@@ -188,9 +198,12 @@ def _margin_row(mg, binding, i=0) -> dict:
     def pick(a):
         return np.ravel(a)[i] if np.ndim(a) else a
 
+    transverse = {} if mg.transverse_tension_margin_Pa is None else {
+        "transverse_tension_margin_Pa": json_value(pick(mg.transverse_tension_margin_Pa))}
     return {
         "breakdown_ratio": json_value(pick(mg.breakdown_ratio)),
         "tension_margin_Pa": json_value(pick(mg.tension_margin_Pa)),
+        **transverse,
         "emi_ratio": json_value(pick(mg.emi_ratio)),
         "rupture_ratio": json_value(pick(mg.rupture_ratio)),
         "in_fit_range": bool(pick(mg.in_fit_range)),
@@ -225,6 +238,7 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
     return {
         "config": config_name,
         "shape": result.shape,
+        **loading_rows(result, i),
         "mechanical_control": "force" if force else "stretch",
         **{k: v for k, v in result.document_extras(i).items()
            if k in (result.event_column, "slack_without_charge", "steady_state")},
@@ -235,6 +249,8 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
                    "phi_in_max_breakdown_V": w.phi_in_max_breakdown_V,
                    "phi_in_max_tension_V": w.phi_in_max_tension_V,
                    "phi_in_max_instability_V": w.phi_in_max_instability_V,
+                   **({"phi_in_max_transverse_tension_V": w.phi_in_max_transverse_tension_V}
+                      if m.loading.clamped else {}),
                    "phi_in_V": json_value(w.phi_in_V), "charge_C": json_value(w.charge_C),
                    "fraction_used": json_value(w.fraction_used)},
         "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),

@@ -7,6 +7,7 @@ from rich.table import Table
 
 EVENT_WORDS = {
     "tension": "tension lost (s = s_min)",
+    "transverse_tension": "transverse tension lost (s2 = s_min)",
     "breakdown": "breakdown (E = E_B/S)",
     "output_voltage": "phi_out reached",
     "relaxed": "relaxed, no limit met",
@@ -26,19 +27,24 @@ def _note(note) -> str:
 
 def states_table(result, doc: dict, i: int = 0) -> Table:
     """The states of design i of a cycle result (values from its document, labels from the result)."""
-    t = Table(title="States of the cycle", title_justify="left")
-    for col, just in (("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right"),
-                      ("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
-                      ("breakdown\n[MV/m]", "right"), ("note", "left")):
+    planar = doc.get("loading", "equibiaxial") != "equibiaxial"  # the transverse direction differs
+    title = "States of the cycle" + (f" ({result.membrane.loading.label})" if planar else "")
+    t = Table(title=title, title_justify="left")
+    cols = [("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right")]
+    if planar:
+        cols += [("lambda2", "right"), ("s2\n[kPa]", "right")]
+    cols += [("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
+             ("breakdown\n[MV/m]", "right"), ("note", "left")]
+    for col, just in cols:
         t.add_column(escape(col), justify=just, no_wrap=(col != "note"))
     notes = result.state_notes(i)
     for key, row in doc["states"].items():
-        t.add_row(
-            result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}",
-            f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
-            f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}",
-            _note(notes[key]) if key in notes else "",
-        )
+        cells = [result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}"]
+        if planar:
+            cells += [f"{row['transverse_stretch']:.4f}", f"{row['transverse_stress_Pa'] / 1e3:.3f}"]
+        t.add_row(*cells, f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
+                  f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}",
+                  _note(notes[key]) if key in notes else "")
     return t
 
 
@@ -168,8 +174,8 @@ class _Indexed:
         return self.values[self.lookup[i]]
 
 
-LIMIT_WORDS = {"breakdown": "breakdown", "tension": "tension", "instability": "instability (EMI)",
-               "rupture": "rupture"}
+LIMIT_WORDS = {"breakdown": "breakdown", "tension": "tension", "transverse_tension": "transverse tension",
+               "instability": "instability (EMI)", "rupture": "rupture"}
 
 
 def _kpa(pa):
@@ -196,8 +202,11 @@ def limits_table(result, doc: dict, warn: float) -> Table:
               caption="leg rows: the worst of each margin along the leg; stretch: where the binding one is worst. "
                       + ("" if force else "EMI is shown (magenta when beyond) but cannot fail a stretch-controlled design."),
               caption_justify="left")
-    for col in ("where", "stretch", "breakdown E_B/(S E)", "tension s - s_min [kPa]", "EMI D_EMI/D",
-                "rupture", "in fit range", "binds"):
+    transverse = any("transverse_tension_margin_Pa" in v for v in doc["states"].values())
+    columns = ["where", "stretch", "breakdown E_B/(S E)", "tension s - s_min [kPa]"]
+    if transverse:
+        columns.append("transverse s2 - s_min [kPa]")
+    for col in columns + ["EMI D_EMI/D", "rupture", "in fit range", "binds"]:
         t.add_column(escape(col), justify="left" if col in ("where", "binds") else "right", no_wrap=col == "where")
     rows = [(result.label(k), v, v["stretch"]) for k, v in doc["states"].items()]
     for k in range(len(result.legs)):
@@ -209,6 +218,8 @@ def limits_table(result, doc: dict, warn: float) -> Table:
         cells = [
             f"[{_colour(sl['breakdown'], warn)}]{_ratio(r['breakdown_ratio'])}[/]",
             f"[{_colour(sl['tension'], warn)}]{_kpa(r['tension_margin_Pa'])}[/]",
+            *([f"[{_colour(sl['transverse_tension'], warn)}]{_kpa(r['transverse_tension_margin_Pa'])}[/]"]
+              if transverse else []),
             f"[{_colour(sl['instability'], warn, counts=force)}]{_ratio(r['emi_ratio'])}[/]",
             f"[{_colour(sl['rupture'], warn)}]{_ratio(r['rupture_ratio'])}[/]",
             "yes" if r["in_fit_range"] else "[yellow]no[/yellow]",
@@ -226,6 +237,8 @@ def window_table(doc: dict) -> Table:
     rows = [
         ("largest phi_in before breakdown [kV]", f"{w['phi_in_max_breakdown_V'] / 1e3:.4g}"),
         ("largest phi_in before loss of tension [kV]", f"{w['phi_in_max_tension_V'] / 1e3:.4g}"),
+        *([("largest phi_in before the clamped direction goes slack [kV]",
+            f"{w['phi_in_max_transverse_tension_V'] / 1e3:.4g}")] if "phi_in_max_transverse_tension_V" in w else []),
         ("phi_in at the EMI limit (voltage control) [kV]", f"{w['phi_in_max_instability_V'] / 1e3:.4g}"),
         ("binding limit", LIMIT_WORDS[w["binding"]]),
         ("largest charge Q_m [uC]", f"{w['charge_max_C'] * 1e6:.4g}"),

@@ -94,10 +94,11 @@ class SeedCycle(CycleResult):
 
     @property
     def harvested_ideal_J(self):
-        """The ideal cycle a-b-c-d-a: V0 D_m^2 / (2 eps) (lambda_min^-4 - lambda_m^-4) [J]."""
+        """The ideal cycle a-b-c-d-a: V0 D_m^2 / (2 eps) (a_min^-2 - a_m^-2) [J] (a the areal stretch;
+        equal-biaxially lambda_min^-4 - lambda_m^-4)."""
         m, D = self.membrane, self.displacement["c"]
-        return m.volume_m3 * D**2 / (2.0 * m.permittivity_F_per_m) * (
-            self.spec.lambda_min**-4.0 - self.spec.lambda_m**-4.0)
+        a_min, a_m = m.areal_stretch(self.spec.lambda_min), m.areal_stretch(self.spec.lambda_m)
+        return m.volume_m3 * D**2 / (2.0 * m.permittivity_F_per_m) * (1.0 / (a_min * a_min) - 1.0 / (a_m * a_m))
 
     @property
     def harvest_to_stretch_work(self):
