@@ -1,5 +1,7 @@
 """The cycle engine: the seed's numbers, energy closure, first events, and the allowable region."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -7,6 +9,7 @@ from hypothesis import strategies as st
 
 from degcli.core import verdict
 from degcli.core.cycles import CycleSpec, run_seed_cycle
+from degcli.core.kinematics import PureShear
 from degcli.core.legs import boundary_path
 
 from conftest import MODEL_PARAMS, make_membrane
@@ -18,11 +21,12 @@ def reference_energies(m, spec, result, points=400001):
     D_m = float(result.displacement["c"][0])
     lam, D = boundary_path(m, result.spec.bounds, lam_m, D_m, lam_a, points=points)
     V0 = float(m.volume_m3[0])
-    s = m.nominal_stress(lam, D)
-    mech = V0 * np.trapezoid(2 * s, lam)
-    elec = V0 * np.trapezoid(m.nominal_field(lam, D), D) - V0 * D[-1] ** 2 / (2 * m.permittivity_F_per_m[0] * lam_a**4)
+    mech = V0 * np.trapezoid(m.work_stress(lam, D), lam)  # 2 s equal-biaxially, s1 in pure shear
+    eps = m.permittivity_F_per_m[0]
+    a_a, a_m = (float(np.ravel(m.areal_stretch(x))[0]) for x in (lam_a, lam_m))
+    elec = V0 * np.trapezoid(m.nominal_field(lam, D), D) - V0 * D[-1] ** 2 / (2 * eps * a_a**2)
     # the jump at the top (an infeasible c) is a discharge at fixed stretch
-    elec += V0 * (D[0] ** 2 - D_m**2) / (2 * m.permittivity_F_per_m[0] * lam_m**4)
+    elec += V0 * (D[0] ** 2 - D_m**2) / (2 * eps * a_m**2)
     return mech, float(elec), lam, D
 
 
@@ -78,6 +82,8 @@ designs = st.fixed_dictionaries({
     "phi_out_factor": st.one_of(st.none(), st.floats(1.05, 30.0)),
     "safety": st.floats(1.0, 3.0),
     "min_stress": st.one_of(st.just(0.0), st.floats(0.0, 8e3)),
+    # None: equal-biaxial; else a pure-shear strip clamped at this transverse stretch
+    "transverse": st.one_of(st.none(), st.floats(1.0, 3.0)),
 })
 
 PARAMS = {k: v for k, v in MODEL_PARAMS.items() if k != "arruda_boyce"}
@@ -86,6 +92,8 @@ PARAMS = {k: v for k, v in MODEL_PARAMS.items() if k != "arruda_boyce"}
 def _run(d):
     model, params = PARAMS[d["model"]]
     m = make_membrane(model, params)
+    if d["transverse"] is not None:
+        m = replace(m, loading=PureShear(d["transverse"]))
     phi_out = np.nan if d["phi_out_factor"] is None else d["phi_in"] * d["phi_out_factor"]
     spec = CycleSpec(lambda_m=d["lambda_m"], phi_in_V=d["phi_in"], lambda_min=d["lambda_min"],
                      phi_out_V=phi_out, breakdown_safety=d["safety"], min_stress_Pa=d["min_stress"])
@@ -118,7 +126,11 @@ def test_random_designs_match_brute_force_and_stay_allowed(d):
     s_mech = m.material.stress(lam)
     charged = D > 0
     assert np.all(s[charged] >= spec.min_stress_Pa - tol * (np.abs(s_mech[charged]) + 1.0))
-    assert np.all(m.true_field(lam, D) <= m.breakdown.field(lam) / spec.breakdown_safety * (1 + tol))
+    if m.loading.clamped:
+        s2 = m.transverse_stress(lam, D)
+        s2_mech = m.loading.transverse_stress(m.material, lam)
+        assert np.all(s2[charged] >= spec.min_stress_Pa - tol * (np.abs(s2_mech[charged]) + 1.0))
+    assert np.all(m.true_field(lam, D) <= m.breakdown_field(lam) / spec.breakdown_safety * (1 + tol))
     if not np.isnan(spec.phi_out_V):
         assert np.all(m.voltage(lam, D) <= spec.phi_out_V * (1 + tol))
 

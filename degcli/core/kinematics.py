@@ -66,6 +66,11 @@ class Loading:
     def take(self, idx) -> "Loading":
         return self
 
+    @classmethod
+    def build(cls, transverse_stretch=None) -> "Loading":
+        """The mode from a config's design values (``[cycle] transverse_stretch``, for the modes that read it)."""
+        return cls()
+
     def parameters(self) -> dict:
         """The mode's design values (document keys), per design or scalars."""
         return {}
@@ -251,6 +256,10 @@ class PureShear(Loading):
         c = self.transverse_stretch_value
         return PureShear(c[idx] if c.ndim else c)
 
+    @classmethod
+    def build(cls, transverse_stretch=None) -> "PureShear":
+        return cls(1.0 if transverse_stretch is None else transverse_stretch)
+
     def parameters(self) -> dict:
         return {"transverse_stretch": self.transverse_stretch_value}
 
@@ -277,7 +286,4 @@ EQUIBIAXIAL = Equibiaxial()
 
 def loading(name: str = "equibiaxial", transverse_stretch=None) -> Loading:
     """The mode of a name, with its design value (pure shear: the transverse stretch, default 1)."""
-    cls = LOADINGS[name]
-    if cls is PureShear:
-        return PureShear(1.0 if transverse_stretch is None else transverse_stretch)
-    return cls()
+    return LOADINGS[name].build(transverse_stretch)

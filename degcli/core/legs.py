@@ -373,9 +373,9 @@ def relax_along_boundary(
     G = scan_points
     frac = np.linspace(0.0, 1.0, G)[:, None]
     nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
-    raw = _curves_sq(membrane, bounds, nodes)  # (3, G, n)
+    raw = _curves_sq(membrane, bounds, nodes)  # (curves, G, n)
     curve = np.maximum(raw, 0.0)
-    fmin = np.minimum(np.minimum(curve[0], curve[1]), curve[2])
+    fmin = curve.min(axis=0)
 
     started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
     below = fmin[1:] < level
