@@ -90,8 +90,14 @@ class Design:
         """A new design with values changed: keys are dotted paths or aliases, values numbers (SI) or
         strings with units. Re-validated; raises ConfigError (one line, like the config loader)."""
         data = copy.deepcopy(self._data)
+        mode = changes.get("loading", changes.get("cycle.loading", self.loading))
         for key, value in changes.items():
-            path = SETTINGS.get(key, key) if key in SETTINGS or key in SETTINGS.values() else self.resolve(key)
+            if key in SETTINGS or key in SETTINGS.values():
+                path = SETTINGS.get(key, key)
+            else:
+                # a parameter of the loading mode the change sets (replace(loading="pure_shear", transverse_stretch=2))
+                path = next((p for p, (m, _) in _MODE_PARAMETERS.items()
+                             if m == mode and key in (p, p.rpartition(".")[2])), None) or self.resolve(key)
             _assign(data, path, value)
         what = ", ".join(f"{k} = {v}" for k, v in changes.items())
         return Design.from_dict(data, self.name, f"{self.source} (with {what})" if changes else self.source)

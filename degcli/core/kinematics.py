@@ -51,7 +51,8 @@ class Loading:
 
     # --- what a mode gives ---------------------------------------------------------------
     def transverse(self, l1):
-        """(l2, dl2/dl1, d2l2/dl1^2) at driven stretches l1."""
+        """(l2, dl2/dl1, d2l2/dl1^2) at driven stretches l1 (arrays that broadcast against l1: a clamped
+        lambda2 is one value per design)."""
         raise NotImplementedError
 
     def areal_exponent(self):
@@ -77,8 +78,10 @@ class Loading:
 
     # --- kinematics -----------------------------------------------------------------------
     def transverse_stretch(self, l1):
-        """lambda2 [-]."""
-        return self.transverse(_a(l1))[0]
+        """lambda2 [-], in the shape of l1 (and of the mode's design values)."""
+        l1 = _a(l1)
+        l2 = _a(self.transverse(l1)[0])
+        return np.broadcast_to(l2, np.broadcast_shapes(l2.shape, l1.shape))
 
     def areal(self, l1):
         """(a, a', a'') with a = l1 l2 the areal stretch [-]."""
@@ -97,18 +100,18 @@ class Loading:
         return np.sqrt(self.areal_stretch(l1))
 
     # --- the material along the mode -------------------------------------------------------
-    def _planar(self, material, l1):
+    def _planar(self, material, l1, order=2):
         l1 = _a(l1)
         l2, d2, dd2 = self.transverse(l1)
-        return l1, l2, d2, dd2, material.planar(l1, l2)
+        return l1, l2, d2, dd2, material.planar(l1, l2, order)
 
     def energy(self, material, l1):
         """W(l1, l2(l1)) [J/m^3]."""
-        return self._planar(material, l1)[4][0]
+        return self._planar(material, l1, 0)[4][0]
 
     def work_stress(self, material, l1):
         """W' = dW/dl1 along the mode = W_1 + W_2 l2' [Pa]: the uncharged film's work conjugate."""
-        _, _, d2, _, w = self._planar(material, l1)
+        _, _, d2, _, w = self._planar(material, l1, 1)
         return w[1] + w[2] * d2
 
     def work_stiffness(self, material, l1):
@@ -118,7 +121,7 @@ class Loading:
 
     def stress(self, material, l1):
         """W_1, the uncharged film's nominal stress along 1 [Pa]."""
-        return self._planar(material, l1)[4][1]
+        return self._planar(material, l1, 1)[4][1]
 
     def stress_derivative(self, material, l1):
         """d W_1 / dl1 along the mode = W_11 + W_12 l2' [Pa]."""
@@ -127,12 +130,17 @@ class Loading:
 
     def transverse_stress(self, material, l1):
         """W_2, the uncharged film's nominal stress along 2 [Pa]."""
-        return self._planar(material, l1)[4][2]
+        return self._planar(material, l1, 1)[4][2]
 
     def transverse_stress_derivative(self, material, l1):
         """d W_2 / dl1 along the mode = W_12 + W_22 l2' [Pa]."""
         _, _, d2, _, w = self._planar(material, l1)
         return w[4] + w[5] * d2
+
+    def stresses(self, material, l1):
+        """(W_1, W_2) from one evaluation of the material [Pa]."""
+        w = self._planar(material, l1, 1)[4]
+        return w[1], w[2]
 
     def max_stretch(self, material):
         """The largest driven stretch where the material is defined along the mode (inf: none)."""
@@ -188,6 +196,10 @@ class Equibiaxial(Loading):
     transverse_stress = stress
     transverse_stress_derivative = stress_derivative
 
+    def stresses(self, material, l1):
+        s = material.stress(l1)
+        return s, s
+
 
 @dataclass(frozen=True)
 class PureShear(Loading):
@@ -205,9 +217,9 @@ class PureShear(Loading):
         object.__setattr__(self, "transverse_stretch_value", _a(self.transverse_stretch_value))
 
     def transverse(self, l1):
-        l1 = _a(l1)
-        c = self.transverse_stretch_value
-        return c + 0.0 * l1, 0.0 * l1 + 0.0 * c, 0.0 * l1 + 0.0 * c
+        c = self.transverse_stretch_value  # one value per design: the material's powers of it are computed once
+        zero = 0.0 * c
+        return c, zero, zero
 
     def areal(self, l1):
         l1 = _a(l1)

@@ -60,12 +60,12 @@ def _areal(membrane: Membrane, lam):
     return membrane.loading.areal(lam)
 
 
-def tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0):
-    """D_T(lam)^2 = eps a^2 lambda1 (W_1 - s_min) [C^2/m^4]: s1 = s_min."""
+def tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w1=None):
+    """D_T(lam)^2 = eps a^2 lambda1 (W_1 - s_min) [C^2/m^4]: s1 = s_min (w1: W_1 when already known)."""
     lam = np.asarray(lam, dtype=float)
     a = membrane.areal_stretch(lam)
-    return membrane.permittivity_F_per_m * a * a * lam * (membrane.loading.stress(membrane.material, lam)
-                                                          - min_stress_Pa)
+    w1 = membrane.loading.stress(membrane.material, lam) if w1 is None else w1
+    return membrane.permittivity_F_per_m * a * a * lam * (w1 - min_stress_Pa)
 
 
 def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
@@ -77,15 +77,17 @@ def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
                                             + a * a * lam * L.stress_derivative(m, lam))
 
 
-def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0):
-    """D_T2(lam)^2 = eps a^2 lambda2 (W_2 - s_min) [C^2/m^4]: s2 = s_min (inf where lambda2 is not held)."""
+def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w2=None):
+    """D_T2(lam)^2 = eps a^2 lambda2 (W_2 - s_min) [C^2/m^4]: s2 = s_min (inf where lambda2 is not held;
+    w2: W_2 when already known)."""
     lam = np.asarray(lam, dtype=float)
     L = membrane.loading
     if not L.clamped:
         return np.full(np.broadcast_shapes(lam.shape, np.shape(min_stress_Pa)), np.inf)
     a = membrane.areal_stretch(lam)
-    l2 = L.transverse_stretch(lam)
-    return membrane.permittivity_F_per_m * a * a * l2 * (L.transverse_stress(membrane.material, lam) - min_stress_Pa)
+    l2 = L.transverse(lam)[0]
+    w2 = L.transverse_stress(membrane.material, lam) if w2 is None else w2
+    return membrane.permittivity_F_per_m * a * a * l2 * (w2 - min_stress_Pa)
 
 
 def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
@@ -158,23 +160,32 @@ def breakdown_stress(membrane: Membrane, lam, safety=1.0):
 # --- the table --------------------------------------------------------------------------------
 
 
-def _tension(m, lam, b):
-    return tension_boundary_sq(m, lam, b.min_stress_Pa)
+def _stresses(m, lam, cache):
+    """(W_1, W_2) at lam, evaluated once per :func:`curves_sq` call."""
+    if cache is None:
+        return m.loading.stresses(m.material, lam)
+    if "w" not in cache:
+        cache["w"] = m.loading.stresses(m.material, lam)
+    return cache["w"]
+
+
+def _tension(m, lam, b, cache=None):
+    return tension_boundary_sq(m, lam, b.min_stress_Pa, _stresses(m, lam, cache)[0])
 
 
 def _tension_d(m, lam, b):
     return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
 
 
-def _transverse(m, lam, b):
-    return transverse_tension_boundary_sq(m, lam, b.min_stress_Pa)
+def _transverse(m, lam, b, cache=None):
+    return transverse_tension_boundary_sq(m, lam, b.min_stress_Pa, _stresses(m, lam, cache)[1])
 
 
 def _transverse_d(m, lam, b):
     return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
 
 
-def _breakdown(m, lam, b):
+def _breakdown(m, lam, b, cache=None):
     return breakdown_boundary_sq(m, lam, b.breakdown_safety)
 
 
@@ -182,7 +193,7 @@ def _breakdown_d(m, lam, b):
     return breakdown_boundary_sq_derivative(m, lam, b.breakdown_safety)
 
 
-def _output(m, lam, b):
+def _output(m, lam, b, cache=None):
     if np.isnan(b.output_voltage_V).all():  # no output battery: skip evaluating the curve
         return np.full(np.broadcast_shapes(np.shape(lam), np.shape(b.output_voltage_V)), np.inf)
     return output_voltage_boundary_sq(m, lam, b.output_voltage_V)
@@ -192,7 +203,7 @@ def _output_d(m, lam, b):
     return output_voltage_boundary_sq_derivative(m, lam, b.output_voltage_V)
 
 
-def _emi(m, lam, b):
+def _emi(m, lam, b, cache=None):
     return emi_boundary_sq(m, lam)
 
 
@@ -229,13 +240,14 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
         from dataclasses import replace
 
         bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
+    cache = {} if membrane.loading.clamped else None  # both tension rows from one evaluation of the material
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
         if not c.applies(membrane) or (c.force_only and (force is None or not np.any(force))):
             out[k] = np.inf
         elif c.force_only:
-            out[k] = np.where(force, c.curve_sq(membrane, lam, bounds), np.inf)
+            out[k] = np.where(force, c.curve_sq(membrane, lam, bounds, cache), np.inf)
         else:
-            out[k] = c.curve_sq(membrane, lam, bounds)
+            out[k] = c.curve_sq(membrane, lam, bounds, cache)
     return out
 
 
