@@ -15,7 +15,7 @@ from conftest import MODEL_PARAMS, make_membrane, write_seed_config
 from degcli.cli.main import app
 from degcli.core import limits
 from degcli.core.cycles import SHAPES, CycleSpec, run_cycle
-from degcli.core.envelope import EDGE_LIMITS, ZERO, _modes, edge_curves_sq, envelope_energy_J
+from degcli.core.envelope import EDGE_LIMITS, edge_curves_sq, envelope_energy_J
 from degcli.core.margins import slacks
 from degcli.core.verdict import verdict
 
@@ -145,8 +145,9 @@ def test_envelope_matches_brute_force_quadrature_of_the_region(model, case):
         expected_bind = {limits.TENSION, limits.BREAKDOWN} | ({limits.INSTABILITY} if model != "mooney_rivlin"
                                                                else set())
     lam = np.linspace(1.0, 5.0, 2001)[:, None]
-    modes = _modes(edge_curves_sq(m, spec, lam))[:, 0]
-    binding = {EDGE_LIMITS[k] for k in set(modes.tolist()) if k != ZERO}
+    raw = edge_curves_sq(m, spec, lam)[:, :, 0]
+    modes = np.where(raw.min(axis=0) > 0.0, np.argmin(raw, axis=0), -1)  # -1: no charge allowed
+    binding = {EDGE_LIMITS[k] for k in set(modes.tolist()) if k >= 0}
     assert expected_bind <= binding
     env = envelope_energy_J(m, spec)[0]
     assert env == pytest.approx(brute_force_envelope(m, spec), rel=1e-6)

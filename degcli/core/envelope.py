@@ -26,19 +26,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import limits
-from .legs import FLAT, ON_OR_INSIDE_BOUNDARY, Leg, _linear, _piece_work
+from .legs import ON_OR_INSIDE_BOUNDARY, Leg, _linear
 from .membrane import Membrane
-from .roots import find_root
+from .pieces import EDGE_SCAN_POINTS, lowest_curve_work
 
 #: the limits of the upper edge, in the order of the rows of :func:`edge_curves_sq` (row k is the
 #: path mode k of ``core.legs``): the whole table
 EDGE_LIMITS = limits.CHARGE_LIMIT_NAMES
-#: path mode of a piece with no charge allowed (row of the zero curve)
-ZERO = len(EDGE_LIMITS)
-#: scan points that bracket the corners of the edge between lambda_min and lambda_m
-EDGE_SCAN_POINTS = 64
-#: points of the finer scan of a scan interval where the edge changes piece
-SUB_POINTS = 17
 
 
 def _force(spec, n):
@@ -60,100 +54,11 @@ def upper_edge_sq(membrane: Membrane, spec, lam):
     return np.maximum(edge_curves_sq(membrane, spec, lam).min(axis=0), 0.0)
 
 
-def _modes(raw):
-    """The piece each point lies on: the lowest curve, or ZERO where it is not positive."""
-    low = raw.min(axis=0)
-    return np.where(low > 0.0, np.argmin(raw, axis=0), ZERO)
-
-
-def _values(membrane, spec, x):
-    """The curves at x with the zero curve appended (rows indexed by mode)."""
-    raw = edge_curves_sq(membrane, spec, x)
-    return np.concatenate([raw, np.zeros((1,) + raw.shape[1:])], axis=0)
-
-
-def _work(membrane, spec, mode, lam_from, lam_to):
-    """Per-volume (mechanical, electrical) work of pieces of the edge [J/m^3]."""
-    legs_mode = np.where(mode == ZERO, FLAT, mode)  # the rows are the legs' curve modes
-    return _piece_work(membrane, spec.bounds, legs_mode, np.zeros_like(lam_to), lam_from, lam_to)
-
-
 def edge_work(membrane: Membrane, spec, lam_top, lam_bottom, scan_points: int = EDGE_SCAN_POINTS,
               xtol: float = 1e-13):
     """Work done ON the film per reference volume [J/m^3] along the upper edge from lam_top down to
     lam_bottom: (mechanical, electrical), arrays (n,). Membrane and spec are batches of n designs."""
-    lam_top = np.asarray(lam_top, float)
-    lam_bottom = np.asarray(lam_bottom, float)
-    n = lam_top.size
-    frac = np.linspace(0.0, 1.0, scan_points)[:, None]
-    nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
-    raw = edge_curves_sq(membrane, spec, nodes)
-    node_mode = _modes(raw)
-    mode = node_mode[0].copy()
-    seg_start = lam_top.copy()
-    mech = np.zeros(n)
-    elec = np.zeros(n)
-
-    def close(sel, t, new_mode):
-        m, s = membrane.take(sel), spec.take(sel)
-        w_mech, w_elec = _work(m, s, mode[sel], seg_start[sel], t)
-        mech[sel] += w_mech
-        elec[sel] += w_elec
-        seg_start[sel] = t
-        mode[sel] = new_mode
-
-    def corner(sel, a, b, lo, hi):
-        """Where the piece a gives way to b, in [lo, hi] (v_a - v_b changes sign there)."""
-        cols = np.arange(sel.size)
-
-        def g(x, j):
-            v = _values(membrane.take(sel[j]), spec.take(sel[j]), x)
-            return v[a[j], np.arange(j.size)] - v[b[j], np.arange(j.size)]
-
-        ga, gb = g(lo, cols), g(hi, cols)
-        t = find_root(g, lo, hi, fa=ga, fb=gb, xtol=xtol)
-        # a bracket without a sign change (two corners closer than the scan): take its top end
-        return np.where(ga * gb <= 0.0, t, hi)
-
-    def corners(ch, i, j, lo, hi, low_at_lo, low_at_hi):
-        """Close the pieces of designs ch between a change of mode i (at hi) to j (at lo); into or out of
-        the zero piece through another curve makes two corners."""
-        via = np.full(ch.size, -1)
-        to_zero = (j == ZERO) & (i != ZERO) & (low_at_lo != i)
-        via[to_zero] = low_at_lo[to_zero]
-        from_zero = (i == ZERO) & (j != ZERO) & (low_at_hi != j)
-        via[from_zero] = low_at_hi[from_zero]
-        two = via >= 0
-        first_to = np.where(two, via, j)
-        t1 = corner(ch, i, first_to, lo, hi)
-        close(ch, t1, first_to)
-        if two.any():
-            sel = ch[two]
-            t2 = corner(sel, first_to[two], j[two], lo[two], t1[two])
-            close(sel, t2, j[two])
-
-    for k in range(1, scan_points):
-        ch = np.flatnonzero(node_mode[k] != mode)
-        if ch.size == 0:
-            continue
-        # a change of piece in this interval: scan it finer, so that a curve that binds over less than
-        # one interval (three pieces in one interval) is not stepped over
-        top, bottom = np.minimum(seg_start[ch], nodes[k - 1, ch]), nodes[k, ch]
-        sub = top - (top - bottom) * np.linspace(0.0, 1.0, SUB_POINTS)[:, None]  # (SUB_POINTS, len(ch))
-        sub_raw = edge_curves_sq(membrane.take(ch), spec.take(ch), sub)
-        sub_raw[:, 0], sub_raw[:, -1] = raw[:, k - 1, ch], raw[:, k, ch]
-        sub_mode = _modes(sub_raw)
-        sub_mode[-1] = node_mode[k, ch]
-        for q in range(1, SUB_POINTS):
-            w = np.flatnonzero(sub_mode[q] != mode[ch])
-            if w.size == 0:
-                continue
-            sel = ch[w]
-            hi = np.minimum(seg_start[sel], sub[q - 1, w])
-            corners(sel, mode[sel], sub_mode[q, w], sub[q, w], hi,
-                    np.argmin(sub_raw[:, q, w], axis=0), np.argmin(sub_raw[:, q - 1, w], axis=0))
-    close(np.arange(n), lam_bottom * np.ones(n), mode)
-    return mech, elec
+    return lowest_curve_work(membrane, spec, edge_curves_sq, lam_top, lam_bottom, scan_points, xtol)
 
 
 def edge_leg(name: str, membrane: Membrane, spec, lam_top, lam_bottom,

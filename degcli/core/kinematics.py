@@ -100,14 +100,14 @@ class Loading:
         return np.sqrt(self.areal_stretch(l1))
 
     # --- the material along the mode -------------------------------------------------------
-    def _planar(self, material, l1, order=2):
+    def _planar(self, material, l1, order=2, energy=False):
         l1 = _a(l1)
         l2, d2, dd2 = self.transverse(l1)
-        return l1, l2, d2, dd2, material.planar(l1, l2, order)
+        return l1, l2, d2, dd2, material.planar(l1, l2, order, energy)
 
     def energy(self, material, l1):
         """W(l1, l2(l1)) [J/m^3]."""
-        return self._planar(material, l1, 0)[4][0]
+        return self._planar(material, l1, 0, True)[4][0]
 
     def work_stress(self, material, l1):
         """W' = dW/dl1 along the mode = W_1 + W_2 l2' [Pa]: the uncharged film's work conjugate."""
@@ -141,6 +141,11 @@ class Loading:
         """(W_1, W_2) from one evaluation of the material [Pa]."""
         w = self._planar(material, l1, 1)[4]
         return w[1], w[2]
+
+    def stresses_and_derivatives(self, material, l1):
+        """(W_1, W_2, dW_1/dl1, dW_2/dl1) along the mode from one evaluation of the material [Pa]."""
+        _, _, d2, _, w = self._planar(material, l1, 2)
+        return w[1], w[2], w[3] + w[4] * d2, w[4] + w[5] * d2
 
     def max_stretch(self, material):
         """The largest driven stretch where the material is defined along the mode (inf: none)."""
@@ -199,6 +204,10 @@ class Equibiaxial(Loading):
     def stresses(self, material, l1):
         s = material.stress(l1)
         return s, s
+
+    def stresses_and_derivatives(self, material, l1):
+        s, ds = material.stress(l1), material.stress_derivative(l1)
+        return s, s, ds, ds
 
 
 @dataclass(frozen=True)

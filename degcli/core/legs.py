@@ -22,12 +22,12 @@ import numpy as np
 
 from . import limits
 from .membrane import Membrane
+from .pieces import FLAT, curve_sq_of_mode, lowest_curve_work, piece_work
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one
 # boundary curve at a time (a row of ``limits.CHARGE_LIMITS``), or holds its charge (open circuit)
 # at a fixed level.
-FLAT = -1
 CURVE_TENSION = limits.ROW[limits.TENSION]
 CURVE_BREAKDOWN = limits.ROW[limits.BREAKDOWN]
 CURVE_OUTPUT = limits.ROW[limits.OUTPUT_VOLTAGE]
@@ -213,6 +213,11 @@ class BoundaryLimits:
     def take(self, idx):
         return BoundaryLimits(self.min_stress_Pa[idx], self.breakdown_safety[idx], self.output_voltage_V[idx])
 
+    @property
+    def bounds(self) -> "BoundaryLimits":
+        """Itself: a path along the lowest curve reads a spec's bounds (``pieces.lowest_curve_work``)."""
+        return self
+
 
 def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
     """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``)."""
@@ -221,100 +226,6 @@ def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
 
 def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam):
     return limits.curves_sq_derivative(membrane, bounds, lam)
-
-
-#: Gauss-Legendre nodes and weights on [0, 1] for pieces with no closed form (a smooth piece: its corners
-#: are found first); 2 panels of 16 integrate the work to ~1e-15 relative (tests)
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
-_QUAD_PANELS = 2
-
-
-def _curve_sq_of_mode(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
-    """D^2 [C^2/m^4] on each piece at stretch lam: the held level (FLAT) or the curve the piece follows."""
-    out = np.broadcast_to(np.asarray(level_sq, float), np.shape(lam)).copy()
-    for k, c in enumerate(limits.CHARGE_LIMITS):
-        m = mode == k
-        if np.any(m):
-            out[m] = np.broadcast_to(c.curve_sq(membrane, lam, bounds), np.shape(lam))[m]
-    return out
-
-
-def _field_potential(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, lam):
-    """Per-volume potential Q [J/m^3] of the charge's part of the mechanical work along each piece: the work
-    along a piece from l0 to l1 is dW + dQ, with -dQ the integral of D^2 a' / (eps a^3) on the piece's curve
-    (the work conjugate is W' - D^2 a' / (eps a^3)); nan where the mode has no closed form:
-      flat (D^2 = c):       c / (2 eps a^2)
-      tension (s1 = s_m):   the loading mode's work along it, minus W (2 s_m lam - W equal-biaxially)
-      breakdown:            -2 eps/S^2 G(sqrt(a)),  G an antiderivative of E_B(u)^2 / u
-      output voltage:       -k^2 a^2 / (2 eps),  k = eps phi_out / L3
-      instability (EMI):    -(lam W' - W) / (2p - 1)  for a = c lam^p (-(2 lam s_mech - W) / 3 equal-biaxially)
-    since along the breakdown curve D^2 a' / (eps a^3) = eps E_B^2 a' / (S^2 a) = 2 eps/S^2 E_B(u)^2 / u du/dlam."""
-    L, mat = membrane.loading, membrane.material
-    eps = membrane.permittivity_F_per_m
-    out = np.full(np.shape(lam), np.nan)
-    a = None
-    m = mode == FLAT
-    if m.any():
-        a = membrane.areal_stretch(lam)
-        out[m] = (level_sq / (2.0 * eps * a * a))[m]
-    m = mode == CURVE_TENSION
-    if m.any():
-        t = L.tension_work(mat, lam, bounds.min_stress_Pa)
-        if t is not None:
-            out[m] = (t - membrane.strain_energy(lam))[m]
-    m = mode == CURVE_BREAKDOWN
-    if m.any():
-        g = membrane.breakdown.square_over_stretch_antiderivative(L.breakdown_stretch(lam))
-        out[m] = np.broadcast_to(-2.0 * eps / bounds.breakdown_safety**2 * g, np.shape(lam))[m]
-    m = mode == CURVE_OUTPUT
-    if m.any():
-        a = membrane.areal_stretch(lam) if a is None else a
-        k = eps * bounds.output_voltage_V / membrane.L3_m
-        out[m] = np.broadcast_to(-k**2 * a * a / (2.0 * eps), np.shape(lam))[m]
-    m = mode == CURVE_INSTABILITY
-    p = L.areal_exponent()
-    if m.any() and p is not None:
-        out[m] = (-(lam * L.work_stress(mat, lam) - membrane.strain_energy(lam)) / (2.0 * p - 1.0))[m]
-    return out
-
-
-def _quadrature_field_work(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, l_from, l_to):
-    """-integral of D^2 a' / (eps a^3) from l_from to l_to on each piece's curve [J/m^3], by Gauss-Legendre
-    quadrature (the charge's part of the mechanical work, where no closed form is known)."""
-    edges = np.linspace(0.0, 1.0, _QUAD_PANELS + 1)
-    t = np.concatenate([lo + (hi - lo) * 0.5 * (_GL_X + 1.0) for lo, hi in zip(edges[:-1], edges[1:])])
-    wts = np.concatenate([(hi - lo) * 0.5 * _GL_W for lo, hi in zip(edges[:-1], edges[1:])])
-    span = l_to - l_from
-    lam = l_from + span * t[:, None]
-    d2 = np.maximum(_curve_sq_of_mode(membrane, bounds, np.broadcast_to(mode, lam.shape), level_sq, lam), 0.0)
-    a, da, _ = membrane.loading.areal(lam)
-    return -span * np.tensordot(wts, d2 * da / (membrane.permittivity_F_per_m * a**3), axes=1)
-
-
-def _piece_work(membrane: Membrane, bounds: BoundaryLimits, mode, level_sq, l_from, l_to):
-    """(mechanical, electrical) work per volume [J/m^3] done ON the film along pieces of a path from l_from
-    to l_to (arrays (n,) over the designs of the membrane): each follows its mode's curve, or holds D^2 =
-    level_sq (FLAT). Mechanical dW + dQ (:func:`_field_potential`); electrical the change of the Maxwell
-    energy D^2 / (2 eps a^2) minus dQ (F is a state function)."""
-    mode = np.asarray(mode)
-    l_from, l_to = np.broadcast_arrays(np.asarray(l_from, float), np.asarray(l_to, float))
-    level_sq = np.broadcast_to(np.asarray(level_sq, float), l_from.shape)
-    dq = _field_potential(membrane, bounds, mode, level_sq, l_to) - _field_potential(membrane, bounds, mode,
-                                                                                      level_sq, l_from)
-    open_form = np.isnan(dq) & (mode != FLAT)
-    if open_form.any():
-        j = np.flatnonzero(open_form)
-        whole = j.size == l_from.size
-        sub = membrane if whole else membrane.take(j)
-        b = bounds if whole else bounds.take(j)
-        dq[j] = _quadrature_field_work(sub, b, mode[j], level_sq[j], l_from[j], l_to[j])
-    mech = membrane.strain_energy(l_to) - membrane.strain_energy(l_from) + dq
-    eps = membrane.permittivity_F_per_m
-    a_to, a_from = membrane.areal_stretch(l_to), membrane.areal_stretch(l_from)
-    d_to = np.maximum(_curve_sq_of_mode(membrane, bounds, mode, level_sq, l_to), 0.0)
-    d_from = np.maximum(_curve_sq_of_mode(membrane, bounds, mode, level_sq, l_from), 0.0)
-    elec = np.where(mode == FLAT, 0.0, d_to / (2.0 * eps * a_to * a_to) - d_from / (2.0 * eps * a_from * a_from) - dq)
-    return mech, elec
 
 
 @dataclass(frozen=True)
@@ -386,6 +297,7 @@ def relax_along_boundary(
     # the open-circuit event: the lowest curve falls to the held level
     d_lam = lam_bottom.copy()
     event = np.full(n, -1)
+    along = np.zeros(n, bool)  # relaxed along the lowest curve of several (settled below with whole arrays)
     ev = np.flatnonzero(simple & has_event)
     if ev.size:
         hi, lo, lv = nodes[k_d[ev] - 1, ev], nodes[k_d[ev], ev], level[ev]
@@ -419,27 +331,52 @@ def relax_along_boundary(
             if on.size:
                 sel = ev[on]
                 row = limits.CHARGE_LIMITS[curve_row]
-                d = row.derivative(membrane.take(sel), nodes[:, sel], bounds.take(sel))
+                d = row.derivative(membrane.take(sel), nodes[:, sel], bounds.take(sel), None)
                 falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
         simple[ev] = ok & falling
+
+        # along the lowest curve: it falls (as lam falls) from d' to the bottom, so the running minimum is the
+        # lowest curve itself, however many curves take turns (a pure-shear strip's two tensions cross at
+        # lambda1 = lambda2): a path along the lowest curve, its corners found by a scan
+        rest = np.flatnonzero(~simple[ev])
+        if rest.size:
+            sel = ev[rest]
+            aft = after[:, rest]
+            f = fmin[:, sel]
+            prev = np.vstack([f[:1], f[:-1]])
+            monotone = np.all(~aft | (f <= prev), axis=0)
+            low_row = np.argmin(raw[:, :, sel], axis=0)
+            d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), nodes[:, sel])
+            d_low = np.take_along_axis(d, low_row[None], axis=0)[0]
+            rising = np.all(~aft | (d_low >= 0.0) | (f <= 0.0), axis=0)
+            along[sel] = monotone & rising
 
     mode_top = np.full(n, FLAT)
     mech = np.zeros((2, n))
     elec = np.zeros((2, n))
+    lowest = np.flatnonzero(along)
+    if lowest.size:
+        m, b = membrane.take(lowest), bounds.take(lowest)
+        bottom, lam_d = lam_bottom[lowest], d_lam[lowest]
+        mech[0, lowest], elec[0, lowest] = piece_work(m, b, mode_top[lowest], level[lowest], lam_top[lowest], lam_d)
+        mech[1, lowest], elec[1, lowest] = lowest_curve_work(m, b, _curves_sq, lam_d, bottom)
+        bottom_sq = np.maximum(_curves_sq(m, b, bottom), 0.0).min(axis=0)
+        a_b = m.areal_stretch(bottom)
+        elec[1, lowest] += -bottom_sq / (2.0 * eps[lowest] * a_b * a_b)
     fast = np.flatnonzero(simple)
     if fast.size:
         m, b = membrane.take(fast), bounds.take(fast)
         lv, top, bottom, lam_d, e = level[fast], lam_top[fast], lam_bottom[fast], d_lam[fast], event[fast]
-        mech[0, fast], elec[0, fast] = _piece_work(m, b, mode_top[fast], lv, top, lam_d)
+        mech[0, fast], elec[0, fast] = piece_work(m, b, mode_top[fast], lv, top, lam_d)
         on_curve = e >= 0
         mode_on = np.where(on_curve, e, FLAT)
-        mech[1, fast], elec[1, fast] = _piece_work(m, b, mode_on, lv, lam_d, bottom)
+        mech[1, fast], elec[1, fast] = piece_work(m, b, mode_on, lv, lam_d, bottom)
         bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
         bottom_sq = np.where(on_curve, bottom_c[np.maximum(e, 0), np.arange(fast.size)], lv)
         a_b = m.areal_stretch(bottom)
         elec[1, fast] += -bottom_sq / (2.0 * eps[fast] * a_b * a_b)
 
-    slow = np.flatnonzero(~simple)
+    slow = np.flatnonzero(~simple & ~along)
     if slow.size:
         res = _relax_corner_by_corner(membrane.take(slow), bounds.take(slow), lam_top[slow], D_top[slow],
                                       lam_bottom[slow], nodes[:, slow], raw[:, :, slow], xtol)
@@ -525,7 +462,7 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
         if sel.size == 0:
             return
         m, b = sub(sel)
-        w_mech, w_elec = _piece_work(m, b, mode[sel], level[sel], seg_start[sel], t)
+        w_mech, w_elec = piece_work(m, b, mode[sel], level[sel], seg_start[sel], t)
         lg = leg[sel]
         np.add.at(mech, (lg, sel), w_mech)
         np.add.at(elec, (lg, sel), w_elec)

@@ -68,13 +68,13 @@ def tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w1=None):
     return membrane.permittivity_F_per_m * a * a * lam * (w1 - min_stress_Pa)
 
 
-def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
-    """d(D_T^2)/dlam [C^2/m^4]."""
+def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None):
+    """d(D_T^2)/dlam [C^2/m^4] (w: ``Loading.stresses_and_derivatives`` when already known)."""
     lam = np.asarray(lam, dtype=float)
     a, da, _ = _areal(membrane, lam)
     L, m = membrane.loading, membrane.material
-    return membrane.permittivity_F_per_m * ((2.0 * a * da * lam + a * a) * (L.stress(m, lam) - min_stress_Pa)
-                                            + a * a * lam * L.stress_derivative(m, lam))
+    w1, dw1 = (L.stress(m, lam), L.stress_derivative(m, lam)) if w is None else (w[0], w[2])
+    return membrane.permittivity_F_per_m * ((2.0 * a * da * lam + a * a) * (w1 - min_stress_Pa) + a * a * lam * dw1)
 
 
 def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w2=None):
@@ -90,17 +90,17 @@ def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w
     return membrane.permittivity_F_per_m * a * a * l2 * (w2 - min_stress_Pa)
 
 
-def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0):
-    """d(D_T2^2)/dlam [C^2/m^4] (0 where lambda2 is not held)."""
+def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None):
+    """d(D_T2^2)/dlam [C^2/m^4] (0 where lambda2 is not held; w: ``Loading.stresses_and_derivatives``)."""
     lam = np.asarray(lam, dtype=float)
     L, m = membrane.loading, membrane.material
     if not L.clamped:
         return np.zeros(np.broadcast_shapes(lam.shape, np.shape(min_stress_Pa)))
     a, da, _ = _areal(membrane, lam)
     l2, dl2, _ = L.transverse(lam)
-    return membrane.permittivity_F_per_m * ((2.0 * a * da * l2 + a * a * dl2) * (L.transverse_stress(m, lam)
-                                                                               - min_stress_Pa)
-                                            + a * a * l2 * L.transverse_stress_derivative(m, lam))
+    w2, dw2 = (L.transverse_stress(m, lam), L.transverse_stress_derivative(m, lam)) if w is None else (w[1], w[3])
+    return membrane.permittivity_F_per_m * ((2.0 * a * da * l2 + a * a * dl2) * (w2 - min_stress_Pa)
+                                            + a * a * l2 * dw2)
 
 
 def breakdown_boundary_sq(membrane: Membrane, lam, safety=1.0):
@@ -173,23 +173,32 @@ def _tension(m, lam, b, cache=None):
     return tension_boundary_sq(m, lam, b.min_stress_Pa, _stresses(m, lam, cache)[0])
 
 
-def _tension_d(m, lam, b):
-    return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
+def _stress_derivatives(m, lam, cache):
+    """``Loading.stresses_and_derivatives`` at lam, evaluated once per :func:`curves_sq_derivative` call."""
+    if cache is None:
+        return m.loading.stresses_and_derivatives(m.material, lam)
+    if "dw" not in cache:
+        cache["dw"] = m.loading.stresses_and_derivatives(m.material, lam)
+    return cache["dw"]
+
+
+def _tension_d(m, lam, b, cache=None):
+    return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache))
 
 
 def _transverse(m, lam, b, cache=None):
     return transverse_tension_boundary_sq(m, lam, b.min_stress_Pa, _stresses(m, lam, cache)[1])
 
 
-def _transverse_d(m, lam, b):
-    return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa)
+def _transverse_d(m, lam, b, cache=None):
+    return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache))
 
 
 def _breakdown(m, lam, b, cache=None):
     return breakdown_boundary_sq(m, lam, b.breakdown_safety)
 
 
-def _breakdown_d(m, lam, b):
+def _breakdown_d(m, lam, b, cache=None):
     return breakdown_boundary_sq_derivative(m, lam, b.breakdown_safety)
 
 
@@ -199,7 +208,7 @@ def _output(m, lam, b, cache=None):
     return output_voltage_boundary_sq(m, lam, b.output_voltage_V)
 
 
-def _output_d(m, lam, b):
+def _output_d(m, lam, b, cache=None):
     return output_voltage_boundary_sq_derivative(m, lam, b.output_voltage_V)
 
 
@@ -207,7 +216,7 @@ def _emi(m, lam, b, cache=None):
     return emi_boundary_sq(m, lam)
 
 
-def _emi_d(m, lam, b):
+def _emi_d(m, lam, b, cache=None):
     return emi_boundary_sq_derivative(m, lam)
 
 
@@ -255,9 +264,10 @@ def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCU
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count)."""
     lam = np.asarray(lam, dtype=float)
     out = np.zeros((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
+    cache = {} if membrane.loading.clamped else None
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
         if c.applies(membrane):
-            out[k] = c.derivative(membrane, lam, bounds)
+            out[k] = c.derivative(membrane, lam, bounds, cache)
     return out
 
 

@@ -171,7 +171,7 @@ def _invariant_model(W):
 def _invariant_planar(W):
     """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) [J/m^3, Pa] from W(I1, I2)."""
 
-    def planar(l1, l2, order=2, **p):
+    def planar(l1, l2, order=2, energy=True, **p):
         (i1, i1_1, i1_2, i1_11, i1_12, i1_22), (i2, i2_1, i2_2, i2_11, i2_12, i2_22) = planar_invariants(l1, l2)
         w, w1, w2, w11, w12, w22 = W(i1, i2, **p)
         if order == 0:
@@ -248,16 +248,17 @@ def ogden_stress_derivative(lam, mu, alpha, case="biaxial"):
     return _sum_terms(mu * sum(e * (e * alpha - 1.0) * x for e, x in powers) / (lam * lam)) / _DIRECTIONS[case]
 
 
-def ogden_planar(l1, l2, mu, alpha, order=2):
+def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
     """Ogden W(l1, l2) (lambda3 = 1/(l1 l2)) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22)
     up to ``order`` (0: W alone, 1: W and the stresses): ``W_1 = sum mu_k (l1^a - l3^a) / l1``,
     ``W_11 = sum mu_k ((a - 1) l1^a + (a + 1) l3^a) / l1^2``, ``W_12 = sum mu_k a l3^a / (l1 l2)`` (a = alpha_k).
-    l2 may be one value per design (a clamped strip): its powers are then computed once."""
+    l2 may be one value per design (a clamped strip): its powers are then computed once. Without ``energy``
+    W itself is None (the stresses alone are asked for)."""
     l1, mu, alpha = _terms(l1, mu, alpha)
     l2 = np.asarray(l2, dtype=float)[..., None]
     p1, p2 = l1**alpha, l2**alpha
     p3 = 1.0 / (p1 * p2)
-    w = _sum_terms(mu / alpha * (p1 + p2 + p3 - 3.0))
+    w = _sum_terms(mu / alpha * (p1 + p2 + p3 - 3.0)) if energy or order == 0 else None
     if order == 0:
         return (w,)
     out = (w, _sum_terms(mu * (p1 - p3) / l1), _sum_terms(mu * (p2 - p3) / l2))
@@ -610,9 +611,11 @@ class Hyperelastic:
         """d stress / d lam [Pa]."""
         return self.spec.stress_derivative(np.asarray(lam, dtype=float), case=case, **self.params)
 
-    def planar(self, l1, l2, order=2):
-        """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) up to ``order`` [J/m^3, Pa]."""
-        return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order, **self.params)
+    def planar(self, l1, l2, order=2, energy=True):
+        """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) up to ``order`` [J/m^3, Pa]
+        (W may be None without ``energy``: a model need not compute what is not asked for)."""
+        return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order,
+                                energy=energy, **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""
