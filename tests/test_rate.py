@@ -17,7 +17,10 @@ import degcli as deg
 from degcli.cli.main import app
 from degcli.core import rate
 from degcli.core.cycles import SeedCycle, run_cycle
-from degcli.core.cycles.seed_rate import RateSeedCycle
+from degcli.core.cycles import SeedCycle
+from degcli.core.cycles.in_time import InTime, in_time_form
+
+RateSeedCycle = in_time_form(SeedCycle)
 from degcli.core.integrate import quadrature, sdirk_step
 from degcli.core.materials import Hyperelastic
 from degcli.core.viscoelastic import Branches, Leakage
@@ -233,7 +236,7 @@ def test_every_shape_runs_in_time(shape):
     elastic = run_cycle(*Design.load().batch(), shape)
     membrane, spec = seed_in_time(n=2, frequency=np.array([1e-7, 2.0]), leakage=None)
     r = rate_shapes()[shape].run(membrane, spec, steps=80)  # coarser than the default: still closes to 1e-6
-    assert r.shape == shape and type(r).__name__.startswith("Rate")
+    assert r.shape == shape and isinstance(r, InTime)
     assert r.harvested_J[0] == pytest.approx(elastic.harvested_J[0], rel=1e-4)
     assert r.viscous_J[1] > 0 and np.all(np.abs(r.balance_residual) < 1e-6)
     assert [s.key for s in r.states] == ["a", "b", "c", "d"] and r.time_series(1)["time_s"][-1] == pytest.approx(0.5)

@@ -130,6 +130,18 @@ def violation_rows(viol) -> list[dict]:
              "slack": v.slack} for v in viol]
 
 
+def reference_violations(result: CycleResult, i: int = 0) -> dict[str, list[str]]:
+    """The limits each reference state (the seed's ideal d) violates, by state key."""
+    from ..core.verdict import state_violations
+
+    return {s.key: state_violations(result, s.key, i) for s in result.reference_states}
+
+
+def reference_violation_rows(result: CycleResult, i: int = 0) -> dict:
+    """Document keys of the reference states' violations: ``d_ideal`` -> ``ideal_violations``."""
+    return {f"{key.partition('_')[2] or key}_violations": v for key, v in reference_violations(result, i).items()}
+
+
 def cycle_document(result: CycleResult, config_name: str, material_name: str,
                    figures: list[str] | None = None, i: int = 0, warnings=()) -> dict:
     """The JSON document of ``deg cycle run --json`` for design i of a result; warnings: the design's own
@@ -145,6 +157,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         "states": state_rows(result, i),
         "legs": leg_rows(result, i),
         **result.document_extras(i),
+        **reference_violation_rows(result, i),
         "energy_J": energy_rows(result, i),
         **rate_rows(result, i),
         "energy_density": {

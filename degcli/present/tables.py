@@ -37,7 +37,10 @@ def states_table(result, doc: dict, i: int = 0) -> Table:
              ("breakdown\n[MV/m]", "right"), ("note", "left")]
     for col, just in cols:
         t.add_column(escape(col), justify=just, no_wrap=(col != "note"))
+    from .report import reference_violations
+
     notes = result.state_notes(i)
+    notes.update({key: ("violates", v) for key, v in reference_violations(result, i).items() if v})
     for key, row in doc["states"].items():
         cells = [result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}"]
         if planar:

@@ -1,8 +1,9 @@
 """The Cycle interface: what every cycle shape gives, whatever its legs.
 
-A shape is one module: a :class:`CycleResult` subclass that names its states and builds its
-legs from the leg vocabulary (``core.legs``) in :meth:`CycleResult.run`, registered with
-:func:`register_shape`. The cycle is a closed loop: leg k runs from state k to state k+1 (the last
+A shape is one module: a :class:`CycleResult` subclass that names its states and declares its legs
+from the leg vocabulary (``cycles.vocabulary``; ``cycles.quasi_static.Composed``), registered with
+:func:`register_shape`; both engines run the declaration (``cycles.run``). A shape may instead give its
+own :meth:`CycleResult.run` from the legs of ``core.legs`` (then it runs quasi-statically only). The cycle is a closed loop: leg k runs from state k to state k+1 (the last
 leg back to the first state). Everything downstream (energies, the balance, the verdict,
 margins, tables, JSON, figures, sweeps) reads the result through this interface:
 
@@ -288,10 +289,8 @@ class CycleResult:
         return out
 
 
-#: Registered cycle shapes by name.
+#: Registered cycle shapes by name (each runs quasi-statically, and in time when composed of the leg vocabulary).
 SHAPES: dict[str, type[CycleResult]] = {}
-#: The shapes that run in time for a dissipative film (``core.rate``), by the name of their elastic shape.
-RATE_SHAPES: dict[str, type[CycleResult]] = {}
 
 
 def register_shape(cls: type[CycleResult]) -> type[CycleResult]:
@@ -300,22 +299,8 @@ def register_shape(cls: type[CycleResult]) -> type[CycleResult]:
     return cls
 
 
-def rate_shapes() -> dict[str, type[CycleResult]]:
-    """The shapes that run in time (their modules imported on first use)."""
-    from . import primed_rate, seed_rate  # noqa: F401  (they register themselves)
-
-    return RATE_SHAPES
-
-
-def register_rate_shape(cls: type[CycleResult]) -> type[CycleResult]:
-    """Register the form of a shape that runs in time (``cls.shape`` names the elastic shape)."""
-    RATE_SHAPES[cls.shape] = cls
-    return cls
-
-
 def unregister_shape(name: str) -> None:
     SHAPES.pop(name, None)
-    RATE_SHAPES.pop(name, None)
 
 
 def runs_in_time(membrane: Membrane, spec: CycleSpec) -> bool:
@@ -323,23 +308,3 @@ def runs_in_time(membrane: Membrane, spec: CycleSpec) -> bool:
     design of it that dissipates nothing gets the elastic engine's cycle, exactly)."""
     return bool(np.any(np.isfinite(spec.frequency_Hz))) and (membrane.branches is not None
                                                              or membrane.leakage is not None)
-
-
-def shape_class(membrane: Membrane, spec: CycleSpec, shape: str = "seed") -> type[CycleResult]:
-    """The class that computes a shape for a batch: its form in time when the film dissipates."""
-    if runs_in_time(membrane, spec):
-        if membrane.loading.name != "equibiaxial":
-            raise ValueError(f"cycles in time are computed for equal-biaxial films only; this film is loaded in "
-                             f"{membrane.loading.label}")
-        shapes = rate_shapes()
-        if shape not in shapes:
-            raise ValueError(f"the {shape} cycle has no rate-dependent form (shapes run in time: "
-                             f"{', '.join(shapes)})")
-        return shapes[shape]
-    return SHAPES[shape]
-
-
-def run_cycle(membrane: Membrane, spec: CycleSpec, shape: str = "seed") -> CycleResult:
-    """Compute a cycle of a registered shape for every design of a batch (in time when the film
-    dissipates, see :func:`runs_in_time`)."""
-    return shape_class(membrane, spec, shape).run(membrane, spec)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..legs import stretch_at_fixed_charge
+from . import vocabulary as V
 from .base import register_shape
 from .primed import PrimedCycle
 
@@ -16,6 +16,4 @@ class ConstantChargeCycle(PrimedCycle):
     shape = "constant_charge"
     description = "open circuit: primed at lambda_m, relaxed with the charge held, discharged at lambda_min"
 
-    @classmethod
-    def relaxation(cls, membrane, spec, D_c):
-        return stretch_at_fixed_charge("c->d", membrane, spec.lambda_m, spec.lambda_min, D_c)
+    leg_kinds = (V.STRETCH, V.PRIME, V.RELAX_OPEN, V.DISCHARGE)

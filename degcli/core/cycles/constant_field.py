@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..legs import stretch_at_fixed_true_field
+from . import vocabulary as V
 from .base import register_shape
 from .primed import PrimedCycle
 
@@ -17,7 +17,4 @@ class ConstantFieldCycle(PrimedCycle):
     shape = "constant_field"
     description = "constant true field: primed at lambda_m, relaxed at the field of c, discharged at lambda_min"
 
-    @classmethod
-    def relaxation(cls, membrane, spec, D_c):
-        field = membrane.true_field(spec.lambda_m, D_c)
-        return stretch_at_fixed_true_field("c->d", membrane, spec.lambda_m, spec.lambda_min, field)
+    leg_kinds = (V.STRETCH, V.PRIME, V.RELAX_AT_FIELD, V.DISCHARGE)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..legs import stretch_at_fixed_voltage
+from . import vocabulary as V
 from .base import register_shape
 from .primed import PrimedCycle
 
@@ -16,6 +16,4 @@ class ConstantVoltageCycle(PrimedCycle):
     shape = "constant_voltage"
     description = "battery: primed at lambda_m, relaxed at the voltage phi_in, discharged at lambda_min"
 
-    @classmethod
-    def relaxation(cls, membrane, spec, D_c):
-        return stretch_at_fixed_voltage("c->d", membrane, spec.lambda_m, spec.lambda_min, spec.phi_in_V)
+    leg_kinds = (V.STRETCH, V.PRIME, V.RELAX_AT_VOLTAGE, V.DISCHARGE)

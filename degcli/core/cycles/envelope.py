@@ -7,9 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..envelope import edge_leg, upper_edge_sq
+from . import vocabulary as V
 from .base import register_shape
 from .primed import PrimedCycle
 
@@ -21,10 +19,5 @@ class EnvelopeCycle(PrimedCycle):
     description = "maximum energy: charged to the edge of the allowable region at lambda_m, relaxed along it"
     unused_inputs = frozenset({"phi_in"})
 
-    @classmethod
-    def primed_displacement(cls, membrane, spec):
-        return np.sqrt(upper_edge_sq(membrane, spec, spec.lambda_m))
-
-    @classmethod
-    def relaxation(cls, membrane, spec, D_c):
-        return edge_leg("c->d", membrane, spec, spec.lambda_m, spec.lambda_min)
+    prime_to = V.PRIME_TO_EDGE
+    leg_kinds = (V.STRETCH, V.PRIME, V.RELAX_ON_EDGE, V.DISCHARGE)

@@ -1,19 +1,39 @@
-"""What every cycle run in time shares (a shape's form in time subclasses :class:`InTime` beside its
-elastic class and gives ``_one_cycle``): the periodic steady state, the first cycle from a relaxed film,
-the energies dissipated, the balance with dissipation, the legs sampled in time, the designs that
-dissipate nothing (the elastic engine's cycle, exactly), the columns and document keys."""
+"""The runner in time: every kind of the leg vocabulary (``cycles.vocabulary``) for a film with
+viscoelastic branches and leakage (``core.rate``), the walk that composes a shape's declared legs into
+one cycle in time, and what every cycle run in time shares: the periodic steady state, the first cycle
+from a relaxed film, the energies dissipated, the balance with dissipation, the legs sampled in time,
+the designs that dissipate nothing (the elastic engine's cycle, exactly), the columns and document keys.
+
+A shape's form in time is :func:`in_time_form` of its class: :class:`InTime` beside it, built on first use.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 
 from .. import limits
+from ..legs import NO_CHARGE, ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch
 from ..membrane import Membrane
-from ..rate import DEFAULT_STEPS, branches_of, cycle_ramps, cycles_to_steady_state, leakage_of, periodic_steady_state
-from .base import SHAPES, CycleResult, CycleSpec, batch_size
+from ..rate import (
+    DEFAULT_STEPS,
+    branches_of,
+    curves_sq,
+    cycle_ramps,
+    cycles_to_steady_state,
+    find_open_circuit_end,
+    leakage_of,
+    periodic_steady_state,
+    run_along_edge,
+    run_driven,
+    run_held,
+    run_stretch,
+    series_leg,
+)
+from . import vocabulary as V
+from .base import CycleResult, CycleSpec, batch_size
 
 #: batches up to this size compute the first cycle from a relaxed film with the steady one (in one batch,
 #: almost free where the per-step overhead dominates); larger ones when it is first asked for
@@ -33,6 +53,133 @@ def stored_change_J(membrane: Membrane, branches, lam, e_start, e_end):
     return membrane.volume_m3 * (branches.strain_energy(lam, e_end) - branches.strain_energy(lam, e_start))
 
 
+@dataclass
+class _WalkInTime:
+    """What a walk along a shape's legs in time carries from leg to leg, per design (arrays (n,))."""
+
+    membrane: Membrane
+    spec: CycleSpec
+    branches: object
+    leakage: object
+    ramps: tuple
+    steps: int
+    prime_to: str
+    lam: np.ndarray
+    D: np.ndarray
+    e: np.ndarray  # ln of the viscous stretches (n, branches)
+    t: np.ndarray  # the time [s] from a
+    branch_stress: np.ndarray  # the branches' stress at the current state [Pa]
+    series: list
+    energies: list
+    extra: dict
+
+
+def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with_discharge=False):
+    w.series.append(s)
+    w.energies.append(energies)
+    w.e, w.lam, w.t = s.e_end, s.lam[-1], s.t[-1]
+    w.D = np.zeros_like(w.lam) if ends_with_discharge else s.D[-1]
+    w.branch_stress = s.branch_stress[-1]
+    return series_leg(name, w.membrane, s, energies, guarantees, ends_with_discharge)
+
+
+def _t_stretch(w: _WalkInTime, name):
+    up = w.ramps[0]
+    leg = _series(w, name, *run_stretch(w.membrane, w.branches, up, w.e, w.steps), NO_CHARGE)
+    w.lam = w.spec.lambda_m * np.ones(np.size(w.lam))  # exactly (the ramp's last sample may round off it)
+    return leg
+
+
+def _at_bottom(w: _WalkInTime, leg):
+    w.lam = w.spec.lambda_min * np.ones(np.size(w.lam))  # exactly (the ramp's last sample may round off it)
+    return leg
+
+
+def _t_prime(w: _WalkInTime, name):
+    n = np.size(w.lam)
+    if w.prime_to == V.PRIME_TO_EDGE:  # to the lowest limit, the branches' stress in the tension ones
+        force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
+        D_c = np.sqrt(np.maximum(np.min(curves_sq(w.membrane, w.spec.bounds, w.lam, w.branch_stress, force), axis=0),
+                                 0.0))
+    else:
+        D_c = w.membrane.displacement_at_voltage(w.lam, w.spec.phi_in_V) * np.ones(n)
+    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, D_c), w.branch_stress)
+    w.D = D_c
+    return leg
+
+
+def _t_open_until_limit(w: _WalkInTime, name):
+    down = w.ramps[1]
+    # the march only brackets the event (a root finder places it): half the steps do
+    end = find_open_circuit_end(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D,
+                                max(w.steps // 2, 16))
+    w.extra.update(event=end.event, started_outside=end.started_outside)
+    s, energies = run_held(w.membrane, w.branches, w.leakage, down, w.e, w.D, w.t, end.t, w.steps)
+    return _series(w, name, s, energies, ON_OR_INSIDE_BOUNDARY)
+
+
+def _t_along_edge(w: _WalkInTime, name):
+    down = w.ramps[1]
+    t_end = down.start_s + down.duration_s
+    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t, t_end,
+                                 w.steps)
+    # the state it starts from as this leg has it: on the limit it met (the open circuit's last step,
+    # integrated on its own grid, can end a rounding past it, 1e-9 or so)
+    w.extra.setdefault("_starts", {})[name] = s.D[0]
+    return _series(w, name, s, energies, frozenset({limits.BREAKDOWN}), ends_with_discharge=True)
+
+
+def _t_relax_open(w: _WalkInTime, name):
+    down = w.ramps[1]
+    s, energies = run_held(w.membrane, w.branches, w.leakage, down, w.e, w.D, w.t, down.start_s + down.duration_s,
+                           w.steps)
+    return _at_bottom(w, _series(w, name, s, energies))
+
+
+def _t_relax_on_edge(w: _WalkInTime, name):
+    down = w.ramps[1]
+    n = np.size(w.lam)
+    force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
+    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t,
+                                 down.start_s + down.duration_s, w.steps, force)
+    # run_along_edge discharges what is left; here the DISCHARGE leg does
+    eps = w.membrane.permittivity_F_per_m * np.ones(n)
+    a = w.membrane.areal_stretch(s.lam[-1])
+    energies = replace(energies, electrical=energies.electrical + s.D[-1] ** 2 / (2.0 * eps * a * a))
+    return _at_bottom(w, _series(w, name, s, energies, frozenset({limits.BREAKDOWN})))
+
+
+def _t_driven(w: _WalkInTime, name, displacement):
+    down = w.ramps[1]
+    s, energies = run_driven(w.membrane, w.branches, w.leakage, down, w.e, w.t, down.start_s + down.duration_s,
+                             w.steps, displacement)
+    return _at_bottom(w, _series(w, name, s, energies))
+
+
+def _t_relax_at_voltage(w: _WalkInTime, name):
+    phi = w.spec.phi_in_V
+    return _t_driven(w, name, lambda lam: w.membrane.displacement_at_voltage(lam, phi))
+
+
+def _t_relax_at_field(w: _WalkInTime, name):
+    field = w.membrane.true_field(w.lam, w.D)
+    return _t_driven(w, name, lambda lam: w.membrane.displacement_at_true_field(lam, field))
+
+
+def _t_discharge(w: _WalkInTime, name):
+    n = np.size(w.lam)
+    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, np.zeros(n)), w.branch_stress)
+    w.D = np.zeros(n)
+    return leg
+
+
+#: the form in time of every kind of the vocabulary
+LEGS = {V.STRETCH: _t_stretch, V.PRIME: _t_prime, V.OPEN_UNTIL_LIMIT: _t_open_until_limit,
+        V.ALONG_EDGE: _t_along_edge, V.RELAX_OPEN: _t_relax_open, V.RELAX_AT_VOLTAGE: _t_relax_at_voltage,
+        V.RELAX_AT_FIELD: _t_relax_at_field, V.RELAX_ON_EDGE: _t_relax_on_edge, V.DISCHARGE: _t_discharge}
+assert set(LEGS) == set(V.LEG_KINDS)
+
+
 @dataclass(frozen=True)
 class InTime(CycleResult):
     """A cycle run in time. Beside the elastic shape's fields (per design):
@@ -45,6 +192,9 @@ class InTime(CycleResult):
     the last change of ln xi over a cycle, the solver's iterations, the cycles a relaxed film takes to
     reach it); steps: time steps per leg. ``first_cycle``: the first cycle from a relaxed, uncharged film.
     """
+
+    #: the shape's elastic class (the quasi-static engine's): set by :func:`in_time_form`
+    elastic_form = None
 
     viscous_J: np.ndarray = None
     leakage_J: np.ndarray = None
@@ -84,6 +234,34 @@ class InTime(CycleResult):
             main.__dict__["first_cycle"] = main._as_first_cycle(first)  # what the cached_property would hold
         return main
 
+    @classmethod
+    def _one_cycle(cls, membrane, spec, branches, leakage, ramps, e0, steps) -> "InTime":
+        """One cycle from the viscous stretches e0 at a: the shape's declared legs walked in time."""
+        n = spec.lambda_m.size
+        zero = np.zeros(n)
+        w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, spec.lambda_min * np.ones(n),
+                        zero, np.array(e0, float), np.zeros(n), branches.stress(spec.lambda_min, e0)
+                        if branches.count else zero, [], [], {})
+        stretch, displacement, offsets, legs = {}, {}, {}, []
+        for k, kind in enumerate(cls.leg_kinds):
+            a, b = cls.states[k], cls.states[(k + 1) % len(cls.states)]
+            # a state's branch stress: where the walk is (an instantaneous leg does not change it)
+            stretch[a.key], displacement[a.key] = w.lam * np.ones(n), w.D * np.ones(n)
+            offsets[a.key] = np.array(w.branch_stress * np.ones(n))
+            name = f"{a.label}->{b.label}"
+            legs.append(LEGS[kind](w, name))
+            if name in w.extra.get("_starts", {}):
+                displacement[a.key] = w.extra["_starts"][name]
+        extra = {k: v for k, v in w.extra.items() if not k.startswith("_")}
+        for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
+            stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
+        V0 = membrane.volume_m3 * np.ones(n)
+        stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
+        return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
+                   viscous_J=V0 * sum(x.viscous for x in w.energies), leakage_J=V0 * sum(x.leakage for x in w.energies),
+                   stored_change_J=stored, state_stress_offset_Pa=offsets, series=tuple(w.series),
+                   start_log_xi=np.array(e0, float))
+
     def _as_first_cycle(self, first: "InTime") -> "InTime":
         """The first cycle of this film as a result of its own: the film's approach to its steady state
         (found, iterations, cycles to it) as this cycle's, exact where elastic, its own first cycle."""
@@ -101,7 +279,7 @@ class InTime(CycleResult):
     def _with_elastic_rows(self, rows: np.ndarray) -> "InTime":
         """Rows of the batch whose film dissipates nothing, replaced by the elastic engine's cycle (states,
         events and energies exact)."""
-        el = SHAPES[self.shape].run(self.membrane.take(rows), self.spec.take(rows))
+        el = self.elastic_form.run(self.membrane.take(rows), self.spec.take(rows))
 
         def put(arr, values):
             out = np.array(arr, copy=True)
@@ -149,7 +327,7 @@ class InTime(CycleResult):
     @cached_property
     def elastic_reference(self) -> CycleResult:
         """The same design cycled infinitely slowly (W_eq alone, no leakage): the elastic engine's cycle."""
-        return SHAPES[self.shape].run(self.membrane.elastic(), self.spec)
+        return self.elastic_form.run(self.membrane.elastic(), self.spec)
 
     def stress_offset_Pa(self, state, idx=None):
         offset = self.state_stress_offset_Pa[state]
@@ -169,10 +347,11 @@ class InTime(CycleResult):
         """Per design: the film goes slack at some time with no charge on it (s_eq + branches < s_min at
         D = 0), at state a or during the relaxation: the branches lag behind a fast return."""
         s_min = self.spec.min_stress_Pa
-        out = self.membrane.material.stress(self.stretch["a"]) + self.state_stress_offset_Pa["a"] < s_min * (
+        m = self.membrane
+        out = m.loading.stress(m.material, self.stretch["a"]) + self.state_stress_offset_Pa["a"] < s_min * (
             1.0 - limits.BOUNDARY_RTOL) - 1e-12
         for series in self.series[1:]:
-            s0 = self.membrane.material.stress(series.lam) + series.branch_stress
+            s0 = m.loading.stress(m.material, series.lam) + series.branch_stress
             out = out | np.any(s0 < s_min - 1e-9 * np.abs(s_min) - 1e-12, axis=0)
         return out
 
@@ -221,7 +400,24 @@ class InTime(CycleResult):
         t, lam, D, sb = parts[-1]
         parts.append((t[-1:], lam[-1:], np.zeros(1), sb[-1:]))  # the discharge at a
         t, lam, D, sb = (np.concatenate(x) for x in zip(*parts))
-        stress = m.material.stress(lam) + sb - D**2 / (m.permittivity_F_per_m * lam**5)
+        stress = m.nominal_stress(lam, D) + sb
         return {"time_s": t, "stretch": lam, "charge_C": m.charge(D) * np.ones_like(t),
                 "voltage_V": m.voltage(lam, D) * np.ones_like(t), "nominal_stress_Pa": stress}
 
+
+def runs_in_time_declared(cls) -> bool:
+    """Whether a shape class runs in time: it is composed of the leg vocabulary (a shape with a ``run`` of
+    its own is run by the quasi-static engine alone)."""
+    return bool(getattr(cls, "leg_kinds", ())) and all(k in LEGS for k in cls.leg_kinds)
+
+
+@cache
+def in_time_form(cls):
+    """The form in time of a composed shape class: :class:`InTime` beside it (one per class, built on first
+    use); ValueError for a shape that is not composed of the leg vocabulary."""
+    if not runs_in_time_declared(cls):
+        raise ValueError(f"the {cls.shape} cycle does not run in time: it is not composed of the leg vocabulary")
+    form = type(f"{cls.__name__}InTime", (InTime, cls), {
+        "__module__": __name__, "__qualname__": f"{cls.__name__}InTime", "elastic_form": cls,
+        "description": f"{cls.description}; run in time, with the film's viscoelastic branches and leakage"})
+    return dataclass(frozen=True)(form)

@@ -16,20 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import limits
-from ..legs import (
-    DEFAULT_SCAN_POINTS,
-    charge_at_fixed_stretch,
-    event_names,
-    relax_along_boundary,
-    stretch_at_fixed_charge,
-)
+from ..legs import DEFAULT_SCAN_POINTS, event_names
 from ..membrane import Membrane
-from .base import CycleResult, CycleSpec, State, batch_size, register_shape
+from . import vocabulary as V
+from .base import CycleSpec, State, register_shape
+from .quasi_static import Composed
 
 
 @register_shape
 @dataclass(frozen=True)
-class SeedCycle(CycleResult):
+class SeedCycle(Composed):
     """The seed's cycle. Beside the common fields:
 
     event: event code of what ended c->d' (see legs.event_names);
@@ -45,21 +41,12 @@ class SeedCycle(CycleResult):
     reference_states = (State("d_ideal", "d (ideal)"),)
     event_column = "d_prime_event"
 
-    @classmethod
-    def run(cls, membrane: Membrane, spec: CycleSpec, scan_points: int = DEFAULT_SCAN_POINTS) -> "SeedCycle":
-        n = batch_size(membrane, spec)
-        spec = spec.broadcast(n)
-        lam_a, lam_m = spec.lambda_min, spec.lambda_m
-        zero = np.zeros(n)
-        D_m = membrane.displacement_at_voltage(lam_m, spec.phi_in_V) * np.ones(n)
+    leg_kinds = (V.STRETCH, V.PRIME, V.OPEN_UNTIL_LIMIT, V.ALONG_EDGE)
 
-        ab = stretch_at_fixed_charge("a->b", membrane, lam_a, lam_m, zero)
-        bc = charge_at_fixed_stretch("b->c", membrane, lam_m, zero, D_m)
-        relax = relax_along_boundary(membrane, spec.bounds, lam_m, D_m, lam_a, scan_points=scan_points)
-        stretch = {"a": lam_a, "b": lam_m, "c": lam_m, "d_prime": relax.d_prime_stretch, "d_ideal": lam_a}
-        displacement = {"a": zero, "b": zero, "c": D_m, "d_prime": relax.d_prime_displacement, "d_ideal": D_m}
-        return cls(membrane, spec, stretch, displacement, (ab, bc, relax.open_circuit, relax.boundary),
-                   relax.event, relax.started_outside)
+    @classmethod
+    def reference(cls, membrane, spec, stretch, displacement):
+        """The ideal d: c relaxed to lambda_min at fixed charge."""
+        return {"d_ideal": (spec.lambda_min, displacement["c"])}
 
     # --- energies [J] -------------------------------------------------------------
     @property
@@ -138,24 +125,16 @@ class SeedCycle(CycleResult):
         }
 
     def state_notes(self, i: int = 0):
-        from ..verdict import state_violations
-
         notes = {"d_prime": ("event", str(self.event_names()[i]))}
         if bool(self.started_outside[i]):
             notes["c"] = ("beyond", str(self.event_names()[i]))
-        viol = state_violations(self, "d_ideal", i)
-        if viol:
-            notes["d_ideal"] = ("violates", viol)
         return notes
 
     def document_extras(self, i: int = 0):
-        from ..verdict import state_violations
-
         return {
             "d_prime_event": str(self.event_names()[i]),
             "infeasible": bool(self.started_outside[i]),
             "harvest_to_stretch_work": float(self.harvest_to_stretch_work[i]),
-            "ideal_violations": state_violations(self, "d_ideal", i),
         }
 
 
