@@ -22,21 +22,11 @@ from typing import Annotated, Literal, get_args
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from .errors import ConfigError
 from .units import UnitError, parse_quantity, range_problem
 
 VACUUM_PERMITTIVITY_F_PER_M = 8.8541878128e-12
 BUNDLED_CONFIG = "vhb4910.toml"
-
-
-class ConfigError(Exception):
-    """A configuration that cannot be used; ``str()`` is the one-line message for the user.
-
-    detail: the message without the name of the file it is about.
-    """
-
-    def __init__(self, message: str, detail: str | None = None):
-        super().__init__(message)
-        self.detail = message if detail is None else detail
 
 
 @dataclass(frozen=True)

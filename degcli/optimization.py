@@ -247,7 +247,7 @@ class Optimum:
     """The result of :func:`optimize`.
 
     best: each varied parameter's value at the optimum (SI), by dotted path; design: the optimised
-    design (margins built in); run: its :class:`~degcli.api.CycleRun`; feasible: some design met every
+    design (margins built in); run: its :class:`~degcli.runs.CycleRun`; feasible: some design met every
     limit and margin (otherwise best is the design closest to it); binding: the limits, margins and
     bounds that bind at the optimum.
     """
@@ -338,7 +338,7 @@ def optimize(problem: Problem, seed: int = 0, popsize: int = 20, maxiter: int = 
     """
     from scipy.optimize import differential_evolution
 
-    from .api import CycleRun
+    from .runs import CycleRun
 
     check_seed(seed)
     smallest, scales, ftol, refine_iterations, refine_ftol = 1e-14, 4, 0.0, 200, 1e-14

@@ -9,6 +9,8 @@ import difflib
 import tomllib
 from importlib import resources
 
+from .errors import ConfigError
+
 PACKAGE = "degcli.data.materials"
 
 
@@ -18,8 +20,6 @@ def preset_names() -> list[str]:
 
 def preset_text(name: str) -> str:
     """The TOML text of a preset (its comments included)."""
-    from .config import ConfigError
-
     if name not in preset_names():
         close = difflib.get_close_matches(name, preset_names(), n=1, cutoff=0.5)
         hint = f" (did you mean {close[0]}?)" if close else f" (bundled: {', '.join(preset_names())})"
@@ -41,8 +41,6 @@ def _merge(base: dict, over: dict) -> dict:
 
 def apply_preset(data: dict, source: str) -> dict:
     """Replace ``material.preset`` by the preset's table, with the config's own keys over it."""
-    from .config import ConfigError
-
     material = data.get("material")
     if not isinstance(material, dict) or "preset" not in material:
         return data
@@ -56,8 +54,8 @@ def apply_preset(data: dict, source: str) -> dict:
     own = {k: v for k, v in material.items() if k != "preset"}
     if "model" in own and own["model"] != base.get("model"):
         # another model: the preset's hyperelastic parameters do not apply
-        from .config import parameter_names
+        from .core.materials import MODELS
 
-        names = parameter_names()
+        names = {p.name for m in MODELS.values() for p in m.parameters}
         base = {k: v for k, v in base.items() if k not in names}
     return {**data, "material": _merge(base, own)}
