@@ -39,14 +39,14 @@ def _force(spec, n):
     return np.broadcast_to(np.asarray(spec.force_control, bool), (n,))
 
 
-def edge_curves_sq(membrane: Membrane, spec, lam):
+def edge_curves_sq(membrane: Membrane, spec, lam, only=None):
     """Each charge limit's boundary D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
     first axis in the order of ``EDGE_LIMITS``; inf for a limit that does not count (no phi_out; a free
-    lambda2; the instability boundary outside force control)."""
+    lambda2; the instability boundary outside force control); only: the rows to evaluate (the others inf)."""
     lam = np.asarray(lam, float)
     n = lam.shape[-1] if lam.ndim else 1
     force = _force(spec, n) if lam.ndim else np.asarray(spec.force_control, bool)
-    return limits.curves_sq(membrane, spec.bounds, lam, force, rows=len(EDGE_LIMITS))
+    return limits.curves_sq(membrane, spec.bounds, lam, force, rows=len(EDGE_LIMITS), only=only)
 
 
 def upper_edge_sq(membrane: Membrane, spec, lam):

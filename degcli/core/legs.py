@@ -219,9 +219,10 @@ class BoundaryLimits:
         return self
 
 
-def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam):
-    """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``)."""
-    return limits.curves_sq(membrane, bounds, lam)
+def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None):
+    """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``);
+    only: the rows to evaluate (the others inf)."""
+    return limits.curves_sq(membrane, bounds, lam, only=only)
 
 
 def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam):
@@ -359,7 +360,7 @@ def relax_along_boundary(
         m, b = membrane.take(lowest), bounds.take(lowest)
         bottom, lam_d = lam_bottom[lowest], d_lam[lowest]
         mech[0, lowest], elec[0, lowest] = piece_work(m, b, mode_top[lowest], level[lowest], lam_top[lowest], lam_d)
-        mech[1, lowest], elec[1, lowest] = lowest_curve_work(m, b, _curves_sq, lam_d, bottom)
+        mech[1, lowest], elec[1, lowest] = lowest_curve_work(m, b, _curves_sq, lam_d, bottom, scan_points)
         bottom_sq = np.maximum(_curves_sq(m, b, bottom), 0.0).min(axis=0)
         a_b = m.areal_stretch(bottom)
         elec[1, lowest] += -bottom_sq / (2.0 * eps[lowest] * a_b * a_b)

@@ -80,15 +80,17 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
     with np.errstate(divide="ignore", invalid="ignore"):
         if limits.BREAKDOWN in names:
             out[limits.BREAKDOWN] = limits.breakdown_ratio(membrane, lam, D, safety) - 1.0
-        for name in (limits.TENSION, limits.TRANSVERSE_TENSION):
-            if name not in names:
-                continue
-            L = membrane.loading
+        tensions = [x for x in (limits.TENSION, limits.TRANSVERSE_TENSION) if x in names]
+        L = membrane.loading
+        if tensions:
             a = L.areal_stretch(lam)
+            w1, w2 = (L.stresses(membrane.material, lam) if len(tensions) == 2
+                      else (L.stress(membrane.material, lam), None))
+        for name in tensions:
             if name == limits.TENSION:  # D_T^2 = eps a^2 l1 (W_1 - s_min): one evaluation, both forms
-                s_free, arm = L.stress(membrane.material, lam), lam
+                s_free, arm = w1, lam
             else:  # D_T2^2 = eps a^2 l2 (W_2 - s_min)
-                s_free, arm = L.transverse_stress(membrane.material, lam), L.transverse_stretch(lam)
+                s_free, arm = w2, L.transverse(lam)[0]
             s_free = s_free + stress_offset_Pa - min_stress_Pa
             uncharged = s_free / membrane.material.shear_modulus()
             if charged.any():

@@ -121,7 +121,8 @@ def lowest_curve_work(membrane: Membrane, spec, curves, lam_top, lam_bottom, sca
                       xtol: float = 1e-13):
     """Work done ON the film per reference volume [J/m^3] along D^2 = max(0, lowest of ``curves``) from
     lam_top down to lam_bottom: (mechanical, electrical), arrays (n,). ``curves(membrane, spec, lam)`` gives
-    the rows of ``limits.CHARGE_LIMITS`` it follows (their order: row k is the path mode k); membrane and
+    the rows of ``limits.CHARGE_LIMITS`` it follows (their order: row k is the path mode k; ``only=`` a set of
+rows to evaluate, the others inf); membrane and
     spec (anything with ``take`` and ``bounds``) are batches of n designs. The corners where the lowest
     curve changes are found by a scan, a finer scan of each interval where it does, and a bracketing root
     finder."""
@@ -138,9 +139,9 @@ def lowest_curve_work(membrane: Membrane, spec, curves, lam_top, lam_bottom, sca
         low = raw.min(axis=0)
         return np.where(low > 0.0, np.argmin(raw, axis=0), ZERO)
 
-    def _values(m, s, x):
-        """The curves at x with the zero curve appended (rows indexed by mode)."""
-        r = curves(m, s, x)
+    def _values(m, s, x, only=None):
+        """The curves at x with the zero curve appended (rows indexed by mode); only: the rows needed."""
+        r = curves(m, s, x, only=only)
         return np.concatenate([r, np.zeros((1,) + r.shape[1:])], axis=0)
 
     def _work(m, s, mode, lam_from, lam_to):
@@ -165,8 +166,10 @@ def lowest_curve_work(membrane: Membrane, spec, curves, lam_top, lam_bottom, sca
         """Where the piece a gives way to b, in [lo, hi] (v_a - v_b changes sign there)."""
         cols = np.arange(sel.size)
 
+        rows = set(np.concatenate([a, b]).tolist()) - {ZERO}  # the two pieces' curves alone
+
         def g(x, j):
-            v = _values(membrane.take(sel[j]), spec.take(sel[j]), x)
+            v = _values(membrane.take(sel[j]), spec.take(sel[j]), x, rows)
             return v[a[j], np.arange(j.size)] - v[b[j], np.arange(j.size)]
 
         ga, gb = g(lo, cols), g(hi, cols)
