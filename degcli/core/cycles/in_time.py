@@ -357,8 +357,9 @@ class InTime(CycleResult):
 
     def summary_columns(self):
         cols = super().summary_columns()
-        if "states.c.tension_margin_Pa" in cols:
-            cols["states.c.tension_margin_Pa"] = cols["states.c.tension_margin_Pa"] + self.state_stress_offset_Pa["c"]
+        for key in ("states.c.tension_margin_Pa", "states.c.transverse_tension_margin_Pa"):
+            if key in cols:
+                cols[key] = cols[key] + self.state_stress_offset_Pa["c"]
         return {**cols,
                 "energy_J.dissipated_viscous": self.viscous_J,
                 "energy_J.dissipated_leakage": self.leakage_J,

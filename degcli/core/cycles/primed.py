@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from .. import limits
 from . import vocabulary as V
 from .base import State
 from .quasi_static import Composed
@@ -38,11 +37,5 @@ class PrimedCycle(Composed):
         return out
 
     def summary_columns(self):
-        m, s = self.membrane, self.spec
-        lam_c, D_c = self.stretch["c"], self.displacement["c"]
-        return {
-            "states.c.charge_C": self.charge_C("c"),
-            "states.d.voltage_V": self.voltage_V("d"),
-            "states.c.breakdown_margin": limits.breakdown_ratio(m, lam_c, D_c, s.breakdown_safety),
-            "states.c.tension_margin_Pa": limits.tension_margin(m, lam_c, D_c, s.min_stress_Pa),
-        }
+        return {"states.c.charge_C": self.charge_C("c"), "states.d.voltage_V": self.voltage_V("d"),
+                **self.margin_columns("c")}

@@ -13,6 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .. import limits
 from ..envelope import edge_leg, upper_edge_sq
 from ..legs import (
     DEFAULT_SCAN_POINTS,
@@ -123,6 +124,18 @@ class Composed(CycleResult):
 
     leg_kinds: ClassVar[tuple[str, ...]] = ()
     prime_to: ClassVar[str] = V.PRIME_FROM_SOURCE
+
+    def margin_columns(self, key: str = "c") -> dict:
+        """A sweep's margins at a state (c: where the charge is loaded): breakdown E_B/(S E), s1 - s_min, and
+        s2 - s_min where lambda2 is clamped."""
+        m, s = self.membrane, self.spec
+        lam, D = self.stretch[key], self.displacement[key]
+        out = {f"states.{key}.breakdown_margin": limits.breakdown_ratio(m, lam, D, s.breakdown_safety),
+               f"states.{key}.tension_margin_Pa": limits.tension_margin(m, lam, D, s.min_stress_Pa)}
+        if m.loading.clamped:
+            out[f"states.{key}.transverse_tension_margin_Pa"] = limits.transverse_tension_margin(m, lam, D,
+                                                                                              s.min_stress_Pa)
+        return out
 
     @classmethod
     def reference(cls, membrane: Membrane, spec: CycleSpec, stretch: dict, displacement: dict) -> dict:

@@ -110,8 +110,6 @@ class SeedCycle(Composed):
         return event_names(self.event)
 
     def summary_columns(self):
-        m, s = self.membrane, self.spec
-        lam_c, D_c = self.stretch["c"], self.displacement["c"]
         return {
             "energy_J.stretch_work": self.stretch_work_J,
             "d_prime_event": self.event_names(),
@@ -119,8 +117,7 @@ class SeedCycle(Composed):
             "states.d_prime.voltage_V": self.voltage_V("d_prime"),
             "states.c.charge_C": self.charge_C("c"),
             # margins at c, where the charge is loaded (d' lies on the limit its event names)
-            "states.c.breakdown_margin": limits.breakdown_ratio(m, lam_c, D_c, s.breakdown_safety),
-            "states.c.tension_margin_Pa": limits.tension_margin(m, lam_c, D_c, s.min_stress_Pa),
+            **self.margin_columns("c"),
             "infeasible": self.started_outside,
         }
 
