@@ -18,14 +18,13 @@ Usage: python scripts/bench_loading.py [--steps N] [--runs R] [--transverse-stre
 from __future__ import annotations
 
 import argparse
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from benchlib import REPO, remove_worktree, worktree
+
 
 CHILD = """
 import sys, time
@@ -49,16 +48,6 @@ def seconds(cwd: Path, steps: int, mode: str, c: float) -> float:
     return float(res.stdout.split()[0])
 
 
-def worktree(rev: str) -> Path:
-    path = Path(tempfile.mkdtemp(prefix="deg-bench-loading-")) / "checkout"
-    res = subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-f", str(path), rev],
-                         capture_output=True, text=True)
-    if res.returncode:
-        path.parent.rmdir()
-        raise SystemExit(f"bench_loading: --baseline {rev}: {res.stderr.strip().splitlines()[-1]}")
-    return path
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=300, help="grid points per axis (N x N designs)")
@@ -69,7 +58,7 @@ def main(argv=None):
     runs = {"equibiaxial": (REPO, "equibiaxial"), "pure_shear": (REPO, "pure_shear")}
     base = None
     if args.baseline:
-        base = worktree(args.baseline)
+        base = worktree(args.baseline, "bench_loading")
         runs["baseline"] = (base, "equibiaxial")
     times = {k: [] for k in runs}
     try:
@@ -78,9 +67,7 @@ def main(argv=None):
                 times[key].append(seconds(cwd, args.steps, mode, args.transverse_stretch))
     finally:
         if base is not None:
-            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(base)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            shutil.rmtree(base.parent, ignore_errors=True)
+            remove_worktree(base)
     n = args.steps**2
     rate = {k: n / statistics.median(t) for k, t in times.items()}
     for k, t in times.items():

@@ -21,14 +21,12 @@ import argparse
 import importlib.util
 import os
 import resource
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from benchlib import REPO, remove_worktree, worktree
+
 HEAVY = ("pint", "scipy", "dask", "matplotlib", "pandas", "pyarrow", "xarray")
 COMMANDS = (("cycle_run", ["cycle", "run", "--no-plot"]), ("help", ["--help"]))
 
@@ -68,16 +66,6 @@ def imports(args, cwd):
     return sorted(rows, reverse=True), sorted(heavy)
 
 
-def worktree(rev: str) -> Path:
-    path = Path(tempfile.mkdtemp(prefix="deg-bench-start-")) / "checkout"
-    res = subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-f", str(path), rev],
-                         capture_output=True, text=True)
-    if res.returncode:
-        path.parent.rmdir()
-        raise SystemExit(f"bench_start: --baseline {rev}: {res.stderr.strip().splitlines()[-1]}")
-    return path
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=9)
@@ -85,7 +73,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     checkouts = {"current": REPO}
     if args.baseline:
-        checkouts["baseline"] = worktree(args.baseline)
+        checkouts["baseline"] = worktree(args.baseline, "bench_start")
     try:
         for cwd in checkouts.values():
             cpu_seconds(["cycle", "run", "--no-plot"], cwd)  # warm: bytecode and the unit cache
@@ -105,9 +93,7 @@ def main(argv=None):
             print(f"    imports of {', '.join(HEAVY)}: {', '.join(heavy) or 'none'}")
     finally:
         if "baseline" in checkouts:
-            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(checkouts["baseline"])],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            shutil.rmtree(checkouts["baseline"].parent, ignore_errors=True)
+            remove_worktree(checkouts["baseline"])
     print(f"python: {sys.executable}; dask installed: {importlib.util.find_spec('dask') is not None}")
     line = f"bench_start: cycle_run_cpu_s={median['current', 'cycle_run']:.3f} help_cpu_s={median['current', 'help']:.3f}"
     if args.baseline:

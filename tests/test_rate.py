@@ -17,10 +17,7 @@ import degcli as deg
 from degcli.cli.main import app
 from degcli.core import rate
 from degcli.core.cycles import SeedCycle, run_cycle
-from degcli.core.cycles import SeedCycle
 from degcli.core.cycles.in_time import InTime, in_time_form
-
-RateSeedCycle = in_time_form(SeedCycle)
 from degcli.core.integrate import quadrature, sdirk_step
 from degcli.core.materials import Hyperelastic
 from degcli.core.viscoelastic import Branches, Leakage
@@ -28,6 +25,8 @@ from degcli.design import Design
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
+
+RateSeedCycle = in_time_form(SeedCycle)
 
 
 @functools.lru_cache(maxsize=1)

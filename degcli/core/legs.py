@@ -22,7 +22,7 @@ import numpy as np
 
 from . import limits
 from .membrane import Membrane
-from .pieces import FLAT, curve_sq_of_mode, lowest_curve_work, piece_work
+from .pieces import FLAT, lowest_curve_work, piece_work
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one

@@ -160,13 +160,18 @@ def breakdown_stress(membrane: Membrane, lam, safety=1.0):
 # --- the table --------------------------------------------------------------------------------
 
 
-def _stresses(m, lam, cache):
-    """(W_1, W_2) at lam, evaluated once per :func:`curves_sq` call."""
+def _once(cache, key, compute):
+    """compute(), once per :func:`curves_sq` (or derivative) call when a cache is kept (both tension rows
+    read the same evaluation of the material)."""
     if cache is None:
-        return m.loading.stresses(m.material, lam)
-    if "w" not in cache:
-        cache["w"] = m.loading.stresses(m.material, lam)
-    return cache["w"]
+        return compute()
+    if key not in cache:
+        cache[key] = compute()
+    return cache[key]
+
+
+def _stresses(m, lam, cache):
+    return _once(cache, "w", lambda: m.loading.stresses(m.material, lam))
 
 
 def _tension(m, lam, b, cache=None):
@@ -174,12 +179,7 @@ def _tension(m, lam, b, cache=None):
 
 
 def _stress_derivatives(m, lam, cache):
-    """``Loading.stresses_and_derivatives`` at lam, evaluated once per :func:`curves_sq_derivative` call."""
-    if cache is None:
-        return m.loading.stresses_and_derivatives(m.material, lam)
-    if "dw" not in cache:
-        cache["dw"] = m.loading.stresses_and_derivatives(m.material, lam)
-    return cache["dw"]
+    return _once(cache, "dw", lambda: m.loading.stresses_and_derivatives(m.material, lam))
 
 
 def _tension_d(m, lam, b, cache=None):

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import limits
 from ..legs import DEFAULT_SCAN_POINTS, event_names
 from ..membrane import Membrane
 from . import vocabulary as V
