@@ -330,9 +330,15 @@ def relax_along_boundary(
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
             on = np.flatnonzero(ok & (j == curve_row))
             if on.size:
-                sel = ev[on]
-                row = limits.CHARGE_LIMITS[curve_row]
-                d = row.derivative(membrane.take(sel), nodes[:, sel], bounds.take(sel), None)
+                sel, lam_n = ev[on], nodes[:, ev[on]]
+                m_sel = membrane.take(sel)
+                if curve_row == CURVE_TENSION:
+                    # d(D_T^2)/dlam = D_T^2 (2 a'/a + 1/lam) + eps a^2 lam W_1', reusing D_T^2 from the scan
+                    a, da, _ = m_sel.loading.areal(lam_n)
+                    d = followed[:, on] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
+                        m_sel.loading.stress_derivative(m_sel.material, lam_n)
+                else:
+                    d = limits.CHARGE_LIMITS[curve_row].derivative(m_sel, lam_n, bounds.take(sel), None)
                 falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
         simple[ev] = ok & falling
 
