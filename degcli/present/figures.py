@@ -393,7 +393,7 @@ def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None =
     for st in result.reference_states:
         s_ref = float(result.nominal_stress_Pa(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.stretch[st.key][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), s_ref,
-                       f" {st.label}: s = {s_ref:.4g} kPa")
+                       f" {st.label}: {'s' if m.loading.symmetric else 's1'} = {s_ref:.4g} kPa")
     return _finish(ax, *_stress_labels(result), _mode_title(result, title), "upper left")
 
 
