@@ -350,12 +350,10 @@ def test_seed_edge_runs_flat_past_a_local_minimum():
         assert env[i] == pytest.approx(envelope_reference(model, p, d), rel=1e-8), d
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="deg brackets c->d' events with a 32-point scan of [lambda_min, lambda_m]: "
-                                       "a breakdown window narrower than one scan interval is stepped over, the "
-                                       "film is reported 'relaxed' through states with E > E_B")
 def test_seed_finds_a_narrow_first_event():
     """Narrow windows (< 0.06 in stretch, half a scan interval of 32 points over ~3.6): MODEL.md section 4
-    asks for the FIRST event below lambda_m; the open circuit at D_m passes through states beyond breakdown."""
+    asks for the FIRST event below lambda_m, though the open circuit at D_m passes beyond breakdown only
+    over the window (the scan turns back there: the relaxation scans such a design again, finer)."""
     model, p = OGDEN
     ds, windows = _steep_designs(9, 4, 0.02, 0.2, narrower=0.06)
     assert len(ds) == 4

@@ -50,6 +50,8 @@ def event_names(codes) -> np.ndarray:
 
 #: Points of the scan that brackets events below the top of a relaxation [-].
 DEFAULT_SCAN_POINTS = 32
+#: how many times finer a relaxation is scanned again where its scan turns back short of the held charge
+REFINE = 8
 
 
 #: Limits that hold along a leg by construction (no need to check its interior).
@@ -258,6 +260,7 @@ def relax_along_boundary(
     xtol: float = 1e-13,
     open_name: str = "c->d'",
     boundary_name: str = "d'->a",
+    refine: bool = True,
 ) -> Relaxation:
     """Relax from (lam_top, D_top) to lam_bottom, holding charge until a boundary, then along the boundary.
 
@@ -266,7 +269,11 @@ def relax_along_boundary(
     never put back. Its first corner below lam_top is d', the event that ended the open-circuit leg.
 
     Events are bracketed by a scan of ``scan_points`` stretches (they need not be monotonic: the
-    first crossing is found), then each corner of the path is refined to ``xtol`` in stretch.
+    first crossing is found), then each corner of the path is refined to ``xtol`` in stretch. Where the
+    lowest curve comes down towards the held charge and turns back between the scan's nodes before any
+    node crosses it (a local minimum of the scan: a limit, such as a breakdown fit that dips, may be
+    crossed over a window narrower than the scan), the design is scanned again with ``REFINE`` times as
+    many stretches (``refine``), so that such a window is not stepped over.
 
     Most designs meet one boundary and follow it, monotonically, to the bottom: those are
     settled with whole-array operations. The others (curves that cross, turn back or reach
@@ -293,6 +300,14 @@ def relax_along_boundary(
     below = fmin[1:] < level
     has_event = below.any(axis=0)
     k_d = np.argmax(below, axis=0) + 1  # first scan node past the event
+    dips = np.zeros(n, bool)
+    if refine and G >= 3:
+        # an interior local minimum of the margin above the held level, before the first node past it
+        gap = fmin - level
+        k = np.arange(1, G - 1)[:, None]
+        local = (gap[1:-1] < gap[:-2]) & (gap[1:-1] <= gap[2:]) & (gap[1:-1] >= 0.0)
+        first = np.where(has_event, k_d, G)
+        dips = ~started_outside & np.any(local & (k < first[None, :]), axis=0)
     simple = ~started_outside
 
     # the open-circuit event: the lowest curve falls to the held level
@@ -389,6 +404,15 @@ def relax_along_boundary(
                                       lam_bottom[slow], nodes[:, slow], raw[:, :, slow], xtol)
         d_lam[slow], event[slow], started_outside[slow] = res[0], res[1], res[2]
         mech[:, slow], elec[:, slow] = res[3], res[4]
+
+    again = np.flatnonzero(dips)
+    if again.size:  # scanned again, finer: the result such a design gets on its own with the finer scan
+        fine = relax_along_boundary(membrane.take(again), bounds.take(again), lam_top[again], D_top[again],
+                                    lam_bottom[again], REFINE * scan_points, xtol, refine=False)
+        d_lam[again], event[again], started_outside[again] = fine.d_prime_stretch, fine.event, fine.started_outside
+        for k, leg in enumerate((fine.open_circuit, fine.boundary)):
+            mech[k, again] = leg.mechanical_work_J / V0[again]
+            elec[k, again] = leg.electrical_work_J / V0[again]
 
     D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
 
