@@ -1,7 +1,9 @@
 """Writing into a config file in place (tomlkit): comments and other sections kept, the result validated
 before anything is written, the previous version backed up, the write atomic.
 
-A read-only target is refused; a symlink is written through to its target.
+A read-only target is refused; a symlink is written through to its target, which is backed up. Writers
+of one config take turns (an advisory lock held across read, merge and replace), so that concurrent
+``--write``s of different blocks all reach the file.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 from .config import BUNDLED_CONFIG, ConfigError, parse_config
-from .files import write_text
+from .files import LockTimeout, locked, write_text
 
 
 def backup_path(path: Path) -> Path:
@@ -31,11 +33,21 @@ def write_config(path: Path, edit, base_text: str | None = None) -> tuple[Path |
 
     A missing file is created from base_text (default: the bundled seed config). An existing file must
     parse; it is backed up first (``NAME.bak``). The result must validate as a config; nothing is written
-    otherwise. Returns (backup path or None, created).
+    otherwise. The file is read, edited and replaced under a lock (:func:`degcli.files.locked`): a writer
+    that cannot take it within a few seconds is refused with ConfigError. Returns (backup path or None,
+    created).
     """
+    path = Path(path)
+    try:
+        with locked(path):
+            return _write_config(path, edit, base_text)
+    except LockTimeout as exc:
+        raise ConfigError(f"{path}: {exc}; nothing written") from None
+
+
+def _write_config(path: Path, edit, base_text: str | None) -> tuple[Path | None, bool]:
     import tomlkit
 
-    path = Path(path)
     if path.is_symlink():
         path = path.resolve()
     created = not path.exists()

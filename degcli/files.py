@@ -10,8 +10,51 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
+
+#: how long a writer waits for another writer of the same file [s] before it gives up with a clear error
+LOCK_TIMEOUT_S = 10.0
+
+
+class LockTimeout(Exception):
+    """Another process held the lock of a file for longer than the wait allowed."""
+
+
+@contextmanager
+def locked(path: Path, timeout_s: float | None = None):
+    """Hold an advisory lock on the folder of ``path`` (the target of a symlink): writers that read, merge
+    and replace one file take turns, so that none loses another's update. The folder is locked, not the
+    file, because the file is replaced (a new inode) by every write; no lock file is left behind. Raises
+    :class:`LockTimeout` after ``timeout_s`` (default :data:`LOCK_TIMEOUT_S`); where the platform has no
+    ``fcntl``, no lock is taken."""
+    timeout_s = LOCK_TIMEOUT_S if timeout_s is None else timeout_s
+    try:
+        import fcntl
+    except ImportError:  # not a POSIX system: no advisory locks
+        yield
+        return
+    path = Path(path)
+    folder = (path.resolve() if path.is_symlink() else path).parent
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise LockTimeout(f"another deg is writing into {folder} (waited {timeout_s:g} s)") from None
+                time.sleep(0.02)
+        try:
+            yield
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
 
 
 def umask() -> int:

@@ -1,0 +1,94 @@
+"""Writers of one config take turns: N processes writing N different blocks at once leave all N in the
+file; a writer that cannot take its turn gives up with one line, and nothing is written."""
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from degcli.config import ConfigError
+from degcli.config_write import write_config
+from degcli.files import locked
+
+from conftest import SEED_CONFIG
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: each writer sets one key of its own: (table, key, value)
+EDITS = [("material", "density", "960 kg/m^3"), ("material", "rupture_stretch", 6.0),
+         ("cycle", "phi_out", "5 kV"), ("cycle", "min_stress", "1 kPa"), ("cycle", "breakdown_safety", 1.5),
+         ("geometry", "L1", "50 mm")]
+
+WRITER = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from degcli.config_write import write_config
+    target, table, key, value, start = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], float(sys.argv[5])
+    value = float(value) if value.replace(".", "", 1).isdigit() else value
+
+    def edit(doc):
+        time.sleep(0.05)  # a slow merge: without turns, the writers would overwrite each other's block
+        doc[table][key] = value
+
+    while time.time() < start:  # every writer starts at the same moment
+        time.sleep(0.001)
+    write_config(Path(target), edit)
+""")
+
+
+def test_concurrent_writers_of_one_config_keep_every_block(tmp_path):
+    target = tmp_path / "film.toml"
+    target.write_text(SEED_CONFIG.read_text())
+    start = time.time() + 2.0  # after every interpreter has started
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(target), t, k, str(v), repr(start)], env=env,
+                              stderr=subprocess.PIPE, text=True) for t, k, v in EDITS]
+    errors = [p.communicate(timeout=60)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), errors
+    data = tomllib.loads(target.read_text())
+    for table, key, value in EDITS:
+        assert data[table][key] == value, (table, key, data[table])
+    # each writer backed up the version it replaced
+    assert len(list(tmp_path.glob("film.toml.bak*"))) == len(EDITS)
+
+
+def test_a_writer_that_cannot_take_its_turn_writes_nothing(tmp_path, monkeypatch):
+    import degcli.files as files
+
+    target = tmp_path / "film.toml"
+    target.write_text(SEED_CONFIG.read_text())
+    before = target.read_text()
+    monkeypatch.setattr(files, "LOCK_TIMEOUT_S", 0.2)
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import time
+        from pathlib import Path
+        from degcli.files import locked
+        with locked(Path({str(target)!r})):
+            print("held", flush=True)
+            time.sleep(5)
+    """)], env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        t0 = time.perf_counter()
+        with pytest.raises(ConfigError, match="another deg is writing into .*; nothing written"):
+            write_config(target, lambda doc: doc["cycle"].__setitem__("phi_out", "5 kV"))
+        assert time.perf_counter() - t0 < 3.0  # gave up, did not hang
+    finally:
+        holder.kill()
+        holder.wait()
+    assert target.read_text() == before and not list(tmp_path.glob("*.bak*"))
+
+
+def test_the_lock_is_released_on_every_exit_path(tmp_path):
+    target = tmp_path / "film.toml"
+    target.write_text(SEED_CONFIG.read_text())
+    with pytest.raises(ConfigError):  # an edit that leaves an invalid config: refused, lock released
+        write_config(target, lambda doc: doc["cycle"].__setitem__("lambda_m", -1.0))
+    with locked(target, timeout_s=0.1):  # taken at once
+        pass
+    assert not list(tmp_path.glob(".*lock*"))  # no lock file left behind
