@@ -433,9 +433,6 @@ def check_timing(cfg: DegConfig) -> None:
     if c.timing is None:
         raise ValueError(f"cycle.timing: missing; [material.{blocks[0]}] needs the cycle's timing "
                          "([cycle.timing] frequency = \"0.5 Hz\" or period = \"2 s\")")
-    if c.loading != "equibiaxial":
-        raise ValueError(f"cycle.loading: cycles in time ([material.{blocks[0]}]) are computed for "
-                         f"equal-biaxial films only so far, not {c.loading}")
     from .core.cycles import rate_shapes
 
     shapes = rate_shapes()

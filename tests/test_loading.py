@@ -299,11 +299,113 @@ def test_a_transverse_stretch_swept_on_an_equal_biaxial_film_is_refused():
     assert res.exit_code == 1 and "only a pure_shear film has it" in res.stderr
 
 
-def test_pure_shear_in_time_is_refused_with_the_key(tmp_path):
+# --- in time: two viscous stretches per branch, the isotropic flow (MODEL.md section 9) ----------------------
+
+BRANCH_G, BRANCH_TAU = np.array([12e3, 6e3]), np.array([0.2, 3.0])
+
+
+def _in_time(mode, n=1, lam_min=1.5, lam_m=4.0, phi=1000.0, f=1.0):
+    from degcli.core.viscoelastic import Branches
+
+    m = replace(_membrane(mode, "ogden", n), branches=Branches(BRANCH_G, BRANCH_TAU))
+    spec = CycleSpec(lambda_m=np.full(n, lam_m), phi_in_V=np.full(n, phi), lambda_min=np.full(n, lam_min),
+                     frequency_Hz=np.full(n, f))
+    return m, spec
+
+
+@dataclass(frozen=True)
+class _GenericEquibiaxial(Loading):
+    """lambda2 = lambda1 declared as any other mode: its branches carry two viscous stretches."""
+
+    name: ClassVar[str] = "generic_equibiaxial"
+
+    def transverse(self, l1):
+        l1 = np.asarray(l1, float)
+        return l1, 1.0 + 0.0 * l1, 0.0 * l1
+
+
+@pytest.mark.parametrize("shape", ["seed", "constant_charge", "envelope"])
+def test_two_viscous_stretches_reduce_to_section_7_equal_biaxially(shape):
+    m, spec = _in_time(EQUIBIAXIAL)
+    one = run_cycle(m, spec, shape)
+    two = run_cycle(replace(m, loading=_GenericEquibiaxial()), spec, shape)
+    assert type(two.legs) is tuple and two.start_log_xi.shape[1] == 2 * one.start_log_xi.shape[1]
+    N = BRANCH_G.size
+    assert np.allclose(two.start_log_xi[:, :N], two.start_log_xi[:, N:], rtol=0, atol=1e-10)  # xi1 = xi2
+    assert np.allclose(two.start_log_xi[:, :N], one.start_log_xi, rtol=0, atol=1e-9)
+    for a, b in ((one.harvested_J, two.harvested_J), (one.viscous_J, two.viscous_J)):
+        assert np.allclose(a, b, rtol=1e-8, atol=0)
+
+
+@pytest.mark.parametrize("shape", ["seed", "constant_charge", "constant_voltage", "constant_field", "envelope"])
+def test_pure_shear_in_time_closes_its_balance_and_dissipates(shape):
+    m, spec = _in_time(PureShear(np.array([1.0, 2.0, 3.0])), n=3, lam_min=np.array([1.5, 1.5, 2.0]),
+                       lam_m=np.array([4.0, 3.5, 4.5]), f=np.array([0.5, 1.0, 4.0]))
+    r = run_cycle(m, spec, shape)
+    assert np.all(np.abs(r.balance_residual) < 1e-6)
+    assert np.all(r.viscous_J > 0) and np.all(r.steady_found)
+    assert np.all(r.first_cycle.viscous_J > 0)
+
+
+def _reference_pure_shear_cycle(G, tau, c, lam_min, lam_m, f, e0, V0):
+    """One uncharged-in-the-branches cycle (the stretch a -> b over half the period and back) by scipy's
+    solve_ivp, from MODEL.md section 9 alone: the viscous stretches' flow and the dissipation."""
+    from scipy.integrate import solve_ivp
+
+    N = G.size
+    half = 0.5 / f
+
+    def lam_at(t):
+        return lam_m - (lam_m - lam_min) * abs(t - half) / half
+
+    def rhs(t, y):
+        l1 = lam_at(t)
+        xi1, xi2 = np.exp(y[:N]), np.exp(y[N:2 * N])
+        x1, x2 = (l1 / xi1) ** 2, (c / xi2) ** 2
+        x3 = 1.0 / (x1 * x2)
+        mean = (x1 + x2 + x3) / 3
+        d1, d2 = (2 * x1 - x2 - x3) / (6 * tau), (2 * x2 - x1 - x3) / (6 * tau)
+        diss = np.sum(G / (2 * tau) * ((x1 - mean) ** 2 + (x2 - mean) ** 2 + (x3 - mean) ** 2))
+        return np.concatenate([d1, d2, [diss]])
+
+    y = np.concatenate([e0, [0.0]])
+    for t0, t1 in ((0.0, half), (half, 2 * half)):
+        y = solve_ivp(rhs, (t0, t1), y, method="Radau", rtol=1e-11, atol=1e-13).y[:, -1]
+    return y[:2 * N], V0 * y[-1]
+
+
+def test_pure_shear_branches_agree_with_solve_ivp():
+    c = 2.0
+    m, spec = _in_time(PureShear(c), lam_min=1.5, lam_m=4.0, f=1.0)
+    r = run_cycle(m, spec, "constant_charge")
+    e0 = r.start_log_xi[0]
+    N = BRANCH_G.size
+    assert np.all(e0[N:] < np.log(c))  # the clamped direction flows too: xi2 falls below lambda2
+    end, viscous = _reference_pure_shear_cycle(BRANCH_G, BRANCH_TAU, c, 1.5, 4.0, 1.0, e0, m.volume_m3[0])
+    assert end == pytest.approx(e0, abs=1e-8)  # the engine's start repeats: its periodic steady state
+    assert r.viscous_J[0] == pytest.approx(viscous, rel=1e-6)
+
+
+def test_pure_shear_in_time_from_the_command_line(tmp_path):
     from pathlib import Path
 
     text = (Path(SEED_CONFIG).parent / "vhb4910_viscoelastic.toml").read_text()
     cfg = tmp_path / "ve.toml"
-    cfg.write_text(text.replace("[cycle]", '[cycle]\nloading = "pure_shear"', 1))
-    res = runner.invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
-    assert res.exit_code == 1 and "cycle.loading" in res.stderr and "equal-biaxial films only" in res.stderr
+    cfg.write_text(text.replace("[cycle]", '[cycle]\nloading = "pure_shear"\ntransverse_stretch = 2.0', 1))
+    doc = _cli_json("cycle", "run", str(cfg), "--json", "--no-plot")
+    assert doc["loading"] == "pure_shear" and abs(doc["balance_residual"]) < 1e-6
+    assert doc["energy_J"]["dissipated_viscous"] > 0
+    lim = _cli_json("limits", str(cfg), "--json")
+    assert "transverse_tension_margin_Pa" in lim["states"]["c"]
+
+
+def test_the_pure_shear_fit_uses_the_cycles_branch_law():
+    # deg fit viscoelastic --mode planar: the branch stress of a pure-shear test (lambda2 = 1) is the cycle's
+    from degcli.fit.viscoelastic import branch_responses
+
+    m, spec = _in_time(PureShear(1.0), lam_min=1.5, lam_m=4.0, f=0.5)
+    first = run_cycle(m, spec, "constant_charge").first_cycle  # from a relaxed film
+    up = first.series[0]
+    t, lam = up.t[:, 0], up.lam[:, 0]
+    phi = branch_responses(t, lam, BRANCH_TAU, "planar", substeps=4)
+    assert phi @ BRANCH_G == pytest.approx(up.branch_stress[:, 0], rel=2e-4, abs=1e-6 * BRANCH_G.sum())

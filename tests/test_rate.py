@@ -94,13 +94,14 @@ def test_leakage_dissipates_and_drains_the_charge(E, lam):
     lk = Leakage(3.23e-14, 40e6)
     eps = 4.832e-11
     D = np.array([E * eps * lam**2])
-    rate_D, drate = lk.displacement_rate(np.array([lam]), D, eps)
+    rate_D, drate = lk.displacement_rate(np.array([lam]) ** 2, D, eps)  # by the areal stretch lam^2
     assert lk.dissipation_rate(np.array([E]))[0] >= 0
     assert rate_D[0] * D[0] <= 0  # charge leaks away, never builds up
     # dD/dt = -j lam^2, with j = sigma(E) E
     assert rate_D[0] == pytest.approx(-lk.current_density(np.array([E]))[0] * lam**2, rel=1e-12, abs=1e-300)
     h = 1e-7 * max(abs(D[0]), 1e-9)
-    fd = (lk.displacement_rate(np.array([lam]), D + h, eps)[0] - lk.displacement_rate(np.array([lam]), D - h, eps)[0]) / (2 * h)
+    fd = (lk.displacement_rate(np.array([lam]) ** 2, D + h, eps)[0]
+          - lk.displacement_rate(np.array([lam]) ** 2, D - h, eps)[0]) / (2 * h)
     assert drate[0] == pytest.approx(fd[0], rel=1e-5)
 
 

@@ -51,7 +51,8 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
     """One SDIRK4 step of decoupled scalar ODEs ``y_k' = f_k(t, y_k)``.
 
     systems: callables ``f(t) -> g`` giving, at a stage time, ``g(y) -> (dy/dt, d(dy/dt)/dy)`` elementwise
-    (what depends on the time alone is computed once per stage); ys: their states (arrays whose first
+    (what depends on the time alone is computed once per stage), or, for components coupled in pairs (y's
+    last axis two halves), ``g(y) -> (dy/dt, (J11, J12, J21, J22))`` with the pairs' Jacobian blocks; ys: their states (arrays whose first
     axis is the design's); t, dt: the step's start and size, per design (shape (n,)) or scalars.
     Returns (new states, Stages, d(new state)/d(old state) per system when ``sensitivity``).
     """
@@ -80,7 +81,10 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
                 z = y
             for _ in range(NEWTON_ITERATIONS):
                 fz, dfz = g_of(z)
-                step = (z - rhs - hg * fz) / (1.0 - hg * dfz)
+                if isinstance(dfz, tuple):  # pairs of coupled components: a 2x2 block per pair
+                    step = _block_step(z - rhs - hg * fz, hg, dfz)
+                else:
+                    step = (z - rhs - hg * fz) / (1.0 - hg * dfz)
                 z = z - step
                 if (np.abs(step) <= NEWTON_RTOL * (1.0 + np.abs(z))).all():  # the method: no numpy wrapper per iteration
                     break
@@ -93,6 +97,8 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
             stage_y[k].append(z)
             slopes[k].append(fz)
             if sensitivity:
+                if isinstance(dfz, tuple):
+                    raise ValueError("sdirk_step: no sensitivity for coupled pairs")
                 drhs = 1.0
                 for j in range(i):
                     drhs = drhs + dtk * row[j] * dslopes[k][j]
@@ -104,6 +110,17 @@ def sdirk_step(systems: list[Callable], ys: list[np.ndarray], t, dt, sensitivity
     if sensitivity:
         sens = last_dz
     return new, Stages(stage_t, stage_y), sens
+
+
+def _block_step(r, hg, blocks):
+    """The Newton step of stage equations whose components come in coupled pairs: y = [u, v] (last axis
+    2 N), Jacobian blocks (J11, J12, J21, J22) of the pairs (..., N); solves (I - hg J) step = r per pair."""
+    J11, J12, J21, J22 = blocks
+    N = r.shape[-1] // 2
+    r1, r2 = r[..., :N], r[..., N:]
+    a11, a12, a21, a22 = 1.0 - hg * J11, -hg * J12, -hg * J21, 1.0 - hg * J22
+    det = a11 * a22 - a12 * a21
+    return np.concatenate([(a22 * r1 - a12 * r2) / det, (a11 * r2 - a21 * r1) / det], axis=-1)
 
 
 def quadrature(stages: Stages, integrand: Callable, dt):

@@ -85,6 +85,8 @@ class Leg:
     guarantees: frozenset = frozenset()
     ends_with_discharge: bool = False
     stress_offset: Callable | None = field(default=None, repr=False, compare=False)
+    #: the same along 2 (a clamped lambda2); None: as ``stress_offset``
+    transverse_offset: Callable | None = field(default=None, repr=False, compare=False)
 
     def sample(self, points: int = 200, idx=None):
         """The leg's path at ``points`` samples: (stretch, displacement), each (points or 1, designs)."""
@@ -94,6 +96,12 @@ class Leg:
         """The stress besides s(lam, D) at the samples of :meth:`sample` [Pa] (0.0 when there is none)."""
         return 0.0 if self.stress_offset is None else self.stress_offset(points, idx)
 
+    def sample_transverse_offset(self, points: int = 200, idx=None):
+        """The stress besides s2(lam, D) at the samples of :meth:`sample` [Pa]."""
+        if self.transverse_offset is None:
+            return self.sample_stress_offset(points, idx)
+        return self.transverse_offset(points, idx)
+
     def take(self, idx) -> "Leg":
         """The leg of designs idx of the batch."""
         idx = np.atleast_1d(idx)
@@ -102,7 +110,7 @@ class Leg:
             x = np.asarray(x)
             return x[idx] if x.ndim else x
 
-        path, offset = self.path, self.stress_offset
+        path, offset, offset2 = self.path, self.stress_offset, self.transverse_offset
 
         def sub(j):
             return idx if j is None else idx[np.atleast_1d(j)]
@@ -110,7 +118,8 @@ class Leg:
         return Leg(self.name, pick(self.start_stretch), pick(self.start_displacement), pick(self.end_stretch),
                    pick(self.end_displacement), pick(self.mechanical_work_J), pick(self.electrical_work_J),
                    lambda points, j: path(points, sub(j)), self.guarantees, self.ends_with_discharge,
-                   None if offset is None else (lambda points, j: offset(points, sub(j))))
+                   None if offset is None else (lambda points, j: offset(points, sub(j))),
+                   None if offset2 is None else (lambda points, j: offset2(points, sub(j))))
 
 
 def _pick(x, idx):

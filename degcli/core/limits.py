@@ -236,20 +236,27 @@ ROW = {c.name: k for k, c in enumerate(CHARGE_LIMITS)}
 
 
 def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRCUIT_EVENTS,
-              tension_offset_Pa=0.0, only=None):
+              tension_offset_Pa=0.0, only=None, transverse_offset_Pa=None):
     """The first ``rows`` charge limits' D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
     first axis in the order of :data:`CHARGE_LIMITS`; inf for a limit that does not count (no phi_out, a
     free lambda2, the instability outside force control). ``bounds``: ``legs.BoundaryLimits``; force:
     per design, under force control; tension_offset_Pa: a stress the film carries besides its own
-    (viscoelastic branches), which lowers s_min by as much in both tension limits; only: the rows to
-    evaluate (the others inf), when a caller needs a few."""
+    (viscoelastic branches) along 1, which lowers s_min by as much in the tension limit, and
+    transverse_offset_Pa along 2 for the transverse one (default: the same); only: the rows to evaluate
+    (the others inf), when a caller needs a few."""
     lam = np.asarray(lam, dtype=float)
     shape = np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa), np.shape(tension_offset_Pa))
     out = np.empty((rows,) + shape)
+    transverse_bounds = None
+    if transverse_offset_Pa is not None:
+        from dataclasses import replace
+
+        transverse_bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - transverse_offset_Pa)
     if np.ndim(tension_offset_Pa) or np.any(tension_offset_Pa):
         from dataclasses import replace
 
         bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
+    transverse_bounds = bounds if transverse_bounds is None else transverse_bounds
     cache = {} if membrane.loading.clamped else None  # both tension rows from one evaluation of the material
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
         if (only is not None and k not in only) or not c.applies(membrane) or (
@@ -258,7 +265,7 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
         elif c.force_only:
             out[k] = np.where(force, c.curve_sq(membrane, lam, bounds, cache), np.inf)
         else:
-            out[k] = c.curve_sq(membrane, lam, bounds, cache)
+            out[k] = c.curve_sq(membrane, lam, transverse_bounds if c.name == TRANSVERSE_TENSION else bounds, cache)
     return out
 
 

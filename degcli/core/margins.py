@@ -62,10 +62,11 @@ def counted_limits(force_control: bool, names=LIMIT_NAMES) -> list[str]:
 
 
 def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None,
-           stress_offset_Pa=0.0) -> dict:
+           stress_offset_Pa=0.0, transverse_offset_Pa=None) -> dict:
     """Slack (ratio - 1) of each limit in ``names`` (default: the film's, :func:`limit_names`) at states
     (lam, D); arrays broadcast (a batch's design axis last). With no charge a tension slack is
-    (s - s_min) / G. stress_offset_Pa: stress the states carry besides s(lam, D) (viscoelastic branches),
+    (s - s_min) / G. stress_offset_Pa: stress the states carry besides s(lam, D) (viscoelastic branches;
+    transverse_offset_Pa the same along 2, default as along 1),
     added to the film's."""
     names = limit_names(membrane) if names is None else names
     lam = np.asarray(lam, float)
@@ -91,7 +92,8 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
                 s_free, arm = w1, lam
             else:  # D_T2^2 = eps a^2 l2 (W_2 - s_min)
                 s_free, arm = w2, L.transverse(lam)[0]
-            s_free = s_free + stress_offset_Pa - min_stress_Pa
+            offset = stress_offset_Pa if name == limits.TENSION or transverse_offset_Pa is None else transverse_offset_Pa
+            s_free = s_free + offset - min_stress_Pa
             uncharged = s_free / membrane.material.shear_modulus()
             if charged.any():
                 t2 = membrane.permittivity_F_per_m * a * a * arm * s_free
@@ -106,7 +108,8 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
     return out
 
 
-def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, stress_offset_Pa=0.0) -> Margins:
+def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, stress_offset_Pa=0.0,
+                  transverse_offset_Pa=None) -> Margins:
     """Margins of states (lam, D): arrays of states of one design, or one state per design of a batch
     (stress_offset_Pa: as :func:`slacks`)."""
     lam = np.asarray(lam, float)
@@ -124,9 +127,11 @@ def state_margins(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, str
     in_range = (u >= lo * (1 - 1e-12)) & (u <= hi * (1 + 1e-12))
     transverse = None
     if membrane.loading.clamped:
-        transverse = limits.transverse_tension_margin(membrane, lam, D, min_stress_Pa) + stress_offset_Pa
+        transverse = limits.transverse_tension_margin(membrane, lam, D, min_stress_Pa) + (
+            stress_offset_Pa if transverse_offset_Pa is None else transverse_offset_Pa)
     return Margins(lam, bd, tension_ratio, tension_margin, emi, rup, in_range,
-                   slacks(membrane, lam, D, safety, min_stress_Pa, stress_offset_Pa=stress_offset_Pa), transverse)
+                   slacks(membrane, lam, D, safety, min_stress_Pa, stress_offset_Pa=stress_offset_Pa,
+                          transverse_offset_Pa=transverse_offset_Pa), transverse)
 
 
 def violated(slack) -> np.ndarray:

@@ -29,7 +29,7 @@ from .integrate import quadrature, sdirk_step
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .viscoelastic import Branches, Leakage, branch_flow
+from .viscoelastic import Branches, Leakage, PlanarBranches, branch_flow
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
 DEFAULT_STEPS = 160
@@ -82,18 +82,30 @@ def cycle_ramps(spec, n: int) -> tuple[Ramp, Ramp]:
             Ramp(t_s, period - t_s, spec.lambda_m, spec.lambda_min, cos))
 
 
-def _no_branches(n: int) -> Branches:
-    return Branches(np.zeros((n, 0)), np.ones((n, 0)))
+def _branches(G, tau, membrane: Membrane):
+    """Branches of section 7 for an equal-biaxial film, with two viscous stretches each (section 9) otherwise."""
+    if membrane.loading.symmetric:
+        return Branches(G, tau)
+    return PlanarBranches(G, tau, membrane.loading)
 
 
-def branches_of(membrane: Membrane, n: int) -> Branches:
+def branches_of(membrane: Membrane, n: int):
     """The membrane's branches broadcast to (n, branches) (none: zero branches)."""
     b = membrane.branches
     if b is None or b.count == 0:
-        return _no_branches(n)
+        return _branches(np.zeros((n, 0)), np.ones((n, 0)), membrane)
     G = np.broadcast_to(b.shear_moduli_Pa, (n, b.count)).copy()
     tau = np.broadcast_to(b.relaxation_times_s, (n, b.count)).copy()
-    return Branches(G, tau)
+    return _branches(G, tau, membrane)
+
+
+def branch_stresses(branches, lam, e):
+    """The branches' nominal stress along 1 and along 2 at (lam, e) [Pa] (zero without branches)."""
+    if not branches.count:
+        zero = 0.0 * np.asarray(lam, float)
+        return zero, zero
+    s1 = branches.stress(lam, e)
+    return s1, (branches.transverse_stress(lam, e) if branches.paired else s1)
 
 
 def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
@@ -109,6 +121,12 @@ def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
 def _flow(branches: Branches, ramp: Ramp):
     """The branches' flow as an integrate.sdirk_step system: at time t, e -> (de/dt, its derivative)."""
     tau = branches.relaxation_times_s
+    if branches.paired:  # two viscous stretches per branch, coupled: 2x2 blocks
+        def at_paired(t):
+            lam = ramp.at(t)[0]
+            return lambda e: branches.flow(lam, e)
+
+        return at_paired
 
     def at(t):
         log_lam = np.log(ramp.at(t)[0])[:, None]
@@ -117,13 +135,15 @@ def _flow(branches: Branches, ramp: Ramp):
     return at
 
 
-def _leak(leakage: Leakage | None, ramp: Ramp, eps):
-    """The leaking charge as a system: at time t, D -> (dD/dt, its derivative); fixed without leakage."""
+def _leak(leakage: Leakage | None, ramp: Ramp, eps, loading=None):
+    """The leaking charge as a system: at time t, D -> (dD/dt, its derivative); fixed without leakage.
+    loading: the film's (``core.kinematics``; its areal stretch sets the true field), equal-biaxial when None."""
     def at(t):
         if leakage is None:
             return lambda D: (0.0 * D, 0.0 * D)
         lam = ramp.at(t)[0]
-        return lambda D: leakage.displacement_rate(lam, D, eps)
+        areal = lam * lam if loading is None else loading.areal_stretch(lam)
+        return lambda D: leakage.displacement_rate(areal, D, eps)
 
     return at
 
@@ -136,6 +156,7 @@ def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensiti
     (each branch depends on its own start alone)."""
     e = np.array(e0, float)
     de = np.ones_like(e)
+    sensitivity = sensitivity and not branches.paired  # coupled pairs: their derivative by differences
     for ramp in ramps:
         f = _flow(branches, ramp)
         dt = ramp.duration_s / steps
@@ -166,12 +187,21 @@ def linear_guess(branches: Branches, ramps):
     method, close for slow and fast branches alike (n, branches)."""
     up, down = ramps
     tau = branches.relaxation_times_s
-    lo, hi = np.log(up.lam_from)[:, None], np.log(up.lam_to)[:, None]
     t1, t2 = up.duration_s[:, None], down.duration_s[:, None]
-    r1, r2 = (hi - lo) / t1, (lo - hi) / t2
-    e1, e2 = np.exp(-t1 / tau), np.exp(-t2 / tau)
-    lag = (r2 * tau * (1 - e2) + e2 * r1 * tau * (1 - e1)) / (1 - e1 * e2)  # ln lam - ln xi at a
-    return lo - lag
+
+    def guess(lo, hi):
+        r1, r2 = (hi - lo) / t1, (lo - hi) / t2
+        e1, e2 = np.exp(-t1 / tau), np.exp(-t2 / tau)
+        lag = (r2 * tau * (1 - e2) + e2 * r1 * tau * (1 - e1)) / (1 - e1 * e2)  # ln lam - ln xi at a
+        return lo - lag
+
+    first = guess(np.log(up.lam_from)[:, None], np.log(up.lam_to)[:, None])
+    if not branches.paired:
+        return first
+    # small strains decouple the isotropic flow: each direction its own linear Maxwell element
+    L = branches.loading
+    second = guess(np.log(L.transverse_stretch(up.lam_from))[:, None], np.log(L.transverse_stretch(up.lam_to))[:, None])
+    return np.concatenate([first, second], axis=-1)
 
 
 def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAULT_STEPS,
@@ -190,22 +220,68 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         e = np.where(np.isfinite(start), start, e)
     it = 0
     for it in range(1, newton_iterations + 1):
-        P, dP = cycle_map(branches, ramps, e, steps)
+        P, dP = (cycle_map(branches, ramps, e, steps) if not branches.paired
+                 else _paired_map(branches, ramps, e, steps))
         F = P - e
         change = np.max(np.abs(F), axis=1)
         if np.all(change < tol):
-            return SteadyState(P, np.ones(n, bool), change, dP, it, "newton")
-        step = F / (dP - 1.0)
+            return SteadyState(P, np.ones(n, bool), change, _contraction(dP), it, "newton")
+        step = F / (dP - 1.0) if not branches.paired else _paired_newton(F, dP)
         bad = ~np.isfinite(step)
         e = np.where(bad, P, e - np.clip(step, -1.0, 1.0))  # a wild step is held to a factor e in xi
     method = "newton, then repetition"
     for r in range(repetitions):
-        P, dP = cycle_map(branches, ramps, e, steps)
+        P, dP = (cycle_map(branches, ramps, e, steps) if not branches.paired
+                 else _paired_map(branches, ramps, e, steps))
         change = np.max(np.abs(P - e), axis=1)
         e = P
         if np.all(change < tol):
-            return SteadyState(e, np.ones(n, bool), change, dP, it + r + 1, method)
-    return SteadyState(e, change < tol, change, dP, it + repetitions, method)
+            return SteadyState(e, np.ones(n, bool), change, _contraction(dP), it + r + 1, method)
+    return SteadyState(e, change < tol, change, _contraction(dP), it + repetitions, method)
+
+
+#: the step of the differences that give a paired branch's one-cycle derivative [-] (in ln xi)
+PAIRED_STEP = 1e-7
+
+
+def _paired_map(branches, ramps, e, steps):
+    """The one-cycle map of branches with two coupled viscous stretches and its derivative by forward
+    differences: one batch of three (e, e plus a step in every first stretch, in every second; each branch
+    depends on its own pair alone), blocks (A11, A12, A21, A22) (n, N)."""
+    n, N = e.shape[0], branches.count
+    h = PAIRED_STEP
+    bump1 = np.concatenate([np.full((n, N), h), np.zeros((n, N))], axis=1)
+    bump2 = bump1[:, ::-1].copy()
+    three = np.concatenate([e, e + bump1, e + bump2])
+    idx = np.concatenate([np.arange(n)] * 3)
+    P3, _ = cycle_map(branches.take(idx), tuple(r.take(idx) for r in ramps), three, steps, sensitivity=False)
+    P, P1, P2 = P3[:n], P3[n:2 * n], P3[2 * n:]
+    A11, A21 = (P1[:, :N] - P[:, :N]) / h, (P1[:, N:] - P[:, N:]) / h
+    A12, A22 = (P2[:, :N] - P[:, :N]) / h, (P2[:, N:] - P[:, N:]) / h
+    return P, (A11, A12, A21, A22)
+
+
+def _paired_newton(F, blocks):
+    """The Newton step (dP - I)^-1 F per branch pair."""
+    A11, A12, A21, A22 = blocks
+    N = F.shape[1] // 2
+    m11, m12, m21, m22 = A11 - 1.0, A12, A21, A22 - 1.0
+    det = m11 * m22 - m12 * m21
+    F1, F2 = F[:, :N], F[:, N:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.concatenate([(m22 * F1 - m12 * F2) / det, (m11 * F2 - m21 * F1) / det], axis=1)
+
+
+def _contraction(dP):
+    """The map's contraction per cycle, per component: its derivative, or for coupled pairs the larger
+    eigenvalue modulus of each pair's block (both components)."""
+    if not isinstance(dP, tuple):
+        return dP
+    A11, A12, A21, A22 = dP
+    half_tr = 0.5 * (A11 + A22)
+    root = np.sqrt((half_tr**2 - (A11 * A22 - A12 * A21)).astype(complex))
+    rho = np.maximum(np.abs(half_tr + root), np.abs(half_tr - root))
+    return np.concatenate([rho, rho], axis=1)
 
 
 def cycles_to_steady_state(e_start, steady: SteadyState, tol: float = STEADY_REPORT_TOL):
@@ -232,6 +308,8 @@ class Series:
     D: np.ndarray
     branch_stress: np.ndarray
     e_end: np.ndarray
+    #: the branches' stress along 2 (the same as along 1 equal-biaxially) [Pa]
+    transverse_branch_stress: np.ndarray = None
 
 
 def _resample(series: np.ndarray, points: int, idx):
@@ -254,13 +332,18 @@ def _series_leg(name, membrane: Membrane, series: Series, mech_J, elec_J, guaran
             return np.vstack([lam, end]), np.vstack([D, np.zeros(end.size)])
         return _resample(series.lam, points, idx), _resample(series.D, points, idx)
 
-    def offset(points, idx):
-        s = _resample(series.branch_stress, points - 1 if ends_with_discharge else points, idx)
-        return np.vstack([s, s[-1:]]) if ends_with_discharge else s
+    def sampled(values):
+        def offset(points, idx):
+            s = _resample(values, points - 1 if ends_with_discharge else points, idx)
+            return np.vstack([s, s[-1:]]) if ends_with_discharge else s
+
+        return offset
 
     D_end = np.zeros_like(lam_b) if ends_with_discharge else series.D[-1]
+    transverse = series.transverse_branch_stress
     return Leg(name, series.lam[0], series.D[0], lam_b, D_end, mech_J, elec_J, path, guarantees,
-               ends_with_discharge, offset)
+               ends_with_discharge, sampled(series.branch_stress),
+               None if transverse is None else sampled(transverse))
 
 
 @dataclass
@@ -274,8 +357,11 @@ class LegEnergies:
 
 
 def _stress(membrane, branches, lam, e, D):
-    eps = membrane.permittivity_F_per_m
+    """(s1 with the branches' stress, the branches' stress along 1) [Pa]."""
     s_br = branches.stress(lam, e) if branches.count else 0.0 * lam
+    if branches.paired:
+        return membrane.nominal_stress(lam, D) + s_br, s_br
+    eps = membrane.permittivity_F_per_m
     return membrane.material.stress(lam) + s_br - D**2 / (eps * lam**5), s_br
 
 
@@ -284,8 +370,13 @@ def _power(membrane, branches, leakage, lam, lam_dot, e, D):
     dissipation, and 2 D^2 lam_dot / (eps lam^5) (with d(D^2 / (2 eps lam^4)), the electrical power of a
     circuit that sets D)."""
     eps = membrane.permittivity_F_per_m
-    s, _ = _stress(membrane, branches, lam, e, D)
     v = branches.dissipation_rate(lam, e) if branches.count else 0.0 * lam
+    if branches.paired:  # any loading mode: the work conjugate along it, dF/dlambda1
+        a, da, _ = membrane.loading.areal(lam)
+        lk = leakage.dissipation_rate(D / (eps * a)) if leakage is not None else 0.0 * lam
+        g = membrane.work_stress(lam, D) + (branches.work_stress(lam, e) if branches.count else 0.0)
+        return g * lam_dot, v, lk, D**2 * da / (eps * a**3) * lam_dot
+    s, _ = _stress(membrane, branches, lam, e, D)
     lk = leakage.dissipation_rate(D / (eps * lam**2)) if leakage is not None else 0.0 * lam
     return 2.0 * s * lam_dot, v, lk, 2.0 * D**2 / (eps * lam**5) * lam_dot
 
@@ -298,11 +389,11 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     eps = membrane.permittivity_F_per_m * np.ones(n)
     dt = (t1 - t0) / steps
     e, D = np.array(e0, float), np.array(D0, float) * np.ones(n)
-    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps)]
+    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps, membrane.loading)]
     out = _Recorder(steps, n)
     mech = visc = leak = np.zeros(n)
     lam0, _ = ramp.at(t0)
-    out.put(0, t0, lam0, D, _stress(membrane, branches, lam0, e, D)[1])
+    out.put(0, t0, lam0, D, *branch_stresses(branches, lam0, e))
 
     def rates(t, e_, D_):
         return _power(membrane, branches, leakage, *ramp.at(t), e_, D_)[:3]
@@ -313,7 +404,7 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
         q = quadrature(st, rates, dt)
         mech, visc, leak = mech + q[0], visc + q[1], leak + q[2]
         lam, _ = ramp.at(t + dt)
-        out.put(k + 1, t + dt, lam, D, _stress(membrane, branches, lam, e, D)[1])
+        out.put(k + 1, t + dt, lam, D, *branch_stresses(branches, lam, e))
     out.t[-1] = t1  # not t0 + steps * dt, which may round past it
     return out.series(e), LegEnergies(mech, np.zeros(n), visc, leak)
 
@@ -322,17 +413,19 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
 EDGE_CURVES = len(limits.CHARGE_LIMITS)
 
 
-def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None):
+def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None, transverse_stress=None):
     """The charge limits as D^2 [C^2/m^4] with the branches' stress (the rows of ``limits.curves_sq``: the
     branches' stress adds to the film's, as if s_min were lowered by it; the instability of the
     equilibrium spring where ``force`` (force control; inf elsewhere: as the elastic edge has it)."""
-    return limits.curves_sq(membrane, bounds, lam, force, rows=EDGE_CURVES, tension_offset_Pa=branch_stress)
+    return limits.curves_sq(membrane, bounds, lam, force, rows=EDGE_CURVES, tension_offset_Pa=branch_stress,
+                            transverse_offset_Pa=transverse_stress)
 
 
 def _slack(membrane, branches, bounds, lam, e, D):
     """The open circuit's least slack min_k (D_k^2 / D^2) - 1 and the curve giving it (D > 0)."""
-    s_br = branches.stress(lam, e) if branches.count else 0.0 * lam
-    c = limits.curves_sq(membrane, bounds, lam, tension_offset_Pa=s_br)  # the events of an open circuit
+    s_br, s2_br = branch_stresses(branches, lam, e)
+    c = limits.curves_sq(membrane, bounds, lam, tension_offset_Pa=s_br,  # the events of an open circuit
+                         transverse_offset_Pa=s2_br)
     k = np.argmin(c, axis=0)
     low = np.take_along_axis(c, k[None], axis=0)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -359,7 +452,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     t0, t1 = ramp.start_s, ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
     e, D = np.array(e0, float), np.array(D0, float) * np.ones(n)
-    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps)]
+    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps, membrane.loading)]
     g0, k0 = _slack(membrane, branches, bounds, ramp.at(t0)[0], e, D)
     started = g0 < -tol
     t_end = np.where(started, t0, t1)
@@ -385,7 +478,8 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
             lk = None if leakage is None else leakage.take(J)
             b, r = branches.take(J), ramp.take(J)
             h = theta * dt[J]
-            (ee, DD), _, _ = sdirk_step([_flow(b, r), _leak(lk, r, eps[J])], [e_at[J], D_at[J]], t_at[J], h)
+            (ee, DD), _, _ = sdirk_step([_flow(b, r), _leak(lk, r, eps[J], membrane.loading.take(J))],
+                                        [e_at[J], D_at[J]], t_at[J], h)
             return _slack(membrane.take(J), b, bounds.take(J), r.at(t_at[J] + h)[0], ee, DD)
 
         theta = find_root(lambda x, j: partial_step(x, idx[j])[0], np.zeros(idx.size), np.ones(idx.size),
@@ -418,8 +512,9 @@ class _Edge:
     def levels(self, t, e, cap_sq):
         """(stretch, rate, branch stress, the candidates for D^2 (the cap, then the EDGE_CURVES curves) stacked)."""
         lam, lam_dot = self.ramp.at(t)
-        s_br = self.branches.stress(lam, e) if self.branches.count else 0.0 * lam
-        c = curves_sq(self.membrane, self.bounds, lam, s_br, self.force)
+        s_br, s2_br = branch_stresses(self.branches, lam, e)
+        c = curves_sq(self.membrane, self.bounds, lam, s_br, self.force, s2_br)
+        self.last_transverse = s2_br  # the branches' stress along 2 at the last levels asked for
         return lam, lam_dot, s_br, np.concatenate([np.broadcast_to(cap_sq, lam.shape)[None], c])
 
     def mode(self, t, e, cap_sq):
@@ -517,7 +612,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     D_start = np.array(D0, float) * np.ones(n)
     lam0, _, s_br0, D = edge.displacement(t0, e, D_start**2)
     out = _Recorder(steps, n)
-    out.put(0, t0, lam0, D, s_br0)
+    out.put(0, t0, lam0, D, s_br0, edge.last_transverse)
     mech = visc = leak = flow = np.zeros(n)
     for k in range(steps):
         t = t0 + k * dt
@@ -539,10 +634,11 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         e = e_new
         mech, visc, leak, flow = mech + q[0], visc + q[1], leak + q[2], flow + q[3]
         lam, _, s_br, D = edge.displacement(t + dt, e, cap_end)
-        out.put(k + 1, t + dt, lam, D, s_br)
+        out.put(k + 1, t + dt, lam, D, s_br, edge.last_transverse)
     out.t[-1] = t1
     # phi dQ = d(D^2 / (2 eps lam^4)) + 2 D^2 / (eps lam^5) dlam per volume; what is left is discharged
-    elec = -D_start**2 / (2.0 * eps * lam0**4) + flow + leak
+    a0 = membrane.areal_stretch(lam0)
+    elec = -D_start**2 / (2.0 * eps * a0 * a0) + flow + leak
     return out.series(e), LegEnergies(mech, elec, visc, leak)
 
 
@@ -559,7 +655,7 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     out = _Recorder(steps, n)
     lam0, _ = ramp.at(t0)
     D0 = displacement(lam0)
-    out.put(0, t0, lam0, D0, _stress(membrane, branches, lam0, e, D0)[1])
+    out.put(0, t0, lam0, D0, *branch_stresses(branches, lam0, e))
     mech = visc = leak = flow = np.zeros(n)
 
     def rates(t, e_):
@@ -573,11 +669,12 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
         mech, visc, leak, flow = mech + q[0], visc + q[1], leak + q[2], flow + q[3]
         lam, _ = ramp.at(t + dt)
         D = displacement(lam)
-        out.put(k + 1, t + dt, lam, D, _stress(membrane, branches, lam, e, D)[1])
+        out.put(k + 1, t + dt, lam, D, *branch_stresses(branches, lam, e))
     out.t[-1] = t1
     lam1, _ = ramp.at(t1)
     D1 = displacement(lam1)
-    elec = D1**2 / (2.0 * eps * lam1**4) - D0**2 / (2.0 * eps * lam0**4) + flow + leak
+    a0, a1 = membrane.areal_stretch(lam0), membrane.areal_stretch(lam1)
+    elec = D1**2 / (2.0 * eps * a1 * a1) - D0**2 / (2.0 * eps * a0 * a0) + flow + leak
     return out.series(e), LegEnergies(mech, elec, visc, leak)
 
 
@@ -590,13 +687,14 @@ def run_stretch(membrane: Membrane, branches: Branches, ramp: Ramp, e0, steps: i
 
 class _Recorder:
     def __init__(self, steps, n):
-        self.t, self.lam, self.D, self.s = (np.empty((steps + 1, n)) for _ in range(4))
+        self.t, self.lam, self.D, self.s, self.s2 = (np.empty((steps + 1, n)) for _ in range(5))
 
-    def put(self, k, t, lam, D, s_br):
+    def put(self, k, t, lam, D, s_br, s2_br=None):
         self.t[k], self.lam[k], self.D[k], self.s[k] = t, lam, D, s_br
+        self.s2[k] = s_br if s2_br is None else s2_br
 
     def series(self, e_end) -> Series:
-        return Series(self.t, self.lam, self.D, self.s, e_end)
+        return Series(self.t, self.lam, self.D, self.s, e_end, self.s2)
 
 
 def series_leg(name, membrane, series, energies: LegEnergies, guarantees=frozenset(), ends_with_discharge=False):

@@ -83,12 +83,14 @@ def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=N
     return lam, D
 
 
-def leg_offset_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None):
-    """The stress besides s(lam, D) at the samples of :func:`leg_samples` [Pa] (0.0 for an elastic film)."""
+def leg_offset_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None, transverse=False):
+    """The stress besides s(lam, D) at the samples of :func:`leg_samples` [Pa] (0.0 for an elastic film);
+    ``transverse``: along 2 (s2)."""
     leg = result.legs[k]
     if leg.stress_offset is None:
         return 0.0
-    off = np.atleast_2d(leg.sample_stress_offset(points, idx))
+    sample = leg.sample_transverse_offset if transverse else leg.sample_stress_offset
+    off = np.atleast_2d(sample(points, idx))
     return off[:-1] if leg.ends_with_discharge else off
 
 
@@ -110,7 +112,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
     for k, state in enumerate(result.states):
         lam, D = result.stretch[state.key], result.displacement[state.key]
         sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names_counted,
-                    result.stress_offset_Pa(state.key))
+                    result.stress_offset_Pa(state.key), result.transverse_offset_Pa(state.key))
         q = m.charge(D) * np.ones(n)
         for name in names_counted:
             s = np.broadcast_to(sl[name], (n,))
@@ -122,7 +124,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
         if names:
             lam, D = leg_samples(result, k, points)
             sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names,
-                        leg_offset_samples(result, k, points))
+                        leg_offset_samples(result, k, points), leg_offset_samples(result, k, points, transverse=True))
             shape = np.broadcast_shapes(lam.shape, D.shape)
             lam, D = np.broadcast_to(lam, shape), np.broadcast_to(D, shape)
             for name in names:
@@ -166,10 +168,11 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
     force = bool(np.ravel(spec.force_control)[0])
     out = {}
     for k, leg in enumerate(result.legs):
-        lam, D, off = np.broadcast_arrays(*leg_samples(result, k, points, one),
-                                          leg_offset_samples(result, k, points, one))
-        lam, D, off = lam[:, 0], D[:, 0], off[:, 0]
-        mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, off)
+        lam, D, off, off2 = np.broadcast_arrays(*leg_samples(result, k, points, one),
+                                                leg_offset_samples(result, k, points, one),
+                                                leg_offset_samples(result, k, points, one, transverse=True))
+        lam, D, off, off2 = lam[:, 0], D[:, 0], off[:, 0], off2[:, 0]
+        mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, off, off2)
         slack_min = {n: float(np.min(mg.slack[n])) for n in limit_names(m)}
         binding = min(counted_limits(force, limit_names(m)), key=lambda n: slack_min[n])
         sl = np.asarray(mg.slack[binding])
@@ -194,7 +197,8 @@ def state_violations(result: CycleResult, key: str, i: int = 0) -> list[str]:
     m, spec = result.membrane.take(one), result.spec.take(one)
     lam, D = result.stretch[key][one], result.displacement[key][one]
     sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa,
-                stress_offset_Pa=result.stress_offset_Pa(key, one))
+                stress_offset_Pa=result.stress_offset_Pa(key, one),
+                transverse_offset_Pa=result.transverse_offset_Pa(key, one))
     out = [n for n in (limits.TENSION, limits.TRANSVERSE_TENSION, limits.BREAKDOWN) if n in sl and violated(sl[n][0])]
     phi_out = float(spec.phi_out_V[0])
     if not np.isnan(phi_out) and float(m.voltage(lam, D)[0]) > phi_out * (1.0 + limits.BOUNDARY_RTOL):

@@ -88,6 +88,20 @@ class Branches:
 
         return Branches(pick(self.shear_moduli_Pa), pick(self.relaxation_times_s))
 
+    paired = False
+
+    def relaxed(self, lam):
+        """ln xi of a branch relaxed at stretch lam: xi = lam (n, N)."""
+        return np.log(_a(lam))[..., None] * np.ones(self.count)
+
+    def transverse_stress(self, lam, e):
+        """Along 2: the same as along 1 (equal-biaxial) [Pa]."""
+        return self.stress(lam, e)
+
+    def work_stress(self, lam, e):
+        """The branches' part of dW/dlam, 2 s [Pa] (both in-plane directions work)."""
+        return 2.0 * self.stress(lam, e)
+
     def _x(self, lam, e):
         """Elastic stretch of each branch, x = lam / xi [-], for lam (...,) and e = ln xi (..., N)."""
         return np.exp(np.log(_a(lam))[..., None] - _a(e))
@@ -124,6 +138,103 @@ class Branches:
 
 
 @dataclass(frozen=True)
+class PlanarBranches:
+    """The branches of a film whose transverse stretch lambda2 is not lambda1 (MODEL.md section 9, in time):
+    each branch carries two viscous stretches, xi_i1 and xi_i2 (xi_i3 = 1 / (xi_i1 xi_i2)), and flows
+    isotropically. The state is e = ln xi of shape (designs, 2 N): the N branches' ln xi_1, then their ln xi_2.
+    ``loading`` gives lambda2 of the driven stretch (``core.kinematics``).
+
+        x_ik = lambda_k / xi_ik,  W_i = G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3)
+        s_k += G_i (x_ik^2 - x_i3^2) / lambda_k                         (k = 1, 2)
+        d ln xi_ik / dt = (2 x_ik^2 - x_ij^2 - x_il^2) / (6 tau_i)     (k = 1, 2)
+        dissipation rate = G_i / (2 tau_i) sum_k (x_ik^2 - mean_k x_ik^2)^2 >= 0
+
+    With xi_i1 = xi_i2 and lambda2 = lambda1 it is :class:`Branches` (section 7) exactly."""
+
+    shear_moduli_Pa: np.ndarray
+    relaxation_times_s: np.ndarray
+    loading: object
+
+    def __post_init__(self):
+        G, tau = np.atleast_1d(_a(self.shear_moduli_Pa)), np.atleast_1d(_a(self.relaxation_times_s))
+        object.__setattr__(self, "shear_moduli_Pa", G)
+        object.__setattr__(self, "relaxation_times_s", tau)
+
+    paired = True
+
+    @property
+    def count(self) -> int:
+        return int(np.shape(self.shear_moduli_Pa)[-1])
+
+    @property
+    def active(self) -> np.ndarray:
+        return np.any(self.shear_moduli_Pa > 0, axis=-1)
+
+    def take(self, idx) -> "PlanarBranches":
+        def pick(x):
+            return x[idx] if x.ndim > 1 else x
+
+        return PlanarBranches(pick(self.shear_moduli_Pa), pick(self.relaxation_times_s), self.loading.take(idx))
+
+    def relaxed(self, lam):
+        """ln xi of a branch relaxed at driven stretch lam: xi_k = lambda_k (n, 2 N)."""
+        lam = _a(lam)
+        l2 = self.loading.transverse_stretch(lam)
+        N = self.count
+        return np.concatenate([np.log(lam)[..., None] * np.ones(N), np.log(l2)[..., None] * np.ones(N)], axis=-1)
+
+    def _squares(self, lam, e):
+        """x_1^2, x_2^2, x_3^2 of each branch (..., N) for lam (...,) and e (..., 2 N)."""
+        lam, e = _a(lam), _a(e)
+        N = self.count
+        l2 = self.loading.transverse_stretch(lam)
+        e1, e2 = e[..., :N], e[..., N:]
+        x1 = np.exp(2.0 * (np.log(lam)[..., None] - e1))
+        x2 = np.exp(2.0 * (np.log(l2)[..., None] - e2))
+        return x1, x2, 1.0 / (x1 * x2)
+
+    def stress(self, lam, e):
+        """The branches' nominal stress along 1, sum G_i (x_i1^2 - x_i3^2) / lambda1 [Pa]."""
+        x1, _, x3 = self._squares(lam, e)
+        return np.sum(self.shear_moduli_Pa * (x1 - x3), axis=-1) / _a(lam)
+
+    def transverse_stress(self, lam, e):
+        """The branches' nominal stress along 2, sum G_i (x_i2^2 - x_i3^2) / lambda2 [Pa]."""
+        _, x2, x3 = self._squares(lam, e)
+        return np.sum(self.shear_moduli_Pa * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam)
+
+    def work_stress(self, lam, e):
+        """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
+        d2 = self.loading.transverse(_a(lam))[1]
+        return self.stress(lam, e) + self.transverse_stress(lam, e) * d2
+
+    def strain_energy(self, lam, e):
+        """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
+        x1, x2, x3 = self._squares(lam, e)
+        return np.sum(0.5 * self.shear_moduli_Pa * (x1 + x2 + x3 - 3.0), axis=-1)
+
+    def dissipation_rate(self, lam, e):
+        """sum G_i / (2 tau_i) sum_k (x_ik^2 - mean)^2 [W/m^3], >= 0."""
+        x1, x2, x3 = self._squares(lam, e)
+        m = (x1 + x2 + x3) / 3.0
+        return np.sum(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
+                      * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
+
+    def flow(self, lam, e):
+        """d e / dt (.., 2 N) and its Jacobian per branch, the blocks (J11, J12, J21, J22) (..., N) [1/s]
+        (x_k^2 falls as e_k rises: dx_k^2/de_k = -2 x_k^2; x_3^2 rises with both: +2 x_3^2)."""
+        x1, x2, x3 = self._squares(lam, e)
+        k = 1.0 / (6.0 * self.relaxation_times_s)
+        f1 = (2.0 * x1 - x2 - x3) * k
+        f2 = (2.0 * x2 - x1 - x3) * k
+        J11 = (-4.0 * x1 - 2.0 * x3) * k
+        J12 = (2.0 * x2 - 2.0 * x3) * k
+        J21 = (2.0 * x1 - 2.0 * x3) * k
+        J22 = (-4.0 * x2 - 2.0 * x3) * k
+        return np.concatenate([f1, f2], axis=-1), (J11, J12, J21, J22)
+
+
+@dataclass(frozen=True)
 class Leakage:
     """Leakage through the film: sigma(E) = sigma_0 exp(|E| / E_c). sigma_0 [S/m] (0: none),
     field_scale_V_per_m E_c [V/m]; arrays over a batch or scalars."""
@@ -157,10 +268,11 @@ class Leakage:
         """j E = sigma(E) E^2 [W/m^3] per reference volume (the film is incompressible), >= 0."""
         return self.conductivity(E) * _a(E) ** 2
 
-    def displacement_rate(self, lam, D, eps):
+    def displacement_rate(self, areal_stretch, D, eps):
         """dD/dt from leakage, -sigma(E) D / eps [C/(m^2 s)], and its derivative in D [1/s]:
-        -(sigma/eps) (1 + |E|/E_c), with E = D / (eps lam^2)."""
+        -(sigma/eps) (1 + |E|/E_c), with E = D / (eps a), a = lambda1 lambda2 the areal stretch (lam^2
+        equal-biaxially)."""
         D = _a(D)
-        E = D / (eps * _a(lam) ** 2)
+        E = D / (eps * _a(areal_stretch))
         sig = self.conductivity(E)
         return -sig * D / eps, -(sig / eps) * (1.0 + np.abs(E) / self.field_scale_V_per_m)

@@ -2,9 +2,10 @@
 
 The film's equilibrium spring (its hyperelastic model, from a config) is held; the branches carry what it
 does not, ``stress - s_eq(stretch)``. Branch i (``core.viscoelastic``: a neo-Hookean spring G_i and a
-dashpot tau_i, the load case's law) adds ``G_i phi(t; tau_i)`` to the stress, where ``phi``, its stress
-per unit modulus, depends on tau_i and the stretch history alone; the stretch is taken linear in time
-between samples and the branch relaxed at the first sample.
+dashpot tau_i, the load case's law; in pure shear the cycle's own, two viscous stretches and the isotropic
+flow) adds ``G_i phi(t; tau_i)`` to the stress, where ``phi``, its stress per unit modulus, depends on tau_i
+and the stretch history alone; the stretch is taken linear in time between samples and the branch relaxed
+at the first sample.
 
 So the stress is linear in the moduli: for given relaxation times the moduli are a non-negative linear
 least-squares fit (``scipy.optimize.nnls``). The starts come from such a fit over a grid of relaxation
@@ -52,6 +53,8 @@ def branch_responses(time_s, stretch, relaxation_times_s, case="uniaxial", subst
     t = np.asarray(time_s, float)
     lam = np.asarray(stretch, float)
     tau = np.atleast_1d(np.asarray(relaxation_times_s, float))
+    if case == "planar":
+        return _planar_responses(t, lam, tau, substeps)
     e = np.full(tau.shape, np.log(lam[0]))
     out = np.empty((t.size, tau.size))
     out[0] = branch_stress_per_modulus(lam[0] / np.exp(e), e, case)
@@ -66,6 +69,36 @@ def branch_responses(time_s, stretch, relaxation_times_s, case="uniaxial", subst
         for j in range(substeps):
             (e,), _, _ = sdirk_step([system], [e], t0 + j * dt, dt)
         out[k + 1] = branch_stress_per_modulus(lam[k + 1] / np.exp(e), e, case)
+    return out
+
+
+def _planar_responses(t, lam, tau, substeps: int):
+    """:func:`branch_responses` of a pure-shear test (lambda2 = 1 held): the branches of the cycle in pure
+    shear, two viscous stretches each and the isotropic flow (``core.viscoelastic.PlanarBranches``), so that
+    a fit and the cycle use one law."""
+    from ..core.kinematics import PureShear
+    from ..core.viscoelastic import PlanarBranches
+
+    b = PlanarBranches(np.ones(tau.size), tau, PureShear(1.0))
+    e = b.relaxed(lam[0])
+
+    def per_modulus(x, e_):
+        x1, _, x3 = b._squares(x, e_)
+        return (x1 - x3) / x  # a branch's nominal stress along 1 per unit shear modulus
+
+    out = np.empty((t.size, tau.size))
+    out[0] = per_modulus(lam[0], e)
+    for k in range(t.size - 1):
+        t0, dt = t[k], (t[k + 1] - t[k]) / substeps
+        rate = (np.log(lam[k + 1]) - np.log(lam[k])) / (t[k + 1] - t[k])  # ln lam linear in time here
+
+        def system(ti, k=k, rate=rate):
+            lam_t = np.exp(np.log(lam[k]) + rate * (ti - t[k]))
+            return lambda e_: b.flow(lam_t, e_)
+
+        for j in range(substeps):
+            (e,), _, _ = sdirk_step([system], [e], t0 + j * dt, dt)
+        out[k + 1] = per_modulus(lam[k + 1], e)
     return out
 
 

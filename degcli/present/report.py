@@ -237,7 +237,8 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
     states = {}
     for s in result.states:
         mg = margins.state_margins(m, result.stretch[s.key][one], result.displacement[s.key][one],
-                                   spec.breakdown_safety, spec.min_stress_Pa, result.stress_offset_Pa(s.key, one))
+                                   spec.breakdown_safety, spec.min_stress_Pa, result.stress_offset_Pa(s.key, one),
+                                   result.transverse_offset_Pa(s.key, one))
         row = _margin_row(mg, mg.binding(force)[0])
         row["stretch"] = _f(result.stretch[s.key], i)
         states[s.key] = row

@@ -259,8 +259,13 @@ class CycleResult:
         return self.membrane.thickness_stretch(self.stretch[state])
 
     def transverse_stress_Pa(self, state):
-        """s2 at a state [Pa] (the branches' stress added, as in s1)."""
-        return self.membrane.transverse_stress(self.stretch[state], self.displacement[state]) + self.stress_offset_Pa(state)
+        """s2 at a state [Pa] (the branches' stress along 2 added)."""
+        return self.membrane.transverse_stress(self.stretch[state], self.displacement[state]) + \
+            self.transverse_offset_Pa(state)
+
+    def transverse_offset_Pa(self, state, idx=None):
+        """The stress a state carries along 2 besides s2(lam, D) [Pa] (equal-biaxially: as along 1)."""
+        return self.stress_offset_Pa(state, idx)
 
     # --- one design ---------------------------------------------------------------------
     def take(self, idx) -> "CycleResult":

@@ -19,6 +19,7 @@ from ..legs import NO_CHARGE, ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch
 from ..membrane import Membrane
 from ..rate import (
     DEFAULT_STEPS,
+    branch_stresses,
     branches_of,
     curves_sq,
     cycle_ramps,
@@ -40,10 +41,14 @@ from .base import CycleResult, CycleSpec, batch_size
 FIRST_CYCLE_ALONG_UP_TO = 16
 
 
-def constant_leg(leg, stress_Pa):
-    """An instantaneous leg (priming, discharge) with the branches' stress it carries, constant along it [Pa]."""
-    return replace(leg, stress_offset=lambda points, idx: (stress_Pa if idx is None else
-                                                           stress_Pa[np.atleast_1d(idx)])[None, :])
+def constant_leg(leg, stress_Pa, transverse_Pa=None):
+    """An instantaneous leg (priming, discharge) with the branches' stress it carries, constant along it
+    [Pa] (along 1, and along 2: the same unless given)."""
+    def constant(values):
+        return lambda points, idx: (values if idx is None else values[np.atleast_1d(idx)])[None, :]
+
+    return replace(leg, stress_offset=constant(stress_Pa),
+                   transverse_offset=None if transverse_Pa is None else constant(transverse_Pa))
 
 
 def stored_change_J(membrane: Membrane, branches, lam, e_start, e_end):
@@ -69,6 +74,7 @@ class _WalkInTime:
     e: np.ndarray  # ln of the viscous stretches (n, branches)
     t: np.ndarray  # the time [s] from a
     branch_stress: np.ndarray  # the branches' stress at the current state [Pa]
+    transverse_stress: np.ndarray  # the same along 2 [Pa]
     series: list
     energies: list
     extra: dict
@@ -80,6 +86,7 @@ def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with
     w.e, w.lam, w.t = s.e_end, s.lam[-1], s.t[-1]
     w.D = np.zeros_like(w.lam) if ends_with_discharge else s.D[-1]
     w.branch_stress = s.branch_stress[-1]
+    w.transverse_stress = s.transverse_branch_stress[-1]
     return series_leg(name, w.membrane, s, energies, guarantees, ends_with_discharge)
 
 
@@ -99,11 +106,12 @@ def _t_prime(w: _WalkInTime, name):
     n = np.size(w.lam)
     if w.prime_to == V.PRIME_TO_EDGE:  # to the lowest limit, the branches' stress in the tension ones
         force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
-        D_c = np.sqrt(np.maximum(np.min(curves_sq(w.membrane, w.spec.bounds, w.lam, w.branch_stress, force), axis=0),
-                                 0.0))
+        D_c = np.sqrt(np.maximum(np.min(curves_sq(w.membrane, w.spec.bounds, w.lam, w.branch_stress, force,
+                                                  w.transverse_stress), axis=0), 0.0))
     else:
         D_c = w.membrane.displacement_at_voltage(w.lam, w.spec.phi_in_V) * np.ones(n)
-    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, D_c), w.branch_stress)
+    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, D_c), w.branch_stress,
+                       w.transverse_stress)
     w.D = D_c
     return leg
 
@@ -168,7 +176,8 @@ def _t_relax_at_field(w: _WalkInTime, name):
 
 def _t_discharge(w: _WalkInTime, name):
     n = np.size(w.lam)
-    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, np.zeros(n)), w.branch_stress)
+    leg = constant_leg(charge_at_fixed_stretch(name, w.membrane, w.lam, w.D, np.zeros(n)), w.branch_stress,
+                       w.transverse_stress)
     w.D = np.zeros(n)
     return leg
 
@@ -200,6 +209,8 @@ class InTime(CycleResult):
     leakage_J: np.ndarray = None
     stored_change_J: np.ndarray = None
     state_stress_offset_Pa: dict = None
+    #: the branches' stress along 2 at each state [Pa] (None: as along 1, equal-biaxially)
+    state_transverse_offset_Pa: dict = None
     series: tuple = None
     start_log_xi: np.ndarray = None
     steady_found: np.ndarray = None
@@ -214,7 +225,7 @@ class InTime(CycleResult):
         spec = spec.broadcast(n)
         branches, leakage = branches_of(membrane, n), leakage_of(membrane, n)
         ramps = cycle_ramps(spec, n)
-        relaxed = np.log(spec.lambda_min)[:, None] * np.ones((n, branches.count))
+        relaxed = branches.relaxed(spec.lambda_min)
         steady = periodic_steady_state(branches, ramps, relaxed, steps)
         together = n <= FIRST_CYCLE_ALONG_UP_TO
         if together:  # the steady and the first cycle as one batch of 2n: about the cost of one for small n
@@ -239,15 +250,16 @@ class InTime(CycleResult):
         """One cycle from the viscous stretches e0 at a: the shape's declared legs walked in time."""
         n = spec.lambda_m.size
         zero = np.zeros(n)
+        s1, s2 = branch_stresses(branches, spec.lambda_min * np.ones(n), e0)
         w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, spec.lambda_min * np.ones(n),
-                        zero, np.array(e0, float), np.zeros(n), branches.stress(spec.lambda_min, e0)
-                        if branches.count else zero, [], [], {})
-        stretch, displacement, offsets, legs = {}, {}, {}, []
+                        zero, np.array(e0, float), np.zeros(n), s1 * np.ones(n), s2 * np.ones(n), [], [], {})
+        stretch, displacement, offsets, offsets2, legs = {}, {}, {}, {}, []
         for k, kind in enumerate(cls.leg_kinds):
             a, b = cls.states[k], cls.states[(k + 1) % len(cls.states)]
             # a state's branch stress: where the walk is (an instantaneous leg does not change it)
             stretch[a.key], displacement[a.key] = w.lam * np.ones(n), w.D * np.ones(n)
             offsets[a.key] = np.array(w.branch_stress * np.ones(n))
+            offsets2[a.key] = np.array(w.transverse_stress * np.ones(n))
             name = f"{a.label}->{b.label}"
             legs.append(LEGS[kind](w, name))
             if name in w.extra.get("_starts", {}):
@@ -255,11 +267,13 @@ class InTime(CycleResult):
         extra = {k: v for k, v in w.extra.items() if not k.startswith("_")}
         for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
             stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
+            offsets2[key] = zero
         V0 = membrane.volume_m3 * np.ones(n)
         stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
         return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
                    viscous_J=V0 * sum(x.viscous for x in w.energies), leakage_J=V0 * sum(x.leakage for x in w.energies),
-                   stored_change_J=stored, state_stress_offset_Pa=offsets, series=tuple(w.series),
+                   stored_change_J=stored, state_stress_offset_Pa=offsets,
+                   state_transverse_offset_Pa=offsets2 if branches.paired else None, series=tuple(w.series),
                    start_log_xi=np.array(e0, float))
 
     def _as_first_cycle(self, first: "InTime") -> "InTime":
@@ -319,7 +333,7 @@ class InTime(CycleResult):
         """The first cycle from a relaxed, uncharged film (computed when first asked for)."""
         n = self.size
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
-        relaxed = np.log(self.spec.lambda_min)[:, None] * np.ones((n, branches.count))
+        relaxed = branches.relaxed(self.spec.lambda_min)
         first = self._one_cycle(self.membrane, self.spec, branches, leakage, cycle_ramps(self.spec, n), relaxed,
                                 self.steps)
         return self._as_first_cycle(first)
@@ -328,6 +342,12 @@ class InTime(CycleResult):
     def elastic_reference(self) -> CycleResult:
         """The same design cycled infinitely slowly (W_eq alone, no leakage): the elastic engine's cycle."""
         return self.elastic_form.run(self.membrane.elastic(), self.spec)
+
+    def transverse_offset_Pa(self, state, idx=None):
+        if self.state_transverse_offset_Pa is None:
+            return self.stress_offset_Pa(state, idx)
+        offset = self.state_transverse_offset_Pa[state]
+        return offset if idx is None else np.asarray(offset)[idx]
 
     def stress_offset_Pa(self, state, idx=None):
         offset = self.state_stress_offset_Pa[state]
@@ -350,16 +370,24 @@ class InTime(CycleResult):
         m = self.membrane
         out = m.loading.stress(m.material, self.stretch["a"]) + self.state_stress_offset_Pa["a"] < s_min * (
             1.0 - limits.BOUNDARY_RTOL) - 1e-12
+        if m.loading.clamped:
+            out = out | (m.loading.transverse_stress(m.material, self.stretch["a"]) + self.transverse_offset_Pa("a")
+                         < s_min * (1.0 - limits.BOUNDARY_RTOL) - 1e-12)
         for series in self.series[1:]:
+            if m.loading.clamped:
+                s2 = m.loading.transverse_stress(m.material, series.lam) + series.transverse_branch_stress
+                out = out | np.any(s2 < s_min - 1e-9 * np.abs(s_min) - 1e-12, axis=0)
             s0 = m.loading.stress(m.material, series.lam) + series.branch_stress
             out = out | np.any(s0 < s_min - 1e-9 * np.abs(s_min) - 1e-12, axis=0)
         return out
 
     def summary_columns(self):
         cols = super().summary_columns()
-        for key in ("states.c.tension_margin_Pa", "states.c.transverse_tension_margin_Pa"):
-            if key in cols:
-                cols[key] = cols[key] + self.state_stress_offset_Pa["c"]
+        if "states.c.tension_margin_Pa" in cols:
+            cols["states.c.tension_margin_Pa"] = cols["states.c.tension_margin_Pa"] + self.state_stress_offset_Pa["c"]
+        if "states.c.transverse_tension_margin_Pa" in cols:
+            cols["states.c.transverse_tension_margin_Pa"] = (cols["states.c.transverse_tension_margin_Pa"]
+                                                             + self.transverse_offset_Pa("c"))
         return {**cols,
                 "energy_J.dissipated_viscous": self.viscous_J,
                 "energy_J.dissipated_leakage": self.leakage_J,
@@ -380,11 +408,15 @@ class InTime(CycleResult):
 
     def take(self, idx) -> "InTime":
         idx = np.atleast_1d(idx)
-        base = CycleResult.take(replace(self, series=None, state_stress_offset_Pa=None, start_log_xi=None), idx)
+        base = CycleResult.take(replace(self, series=None, state_stress_offset_Pa=None, state_transverse_offset_Pa=None,
+                                        start_log_xi=None), idx)
         series = tuple(replace(s, t=s.t[:, idx], lam=s.lam[:, idx], D=s.D[:, idx],
-                               branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx]) for s in self.series)
+                               branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx],
+                               transverse_branch_stress=s.transverse_branch_stress[:, idx]) for s in self.series)
         return replace(base, series=series,
                        state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
+                       state_transverse_offset_Pa=None if self.state_transverse_offset_Pa is None else {
+                           k: np.asarray(v)[idx] for k, v in self.state_transverse_offset_Pa.items()},
                        start_log_xi=self.start_log_xi[idx])
 
     def time_series(self, i: int = 0) -> dict[str, np.ndarray]:

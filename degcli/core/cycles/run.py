@@ -17,9 +17,6 @@ def rate_shapes() -> dict[str, type[CycleResult]]:
 def shape_class(membrane: Membrane, spec: CycleSpec, shape: str = "seed") -> type[CycleResult]:
     """The class that computes a shape for a batch: its form in time when the film dissipates."""
     if runs_in_time(membrane, spec):
-        if membrane.loading.name != "equibiaxial":
-            raise ValueError(f"cycles in time are computed for equal-biaxial films only; this film is loaded in "
-                             f"{membrane.loading.label}")
         shapes = rate_shapes()
         if shape not in shapes:
             raise ValueError(f"the {shape} cycle has no rate-dependent form (shapes run in time: "
