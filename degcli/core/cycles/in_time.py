@@ -78,6 +78,8 @@ class _WalkInTime:
     series: list
     energies: list
     extra: dict
+    #: the charge of the state a leg starts from, as the leg has it, when that differs from the walk's
+    started_at: np.ndarray = None
 
 
 def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with_discharge=False):
@@ -133,7 +135,7 @@ def _t_along_edge(w: _WalkInTime, name):
                                  w.steps)
     # the state it starts from as this leg has it: on the limit it met (the open circuit's last step,
     # integrated on its own grid, can end a rounding past it, 1e-9 or so)
-    w.extra.setdefault("_starts", {})[name] = s.D[0]
+    w.started_at = s.D[0]
     return _series(w, name, s, energies, frozenset({limits.BREAKDOWN}), ends_with_discharge=True)
 
 
@@ -262,9 +264,9 @@ class InTime(CycleResult):
             offsets2[a.key] = np.array(w.transverse_stress * np.ones(n))
             name = f"{a.label}->{b.label}"
             legs.append(LEGS[kind](w, name))
-            if name in w.extra.get("_starts", {}):
-                displacement[a.key] = w.extra["_starts"][name]
-        extra = {k: v for k, v in w.extra.items() if not k.startswith("_")}
+            if w.started_at is not None:
+                displacement[a.key], w.started_at = w.started_at, None
+        extra = w.extra
         for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
             stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
             offsets2[key] = zero
