@@ -47,6 +47,17 @@ def power_law():
     unregister_loading(PowerLaw.name)
 
 
+@dataclass(frozen=True)
+class _GenericEquibiaxial(Loading):
+    """lambda2 = lambda1 declared as any other mode: its branches carry two viscous stretches."""
+
+    name: ClassVar[str] = "generic_equibiaxial"
+
+    def transverse(self, l1):
+        l1 = np.asarray(l1, float)
+        return l1, 1.0 + 0.0 * l1, 0.0 * l1
+
+
 MODES = {"equibiaxial": EQUIBIAXIAL, "pure_shear_1": PureShear(1.0), "pure_shear_2.5": PureShear(2.5),
          "power_law": PowerLaw()}
 
@@ -94,18 +105,10 @@ def test_zero_charge_capacitance_follows_the_mode():
 
 def test_equal_biaxial_is_a_mode_like_the_others():
     # the equal-biaxial mode's own fast forms agree with the generic planar ones (lambda2 = lambda1)
-    @dataclass(frozen=True)
-    class Generic(Loading):
-        name: ClassVar[str] = "generic_equibiaxial"
-
-        def transverse(self, l1):
-            l1 = np.asarray(l1, float)
-            return l1, 1.0 + 0.0 * l1, 0.0 * l1
-
     lam = np.linspace(1.0, 4.5, 30)
     for model in MODEL_PARAMS:
         m = _membrane(EQUIBIAXIAL, model)
-        g = Generic()
+        g = _GenericEquibiaxial()
         for name in ("energy", "work_stress", "work_stiffness", "stress", "stress_derivative"):
             a, b = getattr(EQUIBIAXIAL, name)(m.material, lam), getattr(g, name)(m.material, lam)
             assert np.allclose(a, b, rtol=1e-10, atol=1e-9 * np.max(np.abs(a))), (model, name)
@@ -311,17 +314,6 @@ def _in_time(mode, n=1, lam_min=1.5, lam_m=4.0, phi=1000.0, f=1.0):
     spec = CycleSpec(lambda_m=np.full(n, lam_m), phi_in_V=np.full(n, phi), lambda_min=np.full(n, lam_min),
                      frequency_Hz=np.full(n, f))
     return m, spec
-
-
-@dataclass(frozen=True)
-class _GenericEquibiaxial(Loading):
-    """lambda2 = lambda1 declared as any other mode: its branches carry two viscous stretches."""
-
-    name: ClassVar[str] = "generic_equibiaxial"
-
-    def transverse(self, l1):
-        l1 = np.asarray(l1, float)
-        return l1, 1.0 + 0.0 * l1, 0.0 * l1
 
 
 @pytest.mark.parametrize("shape", ["seed", "constant_charge", "envelope"])

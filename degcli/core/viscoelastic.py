@@ -138,7 +138,7 @@ class Branches:
 
 
 @dataclass(frozen=True)
-class PlanarBranches:
+class PlanarBranches(Branches):
     """The branches of a film whose transverse stretch lambda2 is not lambda1 (MODEL.md section 9, in time):
     each branch carries two viscous stretches, xi_i1 and xi_i2 (xi_i3 = 1 / (xi_i1 xi_i2)), and flows
     isotropically. The state is e = ln xi of shape (designs, 2 N): the N branches' ln xi_1, then their ln xi_2.
@@ -151,24 +151,9 @@ class PlanarBranches:
 
     With xi_i1 = xi_i2 and lambda2 = lambda1 it is :class:`Branches` (section 7) exactly."""
 
-    shear_moduli_Pa: np.ndarray
-    relaxation_times_s: np.ndarray
-    loading: object
-
-    def __post_init__(self):
-        G, tau = np.atleast_1d(_a(self.shear_moduli_Pa)), np.atleast_1d(_a(self.relaxation_times_s))
-        object.__setattr__(self, "shear_moduli_Pa", G)
-        object.__setattr__(self, "relaxation_times_s", tau)
+    loading: object = None
 
     paired = True
-
-    @property
-    def count(self) -> int:
-        return int(np.shape(self.shear_moduli_Pa)[-1])
-
-    @property
-    def active(self) -> np.ndarray:
-        return np.any(self.shear_moduli_Pa > 0, axis=-1)
 
     def take(self, idx) -> "PlanarBranches":
         def pick(x):
