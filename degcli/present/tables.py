@@ -115,11 +115,13 @@ SWEEP_EXTRA = (("power_W", "power [mW]", 1e-3, ".5g"), ("efficiency", "efficienc
 
 
 def sweep_table(axes, cols: dict, best: int | None, rows: int = 21, index=None, total: int | None = None,
-                best_row: dict | None = None) -> Table:
+                best_row: dict | None = None, width: int = 96) -> Table:
     """A readable subsample of a sweep (every design when few), the best design marked.
 
     cols: every design's columns; or, with ``index``, only the rows at those indices of a sweep of
-    ``total`` designs (a streamed sweep), the best design's row given as ``best_row``."""
+    ``total`` designs (a streamed sweep), the best design's row given as ``best_row``; width: the
+    characters it may take (columns of the shape's own beyond it are left out; the JSON and data files
+    have them all)."""
     import numpy as np
 
     if index is not None:  # rows of a streamed sweep: make them look like a whole sweep's columns
@@ -138,19 +140,16 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21, index=None, 
         picks = subsample(n, rows)
         if best is not None and best not in picks:
             picks = sorted(picks + [best])
-    t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left")
-    for a in axes:
-        t.add_column(escape(f"{a.path} [{a.unit}]" if a.unit else a.path), justify="right")
     per_g = bool(np.isfinite(np.asarray(cols["energy_density.J_per_g"][picks[0]], float)).any()) if picks else False
-    t.add_column(escape("harvested [J]"), justify="right")
-    if per_g:
-        t.add_column(escape("[J/g]"), justify="right")
     # the shape's own columns that a table shows, when it has them: (column, header, scale, format)
     extra = [(c, h, f, fmt) for c, h, f, fmt in SWEEP_EXTRA if c in cols]
-    for _, header, _, _ in extra:
-        t.add_column(escape(header), justify="right" if header != "d' event" else "left",
-                     min_width=14 if header == "d' event" else None, no_wrap=True)
-    t.add_column("within limits")
+    headers = [(f"{a.path} [{a.unit}]" if a.unit else a.path, "right") for a in axes]
+    headers.append(("harvested [J]", "right"))
+    if per_g:
+        headers.append(("[J/g]", "right"))
+    headers += [(h, "left" if h == "d' event" else "right") for _, h, _, _ in extra]
+    headers.append(("within limits", "left"))
+    rows, styles = [], []
     for i in picks:
         ok = bool(cols["within_limits"][i])
         row = [f"{cols[a.path][i]:.5g}" for a in axes]
@@ -161,10 +160,32 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21, index=None, 
             v = cols[c][i]
             row.append(str(v) if fmt is None else format(v / scale, fmt))
         row.append("[green]yes[/green]" if ok else "[red]no[/red]")
-        style = "bold" if i == best else None
         if i == best:
             row[-1] += " [bold green]<- best[/bold green]"
-        t.add_row(*row, style=style)
+        rows.append(row)
+        styles.append("bold" if i == best else None)
+    # a number is never cut: each column is at least as wide as its values (the headers wrap); where the
+    # columns do not fit in the width, the shape's own columns go, the last first
+    def least(k):  # a column's least width: its widest value, and its header's longest word
+        word = max(len(w) for w in headers[k][0].split())
+        return max([word] + [len(r[k]) for r in rows])
+
+    widths = [least(k) for k in range(len(headers) - 1)] + [len("yes <- best")]
+    keep = list(range(len(headers)))
+    first_extra = len(headers) - 1 - len(extra)
+    for k in range(len(headers) - 2, first_extra - 1, -1):
+        if sum(widths[j] + 3 for j in keep) + 1 <= width:
+            break
+        keep.remove(k)
+    gone = [headers[k][0] for k in range(len(headers)) if k not in keep]
+    t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left",
+              caption=escape(f"not shown for width (in --json and --out-data): {', '.join(gone)}") if gone else None,
+              caption_justify="left")
+    for k in keep:
+        header, justify = headers[k]
+        t.add_column(escape(header), justify=justify, min_width=widths[k], no_wrap=False)
+    for row, style in zip(rows, styles):
+        t.add_row(*[row[k] for k in keep], style=style)
     return t
 
 
