@@ -401,3 +401,24 @@ def test_the_pure_shear_fit_uses_the_cycles_branch_law():
     t, lam = up.t[:, 0], up.lam[:, 0]
     phi = branch_responses(t, lam, BRANCH_TAU, "planar", substeps=4)
     assert phi @ BRANCH_G == pytest.approx(up.branch_stress[:, 0], rel=2e-4, abs=1e-6 * BRANCH_G.sum())
+
+
+def test_a_sweep_table_never_cuts_a_number():
+    from rich.console import Console
+
+    from degcli.design import Design
+    from degcli.present.tables import SWEEP_EXTRA, sweep_table
+    from degcli.sweeps import make_axis
+
+    design = Design.load().replace(loading="pure_shear", transverse_stretch=2.0)
+    axes = [make_axis(design, "transverse_stretch", 1.0, 3.0, steps=3)]
+    cols = {"cycle.transverse_stretch": np.array([1.0, 2.0, 3.0]),
+            "energy_J.harvested": np.array([0.000696531234, 0.003854, 0.0086698]),
+            "energy_density.J_per_g": np.full(3, np.nan), "within_limits": np.array([False, True, True])}
+    for c, *_ in SWEEP_EXTRA:  # every column a shape may add, the longest event name among them
+        cols[c] = np.array(["transverse_tension"] * 3, dtype=object) if c == "d_prime_event" else np.full(3, 12345.678)
+    console = Console(width=110, record=True, highlight=False)
+    console.print(sweep_table(axes, cols, best=2))
+    text = console.export_text()
+    assert "0.00069653" in text and "0.0086698" in text and "…" not in text
+    assert "not shown for width" in text and max(len(line) for line in text.splitlines()) <= 110
