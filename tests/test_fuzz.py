@@ -61,15 +61,18 @@ def _paths(node, prefix=()):
 
 PATHS = _paths(SEED) + [("cycle", "phi_out"), ("cycle", "shape"), ("material", "density"),
                         ("material", "rupture_stretch"), ("material", "Jlim"), ("cycle", "mechanical_control"),
-                        ("material", "relative_permittivity"), ("cycle", "zz"), ("geometry", "L4")]
+                        ("material", "relative_permittivity"), ("cycle", "zz"), ("geometry", "L4"),
+                        ("cycle", "loading"), ("cycle", "transverse_stretch")]
 SHAPES = ["seed", "constant_charge", "constant_voltage", "constant_field", "envelope", "triangle"]
 MODELS = ["ogden", "neo_hookean", "gent", "mooney_rivlin", "yeoh", "nope"]
+LOADINGS = ["equibiaxial", "pure_shear", "pure shear", "uniaxial", ""]
 
 edits = st.lists(st.one_of(
     st.tuples(st.just("set"), st.sampled_from(PATHS), values),
     st.tuples(st.just("del"), st.sampled_from(PATHS), st.none()),
     st.tuples(st.just("set"), st.just(("cycle", "shape")), st.sampled_from(SHAPES)),
     st.tuples(st.just("set"), st.just(("material", "model")), st.sampled_from(MODELS)),
+    st.tuples(st.just("set"), st.just(("cycle", "loading")), st.sampled_from(LOADINGS)),
 ), min_size=1, max_size=4)
 
 
@@ -170,6 +173,8 @@ in_time_edits = st.lists(st.one_of(
     st.tuples(st.just("set"), st.just(("material", "viscoelastic", "relaxation_times")), st.lists(TIMES, max_size=4)),
     st.tuples(st.just("set"), st.just(("material", "viscoelastic", "shear_moduli")), st.lists(MODULI, max_size=4)),
     st.tuples(st.just("set"), st.just(("cycle", "shape")), st.sampled_from(SHAPES)),
+    st.tuples(st.just("set"), st.just(("cycle", "loading")), st.sampled_from(LOADINGS)),
+    st.tuples(st.just("set"), st.just(("cycle", "transverse_stretch")), st.sampled_from([1.0, 2.5, 0.5, "2", "x"])),
 ), min_size=1, max_size=3)
 
 
