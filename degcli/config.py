@@ -451,27 +451,28 @@ def check_design_domain(cfg: DegConfig) -> None:
     (e.g. a Gent film locks) before lambda_m."""
     from .core.materials import Hyperelastic
 
+    from .core.kinematics import loading
+
     lo, hi = cfg.cycle.lambda_min, cfg.cycle.lambda_m
     lam = np.linspace(lo, hi, 512)
+    mode = loading(cfg.cycle.loading, cfg.cycle.transverse_stretch)
+    u = np.asarray(mode.breakdown_stretch(lam), float) * np.ones_like(lam)  # where the fit is evaluated
     with np.errstate(all="ignore"):
-        eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), lam)
+        eb = np.polyval(np.asarray(cfg.material.breakdown.coefficients, float), u)
         eb_si = eb * cfg.material.breakdown.scale_to_V_per_m
     bad = np.flatnonzero(~(eb > 0))
     if bad.size:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is not positive at stretch "
-            f"{lam[bad[0]]:.4g}, inside the stretches the cycle visits [{lo:g}, {hi:g}]")
+            f"{u[bad[0]]:.4g}, inside the stretches the cycle visits [{u.min():.4g}, {u.max():.4g}]")
     lo_e, hi_e = VALID_FIELD
     bad = np.flatnonzero(~((eb_si >= lo_e) & (eb_si <= hi_e)))
     if bad.size:
         raise ValueError(
             f"material.breakdown.coefficients: the breakdown field is {eb_si[bad[0]]:.3g} V/m at stretch "
-            f"{lam[bad[0]]:.4g}, outside the valid range ({lo_e:g} to {hi_e:g} V/m)")
-    from .core.kinematics import loading
-
+            f"{u[bad[0]]:.4g}, outside the valid range ({lo_e:g} to {hi_e:g} V/m)")
     m = cfg.material
     mat = Hyperelastic(m.model, m.parameters)
-    mode = loading(cfg.cycle.loading, cfg.cycle.transverse_stretch)
     tension = "equal-biaxial" if mode.symmetric else mode.label
     lock = float(np.ravel(mode.max_stretch(mat))[0])
     if hi >= lock:

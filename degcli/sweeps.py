@@ -38,7 +38,6 @@ def parse_value(design: Design, path: str, value, option: str) -> float:
 
 def default_range(design: Design, path: str) -> tuple[float, float]:
     """A sensible range for a parameter when none is given."""
-    from .core.materials import Hyperelastic
 
     cfg = design.config
     c = cfg.cycle
@@ -49,7 +48,8 @@ def default_range(design: Design, path: str) -> tuple[float, float]:
             hi = min(hi, cfg.material.rupture_stretch)
         if not math.isfinite(hi):
             hi = 2.0 * c.lambda_m
-        lock = float(np.ravel(Hyperelastic(cfg.material.model, cfg.material.parameters).max_stretch())[0])
+        membrane, _ = design.batch()
+        lock = float(np.ravel(membrane.loading.max_stretch(membrane.material))[0])
         hi = min(hi, 0.98 * lock)
         return c.lambda_min + 0.02 * (hi - c.lambda_min), hi
     if path == "cycle.lambda_min":
@@ -73,6 +73,8 @@ def default_range(design: Design, path: str) -> tuple[float, float]:
         return 0.1 * v, 2.0 * v
     if path == "cycle.breakdown_safety":
         return 1.0, 3.0
+    if path == "cycle.transverse_stretch":  # a pure-shear strip's width: from unstretched to wide
+        return 1.0, max(4.0, 2.0 * values[path])
     if path == "cycle.min_stress":
         membrane, _ = design.batch()
         return 0.0, 0.2 * float(np.ravel(membrane.material.shear_modulus())[0])

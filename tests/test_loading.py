@@ -422,3 +422,34 @@ def test_a_sweep_table_never_cuts_a_number():
     text = console.export_text()
     assert "0.00069653" in text and "0.0086698" in text and "…" not in text
     assert "not shown for width" in text and max(len(line) for line in text.splitlines()) <= 110
+
+
+def test_the_review_findings_stay_fixed(tmp_path):
+    # the breakdown fit's range is checked where the fit is evaluated, sqrt(lambda1 lambda2)
+    cfg = write_seed_config(tmp_path, "wide", [("[cycle]", '[cycle]\nloading = "pure_shear"'),
+                                               ("lambda_m = 4.0", "lambda_m = 6.0")])
+    doc = _cli_json("cycle", "run", str(cfg), "--json", "--no-plot")
+    assert not any("breakdown fit" in w for w in doc["warnings"])  # sqrt(6) is inside [1, 5]
+    # a sweep of the transverse stretch with no range given starts from an unstretched width
+    sweep = _cli_json("sweep", "transverse_stretch", "--steps", "3", "-c", str(cfg), "--json", "--no-plot")
+    assert [p["cycle.transverse_stretch"] for p in sweep["points"]] == pytest.approx([1.0, 2.5, 4.0])
+    # a batch whose designs differ only in their transverse stretch (every other field a scalar)
+    from degcli.core.breakdown import BreakdownFit
+    from degcli.core.materials import Hyperelastic
+    from degcli.core.membrane import Membrane
+
+    scalar = Membrane(Hyperelastic("ogden", {"mu": [29.54e3], "alpha": [1.615]}), 4.832e-11,
+                      BreakdownFit(np.array([-0.16667, 2.5257, 9.7024, 16.4]) * 1e6, (1.0, 5.0)), 0.04, 0.04, 1e-3)
+    m = replace(scalar, loading=PureShear(np.array([1.0, 1.5, 2.0])))
+    spec = CycleSpec(lambda_m=4.0, phi_in_V=1000.0)
+    for shape in ("seed", "constant_charge"):
+        r = run_cycle(m, spec, shape)
+        assert r.size == 3 and np.size(r.harvested_J) == 3
+        for i in range(3):
+            one = run_cycle(replace(scalar, loading=PureShear(float(m.loading.transverse_stretch_value[i]))),
+                            spec, shape)
+            assert r.harvested_J[i] == pytest.approx(one.harvested_J[0], rel=1e-12)
+    assert np.size(envelope_energy_J(m, spec)) == 3
+    # a width held beyond the rupture stretch leaves no allowable state
+    wide = replace(make_membrane(rupture=2.5), loading=PureShear(3.0))
+    assert envelope_energy_J(wide, CycleSpec(lambda_m=2.0, phi_in_V=500.0))[0] == 0.0

@@ -85,14 +85,12 @@ def edge_leg(name: str, membrane: Membrane, spec, lam_top, lam_bottom,
 def envelope_energy_J(membrane: Membrane, spec, scan_points: int = EDGE_SCAN_POINTS):
     """The most energy a cycle within the limits can convert between lambda_min and lambda_m [J] (n,):
     V0 times the area of the allowable region in the stress-stretch plane, up to the rupture stretch."""
-    lam_min = np.asarray(spec.lambda_min, float)
-    n = np.broadcast_shapes(np.shape(lam_min), np.shape(spec.lambda_m), np.shape(membrane.rupture_stretch),
-                            np.shape(membrane.L3_m))
-    n = int(np.prod(n)) if n else 1
+    n = max([np.size(spec.lambda_min), np.size(spec.lambda_m), membrane.batch_size])
     spec = spec.broadcast(n)
     top = np.minimum(spec.lambda_m, np.broadcast_to(membrane.rupture_stretch, (n,)))
     bottom = spec.lambda_min
-    ok = top > bottom
+    # rupture: max(lambda1, lambda2) at most the rupture stretch (a clamped width beyond it: no allowable state)
+    ok = (top > bottom) & (np.broadcast_to(limits.rupture_ratio(membrane, top), (n,)) >= 1.0 - 1e-12)
     out = np.zeros(n)
     if ok.any():
         sel = np.flatnonzero(ok)

@@ -85,8 +85,9 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
         L = membrane.loading
         if tensions:
             a = L.areal_stretch(lam)
-            w1, w2 = (L.stresses(membrane.material, lam) if len(tensions) == 2
-                      else (L.stress(membrane.material, lam), None))
+            w1, w2 = (L.stresses(membrane.material, lam) if len(tensions) == 2 else
+                      (L.stress(membrane.material, lam), None) if tensions[0] == limits.TENSION else
+                      (None, L.transverse_stress(membrane.material, lam)))
         for name in tensions:
             if name == limits.TENSION:  # D_T^2 = eps a^2 l1 (W_1 - s_min): one evaluation, both forms
                 s_free, arm = w1, lam

@@ -179,6 +179,13 @@ class Membrane:
         )
 
     @property
+    def batch_size(self) -> int:
+        """The number of designs its arrays hold (the longest; its loading mode's design values too)."""
+        sizes = [np.size(getattr(self, f)) for f in ("permittivity_F_per_m", "L1_m", "L2_m", "L3_m",
+                                                      "density_kg_per_m3", "rupture_stretch")]
+        return max(sizes + [np.size(v) for v in self.loading.parameters().values()])
+
+    @property
     def dissipative(self):
         """Per design (or scalar), whether the film loses energy: a branch with a spring, or leakage."""
         out = np.zeros(np.shape(self.L3_m), bool)

@@ -238,7 +238,7 @@ def region(result: CycleResult, axes=None, i: int = 0, title: str | None = None)
         _fit_region_axes(ax, plane, edge, free, paths, stress_labels=_stress_labels(result))
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=9)
-    title = _mode_title(result, title)
+    title = _mode_title(result, title, i)
     if title:
         fig.suptitle(title)
     return fig
@@ -346,12 +346,13 @@ def _stress_labels(result: CycleResult) -> tuple[str, str]:
     return "stretch $\\lambda_1$ [-]", "nominal stress $s_1$ [kPa]"
 
 
-def _mode_title(result: CycleResult, title: str | None) -> str | None:
-    """A title with the loading mode named (none for the equal-biaxial film, the default)."""
+def _mode_title(result: CycleResult, title: str | None, i: int = 0) -> str | None:
+    """A title with the loading mode of design i named (none for the equal-biaxial film, the default)."""
     L = result.membrane.loading
     if title is None or L.symmetric:
         return title
-    extra = "".join(f", $\\lambda_2$ = {float(np.ravel(v)[0]):g}" for v in L.parameters().values())
+    extra = "".join(f", $\\lambda_2$ = {float(np.ravel(v)[min(i, np.size(v) - 1)]):g}"
+                    for v in L.parameters().values())
     return f"{title}\n{L.label}{extra}"
 
 
@@ -394,7 +395,7 @@ def stress_stretch(result: CycleResult, ax=None, i: int = 0, title: str | None =
         s_ref = float(result.nominal_stress_Pa(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.stretch[st.key][i]) + 0.02 * (lam_grid[-1] - lam_grid[0]), s_ref,
                        f" {st.label}: {'s' if m.loading.symmetric else 's1'} = {s_ref:.4g} kPa")
-    return _finish(ax, *_stress_labels(result), _mode_title(result, title), "upper left")
+    return _finish(ax, *_stress_labels(result), _mode_title(result, title, i), "upper left")
 
 
 def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
@@ -425,7 +426,7 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     for st in result.reference_states:
         v_ref = float(result.voltage_V(st.key)[i] / 1e3)
         _mark_off_axes(ax, float(result.charge_C(st.key)[i] * 1e6), v_ref, f"{st.label}: {v_ref:.4g} kV ", ha="right")
-    return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", _mode_title(result, title), "upper right")
+    return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", _mode_title(result, title, i), "upper right")
 
 
 def _rate_label(result: CycleResult, i) -> str:

@@ -112,14 +112,17 @@ def leg_rows(result: CycleResult, i: int = 0) -> list[dict]:
 
 
 def fit_range_warnings(result: CycleResult, i: int = 0) -> list[str]:
-    """Warnings when the cycle visits stretches outside the breakdown fit's range."""
-    lo, hi = result.membrane.breakdown.stretch_range
-    visited = [_f(result.stretch[s.key], i) for s in result.states]
+    """Warnings when the cycle visits stretches outside the breakdown fit's range (at the stretch the fit is
+    evaluated at, sqrt(lambda1 lambda2): lambda itself equal-biaxially)."""
+    m = result.membrane
+    lo, hi = m.breakdown.stretch_range
+    visited = [_f(m.loading.breakdown_stretch(result.stretch[s.key]), i) for s in result.states]
     visited_lo, visited_hi = min(visited), max(visited)
+    what = "stretches" if m.loading.symmetric else "breakdown stretches sqrt(lambda1 lambda2)"
     out = []
     if visited_hi > hi * (1 + 1e-12) or visited_lo < lo * (1 - 1e-12):
         out.append(
-            f"the cycle visits stretches [{visited_lo:g}, {visited_hi:g}] but the breakdown fit holds only "
+            f"the cycle visits {what} [{visited_lo:g}, {visited_hi:g}] but the breakdown fit holds only "
             f"over [{lo:g}, {hi:g}]: breakdown margins outside it are extrapolated")
     return out
 

@@ -82,7 +82,7 @@ class State:
 def batch_size(membrane: Membrane, spec: CycleSpec) -> int:
     """The number of designs of a batch: the longest of the spec's and membrane's arrays."""
     n = max(np.size(getattr(spec, f.name)) for f in fields(spec))
-    return max(n, np.size(membrane.permittivity_F_per_m), np.size(membrane.L3_m))
+    return max(n, membrane.batch_size)
 
 
 @dataclass(frozen=True)
