@@ -70,6 +70,14 @@ class CycleRun:
         return state_rows(self.result)
 
     @property
+    def peak(self) -> dict:
+        """The cycle's highest voltage [V] and true field [V/m], each with its leg and stretch (as ``peak``
+        of the JSON document)."""
+        from .present.report import peak_rows
+
+        return peak_rows(self.result)
+
+    @property
     def within_limits(self) -> bool:
         from .core.verdict import verdict
 

@@ -453,3 +453,18 @@ def test_the_review_findings_stay_fixed(tmp_path):
     # a width held beyond the rupture stretch leaves no allowable state
     wide = replace(make_membrane(rupture=2.5), loading=PureShear(3.0))
     assert envelope_energy_J(wide, CycleSpec(lambda_m=2.0, phi_in_V=500.0))[0] == 0.0
+
+
+@pytest.mark.parametrize("shape", ["seed", "constant_voltage", "envelope"])
+def test_the_peak_voltage_and_field_of_a_cycle(shape):
+    m = make_membrane()
+    r = run_cycle(m, CycleSpec(lambda_m=4.0, phi_in_V=1000.0), shape)
+    peaks = r.peaks()
+    v, leg, lam = (x[0] for x in peaks["voltage_V"])
+    dense = max(float(np.max(np.abs(m.voltage(*np.broadcast_arrays(*x.sample(40001)))))) for x in r.legs)
+    assert v == pytest.approx(dense, rel=1e-4) and v >= max(abs(r.voltage_V(s.key)[0]) for s in r.states)
+    field = peaks["true_field_V_per_m"][0][0]
+    assert field >= max(abs(r.true_field_V_per_m(s.key)[0]) for s in r.states) * (1 - 1e-12)
+    if shape == "seed":  # the seed passes 15.4 kV relaxing along the edge, above d' (9.05 kV)
+        assert r.legs[int(leg)].name == "d'->a" and v == pytest.approx(15405.3, rel=1e-4)
+        assert r.voltage_V("d_prime")[0] < 0.6 * v

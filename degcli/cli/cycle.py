@@ -55,6 +55,10 @@ def run(
               + ("" if design.shape == "seed" else f", {design.shape} cycle") + loading_phrase(doc))
     con.print(states_table(run.result, doc))
     con.print(energy_table(run.result, doc))
+    p = doc["peak"]
+    con.print(f"peak voltage {p['voltage_V'] / 1e3:.4g} kV on {esc(p['voltage_leg'])} (stretch "
+              f"{p['voltage_stretch']:.4g}); peak true field {p['true_field_V_per_m'] / 1e6:.4g} MV/m on "
+              f"{esc(p['true_field_leg'])} (stretch {p['true_field_stretch']:.4g})")
     resid = doc["balance_residual"]
     timed = "steady_state" in doc
     colour = "green" if abs(resid) < (1e-6 if timed else 1e-9) else "red"

@@ -145,6 +145,17 @@ def reference_violation_rows(result: CycleResult, i: int = 0) -> dict:
     return {f"{key.partition('_')[2] or key}_violations": v for key, v in reference_violations(result, i).items()}
 
 
+def peak_rows(result: CycleResult, i: int = 0) -> dict:
+    """The cycle's highest voltage and true field, each with the leg and the stretch where it is reached."""
+    out = {}
+    for key, (values, legs, stretches) in result.peaks().items():
+        name = key.removesuffix("_V").removesuffix("_V_per_m")
+        out[key] = json_value(values[i])
+        out[f"{name}_leg"] = result.legs[int(legs[i])].name
+        out[f"{name}_stretch"] = json_value(stretches[i])
+    return out
+
+
 def cycle_document(result: CycleResult, config_name: str, material_name: str,
                    figures: list[str] | None = None, i: int = 0, warnings=()) -> dict:
     """The JSON document of ``deg cycle run --json`` for design i of a result; warnings: the design's own
@@ -169,6 +180,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         },
         "envelope_J": json_value(_f(result.envelope_J, i)),
         "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        "peak": peak_rows(result, i),
         "balance_residual": _f(result.balance_residual, i),
         "within_limits": not viol,
         "violations": [violation_text(v) for v in viol],

@@ -71,6 +71,10 @@ class CycleSpec:
         return BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V)
 
 
+#: samples per leg at which a cycle's peak voltage and true field are sought (:meth:`CycleResult.peaks`)
+PEAK_POINTS = 2001
+
+
 @dataclass(frozen=True)
 class State:
     """A named state of a cycle: its key (JSON, columns) and its label (tables, figures)."""
@@ -283,6 +287,30 @@ class CycleResult:
             return v[idx] if v.ndim else v
 
         return type(self)(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
+
+    def peaks(self, points: int = PEAK_POINTS) -> dict:
+        """The highest voltage [V] and true field [V/m] of every design along its cycle (insulation and
+        electronics are sized from them), with the leg (its index) and the stretch where each is reached:
+        ``{"voltage_V": (values, legs, stretches), "true_field_V_per_m": (...)}``, arrays (n,). Legs are
+        sampled at ``points`` (an instantaneous charging or discharge at its ends)."""
+        n = self.size
+        best = {"voltage_V": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)],
+                "true_field_V_per_m": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)]}
+        cols = np.arange(n)
+        for k, leg in enumerate(self.legs):
+            lam, D = np.broadcast_arrays(*np.atleast_2d(*leg.sample(points)))
+            lam = np.broadcast_to(lam, (lam.shape[0], n))
+            D = np.broadcast_to(D, lam.shape)
+            for key, values in (("voltage_V", self.membrane.voltage(lam, D)),
+                                ("true_field_V_per_m", self.membrane.true_field(lam, D))):
+                values = np.abs(np.broadcast_to(values, lam.shape))
+                j = np.argmax(values, axis=0)
+                top = values[j, cols]
+                higher = top > best[key][0]
+                best[key][0] = np.where(higher, top, best[key][0])
+                best[key][1] = np.where(higher, k, best[key][1])
+                best[key][2] = np.where(higher, lam[j, cols], best[key][2])
+        return {key: tuple(v) for key, v in best.items()}
 
     def paths(self, i: int = 0, points: int = 400) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """The legs of design i sampled as (stretch, displacement) arrays of one dimension, by leg name."""
