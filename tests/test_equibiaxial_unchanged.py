@@ -59,5 +59,10 @@ def test_equal_biaxial_documents_are_unchanged(tmp_path, shape, force):
         args = ["cycle", "run", str(cfg), "--json", "--no-plot"] if cmd == "cycle" else ["limits", str(cfg), "--json"]
         res = runner.invoke(app, args)
         key = f"{shape}{['force'] if force else []}{cmd}"
-        _same(REFERENCE[key], json.loads(res.stdout), key, problems)
+        new = json.loads(res.stdout)
+        if not new["within_limits"]:  # a violating cycle is no longer given as a fraction of the envelope
+            assert new["fraction_of_envelope"] is None and new["fraction_of_envelope_reason"]
+            new["fraction_of_envelope"] = new["energy_J"]["harvested"] / new["envelope_J"] if cmd == "cycle" else \
+                REFERENCE[key]["fraction_of_envelope"]
+        _same(REFERENCE[key], new, key, problems)
     assert not problems, "\n".join(problems[:20])

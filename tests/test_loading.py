@@ -468,3 +468,19 @@ def test_the_peak_voltage_and_field_of_a_cycle(shape):
     if shape == "seed":  # the seed passes 15.4 kV relaxing along the edge, above d' (9.05 kV)
         assert r.legs[int(leg)].name == "d'->a" and v == pytest.approx(15405.3, rel=1e-4)
         assert r.voltage_V("d_prime")[0] < 0.6 * v
+
+
+def test_a_design_that_fails_is_not_presented_as_a_success(tmp_path):
+    # the seed film at 20 um and 1 kV: 800 MV/m at c against a breakdown of 85 MV/m
+    cfg = write_seed_config(tmp_path, "thin", [('L3 = "1 mm"', 'L3 = "20 um"')])
+    res = runner.invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
+    assert res.exit_code == 0  # computed and reported; deg limits is the gate
+    lines = res.stdout.splitlines()
+    assert lines[1].startswith("verdict: violates breakdown")
+    assert "harvested if the limits held" in res.stdout and "n/a: the cycle leaves its limits" in res.stdout
+    doc = _cli_json("cycle", "run", str(cfg), "--json", "--no-plot")
+    assert doc["fraction_of_envelope"] is None and "breakdown" in doc["fraction_of_envelope_reason"]
+    cmp = runner.invoke(app, ["cycle", "compare", str(cfg), "--no-plot"])
+    assert "n/a (violates)" in cmp.stdout and "%" not in cmp.stdout.split("verdict")[0]
+    lim = runner.invoke(app, ["limits", str(cfg)])
+    assert lim.exit_code == 3 and "so it is no fraction" in lim.stdout.replace("\n", " ")

@@ -228,7 +228,10 @@ def test_cycle_run_json_of_every_shape(tmp_path, shape):
         ("a->b", "a", "b"), ("b->c", "b", "c"), ("c->d", "c", "d"), ("d->a", "d", "a")]
     assert abs(doc["balance_residual"]) < 1e-9
     assert doc["envelope_J"] == pytest.approx(0.4617157, rel=1e-6)
-    assert doc["fraction_of_envelope"] == pytest.approx(doc["energy_J"]["harvested"] / doc["envelope_J"])
+    if doc["within_limits"]:
+        assert doc["fraction_of_envelope"] == pytest.approx(doc["energy_J"]["harvested"] / doc["envelope_J"])
+    else:  # a cycle that leaves its limits is no fraction of the most an allowed cycle converts
+        assert doc["fraction_of_envelope"] is None and doc["violations"][0] in doc["fraction_of_envelope_reason"]
     if shape == "envelope":
         assert any("phi_in" in w and "not used" in w for w in doc["warnings"])
 
@@ -260,7 +263,8 @@ def test_limits_of_a_violating_shape_exit_3_with_the_violation(tmp_path):
     assert res.exit_code == 3
     doc = json.loads(res.stdout)
     assert doc["violations"][0].startswith("breakdown along c->d") or doc["violations"][0].startswith("tension")
-    assert doc["fraction_of_envelope"] > 1  # more than the envelope, because it leaves the region
+    # more than the envelope, because it leaves the region: so it is reported as no fraction of it
+    assert doc["fraction_of_envelope"] is None and "leaves its limits" in doc["fraction_of_envelope_reason"]
 
 
 def test_sweep_of_lambda_m_on_the_envelope_is_koh_s_curve(tmp_path):

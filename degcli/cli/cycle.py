@@ -53,6 +53,12 @@ def run(
     con = console()
     con.print(f"[bold]{esc(design.name)}[/bold]: {esc(design.material_name)}, {design.model} model"
               + ("" if design.shape == "seed" else f", {design.shape} cycle") + loading_phrase(doc))
+    # the verdict first: a cycle that leaves its limits is not the success its energies alone would say
+    if doc["within_limits"]:
+        con.print("[bold green]verdict: within all limits[/bold green]")
+    else:
+        con.print("[bold red]verdict: violates " + "; ".join(map(esc, doc["violations"]))
+                  + "[/bold red] (its energies below hold only if the limits did; deg limits for every margin)")
     con.print(states_table(run.result, doc))
     con.print(energy_table(run.result, doc))
     p = doc["peak"]
@@ -73,10 +79,6 @@ def run(
     if doc.get("infeasible"):
         con.print(f"[red]infeasible design: state c is already beyond the {doc['d_prime_event']} limit; "
                   "it is discharged at once to the edge of the allowable region[/red]")
-    if doc["within_limits"]:
-        con.print("[green]within all limits[/green]")
-    else:
-        con.print("[bold red]violates " + "; ".join(doc["violations"]) + "[/bold red] (deg limits for every margin)")
     for w in doc["warnings"]:
         warn(w)
     for f in figures:
@@ -124,6 +126,9 @@ def compare(
     con = console()
     c = design.config.cycle
     con.print(f"[bold]{esc(design.name)}[/bold]: {esc(design.material_name)}, stretch {c.lambda_min:g} -> {c.lambda_m:g}")
+    ok = [r["shape"] for r in doc["rows"] if r["within_limits"]]
+    con.print(f"verdict: {len(ok)} of {len(doc['rows'])} shapes within limits"
+              + (f" ({', '.join(ok)})" if ok else "") + "; a violating shape's energy is not a fraction of the envelope")
     con.print(compare_table(doc))
     for name, why in doc["skipped"].items():
         warn(f"{name} cycle not run: {why}")

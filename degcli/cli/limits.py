@@ -83,8 +83,10 @@ def limits(
                   f"Q_m = {w['charge_C'] * 1e6:.4g} uC; the film can take up to {w['charge_max_C'] * 1e6:.4g} uC "
                   f"({w['phi_in_max_V'] / 1e3:.4g} kV) before {w['binding'].replace('_', ' ')}.")
     if doc["envelope_J"] is not None:
+        share = (f"this cycle converts {doc['fraction_of_envelope']:.2%} of it" if doc["fraction_of_envelope"] is not None
+                 else "this cycle leaves the limits, so it is no fraction of it")
         con.print(f"The allowable region between stretch {cfg.cycle.lambda_min:g} and {cfg.cycle.lambda_m:g} holds "
-                  f"{doc['envelope_J']:.6g} J per cycle; this cycle converts {doc['fraction_of_envelope']:.2%} of it.")
+                  f"{doc['envelope_J']:.6g} J per cycle; {share}.")
     p = doc["pull_in"]
     loaded = p["dead_load_Pa"] > 0
     who = (f"under a dead load of {p['dead_load_N_per_edge']:.4g} N per edge ({p['dead_load_Pa'] / 1e3:.4g} kPa), "

@@ -179,7 +179,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
             "J_per_g": json_value(_f(result.harvested_J_per_g, i)),
         },
         "envelope_J": json_value(_f(result.envelope_J, i)),
-        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        **envelope_fraction_rows(result, viol, i),
         "peak": peak_rows(result, i),
         "balance_residual": _f(result.balance_residual, i),
         "within_limits": not viol,
@@ -188,6 +188,16 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         "warnings": list(warnings) + fit_range_warnings(result, i),
         "figures": list(figures or []),
     }
+
+
+def envelope_fraction_rows(result: CycleResult, viol, i: int = 0) -> dict:
+    """The fraction of the envelope a cycle converts, only for a cycle within its limits: a cycle that leaves
+    them converts energy no allowed cycle could, so it is no fraction of the most an allowed one converts
+    (null, and the reason)."""
+    if viol:
+        return {"fraction_of_envelope": None,
+                "fraction_of_envelope_reason": f"the cycle leaves its limits ({violation_text(viol[0])})"}
+    return {"fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i))}
 
 
 def compare_row(result: CycleResult, i: int = 0) -> dict:
@@ -200,7 +210,7 @@ def compare_row(result: CycleResult, i: int = 0) -> dict:
         "harvested_J": _f(result.harvested_J, i),
         "J_per_m3": json_value(_f(result.harvested_J_per_m3, i)),
         "J_per_g": json_value(_f(result.harvested_J_per_g, i)),
-        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        **envelope_fraction_rows(result, viol, i),
         "within_limits": not viol,
         "first_violation": viol[0].limit if viol else None,
         "violation": violation_text(viol[0]) if viol else None,
@@ -291,7 +301,7 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
         "violation_details": violation_rows(viol),
         "within_limits": not viol,
         "envelope_J": json_value(_f(result.envelope_J, i)),
-        "fraction_of_envelope": json_value(_f(result.fraction_of_envelope, i)),
+        **envelope_fraction_rows(result, viol, i),
         "warnings": list(warnings) + fit_range_warnings(result, i),
         "figures": list(figures or []),
     }

@@ -67,7 +67,11 @@ def energy_table(result, doc: dict) -> Table:
         if key not in ("harvested", "harvested_ideal"):
             t.add_row(escape(label), _num(e[key]), "J")
     t.add_section()
-    t.add_row("[bold]harvested (area enclosed)[/bold]", f"[bold]{_num(e['harvested'])}[/bold]", "J")
+    if doc.get("within_limits", True):
+        t.add_row("[bold]harvested (area enclosed)[/bold]", f"[bold]{_num(e['harvested'])}[/bold]", "J")
+    else:  # a cycle that leaves its limits: its energy only so labelled
+        t.add_row(f"[bold red]harvested if the limits held[/bold red] (violates {escape(doc['violations'][0])})",
+                  f"[red]{_num(e['harvested'])}[/red]", "J")
     t.add_row("  per reference volume", _num(doc["energy_density"]["J_per_m3"]), "J/m^3")
     per_g = doc["energy_density"]["J_per_g"]
     t.add_row("  per mass", "n/a (no density)" if per_g is None else f"{per_g:.6g}", "J/g")
@@ -76,7 +80,9 @@ def energy_table(result, doc: dict) -> Table:
     if "envelope_J" in doc:
         slow = " (infinitely slow)" if "steady_state" in doc else ""
         t.add_row(f"  envelope: the most a cycle within the limits converts{slow}", _num(doc["envelope_J"]), "J")
-        t.add_row("  fraction of the envelope", _num(doc["fraction_of_envelope"], ".4g"), "-")
+        frac = doc["fraction_of_envelope"]
+        t.add_row("  fraction of the envelope", "n/a: the cycle leaves its limits" if frac is None and
+                  doc.get("fraction_of_envelope_reason") else _num(frac, ".4g"), "-")
     if "frequency_Hz" in doc:
         t.add_section()
         t.add_row(f"[bold]at {doc['frequency_Hz']:.4g} Hz[/bold] (period {doc['period_s']:.4g} s)", "", "")
@@ -315,7 +321,8 @@ def compare_table(doc: dict) -> Table:
         if per_g:
             cells.append(_num(r["J_per_g"]))
         frac = r["fraction_of_envelope"]
-        cells.append("n/a" if frac is None else f"{frac:.2%}")
+        cells.append("n/a (violates)" if frac is None and not r["within_limits"] else
+                     "n/a" if frac is None else f"{frac:.2%}")
         cells.append("[green]within limits[/green]" if r["within_limits"]
                      else f"[red]violates {escape(r['violation'])}[/red]")
         t.add_row(*cells)
