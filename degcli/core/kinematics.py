@@ -271,7 +271,7 @@ class PureShear(Loading):
             mid = 0.5 * (lo + hi)
             past = planar_invariants(mid, c)[0][0] >= lock_eb
             lo, hi = np.where(past, lo, mid), np.where(past, mid, hi)
-        return lo
+        return np.where(np.isinf(top), np.inf, lo)  # a design with no locking stretch has none here either
 
     def take(self, idx) -> "PureShear":
         c = self.transverse_stretch_value
