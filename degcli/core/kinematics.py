@@ -230,14 +230,6 @@ class PureShear(Loading):
         zero = 0.0 * c
         return c, zero, zero
 
-    def areal(self, l1):
-        l1 = _a(l1)
-        c = self.transverse_stretch_value
-        return c * l1, c + 0.0 * l1, 0.0 * l1 + 0.0 * c
-
-    def areal_stretch(self, l1):
-        return self.transverse_stretch_value * _a(l1)
-
     def areal_exponent(self):
         return 1.0
 

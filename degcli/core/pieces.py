@@ -27,6 +27,10 @@ SUB_POINTS = 17
 #: are found first); 2 panels of 16 integrate the work to ~1e-15 relative (tests)
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
 _QUAD_PANELS = 2
+_EDGES = np.linspace(0.0, 1.0, _QUAD_PANELS + 1)
+#: the composite rule's nodes and weights on [0, 1]
+_QUAD_T = np.concatenate([lo + (hi - lo) * 0.5 * (_GL_X + 1.0) for lo, hi in zip(_EDGES[:-1], _EDGES[1:])])
+_QUAD_W = np.concatenate([(hi - lo) * 0.5 * _GL_W for lo, hi in zip(_EDGES[:-1], _EDGES[1:])])
 
 
 def curve_sq_of_mode(membrane: Membrane, bounds: object, mode, level_sq, lam):
@@ -81,14 +85,11 @@ def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
 def _quadrature_field_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to):
     """-integral of D^2 a' / (eps a^3) from l_from to l_to on each piece's curve [J/m^3], by Gauss-Legendre
     quadrature (the charge's part of the mechanical work, where no closed form is known)."""
-    edges = np.linspace(0.0, 1.0, _QUAD_PANELS + 1)
-    t = np.concatenate([lo + (hi - lo) * 0.5 * (_GL_X + 1.0) for lo, hi in zip(edges[:-1], edges[1:])])
-    wts = np.concatenate([(hi - lo) * 0.5 * _GL_W for lo, hi in zip(edges[:-1], edges[1:])])
     span = l_to - l_from
-    lam = l_from + span * t[:, None]
+    lam = l_from + span * _QUAD_T[:, None]
     d2 = np.maximum(curve_sq_of_mode(membrane, bounds, np.broadcast_to(mode, lam.shape), level_sq, lam), 0.0)
     a, da, _ = membrane.loading.areal(lam)
-    return -span * np.tensordot(wts, d2 * da / (membrane.permittivity_F_per_m * a**3), axes=1)
+    return -span * np.tensordot(_QUAD_W, d2 * da / (membrane.permittivity_F_per_m * a**3), axes=1)
 
 
 def piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to):

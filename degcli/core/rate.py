@@ -104,8 +104,7 @@ def branch_stresses(branches, lam, e):
     if not branches.count:
         zero = 0.0 * np.asarray(lam, float)
         return zero, zero
-    s1 = branches.stress(lam, e)
-    return s1, (branches.transverse_stress(lam, e) if branches.paired else s1)
+    return branches.stresses(lam, e)
 
 
 def leakage_of(membrane: Membrane, n: int) -> Leakage | None:

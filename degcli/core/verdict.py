@@ -85,8 +85,10 @@ def leg_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=N
 
 def leg_offset_samples(result: CycleResult, k: int, points: int = VERDICT_POINTS, idx=None, transverse=False):
     """The stress besides s(lam, D) at the samples of :func:`leg_samples` [Pa] (0.0 for an elastic film);
-    ``transverse``: along 2 (s2)."""
+    ``transverse``: along 2 (s2), None where the leg carries the same as along 1."""
     leg = result.legs[k]
+    if transverse and leg.transverse_offset is None:
+        return None
     if leg.stress_offset is None:
         return 0.0
     sample = leg.sample_transverse_offset if transverse else leg.sample_stress_offset
@@ -168,10 +170,12 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
     force = bool(np.ravel(spec.force_control)[0])
     out = {}
     for k, leg in enumerate(result.legs):
+        along2 = leg_offset_samples(result, k, points, one, transverse=True)
         lam, D, off, off2 = np.broadcast_arrays(*leg_samples(result, k, points, one),
                                                 leg_offset_samples(result, k, points, one),
-                                                leg_offset_samples(result, k, points, one, transverse=True))
-        lam, D, off, off2 = lam[:, 0], D[:, 0], off[:, 0], off2[:, 0]
+                                                0.0 if along2 is None else along2)
+        lam, D, off = lam[:, 0], D[:, 0], off[:, 0]
+        off2 = None if along2 is None else off2[:, 0]
         mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, off, off2)
         slack_min = {n: float(np.min(mg.slack[n])) for n in limit_names(m)}
         binding = min(counted_limits(force, limit_names(m)), key=lambda n: slack_min[n])

@@ -98,6 +98,11 @@ class Branches:
         """Along 2: the same as along 1 (equal-biaxial) [Pa]."""
         return self.stress(lam, e)
 
+    def stresses(self, lam, e):
+        """(along 1, along 2) [Pa]: one evaluation, the same stress twice."""
+        s = self.stress(lam, e)
+        return s, s
+
     def work_stress(self, lam, e):
         """The branches' part of dW/dlam, 2 s [Pa] (both in-plane directions work)."""
         return 2.0 * self.stress(lam, e)
@@ -188,10 +193,18 @@ class PlanarBranches(Branches):
         _, x2, x3 = self._squares(lam, e)
         return np.sum(self.shear_moduli_Pa * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam)
 
+    def stresses(self, lam, e):
+        """(along 1, along 2) [Pa] from one evaluation of the elastic stretches."""
+        x1, x2, x3 = self._squares(lam, e)
+        G = self.shear_moduli_Pa
+        return (np.sum(G * (x1 - x3), axis=-1) / _a(lam),
+                np.sum(G * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam))
+
     def work_stress(self, lam, e):
         """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
         d2 = self.loading.transverse(_a(lam))[1]
-        return self.stress(lam, e) + self.transverse_stress(lam, e) * d2
+        s1, s2 = self.stresses(lam, e)
+        return s1 + s2 * d2
 
     def strain_energy(self, lam, e):
         """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
