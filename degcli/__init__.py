@@ -32,7 +32,8 @@ _API = {
     "LimitsReport": ("degcli.api", "LimitsReport"),
     "SweepResult": ("degcli.api", "SweepResult"),
     "Design": ("degcli.design", "Design"),
-    "ConfigError": ("degcli.config", "ConfigError"),
+    "ConfigError": ("degcli.errors", "ConfigError"),
+    "ParameterError": ("degcli.errors", "ParameterError"),
     "figures": ("degcli.present.plots", None),
 }
 

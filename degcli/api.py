@@ -73,22 +73,22 @@ class Comparison:
 def compare(design, shapes=None) -> Comparison:
     """Run one design as several cycle shapes (default: every registered shape)."""
     from .core.cycles import SHAPES
-    from .config import ConfigError
+    from .errors import ConfigError, ParameterError, worded
 
     design = _as_design(design)
     names = list(SHAPES) if shapes is None else list(dict.fromkeys(shapes))
     if not names:
-        raise ConfigError("--shapes: no shape given")
+        raise ParameterError(lambda p: f"{p('shapes')}: no shape given")
     for name in names:
         if name not in SHAPES:
-            raise ConfigError(f"--shapes: {name!r} is not a cycle shape (shapes: {', '.join(SHAPES)})")
+            raise ParameterError(lambda p: f"{p('shapes')}: {name!r} is not a cycle shape (shapes: {', '.join(SHAPES)})")
     runs, skipped = {}, {}
     for name in names:
         try:
             d = design.replace(shape=name)
         except ConfigError as exc:
             if shapes is not None:
-                raise ConfigError(f"--shapes: {name}: {exc.detail}") from None
+                raise ParameterError(lambda p, exc=exc: f"{p('shapes')}: {name}: {worded(exc.detail, p)}") from None
             skipped[name] = exc.detail  # by default, the shapes the config can run
             continue
         runs[name] = run_cycle(d)
@@ -127,7 +127,7 @@ class LimitsReport:
 def dead_load_stress(design: Design, dead_load) -> float:
     """The nominal stress [Pa] of a dead load (equal-biaxial, or along 1 of a strip): a force per edge
     ("2 N", F = s_P L2 L3) or a nominal stress ("10 kPa"); numbers are newtons. Raises ConfigError."""
-    from .config import ConfigError
+    from .errors import ParameterError
     from .units import UnitError, parse_quantity
 
     g = design.config.geometry
@@ -135,14 +135,14 @@ def dead_load_stress(design: Design, dead_load) -> float:
         value = parse_quantity(dead_load, "force") / (g.L2 * g.L3)
     except UnitError as force_error:
         if "is not a force" not in str(force_error):
-            raise ConfigError(f"--dead-load: {force_error}") from None
+            raise ParameterError(lambda p, force_error=force_error: f"{p('dead_load')}: {force_error}") from None
         try:
             value = parse_quantity(dead_load, "pressure")
         except UnitError:
-            raise ConfigError(f"--dead-load: {dead_load!r} is neither a force per edge (\"2 N\") nor a nominal "
-                              "stress (\"10 kPa\")") from None
+            raise ParameterError(lambda p: f"{p('dead_load')}: {dead_load!r} is neither a force per edge (\"2 N\") "
+                                 "nor a nominal stress (\"10 kPa\")") from None
     if not (value >= 0 and np.isfinite(value)):
-        raise ConfigError(f"--dead-load: must be a finite load of at least 0, got {dead_load!r}")
+        raise ParameterError(lambda p: f"{p('dead_load')}: must be a finite load of at least 0, got {dead_load!r}")
     return float(value)
 
 
@@ -258,7 +258,7 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
     if isinstance(param, str):
         axes = [make_axis(design, param, start, stop, steps, log)]
     else:
-        axes = [make_axis(design, *spec) for spec in param]
+        axes = [make_axis(design, *spec, axis=k + 1) for k, spec in enumerate(param)]
     target = Sample(axes, sample, method, seed) if sample is not None else axes
     memory = MemorySink()
     if out_data is None:

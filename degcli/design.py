@@ -184,12 +184,15 @@ class Design:
 
         return runs_in_time(*self.batch())
 
-    def check_used(self, path: str, option: str) -> None:
-        """ConfigError when a parameter is one the design's cycle shape does not read."""
+    def check_used(self, path: str, parameter: str) -> None:
+        """ConfigError when a parameter is one the design's cycle shape does not read (given as the call's
+        ``parameter``)."""
+        from .errors import ParameterError
+
         table, _, key = path.partition(".")
         if table == "cycle" and key in self.shape_class.unused_inputs:
-            raise ConfigError(f"{option}: the {self.shape} cycle does not use {path} "
-                              f"({self.shape_class.description})")
+            raise ParameterError(lambda p: f"{p(parameter)}: the {self.shape} cycle does not use {path} "
+                                 f"({self.shape_class.description})")
 
     def __repr__(self) -> str:
         return f"Design({self.name!r}, {self.material_name}, {self.model}, shape={self.shape})"

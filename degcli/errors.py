@@ -23,3 +23,49 @@ class Interrupted(BaseException):
         super().__init__(signal_name)
         self.signal_name = signal_name
         self.exit_code = exit_code
+
+
+def keyword(name: str) -> str:
+    """A parameter as the library words it: its keyword name (``start2``, an axis's own: "start of axis 2")."""
+    base = name.rstrip("0123456789")
+    return name if base == name else f"{base} of axis {name[len(base):]}"
+
+
+class Words(str):
+    """A message that names parameters of a call. As a str it words them as the library's keyword names;
+    ``worded(name)`` words them as a caller's own (the command line: its options). Built from a function of
+    the naming: ``Words(lambda p: f"{p('steps')}: need at least 2 points, got {n}")``."""
+
+    def __new__(cls, words):
+        self = super().__new__(cls, words(keyword))
+        self._words = words
+        return self
+
+    def worded(self, name=keyword) -> str:
+        return self._words(name)
+
+    def __reduce__(self):  # across processes (dask): the library's wording
+        return (str, (str(self),))
+
+
+class ParameterError(ConfigError):
+    """A bad argument of a library call, its message :class:`Words` naming the parameters it is about (the
+    command line words them as its options, ``worded``)."""
+
+    def __init__(self, words):
+        message = words if isinstance(words, Words) else Words(words)
+        super().__init__(message)
+        self.words = message
+
+    def worded(self, name=keyword) -> str:
+        return self.words.worded(name)
+
+    def __reduce__(self):
+        return (ConfigError, (str(self), self.detail))
+
+
+def worded(message, name=keyword) -> str:
+    """A message (a str, :class:`Words` or an exception) with its parameters worded by ``name``."""
+    if hasattr(message, "worded"):
+        return message.worded(name)
+    return str(message)

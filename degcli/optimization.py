@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import ConfigError
+from .errors import ConfigError, ParameterError, worded
 from .design import Design
 from .sweeps import Axis, check_axes, default_range, parse_value
 from .units import UnitError, parse_quantity
@@ -91,19 +91,19 @@ class Margin:
         return f"{self.value / 1e3:g} kPa" if self.limit == "tension" else f"{self.value:g}"
 
 
-def split_range(text: str, option: str, name: str):
+def split_range(text: str, parameter: str, name: str):
     lo, sep, hi = text.partition("..")
     if not sep or not lo.strip() or not hi.strip():
-        raise ConfigError(f"{option}: {name}={text!r}: give a range LOW..HIGH (e.g. lambda_m=1.5..5, "
-                          "\"L3=0.2 mm..2 mm\")")
+        raise ParameterError(lambda p: f"{p(parameter)}: {name}={text!r}: give a range LOW..HIGH (e.g. lambda_m=1.5..5, "
+                             "\"L3=0.2 mm..2 mm\")")
     return lo.strip(), hi.strip()
 
 
-def parse_variables(design: Design, specs, option: str = "--vary") -> list[Variable]:
+def parse_variables(design: Design, specs, parameter: str = "vary") -> list[Variable]:
     """The varied parameters of ``specs`` (see :func:`parse_variable`), a default range taken with the others
     known: the priming voltage's default covers the operating window over the others' whole box."""
     specs = [specs] if isinstance(specs, (str, tuple)) else list(specs)
-    first = [parse_variable(design, s, option) for s in specs]
+    first = [parse_variable(design, s, parameter) for s in specs]
     defaults = [s for s in specs if _without_bounds(s)]
     if not defaults or len(specs) < 2:
         return first
@@ -123,60 +123,60 @@ def _without_bounds(spec) -> bool:
     return len(spec) < 3 or spec[1] is None or spec[2] is None
 
 
-def parse_variable(design: Design, spec, option: str = "--vary") -> Variable:
+def parse_variable(design: Design, spec, parameter: str = "vary") -> Variable:
     """A varied parameter from ``"phi_in"`` (the sweep's default range), ``"lambda_m=1.5..5"``,
     ``"L3=0.2 mm..2 mm"`` or a tuple (name, low, high) with numbers (SI) or strings with units."""
     if isinstance(spec, str):
         name, eq, rng = spec.partition("=")
         name = name.strip()
-        bounds = split_range(rng, option, name) if eq else (None, None)
+        bounds = split_range(rng, parameter, name) if eq else (None, None)
     else:
         name, *bounds = spec
         bounds = (list(bounds) + [None, None])[:2]
     if not name:
-        raise ConfigError(f"{option}: {spec!r}: no parameter named")
+        raise ParameterError(lambda p: f"{p(parameter)}: {spec!r}: no parameter named")
     try:
         path = design.resolve(name)
     except ConfigError as exc:
-        raise ConfigError(f"{option}: {exc}") from None
-    design.check_used(path, option)
+        raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: {worded(exc, p)}") from None
+    design.check_used(path, parameter)
     info = design.parameters()[path]
     lo, hi = default_range(design, path) if None in bounds else (None, None)
     if bounds[0] is not None:
-        lo = parse_value(design, path, bounds[0], option)
+        lo = parse_value(design, path, bounds[0], parameter)
     if bounds[1] is not None:
-        hi = parse_value(design, path, bounds[1], option)
+        hi = parse_value(design, path, bounds[1], parameter)
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ConfigError(f"{option}: {path}: the bounds must be finite, got {lo:g}..{hi:g}")
+        raise ParameterError(lambda p: f"{p(parameter)}: {path}: the bounds must be finite, got {lo:g}..{hi:g}")
     if not lo < hi:
-        raise ConfigError(f"{option}: {path}: the lower bound must be below the upper, got {lo:g}..{hi:g} "
-                          f"{info.unit}".rstrip())
+        raise ParameterError(lambda p: f"{p(parameter)}: {path}: the lower bound must be below the upper, got "
+                             f"{lo:g}..{hi:g} {info.unit}".rstrip())
     return Variable(path, float(lo), float(hi), info.unit, info.dimension)
 
 
-def parse_margin(spec, option: str = "--min-margin") -> Margin:
+def parse_margin(spec, parameter: str = "margins") -> Margin:
     """A margin from ``"breakdown=1.2"``, ``"tension=2 kPa"`` or a tuple (limit, value)."""
     if isinstance(spec, str):
         limit, eq, value = spec.partition("=")
         if not eq or not value.strip():
-            raise ConfigError(f"{option}: {spec!r}: give LIMIT=VALUE (e.g. breakdown=1.2, tension=2kPa)")
+            raise ParameterError(lambda p: f"{p(parameter)}: {spec!r}: give LIMIT=VALUE (e.g. breakdown=1.2, tension=2kPa)")
     else:
         limit, value = spec
     limit = str(limit).strip()
     if limit not in MARGINS:
-        raise ConfigError(f"{option}: {limit!r} is not a limit with a margin (limits: {', '.join(MARGINS)})")
+        raise ParameterError(lambda p: f"{p(parameter)}: {limit!r} is not a limit with a margin (limits: {', '.join(MARGINS)})")
     dim = MARGINS[limit][0]
     try:
         v = parse_quantity(value.strip() if isinstance(value, str) else value, dim)
     except UnitError as exc:
-        raise ConfigError(f"{option}: {limit}: {exc}") from None
+        raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: {limit}: {exc}") from None
     if not math.isfinite(v) or (dim == "dimensionless" and v < 1) or (dim == "pressure" and v < 0):
         need = "a ratio of at least 1" if dim == "dimensionless" else "a stress of at least 0"
-        raise ConfigError(f"{option}: {limit}: need {need}, got {value!r}")
+        raise ParameterError(lambda p: f"{p(parameter)}: {limit}: need {need}, got {value!r}")
     return Margin(limit, float(v))
 
 
-def with_margins(design: Design, margins: list[Margin], option: str = "--min-margin") -> Design:
+def with_margins(design: Design, margins: list[Margin], parameter: str = "margins") -> Design:
     """The design with each margin built into its limits (see the module's docstring)."""
     cyc, mat = design.config.cycle, design.config.material
     changes = {}
@@ -187,20 +187,21 @@ def with_margins(design: Design, margins: list[Margin], option: str = "--min-mar
             changes["cycle.min_stress"] = changes.get("cycle.min_stress", cyc.min_stress) + m.value
         elif m.limit == "rupture":
             if mat.rupture_stretch is None:
-                raise ConfigError(f"{option}: rupture: the material gives no rupture_stretch to keep a margin from")
+                raise ParameterError(lambda p: f"{p(parameter)}: rupture: the material gives no rupture_stretch to keep a "
+                                     "margin from")
             changes["material.rupture_stretch"] = changes.get("material.rupture_stretch", mat.rupture_stretch) / m.value
     if not changes:
         return design
     try:
         return design.replace(**changes)
     except ConfigError as exc:
-        raise ConfigError(f"{option}: {exc.detail}") from None
+        raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: {worded(exc.detail, p)}") from None
 
 
 def check_seed(seed) -> None:
     """ConfigError unless seed is a valid seed of the search."""
     if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**32):
-        raise ConfigError(f"--seed: must be a whole number from 0 to {2**32 - 1}, got {seed!r}")
+        raise ParameterError(lambda p: f"{p('seed')}: must be a whole number from 0 to {2**32 - 1}, got {seed!r}")
 
 
 @dataclass
@@ -222,28 +223,28 @@ class Problem:
         self._reliability = None
         if self.reliability is not None:
             if not 0.0 < self.reliability < 1.0:
-                raise ConfigError(f"--reliability: a probability between 0 and 1, got {self.reliability:g}")
+                raise ParameterError(lambda p: f"{p('reliability')}: a probability between 0 and 1, got {self.reliability:g}")
             from .uncertainty import Reliability
 
             self._reliability = Reliability(self.design, self.reliability_samples, self.reliability_seed)
         if self.objective not in OBJECTIVES:
-            raise ConfigError(f"--objective: {self.objective!r} is not one of {', '.join(OBJECTIVES)}")
+            raise ParameterError(lambda p: f"{p('objective')}: {self.objective!r} is not one of {', '.join(OBJECTIVES)}")
         if not self.variables:
-            raise ConfigError("--vary: give at least one parameter to vary")
+            raise ParameterError(lambda p: f"{p('vary')}: give at least one parameter to vary")
         paths = [v.path for v in self.variables]
         dup = next((p for p in paths if paths.count(p) > 1), None)
         if dup:
-            raise ConfigError(f"--vary: {dup} is given twice")
+            raise ParameterError(lambda p: f"{p('vary')}: {dup} is given twice")
         for m in self.margins:
             if MARGIN_KEYS[m.limit] in paths:
-                raise ConfigError(f"--min-margin: {m.limit}: {MARGIN_KEYS[m.limit]} is also varied, which would "
-                                  "override the margin; vary it from the margin's value up instead")
+                raise ParameterError(lambda p: f"{p('margins')}: {m.limit}: {MARGIN_KEYS[m.limit]} is also varied, "
+                                     "which would override the margin; vary it from the margin's value up instead")
         if self.objective == "per_mass" and self.design.config.material.density is None:
-            raise ConfigError("--objective per_mass: the config gives no material.density")
+            raise ParameterError(lambda p: f"{p('objective')} per_mass: the config gives no material.density")
         if self.objective == "power" and self.design.config.cycle.timing is None:
-            raise ConfigError("--objective power: the config gives no [cycle.timing] (a frequency)")
+            raise ParameterError(lambda p: f"{p('objective')} power: the config gives no [cycle.timing] (a frequency)")
         axes = [Axis(v.path, np.array([v.lower, v.upper])) for v in self.variables]
-        check_axes(self.design, axes, what="the --vary bounds")
+        check_axes(self.design, axes, what=lambda p: f"the {p('vary')} bounds")
         self.lower = np.array([v.lower for v in self.variables])
         self.upper = np.array([v.upper for v in self.variables])
 

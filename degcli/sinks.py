@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError
-from .errors import Interrupted
+from .errors import Interrupted, ParameterError
 from .files import umask
 
 FORMATS = {".parquet": "parquet", ".csv": "csv"}
@@ -35,12 +35,12 @@ def is_partitioned(path: Path) -> bool:
     return Path(path).is_dir() and (Path(path) / PARTS_META).is_file()
 
 
-def require_pyarrow(option: str = "--out-data"):
+def require_pyarrow(parameter: str = "out_data"):
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        raise ConfigError(f"{option}: writing Parquet needs pyarrow: pip install -e \".[scale]\" "
-                          "(or pip install pyarrow)") from None
+        raise ParameterError(lambda p: f"{p(parameter)}: writing Parquet needs pyarrow: pip install -e \".[scale]\" "
+                             "(or pip install pyarrow)") from None
 
 
 def _table(cols: dict):
@@ -181,7 +181,7 @@ def _finished(work: Path, fmt: str) -> list[int]:
     return sorted(out)
 
 
-class Resumed(ConfigError):
+class Resumed(ParameterError):
     """A resume refused: the work folder holds another sweep."""
 
 
@@ -208,11 +208,11 @@ class FileSink:
         self.path = Path(path)
         fmt = FORMATS.get(self.path.suffix.lower())
         if fmt is None:
-            raise ConfigError(f"--out-data: {self.path.name}: give a .parquet or .csv file")
+            raise ParameterError(lambda p: f"{p('out_data')}: {self.path.name}: give a .parquet or .csv file")
         require_pyarrow()
         if self.path.is_dir() and not (parts and is_partitioned(self.path)):
             what = "a partitioned sweep (a folder)" if is_partitioned(self.path) else "a folder"
-            raise ConfigError(f"--out-data: {self.path} is {what}; give another name or remove it")
+            raise ParameterError(lambda p: f"{p('out_data')}: {self.path} is {what}; give another name or remove it")
         self.format = fmt
         self.parts = parts
         self.stage_format = fmt if parts else STAGE_FORMAT
@@ -254,17 +254,17 @@ class FileSink:
                 old = {}
         finished = _finished(self.work, self.stage_format)
         if finished and old is None:
-            raise Resumed(f"--resume: {self.work} holds chunks with no record of their sweep; run without "
-                          "--resume (and with --force) to start over")
+            raise Resumed(lambda p: f"{p('resume')}: {self.work} holds chunks with no record of their sweep; run "
+                          f"without {p('resume')} (and with {p('force')}) to start over")
         if old is not None and old != record and finished:
             changed = next((k for k in ("deg", "config", "metadata", "format", "parts", "chunk", "designs")
                             if old.get(k) != record.get(k)), "record")
             what = {"deg": f"deg {old.get('deg')} (this is {record['deg']})", "config": "another config",
                     "metadata": "another grid or sample", "format": "another format",
-                    "parts": "another layout (--scheduler)", "chunk": "another chunk size",
+                    "parts": "another layout (a scheduler)", "chunk": "another chunk size",
                     "designs": "another number of designs"}.get(changed, "another sweep")
-            raise Resumed(f"--resume: the interrupted sweep in {self.work} was run with {what}; run without "
-                          "--resume (and with --force) to start over")
+            raise Resumed(lambda p: f"{p('resume')}: the interrupted sweep in {self.work} was run with {what}; run "
+                          f"without {p('resume')} (and with {p('force')}) to start over")
         for stray in self.work.glob("*.tmp"):  # a part a killed run was writing
             stray.unlink(missing_ok=True)
         for i in list(finished):  # a part cut short by a lost machine: computed again
@@ -361,7 +361,7 @@ def _lock_folder(folder: Path):
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
-        raise ConfigError(f"--out-data: another deg is writing this sweep ({folder})") from None
+        raise ParameterError(lambda p: f"{p('out_data')}: another deg is writing this sweep ({folder})") from None
     return fd
 
 

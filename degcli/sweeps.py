@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import ConfigError
+from .errors import ConfigError, ParameterError, Words, worded
 from .design import Design
 from .units import UnitError, parse_quantity
 
@@ -28,12 +28,13 @@ class Axis:
     unit: str = ""
 
 
-def parse_value(design: Design, path: str, value, option: str) -> float:
+def parse_value(design: Design, path: str, value, parameter: str) -> float:
+    """A value of the parameter at path, given as ``parameter`` (a number in SI or a string with units)."""
     dim = design.parameters()[path].dimension
     try:
         return parse_quantity(value, dim)
     except UnitError as exc:
-        raise ConfigError(f"{option}: {exc} (for {path})") from None
+        raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: {exc} (for {path})") from None
 
 
 def default_range(design: Design, path: str, others=()) -> tuple[float, float]:
@@ -89,35 +90,38 @@ def default_range(design: Design, path: str, others=()) -> tuple[float, float]:
         return 0.0, 0.2 * float(np.ravel(membrane.material.shear_modulus())[0])
     v = values[path]
     if not math.isfinite(v) or v == 0:
-        raise ConfigError(f"{path} has no value in the config to centre a default range on: give --from and --to")
+        raise ParameterError(lambda p: f"{path} has no value in the config to centre a default range on: give "
+                             f"{p('start')} and {p('stop')}")
     return (0.5 * v, 2.0 * v) if v > 0 else (2.0 * v, 0.5 * v)
 
 
 def make_axis(design: Design, name: str, start=None, stop=None, steps: int = 100, log: bool = False,
-              option_suffix: str = "") -> Axis:
-    """One axis of a sweep; option_suffix names the command-line options in messages ("2": --from2)."""
+              axis: int = 1) -> Axis:
+    """One axis of a sweep, the ``axis``-th of its grid (messages about a later one name its parameters so:
+    ``start2``)."""
+    n = "" if axis == 1 else str(axis)
     path = design.resolve(name)
-    design.check_used(path, "--and" if option_suffix else "PARAM")
+    design.check_used(path, f"param{n}")
     lo, hi = default_range(design, path)
     if start is not None:
-        lo = parse_value(design, path, start, f"--from{option_suffix}")
+        lo = parse_value(design, path, start, f"start{n}")
     if stop is not None:
-        hi = parse_value(design, path, stop, f"--to{option_suffix}")
+        hi = parse_value(design, path, stop, f"stop{n}")
     if steps < 2:
-        raise ConfigError(f"--steps{option_suffix}: need at least 2 points per axis, got {steps}")
+        raise ParameterError(lambda p: f"{p('steps' + n)}: need at least 2 points per axis, got {steps}")
     if log:
         if lo <= 0 or hi <= 0:
-            raise ConfigError(f"--log{option_suffix}: a logarithmic range needs positive ends, got {lo:g} to {hi:g} "
-                              f"for {path}")
+            raise ParameterError(lambda p: f"{p('log' + n)}: a logarithmic range needs positive ends, got {lo:g} to "
+                                 f"{hi:g} for {path}")
         values = np.geomspace(lo, hi, steps)
     else:
         values = np.linspace(lo, hi, steps)
     return Axis(path, values, log, design.parameters()[path].unit)
 
 
-def check_axes(design: Design, axes: list[Axis], what: str = "the sweep range") -> None:
+def check_axes(design: Design, axes: list[Axis], what=lambda p: "the sweep range") -> None:
     """Refuse a sweep (or a search box) whose range leaves the valid designs: validate the design at every
-    corner."""
+    corner. what: the range, worded (a function of the naming of parameters, as :class:`~degcli.errors.Words`)."""
     corners = [[]]
     for ax in axes:
         corners = [c + [(ax.path, v)] for c in corners for v in (ax.values[0], ax.values[-1])]
@@ -127,8 +131,8 @@ def check_axes(design: Design, axes: list[Axis], what: str = "the sweep range") 
             design.replace(**assignment)
         except ConfigError as exc:
             where = ", ".join(f"{p} = {v:g}" for p, v in assignment.items())
-            raise ConfigError(f"{what} leave{'s' if what.endswith('range') else ''} the valid designs at {where}: "
-                              f"{exc.detail}") from None
+            raise ParameterError(lambda p, exc=exc: f"{what(p)} leave{'s' if what(p).endswith('range') else ''} the valid "
+                                 f"designs at {where}: {worded(exc.detail, p)}") from None
 
 
 def grid_size(axes: list[Axis]) -> int:
@@ -162,9 +166,9 @@ class Sample:
         from scipy.stats import qmc
 
         if self.method not in SAMPLE_METHODS:
-            raise ConfigError(f"--method: {self.method!r} is not one of {', '.join(SAMPLE_METHODS)}")
+            raise ParameterError(lambda p: f"{p('method')}: {self.method!r} is not one of {', '.join(SAMPLE_METHODS)}")
         if not 1 <= self.size <= 10**8:
-            raise ConfigError(f"--sample: need 1 to 100000000 designs, got {self.size}")
+            raise ParameterError(lambda p: f"{p('sample')}: need 1 to 100000000 designs, got {self.size}")
         d = len(self.axes)
         if self.method == "lhs":
             u = qmc.LatinHypercube(d=d, seed=self.seed).random(self.size)
@@ -192,8 +196,8 @@ class Sample:
         n = self.size
         if self.method == "sobol" and n & (n - 1):
             lo = 1 << (n.bit_length() - 1)
-            return [f"--sample {n}: a Sobol sample is balanced only at a power of 2 ({lo} or {2 * lo}); "
-                    f"{n} points cover the box less evenly"]
+            return [Words(lambda p: f"{p('sample')} {n}: a Sobol sample is balanced only at a power of 2 ({lo} or "
+                          f"{2 * lo}); {n} points cover the box less evenly")]
         return []
 
 
@@ -217,7 +221,7 @@ def parse_axis_spec(design: Design, spec: str, default_steps: int) -> tuple:
         rng = ":".join(parts)
     lo, sep, hi = rng.partition("..")
     if not sep or not lo.strip() or not hi.strip():
-        raise ConfigError(f"PARAM: {spec!r}: give NAME=LOW..HIGH[:STEPS[:log]] (e.g. lambda_m=1.5..5:200, "
+        raise ParameterError(lambda p: f"{p('param')}: {spec!r}: give NAME=LOW..HIGH[:STEPS[:log]] (e.g. lambda_m=1.5..5:200, "
                           "\"L3=0.2 mm..2 mm:50\")")
     return name, lo.strip(), hi.strip(), steps, log
 
@@ -325,7 +329,7 @@ class DaskRunner:
         try:
             from dask.distributed import Client
         except ImportError:
-            raise ConfigError("--scheduler: running on dask needs dask.distributed: pip install -e \".[scale]\" "
+            raise ParameterError(lambda p: f"{p('scheduler')}: running on dask needs dask.distributed: pip install -e \".[scale]\" "
                               "(or pip install \"dask[distributed]\")") from None
         self._own = not hasattr(scheduler, "submit")
         if not self._own:
@@ -336,7 +340,7 @@ class DaskRunner:
             try:
                 self.client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
             except (OSError, TimeoutError, ValueError) as exc:
-                raise ConfigError(f"--scheduler: cannot reach the dask scheduler at {scheduler} ({exc})") from None
+                raise ParameterError(lambda p, exc=exc: f"{p('scheduler')}: cannot reach the dask scheduler at {scheduler} ({exc})") from None
 
     def window(self) -> int:
         workers = self.client.scheduler_info().get("workers", {})

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import DISTRIBUTIONS, ConfigError
+from .errors import ParameterError
 from .design import Design
 from .units import VALID_MAGNITUDES, UnitError, parse_quantity
 
@@ -220,7 +221,7 @@ def _fit_inputs(design: Design, parameter: str, where: str, seen: set) -> list[U
     if not recorded or any(n not in recorded for n in names):
         have = ", ".join(f"material.fit.{n}" for n in recorded) or "none"
         raise ConfigError(f"{where}.parameter: {parameter} records no covariance (recorded: {have}); write one "
-                          "with deg fit ... --write CONFIG")
+                          "with a fit written into the config (deg fit)")
     out = []
     params = design.parameters()
     for name in names:
@@ -249,7 +250,7 @@ def draw(inputs: list[UncertainInput], n: int, method: str = "lhs", seed: int = 
     from scipy.stats import qmc
 
     if method not in METHODS:
-        raise ConfigError(f"--method: {method!r} is not one of {', '.join(METHODS)}")
+        raise ParameterError(lambda p: f"{p('method')}: {method!r} is not one of {', '.join(METHODS)}")
     d = len(inputs)
     if method == "lhs":
         u = qmc.LatinHypercube(d=d, seed=seed).random(n)
@@ -435,9 +436,9 @@ def run_uq(design: Design, samples: int = 1000, method: str = "lhs", seed: int =
     t0 = time.perf_counter()
     inputs = uncertain_inputs(design)
     if not inputs:
-        raise ConfigError(f"{design.source}: no [[uncertainty]] entries; give at least one (see deg uq --help)")
+        raise ConfigError(f"{design.source}: no [[uncertainty]] entries; give at least one (see docs/uq.md)")
     if not 1 <= samples <= 10**7:
-        raise ConfigError(f"--samples: need 1 to 10000000, got {samples}")
+        raise ParameterError(lambda p: f"{p('samples')}: need 1 to 10000000, got {samples}")
     drawn = draw(inputs, samples, method, seed)
     valid = _valid(design, drawn)
     cols = _run(design, {k: v[valid] for k, v in drawn.items()}) if valid.any() else {}
@@ -471,7 +472,7 @@ def sobol(design: Design, inputs: list[UncertainInput], base: int, seed: int = 0
     from scipy.stats import qmc, sobol_indices
 
     if base < 2 or base & (base - 1):
-        raise ConfigError(f"--sensitivity-samples: the base sample must be a power of 2, got {base}")
+        raise ParameterError(lambda p: f"{p('sensitivity_samples')}: the base sample must be a power of 2, got {base}")
     names = factors(inputs)  # a fit's correlated inputs are one factor
     d, m = len(names), len(inputs)
     member = np.array([names.index(x.factor) for x in inputs])
@@ -522,9 +523,9 @@ class Reliability:
         self.design = design
         self.inputs = uncertain_inputs(design)
         if not self.inputs:
-            raise ConfigError(f"--reliability: {design.source} has no [[uncertainty]] entries to draw from")
+            raise ParameterError(lambda p: f"{p('reliability')}: {design.source} has no [[uncertainty]] entries to draw from")
         if not 10 <= samples <= 10**6:
-            raise ConfigError(f"--reliability-samples: need 10 to 1000000, got {samples}")
+            raise ParameterError(lambda p: f"{p('reliability_samples')}: need 10 to 1000000, got {samples}")
         self.samples = samples
         self.u = qmc.LatinHypercube(d=len(self.inputs), seed=seed).random(samples)  # (M, inputs)
 

@@ -83,3 +83,26 @@ def test_to_pandas_when_pandas_is_there():
     table = deg.sweep(deg.load(), "phi_in", "0.5 kV", "2 kV", steps=4)
     df = table.to_pandas()
     assert isinstance(df, pd.DataFrame) and list(df.columns) == list(table.columns) and len(df) == 4
+
+
+def test_library_errors_name_the_calls_parameters_and_the_command_line_its_options():
+    """A notebook user is told of the keyword they passed; the command line words the same error as its option."""
+    import degcli as deg
+    from degcli.cli.common import option
+    from degcli.errors import ParameterError
+
+    design = deg.load()
+    with pytest.raises(ParameterError) as err:
+        deg.optimize(design, vary=[("lambda_m", 3.0, 2.0)], margins=["breakdown=0.5"])
+    assert str(err.value).startswith("vary: cycle.lambda_m: the lower bound") and "--" not in str(err.value)
+    assert err.value.worded(option).startswith("--vary: cycle.lambda_m: the lower bound")
+    with pytest.raises(ParameterError) as err:
+        deg.optimize(design, vary="phi_in", margins=["breakdown=0.5"])
+    assert str(err.value).startswith("margins: breakdown: need a ratio") and \
+        err.value.worded(option).startswith("--min-margin: breakdown:")
+    with pytest.raises(ParameterError) as err:
+        deg.sweep(design, [("lambda_m", 2.0, 4.0, 3), ("phi_in", 1e3, 2e3, 1)])
+    assert str(err.value).startswith("steps of axis 2: need at least 2") and \
+        err.value.worded(option).startswith("--steps2: need at least 2")
+    res = CliRunner().invoke(app, ["sweep", "lambda_m", "--and", "phi_in", "--steps2", "1"])
+    assert res.exit_code == 1 and res.stderr.startswith("deg: error: --steps2: need at least 2")

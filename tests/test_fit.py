@@ -503,7 +503,10 @@ def test_a_breakdown_fit_suggests_the_degree_its_data_support():
     doc = json.loads(res.stdout)
     assert doc["best_degree"] == 2 and set(doc["aicc"]) >= {"0", "1", "2", "3"}
     assert min(doc["aicc"], key=doc["aicc"].get) == "2"
-    assert any("use --degree 2" in w and "uncertain to 119%" in w for w in doc["warnings"])
+    # the document is the library's (it names its parameter), the command line's warning its option
+    assert any("use degree 2" in w and "uncertain to 119%" in w for w in doc["warnings"])
+    said = runner.invoke(app, ["fit", "breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"), "--degree", "3"])
+    assert "deg: warning: " in said.stderr and "use --degree 2" in said.stderr
     quiet = json.loads(runner.invoke(app, ["fit", "breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"),
                                            "--degree", "2", "--json"]).stdout)
     assert not any("--degree" in w for w in quiet["warnings"])

@@ -72,3 +72,31 @@ def test_no_module_is_imported_back_through_others():
         if m not in state:
             visit(m, [])
     assert cycles == []
+
+
+def _message_strings(path: Path):
+    """The string constants of a module that are not docstrings (messages, labels), with their line."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                docs.add(id(body[0].value))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+            yield node.lineno, node.value
+
+
+def test_no_library_message_names_a_command_line_option():
+    """The library names its parameters (``errors.Words``); only the command line words them as options."""
+    import re
+
+    flag = re.compile(r"(^|[\s(\"'`])--[a-z]")
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if "cli" in path.relative_to(PACKAGE).parts:
+            continue
+        found += [f"{path.relative_to(PACKAGE.parent)}:{line}: {text!r}" for line, text in _message_strings(path)
+                  if flag.search(text)]
+    assert found == []

@@ -390,8 +390,11 @@ def test_a_sobol_sample_off_a_power_of_two_is_said_in_deg_words_not_scipys():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         plan = Sample(axes, 500, "sobol", 0)
-    assert plan.warnings() == ["--sample 500: a Sobol sample is balanced only at a power of 2 (256 or 512); "
+    assert plan.warnings() == ["sample 500: a Sobol sample is balanced only at a power of 2 (256 or 512); "
                                "500 points cover the box less evenly"]
+    from degcli.cli.common import option
+
+    assert plan.warnings()[0].worded(option).startswith("--sample 500: a Sobol sample")  # the command line's words
     assert Sample(axes, 512, "sobol", 0).warnings() == [] and Sample(axes, 500, "lhs", 0).warnings() == []
 
 

@@ -238,7 +238,7 @@ def test_a_fit_entry_without_a_recorded_covariance_is_one_line(tmp_path):
     assert res.exit_code == 1
     line = res.stderr.strip()
     assert "\n" not in line and "uncertainty.0.parameter: material.fit records no covariance" in line
-    assert "deg fit ... --write" in line
+    assert "written into the config (deg fit)" in line
 
 
 def test_reliability_moves_every_distribution_with_the_design():

@@ -10,14 +10,36 @@ import typer
 CONFIG_HELP = "TOML config file (default: the bundled seed config, VHB 4910)."
 
 
-def fail(message: str, code: int = 1):
-    """Print one line on stderr and exit with code."""
-    typer.echo(f"deg: error: {message}", err=True)
+#: the options of the library's parameters whose names differ from them (the others: ``--`` and the name with
+#: dashes; an axis's own, ``start2``, takes its number: ``--from2``)
+OPTIONS = {"margins": "--min-margin", "start": "--from", "stop": "--to", "param": "PARAM", "config": "CONFIG",
+           "data": "DATA", "param2": "--and"}
+
+
+def option(name: str) -> str:
+    """The command-line option of a library parameter, as the messages of the command line name it."""
+    if name in OPTIONS:
+        return OPTIONS[name]
+    base = name.rstrip("0123456789")
+    return OPTIONS.get(base, "--" + base.replace("_", "-")) + name[len(base):]
+
+
+def said(message) -> str:
+    """A library message (str, Words or an exception) in the command line's words: its parameters as options."""
+    from ..errors import worded
+
+    return worded(message, option)
+
+
+def fail(message, code: int = 1):
+    """Print one line on stderr (a message or an exception, its parameters worded as options) and exit with
+    code."""
+    typer.echo(f"deg: error: {said(message)}", err=True)
     raise typer.Exit(code)
 
 
-def warn(message: str):
-    typer.echo(f"deg: warning: {message}", err=True)
+def warn(message):
+    typer.echo(f"deg: warning: {said(message)}", err=True)
 
 
 def load(config: Path | None):
@@ -28,7 +50,7 @@ def load(config: Path | None):
     try:
         return Design.load(config)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
 
 
 def default_out_dir(name: str) -> Path:

@@ -104,7 +104,7 @@ def compare(
     try:
         comparison = run_compare(design, names)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     figures: list[str] = []
     if not no_plot:
         from ..present.figures import save_compare_figures

@@ -84,7 +84,7 @@ def _finish(doc: dict, as_json: bool, table, toml_text: str, write: Path | None,
         try:
             backup, created = write_into_config(write, *write_args, extra=extra)
         except ConfigError as exc:
-            fail(str(exc))
+            fail(exc)
         except OSError as exc:
             fail(f"--write: cannot write {write} ({exc.strerror or exc})")
         written = (backup, created)
@@ -211,7 +211,7 @@ def tensile(
         require_spread(where, np.concatenate([c.stretch for c in cases]), "stretch")
         fit = fit_load_cases(cases, model, terms, relative)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
 
     updates = material_updates(fit.model, fit.parameters)
     updates.update(provenance_updates(fit))
@@ -297,7 +297,7 @@ def viscoelastic(
             fail(f"{data}: line {line_no[int(bad.argmax())]}: stretch {lam[int(bad.argmax())]:.6g} is not positive")
         fit = fit_branches(t, lam, s, Hyperelastic(m.model, m.parameters), mode.value, branches, source=str(data))
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     source = (f"fitted by deg fit viscoelastic to {data.name} ({fit.case}, {fit.points} points, RMSE "
               f"{fit.rmse_Pa:.3g} Pa) beside the {m.model} model of {design.name}")
     updates = viscoelastic_updates(fit, source)
@@ -346,7 +346,7 @@ def breakdown(
         if degree > 0:
             require_spread(data, cols["stretch"].values, "stretch")
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     lam, E = cols["stretch"].values, cols["field"].values
     bad = lam <= 0
     if bad.any():
@@ -402,7 +402,7 @@ def permittivity(
         cols, line_no = read_columns(data, {"capacitance": "capacitance"}, optional={"stretch": "dimensionless"})
         require_points(data, cols["capacitance"].values.size, 1, "the permittivity")
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     C = cols["capacitance"].values
     lam = cols["stretch"].values if "stretch" in cols else None
     for arr, what in ((C, "capacitance"), (lam, "stretch")):

@@ -35,7 +35,7 @@ def limits(
     try:
         report = check_limits(design, dead_load)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     figures = []
     if plot:
         from ..present.figures import region, save_figure

@@ -40,4 +40,4 @@ def show(name: Annotated[str, typer.Argument(help="Name of the set, as listed by
     try:
         typer.echo(preset_text(name), nl=False)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)

@@ -67,7 +67,7 @@ def optimize(
                 ms = [m for m in margins if m.limit != trace] + [parse_margin((trace, v), "--pareto")]
                 Problem(with_margins(design, ms, "--pareto"), variables, objective, ms)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     if csv_path is not None:
         refuse_overwrite(csv_path, force, "--csv")
 
@@ -185,7 +185,7 @@ def _write(path: Path, opt):
     try:
         return write_config(path, edit, base_text=original)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     except OSError as exc:
         fail(f"--write: cannot write {path} ({exc.strerror or exc})")
 

@@ -79,13 +79,13 @@ def sweep(
             raise ConfigError("--from2/--to2/--steps2 need a second parameter (--and)")
         # validate every axis (its options named) before any work
         for k, ax in enumerate(axes):
-            make_axis(design, *ax, option_suffix="2" if k else "")
+            make_axis(design, *ax, axis=k + 1)
         n = 1
         for ax in axes:
             n *= ax[3]
         plan = None
         if sample is not None:
-            grid_axes = [make_axis(design, *ax, option_suffix="2" if k else "") for k, ax in enumerate(axes)]
+            grid_axes = [make_axis(design, *ax, axis=k + 1) for k, ax in enumerate(axes)]
             plan = Sample(grid_axes, sample, method, seed)
             n = sample
         if as_json and n > JSON_LIMIT:
@@ -112,7 +112,7 @@ def sweep(
                 raise ConfigError(f"--out-data: an interrupted sweep to {out_data} is in {work_folder(out_data)} "
                                   f"({left['done']} designs done); add --resume to go on, or --force to start over")
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     if csv_path is not None:
         refuse_overwrite(csv_path, force, "--csv")
     if out_data is not None and not (resume and left is not None):  # a resume replaces what its run would have
@@ -124,7 +124,7 @@ def sweep(
     from ..sinks import sweep_metadata
     from ..sweeps import MemorySink, stream_sweep
 
-    grid = plan.axes if plan is not None else [make_axis(design, *ax, option_suffix="2" if k else "")
+    grid = plan.axes if plan is not None else [make_axis(design, *ax, axis=k + 1)
                                                for k, ax in enumerate(axes)]
     target = plan if plan is not None else grid
     memory = MemorySink() if in_memory else None
@@ -154,7 +154,7 @@ def sweep(
                    "on", err=True)
         raise typer.Exit(exc.exit_code) from None
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     except OSError as exc:
         fail(f"--out-data: cannot write {out_data} ({exc.strerror or exc})")
     finally:

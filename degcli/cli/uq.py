@@ -35,7 +35,7 @@ def uq(
         result = run(design, samples=samples, method=method, seed=seed, sensitivity=sensitivity,
                      sensitivity_samples=sensitivity_samples)
     except ConfigError as exc:
-        fail(str(exc))
+        fail(exc)
     figures = []
     if not no_plot and result.columns:
         from ..present.figures import save_figure

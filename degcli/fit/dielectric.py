@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import VACUUM_PERMITTIVITY_F_PER_M
+from ..errors import Words
 
 
 @dataclass
@@ -69,11 +70,11 @@ def fit_breakdown(stretch, field_V_per_m, degree=3) -> BreakdownFitResult:
         worst = max((e / abs(c) for c, e in zip(out.coefficients_V_per_m, out.stderr_V_per_m) if c), default=0.0)
         exact = out.rmse_V_per_m <= 1e-9 * float(np.max(np.abs(E)))  # residuals at round-off: nothing to weigh
         if out.best_degree != degree and (mine is None or mine - best > 2.0) and not exact:
-            out.warnings.append(
+            out.warnings.append(Words(lambda p:
                 f"degree {out.best_degree} is better supported by these {lam.size} points than degree {degree} "
                 f"(AICc {best:.1f} against {'n/a' if mine is None else f'{mine:.1f}'}; lower is better)"
                 + (f", and the degree-{degree} coefficients are uncertain to {worst:.0%}" if worst > 0.5 else "")
-                + f": use --degree {out.best_degree}")
+                + f": use {p('degree')} {out.best_degree}"))
     return out
 
 

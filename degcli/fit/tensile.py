@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.materials import LOAD_CASES, MODELS, FitContext, Hyperelastic
+from ..errors import Words
 
 #: small-strain slope of each load case, P ~ k G (lam - 1)
 _NEO_SHAPE = {"uniaxial": lambda l: l - l**-2, "planar": lambda l: l - l**-3, "biaxial": lambda l: l - l**-5}
@@ -309,9 +310,9 @@ def fit_load_cases(cases, model="ogden", terms=1, relative=False, _check_terms=T
         # a term too many only when the smaller fit follows the data as well (RMSE within 1 %)
         if reason and sound.rmse_Pa <= 1.01 * out.rmse_Pa + 1e-12 * max(abs(out.shear_modulus_Pa), 1.0):
             out.fewer_terms = sound
-            out.warnings.append(f"{reason}: this is a fit with fewer terms in disguise; the {sound.terms}-term fit "
-                                f"gives RMSE {sound.rmse_Pa:.4g} Pa (this one {out.rmse_Pa:.4g} Pa): "
-                                f"use --terms {sound.terms}")
+            out.warnings.append(Words(lambda p: f"{reason}: this is a fit with fewer terms in disguise; the "
+                                      f"{sound.terms}-term fit gives RMSE {sound.rmse_Pa:.4g} Pa (this one "
+                                      f"{out.rmse_Pa:.4g} Pa): use {p('terms')} {sound.terms}"))
     out.seconds = time.perf_counter() - t0
     return out
 

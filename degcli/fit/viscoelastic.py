@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import ConfigError
+from ..errors import ConfigError, ParameterError
 from ..core.integrate import sdirk_step
 from ..core.viscoelastic import branch_flow, branch_stress_per_modulus
 
@@ -113,7 +113,7 @@ def fit_branches(time_s, stretch, stress_Pa, equilibrium, case="uniaxial", branc
     t, lam, s = (np.asarray(x, float) for x in (time_s, stretch, stress_Pa))
     N = int(branches)
     if not 1 <= N <= MAX_BRANCHES:
-        raise ConfigError(f"--branches: need 1 to {MAX_BRANCHES} branches, got {N}")
+        raise ParameterError(lambda p: f"{p('branches')}: need 1 to {MAX_BRANCHES} branches, got {N}")
     if t.size < 2 * N + 3:
         raise ConfigError(f"{source}: {t.size} points cannot determine {N} branches (2 parameters each); give more")
     if np.any(np.diff(t) <= 0):
@@ -169,8 +169,8 @@ def fit_branches(time_s, stretch, stress_Pa, equilibrium, case="uniaxial", branc
     J = jac(np.concatenate([G, log_tau])) * scale
     problem = _undetermined(G, log_tau, J, scale, N)
     if problem:
-        raise ConfigError(f"{source}: the data cannot determine {N} branches: {problem}"
-                          + ("; fit fewer (--branches)" if N > 1 else ""))
+        raise ParameterError(lambda p: f"{source}: the data cannot determine {N} branches: {problem}"
+                             + (f"; fit fewer ({p('branches')})" if N > 1 else ""))
     cov = sigma2 * np.linalg.pinv(J.T @ J)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     tau = np.exp(log_tau)

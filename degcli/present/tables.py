@@ -194,7 +194,7 @@ def sweep_table(axes, cols: dict, best: int | None, rows: int = 21, index=None, 
         keep.remove(k)
     gone = [headers[k][0] for k in range(len(headers)) if k not in keep]
     t = Table(title=f"Sweep ({len(picks)} of {n} designs shown)", title_justify="left",
-              caption=escape(f"not shown for width (in --json and --out-data): {', '.join(gone)}") if gone else None,
+              caption=escape(f"not shown for width (in the JSON document and the data file): {', '.join(gone)}") if gone else None,
               caption_justify="left")
     for k in keep:
         header, justify = headers[k]
