@@ -11,6 +11,7 @@ The public API (docs/api.md)::
     deg.compare(design).rows()           # every cycle shape against the envelope
     deg.optimize(design, vary=["phi_in", ("lambda_m", 1.5, 5.0)]).best
     deg.uq(design, samples=10000, sensitivity=True)   # the spread of the harvest, P(within limits), Sobol
+    deg.fit_tensile("uniaxial.csv", model="ogden").toml   # and fit_viscoelastic, fit_breakdown, fit_permittivity
     deg.figures.stress_stretch(deg.run_cycle(design).result, ax=ax)
 
 Names are imported on first use, so ``import degcli`` (and ``deg --help``) stays fast.
@@ -27,6 +28,11 @@ _API = {
     "compare": ("degcli.api", "compare"),
     "optimize": ("degcli.api", "optimize"),
     "uq": ("degcli.api", "uq"),
+    "fit_tensile": ("degcli.fitting", "fit_tensile"),
+    "fit_viscoelastic": ("degcli.fitting", "fit_viscoelastic"),
+    "fit_breakdown": ("degcli.fitting", "fit_breakdown"),
+    "fit_permittivity": ("degcli.fitting", "fit_permittivity"),
+    "FitReport": ("degcli.fitting", "FitReport"),
     "Comparison": ("degcli.api", "Comparison"),
     "CycleRun": ("degcli.api", "CycleRun"),
     "LimitsReport": ("degcli.api", "LimitsReport"),

@@ -36,17 +36,26 @@ def split_header(header: str) -> tuple[str, str]:
     return header.lower(), ""
 
 
-def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | None = None):
-    """Read the columns ``wanted`` (base name -> dimension) from a CSV file, converted to SI.
+def read_columns(path, wanted: dict[str, str], optional: dict[str, str] | None = None):
+    """Read the columns ``wanted`` (base name -> dimension) from a CSV file (or a pandas DataFrame whose
+    columns are named as a header's cells), converted to SI.
 
     A column named without a unit is taken as SI. Other columns are ignored; ``optional``
     columns are read when present. Returns (columns by base name, file line number of each row).
     """
     optional = optional or {}
     wanted_all = {**wanted, **optional}
-    path = Path(path)
+    if hasattr(path, "to_csv"):  # a pandas DataFrame: its columns named as a header's cells, read as its CSV
+        text, path = path.to_csv(index=False, na_rep="nan"), "the DataFrame"
+    else:
+        path = Path(path)
+        text = _read_text(path)
+    return _parse(path, text, wanted, wanted_all)
+
+
+def _read_text(path: Path) -> str:
     try:
-        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (spreadsheet exports) is not data
+        return path.read_text(encoding="utf-8-sig")  # a byte-order mark (spreadsheet exports) is not data
     except FileNotFoundError:
         raise DataError(f"{path}: no such file") from None
     except IsADirectoryError:
@@ -55,6 +64,9 @@ def read_columns(path: Path, wanted: dict[str, str], optional: dict[str, str] | 
         raise DataError(f"{path}: not a text file (CSV must be UTF-8)") from None
     except OSError as exc:
         raise DataError(f"{path}: cannot read it ({exc.strerror or 'input/output error'})") from None
+
+
+def _parse(path, text: str, wanted: dict, wanted_all: dict):
     lines = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise DataError(f"{path}: no data (only comments or blank lines)")

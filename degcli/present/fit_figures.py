@@ -82,3 +82,19 @@ def viscoelastic_figure(time_s, stretch, stress_Pa, fit, title: str):
     ax2.set_xlabel("time [s]")
     ax2.grid(True, alpha=0.3)
     return fig
+
+
+def fit_figure(report):
+    """The figure of a fit (``fitting.FitReport``): data against the fitted curve, residuals below."""
+    from pathlib import Path
+
+    fit, name = report.fit, Path(report.sources[0]).name if report.sources else "data"
+    if report.kind == "tensile":
+        return tensile_figure(fit, f"{fit.model} fit: " + ", ".join(c.case for c in fit.per_case))
+    if report.kind == "viscoelastic":
+        d = report.data
+        return viscoelastic_figure(d["time_s"], d["stretch"], d["stress_Pa"], fit,
+                                   f"{name}: {len(fit.shear_moduli_Pa)} branches")
+    if report.kind == "breakdown":
+        return breakdown_figure(fit, f"{name}: breakdown field, degree {len(fit.coefficients_V_per_m) - 1}")
+    return permittivity_figure(fit, f"{name}: permittivity")

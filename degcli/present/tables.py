@@ -329,6 +329,53 @@ def fit_table(title: str, rows, extra) -> Table:
     return t
 
 
+def fit_report_table(report) -> Table:
+    """The table of a fit (``fitting.FitReport``): its parameters with standard errors, then how well it fits."""
+    from pathlib import Path
+
+    fit = report.fit
+    if report.kind == "tensile":
+        from ..core.materials import MODELS
+        from ..units import SI_UNITS
+
+        rows = []
+        for name, v in fit.parameters.items():
+            vals = v if isinstance(v, list) else [v]
+            errs = fit.stderr[name] if isinstance(fit.stderr[name], list) else [fit.stderr[name]]
+            unit = SI_UNITS[MODELS[fit.model].parameter(name).dimension]
+            rows += [(f"{name}.{k}" if isinstance(v, list) else name, x, e, unit) for k, (x, e) in enumerate(zip(vals, errs))]
+        extra = [("R^2", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_Pa:.4g} Pa"),
+                 ("small-strain shear modulus", f"{fit.shear_modulus_Pa:.6g} Pa")]
+        extra += [(f"{c.case} ({Path(c.source).name}, weight {c.weight:g})",
+                   f"{c.points} points, stretch {c.stretch_range[0]:.4g} to {c.stretch_range[1]:.4g}, "
+                   f"R^2 {c.r2:.6f}, RMSE {c.rmse_Pa:.4g} Pa") for c in fit.per_case]
+        extra.append(("time", f"{fit.seconds:.2f} s"))
+        title = f"{fit.model} fit of " + ", ".join(f"{Path(c.source).name} ({c.case})" for c in fit.per_case)
+    elif report.kind == "viscoelastic":
+        rows = []
+        for k, (g, eg, tau, et) in enumerate(zip(fit.shear_moduli_Pa, fit.stderr_shear_moduli_Pa,
+                                                 fit.relaxation_times_s, fit.stderr_relaxation_times_s)):
+            rows += [(f"shear_moduli.{k}", g, eg, "Pa"), (f"relaxation_times.{k}", tau, et, "s")]
+        eq = report.document["equilibrium"]
+        extra = [("R^2 of the branches' stress", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_Pa:.4g} Pa"),
+                 ("equilibrium spring", f"the {eq['model']} model of {eq['config']}"), ("time", f"{fit.seconds:.2f} s")]
+        title = f"viscoelastic fit of {report.sources[0]} ({fit.case})"
+    elif report.kind == "breakdown":
+        powers = range(len(fit.coefficients_V_per_m) - 1, -1, -1)
+        rows = [(f"c{p} (lam^{p})", c / 1e6, e / 1e6, "MV/m")
+                for p, c, e in zip(powers, fit.coefficients_V_per_m, fit.stderr_V_per_m)]
+        extra = [("R^2", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_V_per_m / 1e6:.4g} MV/m"),
+                 ("stretch range of the data", f"{fit.stretch_range[0]:.4g} to {fit.stretch_range[1]:.4g}")]
+        title = f"breakdown fit of {report.sources[0]}"
+    else:
+        rows = [("permittivity", fit.permittivity_F_per_m, fit.stderr_F_per_m, "F/m"),
+                ("relative permittivity", fit.relative_permittivity, fit.relative_stderr, "")]
+        n = report.document["points"]
+        extra = [("data", f"{n} points" + (", with stretch" if report.data.get("stretch") is not None else ", unstretched"))]
+        title = f"permittivity fit of {report.sources[0]}"
+    return fit_table(title, rows, extra)
+
+
 def compare_table(doc: dict) -> Table:
     """One row per cycle shape: harvest, densities, fraction of the envelope, verdict."""
     rows = doc["rows"]

@@ -1,0 +1,107 @@
+"""The fits as the public API: each command's JSON is its API result's ``to_dict()``, data come from a path or a
+DataFrame alike, and the library's errors name its parameters."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import degcli as deg
+from degcli.cli.main import app
+from degcli.errors import ParameterError
+
+DATA = Path(__file__).resolve().parents[1] / "configs" / "data"
+runner = CliRunner()
+
+
+def _timeless(doc: dict) -> dict:
+    """A fit's document without the seconds it took (the only value two runs do not share)."""
+    doc = json.loads(json.dumps(doc))
+    doc.pop("seconds", None)
+    return doc
+
+
+FITS = {
+    "tensile": (lambda: deg.fit_tensile(str(DATA / "synthetic_vhb4910_uniaxial.csv")),
+                ["tensile", str(DATA / "synthetic_vhb4910_uniaxial.csv")]),
+    "tensile_force": (lambda: deg.fit_tensile(str(DATA / "synthetic_vhb4910_force.csv"),
+                                              columns="displacement_mm,force_N", gauge_length="20 mm",
+                                              width="10 mm", thickness=1e-3),
+                      ["tensile", str(DATA / "synthetic_vhb4910_force.csv"), "--columns", "displacement_mm,force_N",
+                       "--gauge-length", "20 mm", "--width", "10 mm", "--thickness", "1 mm"]),
+    "joint": (lambda: deg.fit_tensile([f"{DATA / 'treloar1944_uniaxial.csv'}:uniaxial",
+                                       (str(DATA / "treloar1944_planar.csv"), "planar", 2.0)], model="yeoh"),
+              ["tensile", f"{DATA / 'treloar1944_uniaxial.csv'}:uniaxial", f"{DATA / 'treloar1944_planar.csv'}:planar:2",
+               "--model", "yeoh"]),
+    "breakdown": (lambda: deg.fit_breakdown(DATA / "synthetic_vhb4910_breakdown.csv", degree=2),
+                  ["breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"), "--degree", "2"]),
+    "permittivity": (lambda: deg.fit_permittivity(DATA / "synthetic_vhb4910_capacitance.csv", "1600 mm^2", "1 mm"),
+                     ["permittivity", str(DATA / "synthetic_vhb4910_capacitance.csv"), "--area", "1600 mm^2",
+                      "--thickness", "1 mm"]),
+    "viscoelastic": (lambda: deg.fit_viscoelastic(DATA / "synthetic_vhb4910_viscoelastic.csv"),
+                     ["viscoelastic", str(DATA / "synthetic_vhb4910_viscoelastic.csv")]),
+}
+
+
+@pytest.mark.parametrize("name", list(FITS))
+def test_every_fit_commands_json_is_its_api_results_document(name, monkeypatch):
+    import degcli.fit.viscoelastic as visco
+
+    fitted = {}  # the branches' fit (seconds) once: the command and the API differ only in what they make of it
+    slow = visco.fit_branches
+    monkeypatch.setattr(visco, "fit_branches", lambda *a, **k: fitted.setdefault("fit", slow(*a, **k)))
+    call, args = FITS[name]
+    res = runner.invoke(app, ["fit", *args, "--json"])
+    assert res.exit_code == 0, res.output
+    report = call()
+    assert _timeless(json.loads(res.stdout)) == _timeless(report.to_dict())
+    assert report.toml == json.loads(res.stdout)["toml"] and report.toml.startswith("[material")
+
+
+def test_a_dataframe_fits_as_its_csv_file():
+    pd = pytest.importorskip("pandas")
+    path = DATA / "synthetic_vhb4910_uniaxial.csv"
+    frame = pd.read_csv(path, comment="#")
+    from_file, from_frame = deg.fit_tensile(path), deg.fit_tensile(frame)
+    assert from_frame.fit.parameters == from_file.fit.parameters
+    assert from_frame.document["cases"][0]["file"] == "the DataFrame"
+    bad = frame.copy()
+    bad.loc[3, bad.columns[1]] = float("nan")
+    with pytest.raises(deg.ConfigError, match=r"^the DataFrame: line 5, column 'stress_kPa': 'nan' is not a finite"):
+        deg.fit_tensile(bad)
+
+
+def test_a_written_fit_reads_back_and_says_what_it_wrote(tmp_path):
+    target = tmp_path / "film.toml"
+    report = deg.fit_breakdown(DATA / "synthetic_vhb4910_breakdown.csv", degree=2, write=target)
+    path, backup, created = report.written
+    assert path == target and backup is None and created
+    law = deg.load(target).config.material.breakdown
+    assert law.unit == "MV/m"  # written in MV/m, to the digits it was fitted to
+    assert [c * 1e6 for c in law.coefficients] == pytest.approx(report.fit.coefficients_V_per_m, rel=1e-9, abs=0)
+    report.write(target)  # a second time: the first kept as a backup
+    assert report.written[1] is not None and report.written[1].exists()
+
+
+@pytest.mark.parametrize("call, api_words, option_words", [
+    (lambda: deg.fit_tensile(str(DATA / "synthetic_vhb4910_uniaxial.csv"), terms=9), "terms: need 1 to 6",
+     "--terms: need 1 to 6"),
+    (lambda: deg.fit_tensile(str(DATA / "synthetic_vhb4910_force.csv"), columns="displacement_mm,force_N",
+                             gauge_length="20 mm"), "columns: force-displacement data needs gauge_length, width and "
+     "thickness", "--columns: force-displacement data needs --gauge-length, --width and --thickness"),
+    (lambda: deg.fit_permittivity(DATA / "synthetic_vhb4910_capacitance.csv", "-1 mm^2", "1 mm"),
+     "area: must be positive", "--area: must be positive"),
+    (lambda: deg.fit_breakdown(DATA / "synthetic_vhb4910_breakdown.csv", degree=-1), "degree: must not be negative",
+     "--degree: must not be negative"),
+    (lambda: deg.fit_viscoelastic(DATA / "synthetic_vhb4910_viscoelastic.csv", branches=0), "branches: need 1 to",
+     "--branches: need 1 to"),
+])
+def test_a_fits_bad_argument_is_named_as_the_parameter_and_worded_as_the_option(call, api_words, option_words):
+    from degcli.cli.common import option
+
+    with pytest.raises(ParameterError) as err:
+        call()
+    assert str(err.value).startswith(api_words) and err.value.worded(option).startswith(option_words)
