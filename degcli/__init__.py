@@ -28,6 +28,7 @@ _API = {
     "compare": ("degcli.api", "compare"),
     "optimize": ("degcli.api", "optimize"),
     "uq": ("degcli.api", "uq"),
+    "pareto": ("degcli.api", "pareto"),
     "fit_tensile": ("degcli.fitting", "fit_tensile"),
     "fit_viscoelastic": ("degcli.fitting", "fit_viscoelastic"),
     "fit_breakdown": ("degcli.fitting", "fit_breakdown"),

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .design import Design
+from .errors import ConfigError
 from .runs import CycleRun
 
 
@@ -273,22 +274,59 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
     return SweepResult(design, axes, columns, best_index(columns), sampled=sample is not None)
 
 
+def _optimisation_inputs(design, vary, margins, shape, seed):
+    from .errors import ParameterError, worded
+    from .optimization import check_seed, parse_margin, parse_variables
+
+    check_seed(seed)
+    design = _as_design(design)
+    if shape is not None:
+        try:
+            design = design.replace(shape=shape)
+        except ConfigError as exc:
+            raise ParameterError(lambda p, exc=exc: f"{p('shape')}: {worded(exc.detail, p)}") from None
+    if not vary:
+        raise ParameterError(lambda p: f"{p('vary')}: give at least one parameter to vary (e.g. phi_in)")
+    return design, parse_variables(design, vary), [parse_margin(m) for m in margins]
+
+
 def optimize(design, vary, objective: str = "harvested", margins=(), shape: str | None = None, seed: int = 0,
-             reliability: float | None = None, reliability_samples: int = 1000):
+             reliability: float | None = None, reliability_samples: int = 1000, progress=None, write=None):
     """Maximise the objective over the ``vary`` parameters within every limit and margin (as ``deg
     optimize``). vary: a name (its default range), a tuple (name, low, high) or a list of them; margins: strings such as
     ``"breakdown=1.2"`` or tuples (limit, value); reliability: the least probability of staying within
     limits under the design's ``[[uncertainty]]`` (``reliability_samples`` per design, common random
-    numbers). Returns an :class:`~degcli.optimize.Optimum`."""
-    from .optimization import Problem, optimize as run, parse_margin, parse_variables, with_margins
+    numbers); progress: callable(generation, most generations); write: save the optimised config there when
+    the optimum is within the limits and unique (``Optimum.written``; otherwise nothing is written and
+    ``Optimum.unique`` or ``.feasible`` says why). Returns an :class:`~degcli.optimization.Optimum`."""
+    from .optimization import Problem, optimize as run, with_margins
 
-    design = _as_design(design)
-    if shape is not None:
-        design = design.replace(shape=shape)
-    variables = parse_variables(design, vary)
-    ms = [parse_margin(m) for m in margins]
-    return run(Problem(with_margins(design, ms), variables, objective, ms, reliability=reliability,
-                       reliability_samples=reliability_samples, reliability_seed=seed), seed=seed)
+    design, variables, ms = _optimisation_inputs(design, vary, margins, shape, seed)
+    opt = run(Problem(with_margins(design, ms), variables, objective, ms, reliability=reliability,
+                      reliability_samples=reliability_samples, reliability_seed=seed), seed=seed, progress=progress)
+    if write is not None and opt.feasible and opt.unique:
+        from dataclasses import replace
+
+        backup, _ = opt.write(write)
+        opt = replace(opt, written=Path(write), backup=backup)
+    return opt
+
+
+def pareto(design, vary, trace: str, steps: int = 11, objective: str = "harvested", margins=(),
+           shape: str | None = None, seed: int = 0, progress=None):
+    """The best objective against one required margin (as ``deg optimize --pareto``): ``trace`` a range
+    ``"LIMIT=LOW..HIGH"`` (e.g. ``"breakdown=1..2"``) of ``steps`` values, the other ``margins`` held, each
+    optimisation starting from the previous optimum. Returns a :class:`~degcli.optimization.Pareto`."""
+    from .optimization import Margin, Pareto, Problem, pareto as run, pareto_values, with_margins
+
+    design, variables, ms = _optimisation_inputs(design, vary, margins, shape, seed)
+    limit, values = pareto_values(trace, steps)
+    Problem(with_margins(design, ms), variables, objective, ms)
+    for v in (values[0], values[-1]):  # every margin value must give valid designs before any work
+        end = [m for m in ms if m.limit != limit] + [Margin(limit, float(v))]
+        Problem(with_margins(design, end, "pareto"), variables, objective, end)
+    points = run(design, variables, objective, ms, limit, values, seed, progress=progress)
+    return Pareto(design, variables, objective, limit, points)
 
 
 def uq(design, samples: int = 1000, method: str = "lhs", seed: int = 0, sensitivity: bool = False,

@@ -316,6 +316,9 @@ class Optimum:
     probability_within_limits: float | None = None
     #: another design of the same objective (to FLAT_RTOL) far from ``best``: the optimum is not unique
     alternative: dict | None = None
+    #: the config it was written to (``api.optimize(write=...)``), and that file's backup
+    written: object = None
+    backup: object = None
 
     @property
     def unique(self) -> bool:
@@ -338,6 +341,43 @@ class Optimum:
     @property
     def fraction_of_envelope(self) -> float:
         return float(self.run.result.fraction_of_envelope[0])
+
+    def write(self, path) -> tuple:
+        """Save the optimised config at path: the varied values (every digit, so that an optimum on a boundary
+        reads back within the limits) and the margins built into the limits, comments kept, an existing file
+        backed up first. Returns (backup or None, created). Refused (ParameterError) for an optimum that is
+        not within the limits or not unique."""
+        from pathlib import Path
+
+        from .config_write import set_path, write_config
+        from .fit.toml_block import written_value
+
+        path = Path(path)
+        if not self.feasible:
+            raise ParameterError(lambda p: f"{p('write')}: nothing written to {path} (no feasible design)")
+        if not self.unique:
+            raise ParameterError(lambda p: f"{p('write')}: nothing written to {path}: the optimum is not unique "
+                                 "(another design converts the same); fix one of the varied parameters and optimise "
+                                 "again")
+        d = self.design
+        params = d.parameters()
+        updates = dict(self.best)
+        tightened = d.values()
+        for m in self.problem.margins:
+            updates.setdefault(MARGIN_KEYS[m.limit], tightened[MARGIN_KEYS[m.limit]])
+        src = Path(d.source.split(" (with ")[0])
+        original = src.read_text(encoding="utf-8") if src.is_file() else None
+
+        def edit(doc):
+            for key, value in updates.items():
+                set_path(doc, key, written_value(value, params[key].dimension, digits=17))
+            if d.shape != "seed" or "shape" in doc.get("cycle", {}):
+                set_path(doc, "cycle.shape", d.shape)
+
+        try:
+            return write_config(path, edit, base_text=original)
+        except OSError as exc:
+            raise ParameterError(lambda p, exc=exc: f"{p('write')}: cannot write {path} ({exc.strerror or exc})") from None
 
     def to_dict(self) -> dict:
         """The JSON document of ``deg optimize --json``."""
@@ -369,6 +409,7 @@ class Optimum:
             "evaluations": self.evaluations,
             "generations": self.generations,
             "seconds": self.seconds,
+            "written": None if self.written is None else str(self.written),
         }
 
 
@@ -540,6 +581,74 @@ def _refine(problem: Problem, u, fu, scale: float, maxiter: int = 200, h: float 
 class ParetoPoint:
     margin: float
     optimum: Optimum
+
+
+@dataclass
+class Pareto:
+    """The best objective against one required margin: a :class:`ParetoPoint` per margin value."""
+
+    design: Design
+    variables: list
+    objective: str
+    margin: str
+    points: list
+
+    @property
+    def margin_unit(self) -> str:
+        return "Pa" if self.margin == "tension" else ""
+
+    @property
+    def feasible(self) -> bool:
+        """Some margin value admits a design within the limits."""
+        return any(p.optimum.feasible for p in self.points)
+
+    def rows(self) -> list[dict]:
+        """Per margin value: the objective (None where no design meets the limits), within limits, the fraction
+        of the envelope, what binds and the varied parameters' values (SI)."""
+        return [{"margin": p.margin, "objective": p.optimum.objective if p.optimum.feasible else None,
+                 "within_limits": p.optimum.feasible, "fraction_of_envelope": p.optimum.fraction_of_envelope,
+                 "binding": p.optimum.binding, **dict(p.optimum.best)} for p in self.points]
+
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        """The JSON document of ``deg optimize --pareto --json``."""
+        return {"config": self.design.name, "shape": self.design.shape, "objective_name": self.objective,
+                "objective_unit": OBJECTIVES[self.objective][1], "margin": self.margin,
+                "margin_unit": self.margin_unit, "points": self.rows(), "figures": list(figures or [])}
+
+    def write_csv(self, path) -> None:
+        """The rows as a CSV file (SI units; a list, such as what binds, joined by ";"), written whole or not
+        at all."""
+        import csv
+
+        from .files import atomic_path
+
+        rows = self.rows()
+        try:
+            with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+                w.writeheader()
+                for r in rows:
+                    w.writerow({k: ";".join(v) if isinstance(v, list) else v for k, v in r.items()})
+        except OSError as exc:
+            raise ParameterError(lambda p, exc=exc: f"{p('csv')}: cannot write {path} ({exc.strerror or exc})") from None
+
+
+def pareto_values(text: str, steps: int):
+    """The margin and its values of a trace ``"LIMIT=LOW..HIGH"`` with ``steps`` values."""
+    limit, eq, rng = text.partition("=")
+    limit = limit.strip()
+    if not eq:
+        raise ParameterError(lambda p: f"{p('pareto')}: {text!r}: give LIMIT=LOW..HIGH (e.g. breakdown=1..2)")
+    if limit not in MARGINS:
+        raise ParameterError(lambda p: f"{p('pareto')}: {limit!r} is not a limit with a margin (limits: "
+                             f"{', '.join(MARGINS)})")
+    lo, hi = split_range(rng, "pareto", limit)
+    lo, hi = parse_margin((limit, lo), "pareto").value, parse_margin((limit, hi), "pareto").value
+    if not lo < hi:
+        raise ParameterError(lambda p: f"{p('pareto')}: {limit}={rng}: the range is empty (LOW must be below HIGH)")
+    if steps < 2:
+        raise ParameterError(lambda p: f"{p('steps')}: need at least 2 margin values, got {steps}")
+    return limit, np.linspace(lo, hi, steps)
 
 
 def pareto(design: Design, variables, objective: str, margins: list[Margin], trace: str, values, seed: int = 0,

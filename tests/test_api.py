@@ -106,3 +106,29 @@ def test_library_errors_name_the_calls_parameters_and_the_command_line_its_optio
         err.value.worded(option).startswith("--steps2: need at least 2")
     res = CliRunner().invoke(app, ["sweep", "lambda_m", "--and", "phi_in", "--steps2", "1"])
     assert res.exit_code == 1 and res.stderr.startswith("deg: error: --steps2: need at least 2")
+
+
+def _timeless(doc):
+    doc = json.loads(json.dumps(doc))
+    doc.pop("seconds", None)
+    for p in doc.get("points", []):
+        p.pop("seconds", None)
+    return doc
+
+
+def test_optimize_and_its_pareto_trace_are_their_api_results_documents(tmp_path):
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--min-margin", "breakdown=1.2", "--json",
+                              "--write", str(tmp_path / "best.toml")])
+    assert res.exit_code == 0, res.output
+    opt = deg.optimize(deg.load(), "phi_in", margins=["breakdown=1.2"], write=tmp_path / "again.toml")
+    cli = _timeless(json.loads(res.stdout))
+    assert cli.pop("written") == str(tmp_path / "best.toml")
+    api = _timeless(opt.to_dict())
+    assert api.pop("written") == str(tmp_path / "again.toml") and cli == api
+    assert (tmp_path / "best.toml").read_text() == (tmp_path / "again.toml").read_text()
+    res = runner.invoke(app, ["optimize", "--vary", "phi_in", "--pareto", "breakdown=1..1.5", "--steps", "2",
+                              "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    trace = deg.pareto(deg.load(), "phi_in", "breakdown=1..1.5", steps=2)
+    assert _timeless(json.loads(res.stdout)) == _timeless(trace.to_dict())
+    assert [r["margin"] for r in trace.rows()] == [1.0, 1.5] and trace.feasible

@@ -36,64 +36,44 @@ def optimize(
     Exit status: 0 an optimum within the limits, 3 when no design in the bounds meets them, 1 for bad input.
     """
     design = load(config)
+    from .. import api
     from ..config import ConfigError
-    from ..optimization import MARGINS, Problem, check_seed, parse_margin, parse_variables, with_margins
 
     try:
-        check_seed(seed)
-        if shape is not None:
-            try:
-                design = design.replace(shape=shape)
-            except ConfigError as exc:
-                raise ConfigError(f"--shape: {exc.detail}") from None
-        if not vary:
-            raise ConfigError("--vary: give at least one parameter to vary (e.g. --vary phi_in)")
-        variables = parse_variables(design, vary)
-        margins = [parse_margin(m) for m in (min_margin or [])]
-        trace = None
-        if pareto is not None:
-            trace, values = _pareto_values(pareto, steps, MARGINS)
-            if write is not None:
-                raise ConfigError("--write: saves one optimum; it cannot be combined with --pareto")
-        elif csv_path is not None:
+        if pareto is not None and write is not None:
+            raise ConfigError("--write: saves one optimum; it cannot be combined with --pareto")
+        if pareto is None and csv_path is not None:
             raise ConfigError("--csv: writes the --pareto table; give --pareto")
-        tight = with_margins(design, margins)
-        if reliability is not None and trace is not None:
+        if pareto is not None and reliability is not None:
             raise ConfigError("--reliability: not with --pareto (one optimum at a stated reliability)")
-        problem = Problem(tight, variables, objective, margins, reliability=reliability,
-                          reliability_samples=reliability_samples, reliability_seed=seed)
-        if trace is not None:  # every margin value must give valid designs before any work
-            for v in (values[0], values[-1]):
-                ms = [m for m in margins if m.limit != trace] + [parse_margin((trace, v), "--pareto")]
-                Problem(with_margins(design, ms, "--pareto"), variables, objective, ms)
+        if csv_path is not None:
+            refuse_overwrite(csv_path, force, "--csv")
+        if pareto is not None:
+            progress, stop = progress_bar(steps, "optimisations", enabled=not as_json)
+            try:
+                trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
+                                   progress=progress)
+            finally:
+                stop()
+            _show_pareto(trace, csv_path, out, fmt, no_plot, as_json)
+            return
+        progress, stop = progress_bar(300, "generations", enabled=not as_json)
+        try:
+            opt = api.optimize(design, vary or [], objective, min_margin or [], shape, seed, reliability,
+                               reliability_samples, progress=progress, write=write)
+        finally:
+            stop()
     except ConfigError as exc:
         fail(exc)
-    if csv_path is not None:
-        refuse_overwrite(csv_path, force, "--csv")
-
-    if trace is not None:
-        _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json)
-        return
-
-    from ..optimization import optimize as run
-
-    progress, stop = progress_bar(300, "generations", enabled=not as_json)
-    try:
-        opt = run(problem, seed=seed, progress=progress)
-    finally:
-        stop()
+    design, variables, margins = opt.problem.design, opt.problem.variables, opt.problem.margins
     doc = opt.to_dict()
-    written = None
     if write is not None and opt.feasible and not opt.unique:
         warn(f"--write: nothing written to {write}: the optimum is not unique (another design converts the same); "
              "fix one of the varied parameters and optimise again")
-    elif write is not None and opt.feasible:
-        written = _write(write, opt)
     code = 0 if doc["within_limits"] else EXIT_VIOLATION
     if as_json:
         from ..present.report import dumps
 
-        doc["written"] = None if written is None else str(write)
         typer.echo(dumps(doc))
         raise typer.Exit(code)
 
@@ -133,124 +113,46 @@ def optimize(
         con.print(f"probability of staying within limits: {r['probability_within_limits']:.4f} (required "
                   f"{r['required']:g}; {r['samples']} samples of the " + esc("[[uncertainty]]") + " entries per design)")
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
-    if written is not None:
-        backup, created = written
-        con.print(f"wrote {esc(write)}" + ("" if created else f" (previous version kept as {esc(backup)})"))
+    if opt.written is not None:
+        con.print(f"wrote {esc(write)}" + ("" if opt.backup is None else f" (previous version kept as {esc(opt.backup)})"))
 
 
-def _pareto_values(text: str, steps: int, margins):
-    import numpy as np
-
-    from ..config import ConfigError
-    from ..optimization import split_range, parse_margin
-
-    limit, eq, rng = text.partition("=")
-    limit = limit.strip()
-    if not eq:
-        raise ConfigError(f"--pareto: {text!r}: give LIMIT=LOW..HIGH (e.g. breakdown=1..2)")
-    if limit not in margins:
-        raise ConfigError(f"--pareto: {limit!r} is not a limit with a margin (limits: {', '.join(margins)})")
-    lo, hi = split_range(rng, "--pareto", limit)
-    lo, hi = parse_margin((limit, lo), "--pareto").value, parse_margin((limit, hi), "--pareto").value
-    if not lo < hi:
-        raise ConfigError(f"--pareto: {limit}={rng}: the range is empty (LOW must be below HIGH)")
-    if steps < 2:
-        raise ConfigError(f"--steps: need at least 2 margin values, got {steps}")
-    return limit, np.linspace(lo, hi, steps)
-
-
-def _write(path: Path, opt):
-    """Save the optimised config: the varied values and the margins built into the limits."""
-    from ..config import ConfigError
-    from ..config_write import set_path, write_config
-    from ..fit.toml_block import written_value
-    from ..optimization import MARGIN_KEYS
-
-    d = opt.design
-    params = d.parameters()
-    updates = dict(opt.best)
-    tightened = d.values()
-    for m in opt.problem.margins:
-        updates.setdefault(MARGIN_KEYS[m.limit], tightened[MARGIN_KEYS[m.limit]])
-    src = Path(d.source.split(" (with ")[0])
-    original = src.read_text(encoding="utf-8") if src.is_file() else None
-
-    def edit(doc):
-        for key, value in updates.items():
-            # every digit: an optimum on a boundary must read back within the limits
-            set_path(doc, key, written_value(value, params[key].dimension, digits=17))
-        if d.shape != "seed" or "shape" in doc.get("cycle", {}):
-            set_path(doc, "cycle.shape", d.shape)
-
-    try:
-        return write_config(path, edit, base_text=original)
-    except ConfigError as exc:
-        fail(exc)
-    except OSError as exc:
-        fail(f"--write: cannot write {path} ({exc.strerror or exc})")
-
-
-def _run_pareto(design, variables, objective, margins, trace, values, seed, csv_path, out, fmt, no_plot, as_json):
+def _show_pareto(trace, csv_path, out, fmt, no_plot, as_json):
     from ..optimization import OBJECTIVES
-    from ..optimization import pareto as run_pareto
 
-    progress, stop = progress_bar(len(values), f"optimisations ({trace} margin)", enabled=not as_json)
-    try:
-        points = run_pareto(design, variables, objective, margins, trace, values, seed, progress=progress)
-    finally:
-        stop()
-    unit = "Pa" if trace == "tension" else ""
-    rows = [{"margin": p.margin, "objective": p.optimum.objective if p.optimum.feasible else None,
-             "within_limits": p.optimum.feasible, "fraction_of_envelope": p.optimum.fraction_of_envelope,
-             "binding": p.optimum.binding, **{k: v for k, v in p.optimum.best.items()}} for p in points]
+    design, objective = trace.design, trace.objective
     figures = []
     if csv_path is not None:
-        _write_rows(csv_path, rows)
+        trace.write_csv(csv_path)
+    rows = trace.rows()
     if not no_plot:
         from ..present.figures import save_figure
         from ..present.optimize_figures import pareto_figure
 
         out_dir = out_dir_for(out, design.name)
         label = f"{OBJECTIVES[objective][0]} [{OBJECTIVES[objective][1]}]"
-        fig = pareto_figure(trace, unit, values, [r["objective"] for r in rows], label,
-                            title=f"{design.name}: best {objective} against the {trace} margin")
+        fig = pareto_figure(trace.margin, trace.margin_unit, [r["margin"] for r in rows], [r["objective"] for r in rows],
+                            label, title=f"{design.name}: best {objective} against the {trace.margin} margin")
         try:
-            figures.append(str(save_figure(fig, out_dir / f"pareto_{trace}.{fmt.value}")))
+            figures.append(str(save_figure(fig, out_dir / f"pareto_{trace.margin}.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
-    feasible = any(r["within_limits"] for r in rows)
-    doc = {"config": design.name, "shape": design.shape, "objective_name": objective,
-           "objective_unit": OBJECTIVES[objective][1], "margin": trace, "margin_unit": unit,
-           "points": rows, "figures": figures}
+    doc = trace.to_dict(figures)
     if as_json:
         from ..present.report import dumps
 
         typer.echo(dumps(doc))
-        raise typer.Exit(0 if feasible else EXIT_VIOLATION)
+        raise typer.Exit(0 if trace.feasible else EXIT_VIOLATION)
     from ..present.tables import pareto_table
 
     con = console()
-    con.print(f"[bold]{esc(design.name)}[/bold]: best {objective} of the {design.shape} cycle against the {trace} margin")
-    con.print(pareto_table(doc, variables))
+    con.print(f"[bold]{esc(design.name)}[/bold]: best {objective} of the {design.shape} cycle against the "
+              f"{trace.margin} margin")
+    con.print(pareto_table(doc, trace.variables))
     if csv_path is not None:
         con.print(f"wrote {esc(csv_path)} ({len(rows)} rows)")
     for f in figures:
         con.print(f"saved {esc(f)}")
-    if not feasible:
+    if not trace.feasible:
         con.print("[bold red]infeasible: no margin value of the range admits a design within the limits[/bold red]")
         raise typer.Exit(EXIT_VIOLATION)
-
-
-def _write_rows(path: Path, rows: list[dict]):
-    import csv
-
-    from ..files import atomic_path
-
-    try:
-        with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: ";".join(v) if isinstance(v, list) else v for k, v in r.items()})
-    except OSError as exc:
-        fail(f"--csv: cannot write {path} ({exc.strerror or exc})")
