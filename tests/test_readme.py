@@ -1,4 +1,4 @@
-"""Every code block of the README runs as written: the Python blocks are executed, every `deg` line of the
+"""Every code block of the README and of the documentation's guides runs as written: the Python blocks are executed, every `deg` line of the
 shell blocks is run (in a scratch folder holding the repository's configs, so that nothing is written into
 the repository), and each must succeed. A block marked ``<!-- readme-test: skip (why) -->`` is not run (a
 cluster, or millions of designs); usage lines with [OPTIONS] in brackets are synopses, not commands."""
@@ -12,10 +12,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-README = (ROOT / "README.md").read_text()
+#: the README and the guides of the documentation site, whose commands a reader copies
+PAGES = ["README.md", "docs/index.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "howto").glob("*.md")),
+         "docs/reference/configuration.md"]
 BLOCK = re.compile(r"(<!-- readme-test: skip[^>]*-->\s*\n)?```(\w*)\n(.*?)```", re.S)
-BLOCKS = [(m.group(2), m.group(3), bool(m.group(1)), README[:m.start()].count("\n") + 1)
-          for m in BLOCK.finditer(README)]
+BLOCKS = [(m.group(2), m.group(3), bool(m.group(1)), f"{page}:{text[:m.start()].count(chr(10)) + 1}")
+          for page in PAGES for text in [(ROOT / page).read_text()] for m in BLOCK.finditer(text)]
 
 
 def _commands(body: str):
@@ -49,7 +51,7 @@ def test_the_readme_has_blocks_to_run():
     assert len(SHELL) >= 10 and PYTHON
 
 
-@pytest.mark.parametrize("lang, body, line", SHELL, ids=[f"line{b[2]}" for b in SHELL])
+@pytest.mark.parametrize("lang, body, line", SHELL, ids=[b[2] for b in SHELL])
 def test_every_deg_command_of_the_readme_runs(scratch, lang, body, line):
     import matplotlib
     from typer.testing import CliRunner
@@ -64,13 +66,13 @@ def test_every_deg_command_of_the_readme_runs(scratch, lang, body, line):
             continue
         os.chdir(cwd)  # (restored by the fixture below)
         res = CliRunner().invoke(app, shlex.split(command)[1:])
-        assert res.exit_code in (0, 3), f"README line {line}: {command}\n{res.output[-800:]}"
+        assert res.exit_code in (0, 3), f"{line}: {command}\n{res.output[-800:]}"
 
 
-@pytest.mark.parametrize("body, line", PYTHON, ids=[f"line{b[1]}" for b in PYTHON])
+@pytest.mark.parametrize("body, line", PYTHON, ids=[b[1] for b in PYTHON])
 def test_every_python_block_of_the_readme_runs(scratch, body, line, monkeypatch):
     import matplotlib
 
     matplotlib.use("Agg")
     monkeypatch.chdir(scratch)
-    exec(compile(body, f"README.md:{line}", "exec"), {"__name__": "readme"})
+    exec(compile(body, line, "exec"), {"__name__": "readme"})
