@@ -44,7 +44,7 @@ def warn(message):
 
 def load(config: Path | None):
     """The Design of a config file (the bundled seed when None), or exit 1 with its one-line error."""
-    from ..config import ConfigError
+    from ..errors import ConfigError
     from ..design import Design
 
     try:

@@ -98,7 +98,7 @@ def compare(
     every path over the allowable region in both planes."""
     design = load(config)
     from ..api import compare as run_compare
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     names = None if shapes is None else [x.strip() for x in shapes.split(",") if x.strip()]
     try:

@@ -44,7 +44,7 @@ FmtOpt = Annotated[FigureFormat, typer.Option("--format", help="Figure file form
 
 def _run(fit, as_json: bool, plot: bool, out: Path | None, fmt, write: Path | None):
     """Call one fit of the API and print (or write) what it gives: the table and the TOML, or its JSON."""
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     try:
         report = fit()

@@ -30,7 +30,7 @@ def limits(
     if not 0 <= warn_margin < 1e6:
         fail(f"--warn-margin: must be a finite slack of at least 0, got {warn_margin:g}")
     from ..api import check_limits
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     try:
         report = check_limits(design, dead_load)

@@ -34,7 +34,7 @@ def materials(ctx: typer.Context):
 @app.command("show")
 def show(name: Annotated[str, typer.Argument(help="Name of the set, as listed by `deg materials`.")]):
     """Print one set as TOML, ready to paste into a config."""
-    from ..config import ConfigError
+    from ..errors import ConfigError
     from ..presets import preset_text
 
     try:

@@ -37,7 +37,7 @@ def optimize(
     """
     design = load(config)
     from .. import api
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     try:
         if pareto is not None and write is not None:

@@ -51,7 +51,7 @@ def sweep(
         if not params:
             fail("PARAM: missing; name a parameter to sweep after the config (e.g. lambda_m=1.5..5:50)")
     design = load(config)
-    from ..config import ConfigError
+    from ..errors import ConfigError
     from ..sweeps import Sample, make_axis, parse_axis_spec
 
     try:
@@ -243,7 +243,7 @@ def _where(grid, row) -> str:
 def _log_markers(design, params: list[str], log: bool):
     """Split ``--log NAME`` out of the PARAMs: with --log, a bare NAME that is also given as
     NAME=LOW..HIGH marks that axis logarithmic. Returns (the axis specs, the marked paths)."""
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     ranged = {design.resolve(p.partition("=")[0].strip()) for p in params if "=" in p}
     if not log or not ranged:

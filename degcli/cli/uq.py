@@ -29,7 +29,7 @@ def uq(
     often, and with --sensitivity which input dominates the spread."""
     design = load(config)
     from ..api import uq as run
-    from ..config import ConfigError
+    from ..errors import ConfigError
 
     try:
         result = run(design, samples=samples, method=method, seed=seed, sensitivity=sensitivity,
