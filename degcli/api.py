@@ -169,6 +169,8 @@ class SweepResult:
     columns: dict
     best: int | None
     sampled: bool = False
+    #: the sample drawn instead of the grid (``sweeps.Sample``: its method and seed), or None
+    plan: object = None
 
     def __len__(self) -> int:
         return len(self.columns["energy_J.harvested"])
@@ -183,6 +185,28 @@ class SweepResult:
             return None
         return {k: v[self.best].item() if hasattr(v[self.best], "item") else v[self.best]
                 for k, v in self.columns.items()}
+
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        """The JSON document of ``deg sweep --json``: the swept parameters, the grid's shape (or the sample),
+        the best design within limits (and, in time, the best power), every design and the figures."""
+        from .present.report import json_value
+        from .sweeps import best_index
+
+        cols, n = self.columns, len(self)
+
+        def row(i):
+            return None if i is None else {k: json_value(v[i]) for k, v in cols.items()}
+
+        plan = self.plan
+        return {
+            "config": self.design.name, "parameters": [a.path for a in self.axes],
+            "shape": [n] if self.sampled else [a.values.size for a in self.axes],
+            "sample": None if plan is None else {"method": plan.method, "seed": plan.seed, "designs": n},
+            "best": row(self.best),
+            **({"best_power": row(best_index(cols, "power_W"))} if "power_W" in cols else {}),
+            "points": [row(i) for i in range(n)],
+            "figures": list(figures or []),
+        }
 
     def to_xarray(self):
         """The grid as an xarray Dataset: one dimension per swept parameter (its values as the coordinate,
@@ -271,7 +295,8 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
                       identity={**sweep_identity(design), "envelope": envelope}) as sink:
             stream_sweep(design, target, [memory, sink], progress=progress, scheduler=scheduler, envelope=envelope)
     columns = memory.columns()
-    return SweepResult(design, axes, columns, best_index(columns), sampled=sample is not None)
+    plan = target if sample is not None else None
+    return SweepResult(design, axes, columns, best_index(columns), sampled=sample is not None, plan=plan)
 
 
 def _optimisation_inputs(design, vary, margins, shape, seed):

@@ -415,6 +415,12 @@ class UQResult:
     def invalid_samples(self) -> int:
         return int(np.count_nonzero(~self.valid))
 
+    def to_dict(self, figures: list[str] | None = None) -> dict:
+        """The JSON document of ``deg uq --json`` (SI units; null = undefined)."""
+        from .present.report import uq_document
+
+        return uq_document(self, figures)
+
     def to_pandas(self):
         """The valid samples (one row each: the drawn inputs, then their results)."""
         import pandas as pd

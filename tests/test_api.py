@@ -132,3 +132,26 @@ def test_optimize_and_its_pareto_trace_are_their_api_results_documents(tmp_path)
     trace = deg.pareto(deg.load(), "phi_in", "breakdown=1..1.5", steps=2)
     assert _timeless(json.loads(res.stdout)) == _timeless(trace.to_dict())
     assert [r["margin"] for r in trace.rows()] == [1.0, 1.5] and trace.feasible
+
+
+def test_sweep_compare_and_uq_commands_json_are_their_api_results_documents():
+    """The command prints what the API returns: the same document, key for key."""
+    res = runner.invoke(app, ["sweep", "lambda_m=2..5:7", "phi_in=0.5 kV..6 kV:5", "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    table = deg.sweep(deg.load(), [("lambda_m", 2.0, 5.0, 7), ("phi_in", "0.5 kV", "6 kV", 5)])
+    assert json.loads(res.stdout) == json.loads(json.dumps(table.to_dict()))
+    res = runner.invoke(app, ["sweep", "lambda_m=2..5", "phi_in=0.5 kV..6 kV", "--sample", "16", "--method", "sobol",
+                              "--json", "--no-plot"])
+    sample = deg.sweep(deg.load(), [("lambda_m", 2.0, 5.0), ("phi_in", "0.5 kV", "6 kV")], sample=16,
+                       method="sobol")
+    assert json.loads(res.stdout) == json.loads(json.dumps(sample.to_dict()))
+    assert json.loads(res.stdout)["sample"] == {"method": "sobol", "seed": 0, "designs": 16}
+    res = runner.invoke(app, ["cycle", "compare", "--json", "--no-plot"])
+    assert res.exit_code == 0 and json.loads(res.stdout) == json.loads(json.dumps(deg.compare(deg.load()).to_dict()))
+    uncertain = str(Path(__file__).resolve().parents[1] / "configs" / "vhb4910_uncertain.toml")
+    res = runner.invoke(app, ["uq", uncertain, "--samples", "64", "--json", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(json.dumps(deg.uq(deg.load(uncertain), samples=64).to_dict()))
+    for d in (doc, json.loads(res.stdout)):
+        d.pop("seconds", None)
+    assert json.loads(res.stdout) | {"seconds": None} == doc | {"seconds": None}

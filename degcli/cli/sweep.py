@@ -183,18 +183,10 @@ def sweep(
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
 
     if as_json:
-        from ..present.report import dumps, json_value
+        from ..api import SweepResult
+        from ..present.report import dumps
 
-        doc = {
-            "config": design.name, "parameters": [a.path for a in grid],
-            "shape": [n] if plan is not None else [a.values.size for a in grid],
-            "sample": None if plan is None else {"method": plan.method, "seed": plan.seed, "designs": n},
-            "best": None if best is None else {k: json_value(v[best]) for k, v in cols.items()},
-            **({"best_power": None if summary.best_power is None else
-                {k: json_value(v[summary.best_power]) for k, v in cols.items()}} if "power_W" in cols else {}),
-            "points": [{k: json_value(v[i]) for k, v in cols.items()} for i in range(n)],
-            "figures": figures,
-        }
+        doc = SweepResult(design, grid, cols, best, sampled=plan is not None, plan=plan).to_dict(figures)
         typer.echo(dumps(doc, indent=None))
         return
     from ..present.tables import sweep_table

@@ -52,9 +52,9 @@ def uq(
                                                out_dir / f"uq_sensitivity.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figures into {out_dir} ({exc.strerror or exc})")
-    from ..present.report import dumps, uq_document
+    from ..present.report import dumps
 
-    doc = uq_document(result, figures)
+    doc = result.to_dict(figures)
     if as_json:
         typer.echo(dumps(doc))
         return
