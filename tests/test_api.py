@@ -40,6 +40,10 @@ def test_run_cycle_document_equals_the_cli():
 def test_check_limits_document_equals_the_cli():
     cli = json.loads(runner.invoke(app, ["limits", "--json"]).stdout)
     assert json.loads(json.dumps(deg.check_limits(deg.load()).to_dict())) == cli
+    res = runner.invoke(app, ["limits", "--dead-load", "2 N", "--json"])
+    assert res.exit_code in (0, 3), res.output
+    loaded = json.loads(json.dumps(deg.check_limits(deg.load(), dead_load="2 N").to_dict()))
+    assert json.loads(res.stdout) == loaded and loaded != cli  # the pull-in under the load differs
 
 
 def test_sweep_columns_equal_the_csv(tmp_path):
