@@ -74,7 +74,7 @@ class Comparison:
 def compare(design, shapes=None) -> Comparison:
     """Run one design as several cycle shapes (default: every registered shape)."""
     from .core.cycles import SHAPES
-    from .errors import ConfigError, ParameterError, worded
+    from .errors import ParameterError, worded
 
     design = _as_design(design)
     names = list(SHAPES) if shapes is None else list(dict.fromkeys(shapes))

@@ -31,21 +31,41 @@ def keyword(name: str) -> str:
     return name if base == name else f"{base} of axis {name[len(base):]}"
 
 
+#: the mark around a parameter's name in a message, until a naming words it (a control character no message holds)
+_MARK = "\x1f"
+
+
+def _marked(name: str) -> str:
+    return f"{_MARK}{name}{_MARK}"
+
+
+def _render(marked: str, name) -> str:
+    parts = marked.split(_MARK)
+    return "".join(name(part) if k % 2 else part for k, part in enumerate(parts))
+
+
 class Words(str):
     """A message that names parameters of a call. As a str it words them as the library's keyword names;
     ``worded(name)`` words them as a caller's own (the command line: its options). Built from a function of
-    the naming: ``Words(lambda p: f"{p('steps')}: need at least 2 points, got {n}")``."""
+    the naming: ``Words(lambda p: f"{p('steps')}: need at least 2 points, got {n}")``. The function is called
+    once, when the message is made (with the parameters' names marked): a value that changes afterwards does
+    not change the message, and every wording of it survives pickling."""
 
     def __new__(cls, words):
-        self = super().__new__(cls, words(keyword))
-        self._words = words
+        marked = words(_marked)
+        self = super().__new__(cls, _render(marked, keyword))
+        self._marked = marked
         return self
 
     def worded(self, name=keyword) -> str:
-        return self._words(name)
+        return _render(self._marked, name)
 
-    def __reduce__(self):  # across processes (dask): the library's wording
-        return (str, (str(self),))
+    def __reduce__(self):  # across processes (dask): both wordings
+        return (_words_from_marked, (self._marked,))
+
+
+def _words_from_marked(marked: str) -> Words:
+    return Words(lambda p: _render(marked, p))
 
 
 class ParameterError(ConfigError):
@@ -61,7 +81,7 @@ class ParameterError(ConfigError):
         return self.words.worded(name)
 
     def __reduce__(self):
-        return (ConfigError, (str(self), self.detail))
+        return (ParameterError, (self.words,))
 
 
 def worded(message, name=keyword) -> str:

@@ -159,3 +159,19 @@ def test_sweep_compare_and_uq_commands_json_are_their_api_results_documents():
     for d in (doc, json.loads(res.stdout)):
         d.pop("seconds", None)
     assert json.loads(res.stdout) | {"seconds": None} == doc | {"seconds": None}
+
+
+def test_a_parameter_error_keeps_both_wordings_across_processes_and_later_changes():
+    """A message is made once: what it read then stays, and a worker's error (pickled back by dask) still words
+    its parameters as the command line's options."""
+    import pickle
+
+    from degcli.cli.common import option
+    from degcli.errors import ParameterError
+
+    state = {"n": 1}
+    err = ParameterError(lambda p: f"{p('steps2')}: need at least 2 points, got {state['n']}")
+    state["n"] = 5
+    back = pickle.loads(pickle.dumps(err))
+    assert isinstance(back, ParameterError) and str(back) == str(err) == "steps of axis 2: need at least 2 points, got 1"
+    assert back.worded(option) == err.worded(option) == "--steps2: need at least 2 points, got 1"

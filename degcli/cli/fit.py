@@ -42,7 +42,7 @@ OutOpt = Annotated[Optional[Path], typer.Option("--out", help="Folder for the fi
 FmtOpt = Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")]
 
 
-def _run(fit, as_json: bool, plot: bool, out: Path | None, fmt, write: Path | None):
+def _run(fit, as_json: bool, plot: bool, out: Path | None, fmt):
     """Call one fit of the API and print (or write) what it gives: the table and the TOML, or its JSON."""
     from ..errors import ConfigError
 
@@ -55,7 +55,8 @@ def _run(fit, as_json: bool, plot: bool, out: Path | None, fmt, write: Path | No
         from ..present.figures import save_figure
         from ..present.fit_figures import fit_figure
 
-        path = (out or DEFAULT_FIT_OUT) / f"fit_{report.kind}{'_' + report.fit.model if report.kind == 'tensile' else ''}.{fmt.value}"
+        stem = f"fit_{report.kind}" + (f"_{report.fit.model}" if report.kind == "tensile" else "")  # one per model
+        path = (out or DEFAULT_FIT_OUT) / f"{stem}.{fmt.value}"
         try:
             figures.append(str(save_figure(fit_figure(report), path)))
         except OSError as exc:
@@ -74,9 +75,9 @@ def _run(fit, as_json: bool, plot: bool, out: Path | None, fmt, write: Path | No
     con.print("TOML for deg (paste into a config, or use --write CONFIG):", style="bold")
     typer.echo(report.toml)
     if report.written is not None:
-        _, backup, created = report.written
-        con.print(f"created {esc(write)} from the bundled seed config, with the fitted values" if created
-                  else f"updated {esc(write)} (previous version kept as {esc(backup)})")
+        written, backup, created = report.written
+        con.print(f"created {esc(written)} from the bundled seed config, with the fitted values" if created
+                  else f"updated {esc(written)} (previous version kept as {esc(backup)})")
     for f in figures:
         con.print(f"saved {esc(f)}")
 
@@ -102,7 +103,7 @@ def tensile(
     from ..fitting import fit_tensile
 
     _run(lambda: fit_tensile(list(data), model, terms, mode.value, relative, columns, gauge_length, width,
-                             thickness, write), as_json, plot, out, fmt, write)
+                             thickness, write), as_json, plot, out, fmt)
 
 
 @app.command("viscoelastic")
@@ -119,7 +120,7 @@ def viscoelastic(
     from ..fitting import fit_viscoelastic
 
     design = load(config)
-    _run(lambda: fit_viscoelastic(data, branches, mode.value, design, write), as_json, plot, out, fmt, write)
+    _run(lambda: fit_viscoelastic(data, branches, mode.value, design, write), as_json, plot, out, fmt)
 
 
 @app.command("breakdown")
@@ -132,7 +133,7 @@ def breakdown(
     """Fit the true breakdown field as a polynomial in stretch."""
     from ..fitting import fit_breakdown
 
-    _run(lambda: fit_breakdown(data, degree, write), as_json, plot, out, fmt, write)
+    _run(lambda: fit_breakdown(data, degree, write), as_json, plot, out, fmt)
 
 
 @app.command("permittivity")
@@ -146,4 +147,4 @@ def permittivity(
     """Permittivity from capacitance, C = eps lam^4 A0 / L3 (lam = 1 without a stretch column)."""
     from ..fitting import fit_permittivity
 
-    _run(lambda: fit_permittivity(data, area, thickness, write), as_json, plot, out, fmt, write)
+    _run(lambda: fit_permittivity(data, area, thickness, write), as_json, plot, out, fmt)

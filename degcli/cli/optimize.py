@@ -114,7 +114,7 @@ def optimize(
                   f"{r['required']:g}; {r['samples']} samples of the " + esc("[[uncertainty]]") + " entries per design)")
     con.print(f"{doc['evaluations']} designs in {doc['generations']} generations and a polish, {doc['seconds']:.2f} s")
     if opt.written is not None:
-        con.print(f"wrote {esc(write)}" + ("" if opt.backup is None else f" (previous version kept as {esc(opt.backup)})"))
+        con.print(f"wrote {esc(opt.written)}" + ("" if opt.backup is None else f" (previous version kept as {esc(opt.backup)})"))
 
 
 def _show_pareto(trace, csv_path, out, fmt, no_plot, as_json):
