@@ -21,6 +21,8 @@ import numpy as np
 from .design import Design
 from .errors import ConfigError
 from .runs import CycleRun
+from .sweeping import SweepResult, open_sweep  # noqa: F401  (the public API)
+from .sweeps import parse_axis_spec  # noqa: F401  (the public API: NAME=LOW..HIGH[:STEPS[:log]])
 
 
 def load(path: str | Path | None = None) -> Design:
@@ -159,144 +161,28 @@ def check_limits(design, dead_load=None) -> LimitsReport:
     return LimitsReport(run.design, run.result, doc, verdict(run.result).violations(0))
 
 
-@dataclass(frozen=True)
-class SweepResult:
-    """Every design of a sweep: the columns of ``deg sweep --csv`` (numpy arrays, SI), the axes and
-    the best design within limits (its row index, or None)."""
-
-    design: Design
-    axes: list
-    columns: dict
-    best: int | None
-    sampled: bool = False
-    #: the sample drawn instead of the grid (``sweeps.Sample``: its method and seed), or None
-    plan: object = None
-
-    def __len__(self) -> int:
-        return len(self.columns["energy_J.harvested"])
-
-    def __getitem__(self, column: str) -> np.ndarray:
-        return self.columns[column]
-
-    @property
-    def best_row(self) -> dict | None:
-        """The best design's row (column -> value), or None when no design is within limits."""
-        if self.best is None:
-            return None
-        return {k: v[self.best].item() if hasattr(v[self.best], "item") else v[self.best]
-                for k, v in self.columns.items()}
-
-    def to_dict(self, figures: list[str] | None = None) -> dict:
-        """The JSON document of ``deg sweep --json``: the swept parameters, the grid's shape (or the sample),
-        the best design within limits (and, in time, the best power), every design and the figures."""
-        from .present.report import json_value
-        from .sweeps import best_index
-
-        cols, n = self.columns, len(self)
-
-        def row(i):
-            return None if i is None else {k: json_value(v[i]) for k, v in cols.items()}
-
-        plan = self.plan
-        return {
-            "config": self.design.name, "parameters": [a.path for a in self.axes],
-            "shape": [n] if self.sampled else [a.values.size for a in self.axes],
-            "sample": None if plan is None else {"method": plan.method, "seed": plan.seed, "designs": n},
-            "best": row(self.best),
-            **({"best_power": row(best_index(cols, "power_W"))} if "power_W" in cols else {}),
-            "points": [row(i) for i in range(n)],
-            "figures": list(figures or []),
-        }
-
-    def to_xarray(self):
-        """The grid as an xarray Dataset: one dimension per swept parameter (its values as the coordinate,
-        its SI unit as the ``units`` attribute), every other column a variable (xarray is an optional
-        extra, imported only here)."""
-        if self.sampled:
-            raise ValueError("a sample is not a grid: use to_pandas()")
-        return grid_dataset([(a.path, a.unit, a.values.size) for a in self.axes], self.columns,
-                            {"config": self.design.name, "shape": self.design.shape})
-
-    def to_pandas(self):
-        """A pandas DataFrame of the columns (pandas is an optional extra, imported only here)."""
-        try:
-            import pandas as pd
-        except ImportError:
-            raise ImportError("to_pandas needs pandas: pip install 'deg[pandas]' (or pip install pandas)") from None
-        return pd.DataFrame(self.columns)
-
-
-def grid_dataset(axes, columns: dict, attrs: dict):
-    """An xarray Dataset of a grid's flattened columns (first axis slowest): axes a list of (path, SI unit,
-    points);
-    one dimension per axis (coordinate: the axis's values, ``units`` attribute), every other column a
-    variable. xarray is an optional extra, imported only here."""
-    try:
-        import xarray as xr
-    except ImportError:
-        raise ImportError("needs xarray: pip install -e '.[scale]' (or pip install xarray)") from None
-    dims = [p for p, _, _ in axes]
-    shape = [int(m) for _, _, m in axes]
-    n = len(next(iter(columns.values())))
-    if int(np.prod(shape)) != n:
-        raise ValueError(f"{n} designs are not a grid of {' x '.join(map(str, shape))}")
-    coords = {}
-    for k, (p, unit, _) in enumerate(axes):
-        grid = np.asarray(columns[p]).reshape(shape)
-        coords[p] = (p, grid[(0,) * k + (slice(None),) + (0,) * (len(dims) - k - 1)], {"units": unit})
-    data = {k: (dims, np.asarray(v).reshape(shape)) for k, v in columns.items() if k not in dims}
-    return xr.Dataset(data, coords, attrs=attrs)
-
-
-def open_sweep(path):
-    """Open a sweep's output (``deg sweep --out-data FILE``, a Parquet or CSV file or a partitioned folder):
-    a grid as an xarray Dataset (dimensions = the swept parameters, their SI units as ``units``
-    attributes, the file's metadata as the Dataset's attributes), a sample (``--sample``) as a pandas
-    DataFrame (metadata in ``.attrs``). Needs pyarrow, and xarray or pandas."""
-    from .sinks import read_sweep
-
-    table, meta = read_sweep(path)
-    if meta.get("sample") is not None or not meta.get("parameters"):
-        frame = table.to_pandas()
-        frame.attrs.update(meta)
-        return frame
-    columns = {k: table[k].to_numpy(zero_copy_only=False) for k in table.column_names}
-    attrs = {k: v for k, v in meta.items() if k in ("config", "source", "shape")}
-    return grid_dataset([(p["path"], p["unit"], p["points"]) for p in meta["parameters"]], columns, attrs)
-
-
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,
           sample: int | None = None, method: str = "lhs", seed: int = 0, out_data=None, scheduler=None,
-          resume: bool = False, envelope: bool = False):
-    """Sweep one parameter (a dotted path or alias; bounds as numbers in SI or strings with units), or a
-    grid: ``param`` a list of (name, start, stop, steps[, log]) tuples. The same engine as ``deg sweep``.
+          resume: bool = False, force: bool = False, envelope: bool = False,
+          max_designs: int | None = None) -> SweepResult:
+    """Sweep one parameter (a dotted path or alias; bounds as numbers in SI or strings with units; or a spec
+    ``"lambda_m=1.5..5:200"``), or a grid: ``param`` a list of specs or (name, start, stop, steps[, log])
+    tuples. The same engine as ``deg sweep``; everything is checked before any work.
 
     sample: draw this many designs in the box of the axes instead (``method`` lhs, sobol or random;
-    ``seed``). out_data: also stream every design to this .parquet or .csv file (see :func:`open_sweep`);
-    ``resume``: go on from the finished chunks an interrupted sweep to it left (the same file results);
-    ``envelope``: also each design's envelope and the fraction of it harvested (a second run of each).
-    scheduler: run the chunks on dask ("dask", an address or a ``dask.distributed.Client``). Returns a
-    :class:`SweepResult` (the rows in memory)."""
-    from .sweeps import MemorySink, Sample, best_index, make_axis, stream_sweep
+    ``seed``). out_data: also stream every design to this .parquet or .csv file (see :func:`open_sweep`); an
+    existing one is replaced only with ``force`` (else :class:`~degcli.errors.OutputExists`); ``resume``: go
+    on from the finished chunks an interrupted sweep to it left (the same file results; ``force`` starts
+    it over). envelope: also each design's envelope and the fraction of it harvested (a second run of each).
+    scheduler: run the chunks on dask ("dask", an address or a ``dask.distributed.Client``). progress:
+    callable(designs done, designs). max_designs: refuse a larger sweep (:class:`~degcli.sweeping.TooManyDesigns`).
 
-    design = _as_design(design)
-    if isinstance(param, str):
-        axes = [make_axis(design, param, start, stop, steps, log)]
-    else:
-        axes = [make_axis(design, *spec, axis=k + 1) for k, spec in enumerate(param)]
-    target = Sample(axes, sample, method, seed) if sample is not None else axes
-    memory = MemorySink()
-    if out_data is None:
-        stream_sweep(design, target, [memory], progress=progress, scheduler=scheduler, envelope=envelope)
-    else:
-        from .sinks import FileSink, sweep_identity, sweep_metadata
+    Returns a :class:`SweepResult`: the rows in memory (up to :data:`~degcli.sweeping.MEMORY_LIMIT`
+    designs; beyond, its summary and the file). Interrupted by a signal: :class:`~degcli.sweeping.SweepInterrupted`."""
+    from .sweeping import sweep as run
 
-        with FileSink(out_data, sweep_metadata(design, target), parts=scheduler is not None, resume=resume,
-                      identity={**sweep_identity(design), "envelope": envelope}) as sink:
-            stream_sweep(design, target, [memory, sink], progress=progress, scheduler=scheduler, envelope=envelope)
-    columns = memory.columns()
-    plan = target if sample is not None else None
-    return SweepResult(design, axes, columns, best_index(columns), sampled=sample is not None, plan=plan)
+    return run(_as_design(design), param, start, stop, steps, log, progress, sample, method, seed, out_data,
+               scheduler, resume, force, envelope, max_designs)
 
 
 def _optimisation_inputs(design, vary, margins, shape, seed):

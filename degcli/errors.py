@@ -80,8 +80,23 @@ class ParameterError(ConfigError):
     def worded(self, name=keyword) -> str:
         return self.words.worded(name)
 
-    def __reduce__(self):
-        return (ParameterError, (self.words,))
+    def __reduce__(self):  # a subclass's attributes too (``path``, ...)
+        return (_rebuilt, (type(self), self.words, self.__dict__))
+
+
+def _rebuilt(cls, words, state):
+    error = ParameterError.__new__(cls)
+    ParameterError.__init__(error, words)
+    error.__dict__.update(state)
+    return error
+
+
+class OutputExists(ParameterError):
+    """An output that would replace an existing file (``path``): refused unless the call says ``force``."""
+
+    def __init__(self, words, path=None):
+        super().__init__(words)
+        self.path = path
 
 
 def worded(message, name=keyword) -> str:

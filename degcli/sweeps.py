@@ -476,6 +476,13 @@ def run_sweep(design: Design, axes: list[Axis], progress=None) -> dict[str, np.n
     return sink.columns()
 
 
+def spread_indices(n: int, rows: int) -> list[int]:
+    """``rows`` indices of n spread evenly from the first to the last (every index when n <= rows)."""
+    if n <= rows:
+        return list(range(n))
+    return sorted(set(np.linspace(0, n - 1, rows).round().astype(int).tolist()))
+
+
 def best_index(columns: dict[str, np.ndarray], column: str = "energy_J.harvested") -> int | None:
     """The design with the largest ``column`` (the energy harvested per cycle; ``power_W`` for the best
     power of cycles run in time) among those within limits (None when none is)."""

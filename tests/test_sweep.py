@@ -179,9 +179,10 @@ def test_streamed_sweep_to_parquet_equals_the_in_memory_sweep(tmp_path):
 
 def test_a_sweep_bigger_than_memory_streams_and_keeps_the_best(tmp_path, monkeypatch):
     pytest.importorskip("pyarrow")
-    from degcli.cli import sweep as sweep_cli
+    import degcli as deg
+    from degcli import sweeping
 
-    monkeypatch.setattr(sweep_cli, "MEMORY_LIMIT", 100)
+    monkeypatch.setattr(sweeping, "MEMORY_LIMIT", 100)
     out = tmp_path / "s.csv"
     res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "300", "--out-data", str(out)])
     assert res.exit_code == 0, res.output
@@ -190,6 +191,15 @@ def test_a_sweep_bigger_than_memory_streams_and_keeps_the_best(tmp_path, monkeyp
     best = best_index(full)
     assert f"cycle.lambda_m = {full['cycle.lambda_m'][best]:.6g}" in res.stdout
     assert len(out.read_text().splitlines()) == 301
+    # the API the same: no columns held, the best design and a subsample kept, the rows in the file
+    result = deg.sweep(deg.load(), "lambda_m", steps=300, out_data=tmp_path / "api.csv")
+    assert result.columns is None and len(result) == 300 and result.best == best
+    assert result.best_row["energy_J.harvested"] == full["energy_J.harvested"][best]
+    assert len(result.summary.kept_index) == sweeping.KEPT_ROWS
+    with pytest.raises(ValueError, match="more than it holds in memory"):
+        result.to_dict()
+    refused = runner.invoke(app, ["sweep", "lambda_m", "--steps", "300", "--csv", str(tmp_path / "x.csv")])
+    assert refused.exit_code == 1 and "--csv: 300 designs are more than a sweep holds in memory (100)" in refused.stderr
 
 
 @pytest.mark.parametrize("args, message", [
@@ -447,3 +457,55 @@ def test_out_data_through_a_symlink_to_another_file_system(tmp_path):
         assert not [p for p in shm.iterdir() if p.name.startswith(f".{target.name}")]
     finally:
         target.unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize("answer", [True, False])
+def test_at_a_terminal_an_existing_out_data_is_asked_about(tmp_path, monkeypatch, answer):
+    pytest.importorskip("pyarrow")
+    import typer
+
+    from degcli.cli import common
+
+    out = tmp_path / "s.parquet"
+    out.write_text("keep me")
+    monkeypatch.setattr(common, "is_terminal", lambda: True)
+    asked = []
+    monkeypatch.setattr(typer, "confirm", lambda text, **kw: asked.append(text) or answer)
+    res = runner.invoke(app, ["sweep", "lambda_m", "--steps", "5", "--out-data", str(out), "--no-plot"])
+    assert asked == [f"{out} exists. Overwrite it?"]
+    if answer:
+        assert res.exit_code == 0 and out.read_bytes()[:4] == b"PAR1", res.output
+    else:
+        assert res.exit_code == 1 and out.read_text() == "keep me"
+        assert "--out-data: " in res.stderr and "--force" in res.stderr
+
+
+def test_the_api_sweep_checks_its_arguments_before_any_work(tmp_path):
+    import degcli as deg
+    from degcli.errors import OutputExists, ParameterError
+    from degcli.sweeping import TooManyDesigns
+
+    design = deg.load()
+    by_spec = deg.sweep(design, ["lambda_m=2..4:3", "phi_in=0.5 kV..2 kV:2:log"])
+    by_tuple = deg.sweep(design, [("lambda_m", 2, 4, 3), ("phi_in", "0.5 kV", "2 kV", 2, True)])
+    assert np.array_equal(by_spec["energy_J.harvested"], by_tuple["energy_J.harvested"], equal_nan=True)
+    assert deg.sweep(design, "lambda_m=2..4:3")["cycle.lambda_m"].tolist() == [2.0, 3.0, 4.0]
+    with pytest.raises(ParameterError, match=r"^param: cycle.lambda_m is given twice"):
+        deg.sweep(design, ["lambda_m=2..4:3", ("cycle.lambda_m", 2, 3, 2)])
+    with pytest.raises(ParameterError, match=r"^resume: only a sweep streamed to a file \(out_data\)"):
+        deg.sweep(design, "lambda_m=2..4:3", resume=True)
+    with pytest.raises(TooManyDesigns, match="max_designs: 6 designs are more than 5") as too_many:
+        deg.sweep(design, ["lambda_m=2..4:3", "phi_in=1 kV..2 kV:2"], max_designs=5)
+    assert (too_many.value.designs, too_many.value.limit) == (6, 5)
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "s.parquet"
+    out.write_text("keep me")
+    with pytest.raises(OutputExists, match="out_data: .* exists; pass force to overwrite it") as exists:
+        deg.sweep(design, "lambda_m=2..4:3", out_data=out)
+    assert exists.value.path == out and out.read_text() == "keep me"
+    assert deg.sweep(design, "lambda_m=2..4:3", out_data=out, force=True).out_data == out
+    csv = tmp_path / "s.csv"
+    by_spec.write_csv(csv)
+    with pytest.raises(OutputExists, match="path: .* exists"):
+        by_spec.write_csv(csv)
+    assert len(csv.read_text().splitlines()) == 7

@@ -13,9 +13,7 @@ from .sweep_figures import sweep_1d, sweep_2d
 def sweep(table, ax=None, title=None):
     """The figure of a :class:`degcli.api.SweepResult`: harvest against one parameter (with its margins below;
     ax: a pair of axes), or a 2-D map (ax: one)."""
-    from ..core.cycles import SHAPES
-
-    event = SHAPES[table.design.shape].event_column
+    event = table.event_column
     if len(table.axes) == 1:
         return sweep_1d(table.axes[0], table.columns, table.best, title, event, axes=ax)
     if len(table.axes) == 2:

@@ -198,9 +198,12 @@ def sweep_scatter(axes, points, best, title=None, sampled: bool = False):
     return fig
 
 
-def save_sweep_figure(axes, points, best, config_name, out_dir, fmt="png", event_column=None,
-                      sampled: bool = False) -> Path:
-    title = f"{config_name}: {'sample' if sampled else 'sweep'} of {' and '.join(a.path for a in axes)}"
+def save_sweep_figure(result, out_dir, fmt="png") -> Path:
+    """Save the figure of a :class:`~degcli.sweeping.SweepResult`: a map over one or two axes; a sample, or
+    more axes: the harvest against each input."""
+    axes, points, best, sampled = result.axes, result.columns, result.best, result.sampled
+    event_column = result.event_column
+    title = f"{result.design.name}: {'sample' if sampled else 'sweep'} of {' and '.join(a.path for a in axes)}"
     if sampled or len(axes) > 2:
         fig = sweep_scatter(axes, points, best, title, sampled)
     elif len(axes) == 1 and "power_W" in points:

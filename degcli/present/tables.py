@@ -115,11 +115,9 @@ def energy_table(result, doc: dict) -> Table:
 
 def subsample(n: int, rows: int) -> list[int]:
     """The indices a table shows of n rows: every row when few, else rows spread evenly."""
-    if n <= rows:
-        return list(range(n))
-    import numpy as np
+    from ..sweeps import spread_indices
 
-    return sorted(set(np.linspace(0, n - 1, rows).round().astype(int).tolist()))
+    return spread_indices(n, rows)
 
 
 SWEEP_EXTRA = (("power_W", "power [mW]", 1e-3, ".5g"), ("efficiency", "efficiency", 1, ".4g"),
