@@ -100,31 +100,55 @@ def compare(design, shapes=None) -> Comparison:
 
 @dataclass(frozen=True)
 class LimitsReport:
-    """How far one design's cycle is from failure: the document of ``deg limits --json`` and the verdict.
-
-    violations: :class:`~degcli.core.verdict.Violation` records, in the order the cycle meets them.
-    """
+    """How far one design's cycle is from failure, computed once (:class:`~degcli.core.analysis.LimitsAnalysis`):
+    ``margins`` per state, ``legs`` (the worst along each), ``window``
+    (:class:`~degcli.core.margins.Window`), ``pull_in`` (:class:`~degcli.core.margins.PullIn`) and
+    ``violations`` (:class:`~degcli.core.verdict.Violation` records, in the order the cycle meets them);
+    ``to_dict()`` is the document of ``deg limits --json``."""
 
     design: Design
-    result: object
-    document: dict
-    violations: list
+    analysis: object
+
+    @property
+    def result(self):
+        """The cycle (:class:`~degcli.core.cycles.CycleResult`, a batch of one)."""
+        return self.analysis.result
 
     @property
     def within_limits(self) -> bool:
-        return not self.violations
+        return self.analysis.within_limits
 
     @property
-    def window(self) -> dict:
-        return self.document["window"]
+    def violations(self) -> list:
+        return self.analysis.violations
 
     @property
-    def pull_in(self) -> dict:
-        return self.document["pull_in"]
+    def margins(self) -> dict:
+        """State key -> :class:`~degcli.core.analysis.StateMargins`."""
+        return self.analysis.states
+
+    @property
+    def legs(self) -> dict:
+        """Leg key (``c_d_prime``) -> :class:`~degcli.core.verdict.LegWorst`."""
+        return self.analysis.legs
+
+    @property
+    def window(self):
+        return self.analysis.window
+
+    @property
+    def pull_in(self):
+        return self.analysis.pull_in
+
+    def warnings(self) -> list:
+        """What the user should know about the design (its config's warnings)."""
+        return self.design.warnings()
 
     def to_dict(self, figures: list[str] | None = None) -> dict:
         """The JSON document of ``deg limits --json``."""
-        return {**self.document, "figures": list(figures or [])}
+        from .present.report import limits_document
+
+        return limits_document(self.analysis, self.design.name, figures, warnings=self.design.warnings())
 
 
 def dead_load_stress(design: Design, dead_load) -> float:
@@ -152,13 +176,11 @@ def dead_load_stress(design: Design, dead_load) -> float:
 def check_limits(design, dead_load=None) -> LimitsReport:
     """Margins at every state and along every leg, the operating window, pull-in (under an optional
     equal-biaxial dead load, see :func:`dead_load_stress`) and the verdict."""
-    from .core.verdict import verdict
-    from .present.report import limits_document
+    from .core.analysis import analyse_limits
 
     run = run_cycle(design)
     dead = 0.0 if dead_load is None else dead_load_stress(run.design, dead_load)
-    doc = limits_document(run.result, run.design.name, warnings=run.design.warnings(), dead_stress_Pa=dead)
-    return LimitsReport(run.design, run.result, doc, verdict(run.result).violations(0))
+    return LimitsReport(run.design, analyse_limits(run.result, dead_stress_Pa=dead))
 
 
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,

@@ -132,7 +132,9 @@ def test_a_shape_defined_in_a_test_gets_tables_margins_and_figures():
     assert doc["energy_J"]["harvested"] == pytest.approx(r.harvested_J[0])
     states, energy = tables.states_table(r, doc), tables.energy_table(r, doc)
     assert states.row_count == 6 and energy.row_count > 6
-    lim = report.limits_document(r, "t")
+    from degcli.core.analysis import analyse_limits
+
+    lim = report.limits_document(analyse_limits(r), "t")
     assert set(lim["legs"]) == {"a_b", "b_c", "c_d", "d_e", "e_f", "f_a"}
     assert isinstance(lim["within_limits"], bool)
     assert set(leg_worst(r)) == {"a->b", "b->c", "c->d", "d->e", "e->f", "f->a"}

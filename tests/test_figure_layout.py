@@ -85,7 +85,7 @@ def test_the_comparison_and_the_dead_load_figures():
     for plane in ("stress", "voltage"):
         check_layout(F.compare(results, plane, title="vhb4910: cycle shapes").figure, f"compare {plane}")
     report = deg.check_limits(design, "2 N")
-    fig = F.pull_in_figure(report.result, report.pull_in["dead_load_Pa"], title="pull-in")
+    fig = F.pull_in_figure(report.analysis, title="pull-in")
     check_layout(fig, "pull_in")
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any(lab.startswith("breakdown") for lab in labels)

@@ -83,8 +83,8 @@ def test_limits_in_time_are_those_the_cycle_meets():
     slow = deg.check_limits(Design.load(configs / "vhb4910.toml")).window
     report = deg.check_limits(Design.load(configs / "vhb4910_viscoelastic.toml"))
     w = report.window
-    assert w["phi_in_max_tension_V"] > 1.1 * slow["phi_in_max_tension_V"]
-    assert w["binding"] == "breakdown"
+    assert w.phi_in_max_tension_V > 1.1 * slow.phi_in_max_tension_V
+    assert w.binding == "breakdown"
     fig = region(report.result, title="t")
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "allowable states of the infinitely slow film (reference)" in labels

@@ -227,10 +227,11 @@ def test_pull_in_figure_content():
     matplotlib.use("Agg")
     from degcli.design import Design
     from degcli.core.cycles import run_cycle
+    from degcli.core.analysis import analyse_limits
     from degcli.present.figures import pull_in_figure
 
     r = run_cycle(*Design.load().batch(), "seed")
-    fig = pull_in_figure(r, 5e3)
+    fig = pull_in_figure(analyse_limits(r, dead_stress_Pa=5e3))
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert labels[0] == "equilibrium, dead load 5 kPa" and labels[1].startswith("pull-in: stretch ")
     assert fig.axes[0].get_lines()[0].get_ydata()[0] == 0.0

@@ -43,7 +43,7 @@ def test_varying_phi_in_reaches_the_envelope(seed):
     assert opt.objective == pytest.approx(SEED_ENVELOPE_J, rel=1e-3)
     # the optimum loads the film to the tension limit at lambda_m: the largest phi_in of the window
     window = deg.check_limits(seed).window
-    assert opt.best["cycle.phi_in"] == pytest.approx(window["phi_in_max_tension_V"], rel=1e-4)
+    assert opt.best["cycle.phi_in"] == pytest.approx(window.phi_in_max_tension_V, rel=1e-4)
     assert "tension" in opt.binding
 
 

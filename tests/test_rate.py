@@ -164,9 +164,10 @@ def test_no_dissipation_is_the_elastic_engine_exactly():
             assert r.stretch[key] == pytest.approx(elastic.stretch[key], rel=1e-12)
             assert r.displacement[key] == pytest.approx(elastic.displacement[key], rel=1e-12)
         assert r.viscous_J == 0 and r.leakage_J == 0
+        from degcli.core.analysis import analyse_limits
         from degcli.present.report import limits_document
 
-        a, b = limits_document(elastic, "x"), limits_document(r, "x")
+        a, b = limits_document(analyse_limits(elastic), "x"), limits_document(analyse_limits(r), "x")
         assert a["states"] == b["states"] and a["legs"] == b["legs"] and a["violations"] == b["violations"]
 
 

@@ -70,13 +70,13 @@ def test_the_probability_within_limits_of_a_normal_priming_voltage_is_the_normal
     """phi_in normal with its mean one sd below the largest phi_in of the operating window (where the seed
     cycle meets its first limit at c): P(within limits) = Phi(1) = 0.8413."""
     window = deg.check_limits(Design.load(SEED_CONFIG)).window
-    top = window["phi_in_max_V"]
+    top = window.phi_in_max_V
     sd = 0.02 * top
     p = uncertain(tmp_path, f'[[uncertainty]]\nparameter = "phi_in"\ndistribution = "normal"\nsd = "{sd} V"\n',
                   [('phi_in = "1 kV"', f'phi_in = "{top - sd} V"')])
     r = deg.uq(Design.load(p), samples=20000)
     assert r.probability_within_limits == pytest.approx(0.841345, abs=0.004)
-    assert set(r.violations) == {window["binding"]}
+    assert set(r.violations) == {window.binding}
     assert r.probability_stderr == pytest.approx(np.sqrt(0.8413 * 0.1587 / 20000), rel=0.05)
 
 
@@ -176,7 +176,7 @@ def test_the_best_design_at_a_stated_reliability_has_the_normal_quantile_margin(
     window = deg.check_limits(Design.load(SEED_CONFIG)).window
     p = uncertain(tmp_path, '[[uncertainty]]\nparameter = "phi_in"\ndistribution = "normal"\nsd = "2 %"\n')
     opt = deg.optimize(Design.load(p), "phi_in", reliability=0.99, reliability_samples=400)
-    expected = window["phi_in_max_V"] / (1.0 + 2.326348 * 0.02)
+    expected = window.phi_in_max_V / (1.0 + 2.326348 * 0.02)
     assert opt.best["cycle.phi_in"] == pytest.approx(expected, rel=3e-3)
     assert opt.probability_within_limits >= 0.99 and opt.binding[0] == "reliability"
     doc = opt.to_dict()

@@ -48,7 +48,7 @@ def test_sweep_and_limits_agree_design_by_design(lam, phi, min_stress, force, sa
     membrane, spec = design.batch(3)  # a batch of three copies, several chunks
     batch = summarise_cycles(membrane, spec, design.shape, chunk=2)
     assert list(batch["within_limits"]) == [report.within_limits] * 3
-    assert report.document["within_limits"] == report.within_limits
+    assert report.to_dict()["within_limits"] == report.within_limits
 
 
 def test_the_verdict_of_a_batch_is_the_verdict_of_each_design():

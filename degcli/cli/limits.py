@@ -48,10 +48,9 @@ def limits(
             if dead_load is not None:
                 from ..present.figures import pull_in_figure
 
-                p = report.pull_in
-                fig = pull_in_figure(report.result, p["dead_load_Pa"],
-                                     title=f"{design.name}: voltage-stretch curve under {p['dead_load_N_per_edge']:.4g} N "
-                                           f"per edge ({p['dead_load_Pa'] / 1e3:.4g} kPa)")
+                a = report.analysis
+                fig = pull_in_figure(a, title=f"{design.name}: voltage-stretch curve under {a.dead_load_N_per_edge:.4g} "
+                                              f"N per edge ({a.pull_in.dead_stress_Pa / 1e3:.4g} kPa)")
                 figures.append(str(save_figure(fig, out_dir / f"pull_in.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
@@ -65,14 +64,11 @@ def limits(
 
     from ..present.tables import limits_table, window_table
 
-    force = design.force_control
     name, cfg = design.name, design.config
     con = console()
-    from ..core.kinematics import LOADINGS
-
     control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
-               if force else "stretch control: the driver imposes the stretch, but nothing holds the width, so "
-               "instability (EMI) fails a design" if LOADINGS[design.loading].free else
+               if doc["mechanical_control"] == "force" else "stretch control: the driver imposes the stretch, but "
+               "nothing holds the width, so instability (EMI) fails a design" if doc["instability_counts"] else
                "stretch control: the driver imposes the stretch, so instability (EMI) is "
                "reported but does not fail a design")
     con.print(f"[bold]{esc(name)}[/bold]: {esc(cfg.material.name)}{loading_phrase(doc)}; {control}")

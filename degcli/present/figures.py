@@ -535,16 +535,15 @@ def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt
     return paths
 
 
-def pull_in_figure(result: CycleResult, dead_stress_Pa: float = 0.0, i: int = 0, ax=None, title: str | None = None):
+def pull_in_figure(analysis, ax=None, title: str | None = None):
     """The voltage-stretch curve of the film under voltage control and a dead load (equal-biaxial, or along 1
-    of a strip; Zhao & Suo 2007), its pull-in (local maximum) and lower fold (local minimum) marked. Returns the
-    figure."""
-    from ..core import margins
-
+    of a strip; Zhao & Suo 2007) of a :class:`~degcli.core.analysis.LimitsAnalysis` (``report.analysis``), its
+    pull-in (local maximum) and lower fold (local minimum) marked. Returns the figure."""
     ax = _ax(ax, (7.2, 5.0))
-    m, _ = _one(result, i)
-    p = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
-    lam, phi = margins.pull_in_curve(m, p)
+    p = analysis.pull_in
+    lam, phi, phi_b = analysis.pull_in_curve()
+    phi_b = phi_b / 1e3
+    dead_stress_Pa = p.dead_stress_Pa
     label = "free membrane" if dead_stress_Pa == 0 else f"dead load {dead_stress_Pa / 1e3:.4g} kPa"
     ax.plot(lam, phi / 1e3, color="tab:blue", linewidth=2.0, label=f"equilibrium, {label}")
     if np.isfinite(p.stretch):
@@ -553,8 +552,8 @@ def pull_in_figure(result: CycleResult, dead_stress_Pa: float = 0.0, i: int = 0,
     if np.isfinite(p.snap_stretch):
         ax.plot([p.snap_stretch], [p.snap_voltage_V / 1e3], "s", color="tab:purple",
                 label=f"lower fold: stretch {p.snap_stretch:.4g}, {p.snap_voltage_V / 1e3:.4g} kV")
-    phi_b = margins.breakdown_voltage(m, lam, float(np.ravel(_one(result, i)[1].breakdown_safety)[0])) / 1e3
-    ax.plot(lam, phi_b, label="breakdown, E = E_B" + _safety_suffix(_one(result, i)[1]), **BREAKDOWN_STYLE)
+    spec = _one(analysis.result, analysis.index)[1]
+    ax.plot(lam, phi_b, label="breakdown, E = E_B" + _safety_suffix(spec), **BREAKDOWN_STYLE)
     ax.set_xlabel("stretch $\\lambda$ [-]")
     ax.set_ylabel("voltage $\\phi$ [kV]")
     # a stiffening film's curve shoots up near locking: keep the folds and breakdown in view, not the climb

@@ -279,35 +279,25 @@ def _margin_row(mg, binding, i=0) -> dict:
     }
 
 
-def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: list[str] | None = None,
-                    warnings=(), dead_stress_Pa: float = 0.0) -> dict:
-    """The JSON document of ``deg limits --json`` (SI units; null = infinite)."""
-    from ..core import limits, margins
-    from ..core.verdict import leg_worst, verdict
-
-    one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
-    force = bool(np.ravel(spec.force_control)[0])
+def limits_document(analysis, config_name: str, figures: list[str] | None = None, warnings=()) -> dict:
+    """The JSON document of ``deg limits --json`` (SI units; null = infinite) of a
+    :class:`~degcli.core.analysis.LimitsAnalysis`."""
+    result, i = analysis.result, analysis.index
     states = {}
-    for s in result.states:
-        mg = margins.state_margins(m, result.stretch[s.key][one], result.displacement[s.key][one],
-                                   spec.breakdown_safety, spec.min_stress_Pa, result.stress_offset_Pa(s.key, one),
-                                   result.transverse_offset_Pa(s.key, one), force)
-        row = _margin_row(mg, mg.binding(bool(limits.instability_counts(m, force)))[0])
-        row["stretch"] = _f(result.stretch[s.key], i)
-        states[s.key] = row
-    worst = leg_worst(result, i)
-    legs = {result.leg_key(k): {"worst": _margin_row(worst[leg.name].worst, worst[leg.name].binding),
-                                "at_stretch": worst[leg.name].at_stretch}
-            for k, leg in enumerate(result.legs)}
-    w = margins.operating_window(result, i)
-    p = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
-    viol = verdict(result.take(one)).violations(0)
+    for key, st in analysis.states.items():
+        row = _margin_row(st.margins, st.binding)
+        row["stretch"] = st.stretch
+        states[key] = row
+    legs = {key: {"worst": _margin_row(w.worst, w.binding), "at_stretch": w.at_stretch}
+            for key, w in analysis.legs.items()}
+    w, p, viol = analysis.window, analysis.pull_in, analysis.violations
+    loading = result.membrane.loading
     return {
         "config": config_name,
         "shape": result.shape,
         **loading_rows(result, i),
-        "mechanical_control": "force" if force else "stretch",
+        "mechanical_control": "force" if analysis.force_control else "stretch",
+        "instability_counts": analysis.instability_counts,
         **{k: v for k, v in result.document_extras(i).items()
            if k in (result.event_column, "slack_without_charge", "steady_state")},
         **({"frequency_Hz": _f(result.frequency_Hz, i)} if np.isfinite(_f(result.frequency_Hz, i)) else {}),
@@ -318,14 +308,14 @@ def limits_document(result: CycleResult, config_name: str, i: int = 0, figures: 
                    "phi_in_max_tension_V": w.phi_in_max_tension_V,
                    "phi_in_max_instability_V": w.phi_in_max_instability_V,
                    **({"phi_in_max_transverse_tension_V": w.phi_in_max_transverse_tension_V}
-                      if m.loading.clamped else {}),
+                      if loading.clamped else {}),
                    "phi_in_V": json_value(w.phi_in_V), "charge_C": json_value(w.charge_C),
                    "fraction_used": json_value(w.fraction_used),
-                   **({"past_instability": list(w.past_instability)} if m.loading.free else {})},
+                   **({"past_instability": list(w.past_instability)} if loading.free else {})},
         "pull_in": {"stretch": json_value(p.stretch), "voltage_V": json_value(p.voltage_V),
                     "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V),
                     "dead_load_Pa": p.dead_stress_Pa,
-                    "dead_load_N_per_edge": p.dead_stress_Pa * _f(m.L2_m) * _f(m.L3_m),
+                    "dead_load_N_per_edge": analysis.dead_load_N_per_edge,
                     "start_stretch": json_value(p.start_stretch)},
         "violations": [violation_text(v) for v in viol],
         "violation_details": violation_rows(viol),

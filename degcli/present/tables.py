@@ -238,9 +238,7 @@ def _colour(slack, warn, counts=True):
 
 def limits_table(result, doc: dict, warn: float) -> Table:
     """Margins at each state and the worst along each leg, coloured by how close they are."""
-    from ..core.kinematics import LOADINGS
-
-    force = doc["mechanical_control"] == "force" or LOADINGS[doc.get("loading", "equibiaxial")].free
+    force = doc["instability_counts"]
     t = Table(title="Margins (within the limit: a ratio above 1, the tension's s - s_min above 0)",
               title_justify="left",
               caption="leg rows: the worst of each margin along the leg; stretch: where the binding one is worst. "
