@@ -29,6 +29,9 @@ _API = {
     "optimize": ("degcli.api", "optimize"),
     "uq": ("degcli.api", "uq"),
     "pareto": ("degcli.api", "pareto"),
+    "materials": ("degcli.api", "materials"),
+    "material_toml": ("degcli.api", "material_toml"),
+    "material_models": ("degcli.api", "material_models"),
     "fit_tensile": ("degcli.fitting", "fit_tensile"),
     "fit_viscoelastic": ("degcli.fitting", "fit_viscoelastic"),
     "fit_breakdown": ("degcli.fitting", "fit_breakdown"),
@@ -41,6 +44,7 @@ _API = {
     "Design": ("degcli.design", "Design"),
     "ConfigError": ("degcli.errors", "ConfigError"),
     "ParameterError": ("degcli.errors", "ParameterError"),
+    "OutputExists": ("degcli.errors", "OutputExists"),
     "figures": ("degcli.present.plots", None),
 }
 

@@ -30,6 +30,28 @@ def load(path: str | Path | None = None) -> Design:
     return Design.load(path)
 
 
+def materials() -> list[dict]:
+    """The bundled material parameter sets (``material.preset = NAME`` in a config): per set its ``preset``
+    name and its [material] table (name, model, source, ...)."""
+    from .presets import preset_material, preset_names
+
+    return [{"preset": name, **preset_material(name)} for name in preset_names()]
+
+
+def material_toml(name: str) -> str:
+    """A bundled material set as TOML, comments included (ready to paste into a config). Raises ConfigError."""
+    from .presets import preset_text
+
+    return preset_text(name)
+
+
+def material_models() -> list[str]:
+    """The names of the registered hyperelastic models (``[material] model``)."""
+    from .config import model_names
+
+    return model_names()
+
+
 def _as_design(design) -> Design:
     if isinstance(design, Design):
         return design

@@ -53,6 +53,17 @@ class FitReport:
         return list(self.document.get("warnings", []))
 
     @property
+    def parameter_units(self) -> dict:
+        """A tensile fit's parameters and their SI units (from the model registry); empty for other fits."""
+        if self.kind != "tensile":
+            return {}
+        from .core.materials import MODELS
+        from .units import SI_UNITS
+
+        model = MODELS[self.fit.model]
+        return {name: SI_UNITS[model.parameter(name).dimension] for name in self.fit.parameters}
+
+    @property
     def toml(self) -> str:
         """The TOML deg reads: the fitted block, then each whole table (a covariance for ``deg uq``)."""
         from .fit.toml_block import block_text

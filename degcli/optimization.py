@@ -598,6 +598,12 @@ class Pareto:
         return "Pa" if self.margin == "tension" else ""
 
     @property
+    def objective_label(self) -> str:
+        """The objective as a figure's axis names it: what it is [unit]."""
+        what, unit, _ = OBJECTIVES[self.objective]
+        return f"{what} [{unit}]"
+
+    @property
     def feasible(self) -> bool:
         """Some margin value admits a design within the limits."""
         return any(p.optimum.feasible for p in self.points)

@@ -175,3 +175,19 @@ def test_a_parameter_error_keeps_both_wordings_across_processes_and_later_change
     back = pickle.loads(pickle.dumps(err))
     assert isinstance(back, ParameterError) and str(back) == str(err) == "steps of axis 2: need at least 2 points, got 1"
     assert back.worded(option) == err.worded(option) == "--steps2: need at least 2 points, got 1"
+
+
+def test_the_bundled_materials_and_models_through_the_api():
+    import tomllib
+
+    import degcli as deg
+
+    sets = deg.materials()
+    assert {"preset", "name", "model"} <= set(sets[0])
+    first = sets[0]["preset"]
+    assert tomllib.loads(deg.material_toml(first))["material"]["model"] == sets[0]["model"]
+    assert "ogden" in deg.material_models()
+    with pytest.raises(deg.ConfigError, match="no-such-film"):
+        deg.material_toml("no-such-film")
+    listed = runner.invoke(app, ["materials"])
+    assert listed.exit_code == 0 and all(s["preset"] in listed.stdout for s in sets)

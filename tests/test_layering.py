@@ -100,3 +100,34 @@ def test_no_library_message_names_a_command_line_option():
         found += [f"{path.relative_to(PACKAGE.parent)}:{line}: {text!r}" for line, text in _message_strings(path)
                   if flag.search(text)]
     assert found == []
+
+
+#: the core modules presentation may read: results (the cycles), the paths and limit curves mapped into the
+#: planes the figures draw, and the verdict (one function decides "within limits"); the state functions
+#: (membrane, limits, legs, rate, margins, kinematics, materials, ...) are not among them
+PRESENTATION_MAY_READ = {"degcli.core", "degcli.core.cycles", "degcli.core.cycles.base", "degcli.core.planes",
+                         "degcli.core.verdict", "degcli.core.analysis"}
+#: besides presentation, the modules of the public API the command line is a shell over
+PUBLIC_API = {"degcli", "degcli.api", "degcli.fitting", "degcli.errors", "degcli.design", "degcli.sweeping"}
+
+
+def test_presentation_imports_results_and_formatting_only():
+    found = {m: sorted(d for d in deps if d.startswith("degcli.core") and d not in PRESENTATION_MAY_READ)
+             for m, deps in _imports().items() if m.startswith("degcli.present")}
+    assert {m: d for m, d in found.items() if d} == {}
+
+
+def test_the_command_line_imports_the_public_api_and_presentation_only():
+    found = {m: sorted(d for d in deps if not (d.startswith(("degcli.cli", "degcli.present")) or d in PUBLIC_API))
+             for m, deps in _imports().items() if m.startswith("degcli.cli")}
+    assert {m: d for m, d in found.items() if d} == {}
+
+
+def test_the_command_line_imports_no_private_name():
+    found = []
+    for path in sorted((PACKAGE / "cli").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level >= 2:  # from the library, not from the cli itself
+                found += [f"{path.name}: {a.name}" for a in node.names
+                          if a.name.startswith("_") and not a.name.startswith("__")]
+    assert found == []

@@ -20,10 +20,10 @@ DEFAULT_FIT_OUT = Path("deg-out") / "fit"
 def model_name(value: str) -> str:
     """A registered hyperelastic model's name, read when the option is parsed (a model registered at
     run time is a choice too)."""
-    from ..config import model_names
+    from ..api import material_models
 
-    if value not in model_names():
-        raise typer.BadParameter(f"{value!r} is not one of {', '.join(model_names())}")
+    if value not in material_models():
+        raise typer.BadParameter(f"{value!r} is not one of {', '.join(material_models())}")
     return value
 
 

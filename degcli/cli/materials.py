@@ -19,14 +19,13 @@ def materials(ctx: typer.Context):
         return
     from rich.table import Table
 
-    from ..presets import preset_material, preset_names
+    from ..api import materials as bundled
 
     t = Table(title="Bundled materials", title_justify="left")
     for col in ("name", "material", "model", "added", "source"):
         t.add_column(col, overflow="fold")
-    for name in preset_names():
-        m = preset_material(name)
-        t.add_row(*(esc(x) for x in (name, m.get("name", ""), m.get("model", ""), m.get("added", ""), m.get("source", ""))))
+    for m in bundled():
+        t.add_row(*(esc(x) for x in (m["preset"], m.get("name", ""), m.get("model", ""), m.get("added", ""), m.get("source", ""))))
     console().print(t)
     console().print(esc('use one in a config with [material] preset = "NAME"; keys beside it override it'))
 
@@ -35,9 +34,9 @@ def materials(ctx: typer.Context):
 def show(name: Annotated[str, typer.Argument(help="Name of the set, as listed by `deg materials`.")]):
     """Print one set as TOML, ready to paste into a config."""
     from ..errors import ConfigError
-    from ..presets import preset_text
+    from ..api import material_toml
 
     try:
-        typer.echo(preset_text(name), nl=False)
+        typer.echo(material_toml(name), nl=False)
     except ConfigError as exc:
         fail(exc)

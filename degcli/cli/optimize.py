@@ -118,8 +118,6 @@ def optimize(
 
 
 def _show_pareto(trace, csv_path, out, fmt, no_plot, as_json):
-    from ..optimization import OBJECTIVES
-
     design, objective = trace.design, trace.objective
     figures = []
     if csv_path is not None:
@@ -130,9 +128,8 @@ def _show_pareto(trace, csv_path, out, fmt, no_plot, as_json):
         from ..present.optimize_figures import pareto_figure
 
         out_dir = out_dir_for(out, design.name)
-        label = f"{OBJECTIVES[objective][0]} [{OBJECTIVES[objective][1]}]"
         fig = pareto_figure(trace.margin, trace.margin_unit, [r["margin"] for r in rows], [r["objective"] for r in rows],
-                            label, title=f"{design.name}: best {objective} against the {trace.margin} margin")
+                            trace.objective_label, title=f"{design.name}: best {objective} against the {trace.margin} margin")
         try:
             figures.append(str(save_figure(fig, out_dir / f"pareto_{trace.margin}.{fmt.value}")))
         except OSError as exc:

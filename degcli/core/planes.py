@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
+from .limits import BREAKDOWN, INSTABILITY, OUTPUT_VOLTAGE, TENSION, TRANSVERSE_TENSION  # noqa: F401  (the curves' names)
 from .membrane import Membrane
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import limits, planes
+from ..core import planes
 from ..core.cycles import CycleResult
 
 BREAKDOWN_STYLE = dict(color="red", linestyle=":", linewidth=2.0)
@@ -75,19 +75,19 @@ def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False
     """Limit curves in the stress-stretch plane [kPa]: breakdown (red dotted, the seed's eq. 20),
     loss of tension, output voltage; optionally EMI (dashed) and the rupture stretch."""
     curves = planes.limit_curves(membrane, spec, lam, instability)
-    ax.plot(lam, curves[limits.BREAKDOWN].nominal_stress_Pa / 1e3,
+    ax.plot(lam, curves[planes.BREAKDOWN].nominal_stress_Pa / 1e3,
             label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
     s_min = float(np.ravel(spec.min_stress_Pa)[0])
     s_name = "s" if membrane.loading.symmetric else "s1"
     ax.axhline(s_min / 1e3, label=f"loss of tension, {s_name} = {s_min / 1e3:g} kPa", **TENSION_STYLE)
-    if limits.TRANSVERSE_TENSION in curves:
-        ax.plot(lam, curves[limits.TRANSVERSE_TENSION].nominal_stress_Pa / 1e3,
+    if planes.TRANSVERSE_TENSION in curves:
+        ax.plot(lam, curves[planes.TRANSVERSE_TENSION].nominal_stress_Pa / 1e3,
                 label=f"clamped direction slack, s2 = {s_min / 1e3:g} kPa", **TRANSVERSE_STYLE)
-    if limits.OUTPUT_VOLTAGE in curves:
-        ax.plot(lam, curves[limits.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
+    if planes.OUTPUT_VOLTAGE in curves:
+        ax.plot(lam, curves[planes.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
                 **OUTPUT_STYLE)
     if instability:
-        ax.plot(lam, curves[limits.INSTABILITY].nominal_stress_Pa / 1e3, label="instability (EMI), voltage control",
+        ax.plot(lam, curves[planes.INSTABILITY].nominal_stress_Pa / 1e3, label="instability (EMI), voltage control",
                 **EMI_STYLE)
     lam_r, _ = planes.stretch_limits(membrane)
     if rupture and np.isfinite(lam_r):
@@ -96,12 +96,12 @@ def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False
 
 def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=False):
     """The same limits mapped into the voltage-charge plane [uC, kV]."""
-    styles = {limits.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
-              limits.TENSION: (TENSION_STYLE, "loss of tension"),
-              limits.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, "clamped direction slack (s2 = s_min)"),
-              limits.INSTABILITY: (EMI_STYLE, "instability (EMI), voltage control")}
+    styles = {planes.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
+              planes.TENSION: (TENSION_STYLE, "loss of tension"),
+              planes.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, "clamped direction slack (s2 = s_min)"),
+              planes.INSTABILITY: (EMI_STYLE, "instability (EMI), voltage control")}
     for name, c in planes.limit_curves(membrane, spec, lam, instability).items():
-        if name == limits.OUTPUT_VOLTAGE:
+        if name == planes.OUTPUT_VOLTAGE:
             continue
         style, label = styles[name]
         ax.plot(c.charge_C * 1e6, c.voltage_V / 1e3, label=label, **style)

@@ -331,14 +331,12 @@ def fit_report_table(report) -> Table:
 
     fit = report.fit
     if report.kind == "tensile":
-        from ..core.materials import MODELS
-        from ..units import SI_UNITS
-
+        units = report.parameter_units
         rows = []
         for name, v in fit.parameters.items():
             vals = v if isinstance(v, list) else [v]
             errs = fit.stderr[name] if isinstance(fit.stderr[name], list) else [fit.stderr[name]]
-            unit = SI_UNITS[MODELS[fit.model].parameter(name).dimension]
+            unit = units[name]
             rows += [(f"{name}.{k}" if isinstance(v, list) else name, x, e, unit) for k, (x, e) in enumerate(zip(vals, errs))]
         extra = [("R^2", f"{fit.r2:.6f}"), ("RMSE", f"{fit.rmse_Pa:.4g} Pa"),
                  ("small-strain shear modulus", f"{fit.shear_modulus_Pa:.6g} Pa")]
