@@ -123,7 +123,7 @@ def block_problem(table: str, updates: dict, remove: tuple[str, ...] = (), extra
 
     import numpy as np
 
-    from ..config import MaterialConfig, _describe_all, breakdown_field_problem, read_config
+    from ..config import MaterialConfig, breakdown_field_problem, describe_errors, read_config
 
     data = read_config(None)[0]
     material = copy.deepcopy(data["material"])
@@ -144,7 +144,7 @@ def block_problem(table: str, updates: dict, remove: tuple[str, ...] = (), extra
     try:
         checked = MaterialConfig.model_validate(material)
     except ValidationError as exc:
-        return f"material.{_describe_all(exc)}"
+        return f"material.{describe_errors(exc)}"
     if table == "material.breakdown":  # a law deg accepts over the stretches it was fitted on
         lo, hi = checked.breakdown.stretch_range
         return breakdown_field_problem(checked.breakdown, np.linspace(lo, hi, 512), "inside the fitted range")

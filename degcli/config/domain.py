@@ -1,0 +1,102 @@
+"""Checks of a whole design's physics that a table alone cannot make: the film's stability and breakdown law
+over the stretches its cycle visits, and a dissipative film's timing."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def check_timing(cfg) -> None:
+    """Raise ValueError when a dissipative film has no cycle timing, or its shape does not run in time."""
+    m, c = cfg.material, cfg.cycle
+    blocks = [name for name in ("viscoelastic", "leakage") if getattr(m, name) is not None]
+    if not blocks:
+        return
+    if c.timing is None:
+        raise ValueError(f"cycle.timing: missing; [material.{blocks[0]}] needs the cycle's timing "
+                         "([cycle.timing] frequency = \"0.5 Hz\" or period = \"2 s\")")
+    from ..core.kinematics import LOADINGS
+
+    if LOADINGS[c.loading].free:
+        raise ValueError(f"cycle.loading: a {LOADINGS[c.loading].label} strip does not run in time yet; "
+                         f"[material.{blocks[0]}] needs loading = \"equibiaxial\" or \"pure_shear\"")
+    from ..core.cycles import rate_shapes
+
+    shapes = rate_shapes()
+    if c.shape not in shapes:
+        raise ValueError(f"cycle.shape: the {c.shape} cycle does not run in time yet (a film with "
+                         f"[material.{blocks[0]}] needs one of: {', '.join(shapes)})")
+
+
+#: the breakdown fields a film may have [V/m]
+VALID_FIELD = (1e3, 1e12)
+
+
+def breakdown_field_problem(breakdown, stretches, where: str) -> str | None:
+    """Why the breakdown law is not a valid field (positive, within :data:`VALID_FIELD`) at the breakdown
+    stretches given (``where`` says which they are), or None."""
+    u = np.asarray(stretches, float)
+    with np.errstate(all="ignore"):
+        eb = np.polyval(np.asarray(breakdown.coefficients, float), u)
+        eb_si = eb * breakdown.scale_to_V_per_m
+    bad = np.flatnonzero(~(eb > 0))
+    if bad.size:
+        return (f"material.breakdown.coefficients: the breakdown field is not positive at stretch "
+                f"{u[bad[0]]:.4g}, {where} [{u.min():.4g}, {u.max():.4g}]")
+    lo_e, hi_e = VALID_FIELD
+    bad = np.flatnonzero(~((eb_si >= lo_e) & (eb_si <= hi_e)))
+    if bad.size:
+        return (f"material.breakdown.coefficients: the breakdown field is {eb_si[bad[0]]:.4g} V/m at stretch "
+                f"{u[bad[0]]:.4g}, outside the valid range ({lo_e:g} to {hi_e:g} V/m)")
+    return None
+
+
+def check_design_domain(cfg) -> None:
+    """Raise ValueError (key: message) when the breakdown field is not positive over the stretches
+    the cycle visits, the film's stress is not positive when stretched, or the model is undefined
+    (e.g. a Gent film locks) before lambda_m."""
+    from ..core.materials import Hyperelastic
+
+    from ..core.kinematics import loading
+
+    lo, hi = cfg.cycle.lambda_min, cfg.cycle.lambda_m
+    lam = np.linspace(lo, hi, 512)
+    mode = loading(cfg.cycle.loading, cfg.cycle.transverse_stretch)
+    u = np.sqrt(lam * mode.uncharged_transverse(lam)) * np.ones_like(lam)  # where the fit is evaluated
+    problem = breakdown_field_problem(cfg.material.breakdown, u, "inside the stretches the cycle visits")
+    if problem:
+        raise ValueError(problem)
+    m = cfg.material
+    mat = Hyperelastic(m.model, m.parameters)
+    tension = "equal-biaxial" if mode.symmetric else mode.label
+    lock = float(np.ravel(mode.max_stretch(mat))[0])
+    if hi >= lock:
+        detail = ", ".join(f"{k}={v:g}" for k, v in m.parameters.items() if not isinstance(v, list))
+        raise ValueError(f"cycle.lambda_m: the {m.model} film locks at stretch {lock:.4g} ({detail}); "
+                         f"lambda_m={hi:g} is beyond it")
+    if lo < 1.0:  # a membrane carries no compression: below its slack stretch it wrinkles, and W is not its energy
+        with np.errstate(all="ignore"):
+            s_lo = mode.stress(mat, lam[lam < 1.0])
+        if not np.all(s_lo > 0):
+            grid = np.linspace(min(lo, 0.999), 1.0, 4001)
+            with np.errstate(all="ignore"):
+                slack = np.flatnonzero(~(mode.stress(mat, grid) > 0))
+            least = grid[min(slack[-1] + 1, grid.size - 1)] if slack.size else lo
+            raise ValueError(f"cycle.lambda_min: the film is compressed in plane at stretch {lo:g} (its "
+                             f"{tension} stress is not a tension there; a membrane wrinkles): lambda_min must "
+                             f"be at least {least:.4g}")
+    taut = lam[lam > 1.0]
+    if taut.size:
+        with np.errstate(all="ignore"):
+            s = mode.stress(mat, taut)
+            ds = mode.stress_derivative(mat, taut)
+        bad = np.flatnonzero(~(s > 0))
+        if bad.size:
+            raise ValueError(f"material: the {m.model} model's {tension} stress is not positive at "
+                             f"stretch {taut[bad[0]]:.4g} (a stretched film must pull back); check its parameters")
+        bad = np.flatnonzero(~(ds > 0))
+        if bad.size:
+            first, last = taut[bad[0]], taut[bad[-1]]
+            raise ValueError(f"material: the {m.model} model is unstable (Drucker) in {tension} tension: "
+                             f"its stress falls between stretch {first:.4g} and {last:.4g}, inside the cycle's "
+                             f"[{lo:g}, {hi:g}]; refit on data reaching them")
