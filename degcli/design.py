@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from pydantic import BaseModel
 
 from .config import (
     ConfigError,
@@ -49,8 +50,6 @@ class ParameterInfo:
 #: Settings that are not numbers, which :meth:`Design.replace` also changes: name -> dotted path.
 SETTINGS = {"shape": "cycle.shape", "mechanical_control": "cycle.mechanical_control", "loading": "cycle.loading"}
 
-#: Parameters a loading mode alone has: dotted path -> (the mode, its value when unset)
-_MODE_PARAMETERS = {"cycle.transverse_stretch": ("pure_shear", 1.0)}
 
 #: Keys that say the same thing: setting one removes the others.
 _EXCLUSIVE = {"material.permittivity": ("relative_permittivity",),
@@ -96,7 +95,7 @@ class Design:
                 path = SETTINGS.get(key, key)
             else:
                 # a parameter of the loading mode the change sets (replace(loading="pure_shear", transverse_stretch=2))
-                path = next((p for p, (m, _) in _MODE_PARAMETERS.items()
+                path = next((p for p, (m, _) in mode_parameters().items()
                              if m == mode and key in (p, p.rpartition(".")[2])), None) or self.resolve(key)
             _assign(data, path, value)
         what = ", ".join(f"{k} = {v}" for k, v in changes.items())
@@ -199,7 +198,8 @@ class Design:
 
     # --- parameters -------------------------------------------------------------------
     def parameters(self) -> dict[str, ParameterInfo]:
-        """Every numeric parameter by dotted path."""
+        """Every numeric parameter by dotted path: the model's from the model registry, every other from the
+        config schema's quantity markers (:func:`schema_parameters`)."""
         from .core.materials import MODELS
 
         cfg = self.config
@@ -208,45 +208,15 @@ class Design:
         def put(path, dim, value):
             out[path] = ParameterInfo(path, dim, SI_UNITS[dim], float(value))
 
-        spec = MODELS[cfg.material.model]
-        for p in spec.parameters:
+        for p in MODELS[cfg.material.model].parameters:
             v = cfg.material.parameters[p.name]
             if p.per_term:
                 for k, x in enumerate(v):
                     put(f"material.{p.name}.{k}", p.dimension, x)
             else:
                 put(f"material.{p.name}", p.dimension, v)
-        for table, model in (("material", MaterialConfig), ("geometry", GeometryConfig), ("cycle", CycleConfig)):
-            section = getattr(cfg, table)
-            for key in model.model_fields:
-                dim = field_dim(model, key)
-                if dim is None or not dim.parameter:
-                    continue
-                v = getattr(section, key)
-                if table == "material" and key == "permittivity":
-                    v = section.permittivity_F_per_m
-                path = f"{table}.{key}"
-                if path in _MODE_PARAMETERS:  # a parameter of one loading mode: the others have none
-                    mode, default = _MODE_PARAMETERS[path]
-                    if cfg.cycle.loading == mode:
-                        put(path, dim.dimension, default if v is None else v)
-                    continue
-                put(path, dim.dimension, dim.unset if v is None else v)
-        for k, c in enumerate(cfg.material.breakdown.coefficients):
-            put(f"material.breakdown.coefficients.{k}", "dimensionless", c)  # in the config's breakdown unit
-        put("material.breakdown.factor", "dimensionless", cfg.material.breakdown.factor)
-        ve, lk, tm = cfg.material.viscoelastic, cfg.material.leakage, cfg.cycle.timing
-        if ve is not None:
-            for k, (g, tau) in enumerate(zip(ve.shear_moduli, ve.relaxation_times)):
-                put(f"material.viscoelastic.shear_moduli.{k}", "pressure", g)
-                put(f"material.viscoelastic.relaxation_times.{k}", "time", tau)
-        if lk is not None:
-            put("material.leakage.sigma_0", "conductivity", lk.sigma_0)
-            put("material.leakage.field_scale", "electric field", lk.field_scale)
-        if tm is not None:
-            put("cycle.timing.frequency", "frequency", tm.frequency_Hz)
-            put("cycle.timing.period", "time", 1.0 / tm.frequency_Hz)
-            put("cycle.timing.stretch_fraction", "dimensionless", tm.stretch_fraction)
+        for path, dimension, value in schema_parameters(cfg):
+            put(path, dimension, value)
         return out
 
     def values(self) -> dict[str, float]:
@@ -278,7 +248,7 @@ class Design:
             return aliases[name]
         if name.endswith(".0") and name[:-2] in paths:  # a scalar parameter by its list form
             return name[:-2]
-        for path, (mode, _) in _MODE_PARAMETERS.items():
+        for path, (mode, _) in mode_parameters().items():
             if name in (path, path.rpartition(".")[2]):
                 raise ConfigError(f"{path}: only a {mode} film has it (cycle.loading = {mode!r}); this film is "
                                   f"loaded {self.loading}")
@@ -308,16 +278,13 @@ class Design:
         def col(key):
             return np.broadcast_to(np.asarray(values[key], float), (n,)).copy()
 
+        def stack(key):  # a list parameter's elements, key.0, key.1, ...: (n, elements)
+            return np.stack([col(f"{key}.{k}") for k in range(sum(1 for _ in _indexed(values, key)))], axis=-1)
+
         m = self.config.material
-        params = {}
-        for p in MODELS[m.model].parameters:
-            if p.per_term:
-                params[p.name] = np.stack([col(f"material.{p.name}.{k}")
-                                           for k in range(len(m.parameters[p.name]))], axis=-1)
-            else:
-                params[p.name] = col(f"material.{p.name}")
-        P = len(m.breakdown.coefficients)
-        coeffs = np.stack([col(f"material.breakdown.coefficients.{k}") for k in range(P)], axis=-1)
+        params = {p.name: stack(f"material.{p.name}") if p.per_term else col(f"material.{p.name}")
+                  for p in MODELS[m.model].parameters}
+        coeffs = stack("material.breakdown.coefficients")
         membrane = Membrane(
             material=Hyperelastic(m.model, params),
             permittivity_F_per_m=col("material.permittivity"),
@@ -330,10 +297,8 @@ class Design:
         )
         ve, lk, tm = m.viscoelastic, m.leakage, self.config.cycle.timing
         if ve is not None:
-            N = len(ve.shear_moduli)
-            branches = Branches(np.stack([col(f"material.viscoelastic.shear_moduli.{k}") for k in range(N)], axis=-1),
-                                np.stack([col(f"material.viscoelastic.relaxation_times.{k}") for k in range(N)],
-                                         axis=-1))
+            branches = Branches(stack("material.viscoelastic.shear_moduli"),
+                                stack("material.viscoelastic.relaxation_times"))
             membrane = replace(membrane, branches=branches)
         if lk is not None:
             membrane = replace(membrane, leakage=Leakage(col("material.leakage.sigma_0"),
@@ -351,6 +316,56 @@ class Design:
             min_stress_Pa=col("cycle.min_stress"), force_control=self.force_control, **timing,
         )
         return membrane, spec
+
+
+def _indexed(values: dict, key: str):
+    """The paths key.0, key.1, ... that values has, in order."""
+    k = 0
+    while f"{key}.{k}" in values:
+        yield f"{key}.{k}"
+        k += 1
+
+
+def schema_parameters(cfg: DegConfig):
+    """(dotted path, dimension, SI value) of every value the config schema marks as a design parameter
+    (``config.fields.Dim``), table by table, each table's own values before its sub-tables': a list gives
+    one per element, an unset value its ``unset``, a table not given none, and a loading mode's parameter
+    is there in that mode alone."""
+    tables = [(name, getattr(cfg, name)) for name in ("material", "geometry", "cycle")]
+    while tables:
+        deeper = []
+        for prefix, table in tables:
+            model = type(table)
+            for key in model.model_fields:
+                value = getattr(table, key)
+                if isinstance(value, BaseModel):
+                    deeper.append((f"{prefix}.{key}", value))
+                    continue
+                dim = field_dim(model, key)
+                if dim is None or not dim.parameter:
+                    continue
+                if dim.loading is not None and cfg.cycle.loading != dim.loading:
+                    continue
+                if dim.read is not None:  # the one SI form of a value said two ways (given either way)
+                    value = getattr(table, dim.read)
+                if isinstance(value, list):
+                    for k, x in enumerate(value):
+                        yield f"{prefix}.{key}.{k}", dim.dimension, x
+                else:
+                    yield f"{prefix}.{key}", dim.dimension, dim.unset if value is None else value
+        tables = deeper
+
+
+def mode_parameters() -> dict[str, tuple[str, float]]:
+    """The parameters a loading mode alone has, from the schema: dotted path -> (the mode, its value when
+    unset)."""
+    out = {}
+    for table, model in (("material", MaterialConfig), ("geometry", GeometryConfig), ("cycle", CycleConfig)):
+        for key in model.model_fields:
+            dim = field_dim(model, key)
+            if dim is not None and dim.loading is not None:
+                out[f"{table}.{key}"] = (dim.loading, dim.unset)
+    return out
 
 
 def _assign(data: dict, path: str, value) -> None:

@@ -412,6 +412,11 @@ class UQResult:
         return int(self.valid.size)
 
     @property
+    def factors(self) -> list[str]:
+        """The entries the sensitivity indices are of, in order: each univariate input, and each fit once."""
+        return factors(self.inputs)
+
+    @property
     def invalid_samples(self) -> int:
         return int(np.count_nonzero(~self.valid))
 

@@ -227,3 +227,30 @@ def test_a_pure_shear_strip_below_stretch_1_is_taut_down_to_its_slack_stretch(tm
     bad = write_seed_config(tmp_path, "bad", base + [("lambda_min = 1.0", "lambda_min = 0.5")])
     with pytest.raises(ConfigError, match=r"at least 0\.57"):
         Design.load(bad)
+
+
+def test_every_parameter_of_the_table_is_a_schema_value_that_replace_writes_and_the_core_reads():
+    """The parameter table is derived from the schema's markers and the model registry: each path of it
+    can be set, reads back, and reaches the core (a batch built from an override equals one from the
+    edited design)."""
+    import numpy as np
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    designs = [Design.load(root / "vhb4910_viscoelastic.toml"),
+               Design.load(root / "vhb4910.toml").replace(loading="pure_shear", transverse_stretch=1.5)]
+    for design in designs:
+        values = design.values()
+        for path, value in values.items():
+            if not np.isfinite(value) or path == "cycle.timing.period":  # unset; the period is the frequency's
+                continue
+            new = value * 1.001 if value else 1e-3
+            try:
+                edited = design.replace(**{path: new})
+            except ConfigError:
+                continue  # a value the design does not accept there (e.g. a breakdown field turning negative)
+            assert edited.values()[path] == pytest.approx(new, rel=1e-12), path
+            m1, s1 = edited.batch()
+            m2, s2 = design.batch(1, {path: np.array([new])})
+            assert repr(m1) == repr(m2) and repr(s1) == repr(s2), path
+    assert "cycle.transverse_stretch" not in Design.load(root / "vhb4910.toml").values()
+    assert designs[0].values()["cycle.timing.period"] == pytest.approx(1 / designs[0].values()["cycle.timing.frequency"])

@@ -18,12 +18,19 @@ VACUUM_PERMITTIVITY_F_PER_M = 8.8541878128e-12
 class Dim:
     """Marks a config value as a quantity: its dimension (a key of units.SI_UNITS), the SI value
     that stands for "unset" in the core, whether it is a design parameter (sweeps, replace), and the
-    magnitudes it may have (default: its dimension's, ``units.VALID_MAGNITUDES``)."""
+    magnitudes it may have (default: its dimension's, ``units.VALID_MAGNITUDES``). A list of them is a
+    parameter per element (``material.viscoelastic.shear_moduli.0``).
+
+    read: the attribute of its table the parameter's SI value is read from, when not the value itself (one
+    value said two ways: ``permittivity_F_per_m``, ``frequency_Hz``). loading: the loading mode that alone
+    has the parameter, which is then ``unset`` when not given (a pure-shear strip's clamped stretch)."""
 
     dimension: str
     unset: float = math.nan
     parameter: bool = True
     valid: tuple[float, float] | None = None
+    read: str | None = None
+    loading: str | None = None
 
 
 def si_validator(dimension: str, valid=None):

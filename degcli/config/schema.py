@@ -13,8 +13,16 @@ from pydantic import BeforeValidator, Field, model_validator
 from ..units import UnitError, parse_quantity, range_problem
 from .domain import check_design_domain, check_timing
 from .fields import (MAX_BRANCHES, STRETCH_RANGE, VACUUM_PERMITTIVITY_F_PER_M, Conductivity, Density, Dim,
-                     ElectricField, Fraction, Frequency, Length, Permittivity, Pressure, SafetyFactor, Stretch,
-                     Strict, Time, Voltage, short, si_validator)
+                     ElectricField, Fraction, Length, Pressure, SafetyFactor, Stretch, Strict, Time, Voltage,
+                     quantity, short, si_validator)
+
+
+#: values said two ways, each parameter read in one (SI) form
+PermittivityValue = quantity("permittivity", read="permittivity_F_per_m")
+FrequencyValue = quantity("frequency", read="frequency_Hz")
+PeriodValue = quantity("time", read="period_s")
+#: the clamped lambda2 of a pure-shear strip: its parameter alone (1 when not given)
+ClampedStretch = quantity("dimensionless", valid=STRETCH_RANGE, unset=1.0, loading="pure_shear")
 
 
 def model_names() -> tuple[str, ...]:
@@ -71,7 +79,8 @@ def _model_parameters(model: str, given: dict) -> dict:
 class BreakdownConfig(Strict):
     """True breakdown field E_B(lam) as a polynomial in stretch, highest power first."""
 
-    coefficients: list[float] = Field(min_length=1)
+    #: a parameter each, in the config's breakdown unit
+    coefficients: Annotated[list[float], Dim("dimensionless")] = Field(min_length=1)
     unit: str = "V/m"
     stretch_range: tuple[float, float] = (1.0, math.inf)
     #: E_B(lam) times this: the film's strength relative to the fit (breakdown is Weibull-distributed;
@@ -160,7 +169,7 @@ class MaterialConfig(Strict):
     added: str | None = None
     model: str
     parameters: dict[str, float | list[float]] = Field(default_factory=dict)
-    permittivity: Permittivity | None = None
+    permittivity: PermittivityValue | None = None
     relative_permittivity: Annotated[float, Dim("dimensionless", parameter=False, valid=(1.0, 1e5)),
                                      si_validator("dimensionless", (1.0, 1e5))] | None = None
     density: Density | None = None
@@ -252,8 +261,8 @@ class TimingConfig(Strict):
     """How fast the cycle runs: its frequency or period, the share of the period spent stretching
     (a -> b; the rest relaxes back), and the stretch against time on each leg."""
 
-    frequency: Frequency | None = None
-    period: Time | None = None
+    frequency: FrequencyValue | None = None
+    period: PeriodValue | None = None
     stretch_fraction: Fraction = 0.5
     profile: Literal["linear", "cosine"] = "linear"
 
@@ -273,6 +282,10 @@ class TimingConfig(Strict):
     def frequency_Hz(self) -> float:
         return self.frequency if self.frequency is not None else 1.0 / self.period
 
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.frequency_Hz
+
 
 def loading_names() -> tuple[str, ...]:
     from ..core.kinematics import LOADINGS
@@ -287,7 +300,7 @@ class CycleConfig(Strict):
 
     shape: str = "seed"
     loading: str = "equibiaxial"
-    transverse_stretch: Stretch | None = None
+    transverse_stretch: ClampedStretch | None = None
     lambda_m: Stretch
     lambda_min: Stretch = 1.0
     phi_in: Voltage | None = None

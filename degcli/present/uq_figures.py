@@ -33,9 +33,7 @@ def sensitivity_bars(result, title: str):
     from .figures import new_figure
 
     fig, axes = new_figure(ncols=2, figsize=(10.5, 4.2))
-    from ..uncertainty import factors
-
-    paths = factors(result.inputs)
+    paths = result.factors
     y = np.arange(len(paths))
     for ax, (name, label) in zip(axes, (("harvested_J", "the harvest"), ("within_limits", "staying within limits"))):
         s = result.sensitivity[name]
