@@ -18,6 +18,25 @@ from pathlib import Path
 LOCK_TIMEOUT_S = 10.0
 
 
+def read_user_text(path: Path, kind: str, language: str, error=None) -> str:
+    """The text of a file a user gave (UTF-8; a byte-order mark, as spreadsheets write, is dropped), or the
+    one-line ``error`` (default ConfigError) naming it: ``kind`` what it should be ("config file"),
+    ``language`` what it is written in ("TOML")."""
+    from .errors import ConfigError
+
+    error = error or ConfigError
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, not a {kind}") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file ({language} must be UTF-8)") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read it ({exc.strerror or 'input/output error'})") from None
+
+
 class LockTimeout(Exception):
     """Another process held the lock of a file for longer than the wait allowed."""
 

@@ -7,6 +7,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..files import read_user_text
 from .schema import DegConfig
 from .wording import parse_config
 
@@ -24,16 +25,7 @@ def read_config(path: str | Path | None = None) -> tuple[dict, str, str]:
     else:
         p = Path(path)
         source, name = str(p), p.stem
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ConfigError(f"{source}: no such file") from None
-        except IsADirectoryError:
-            raise ConfigError(f"{source}: is a directory, not a config file") from None
-        except UnicodeDecodeError:
-            raise ConfigError(f"{source}: not a text file (TOML must be UTF-8)") from None
-        except OSError as exc:
-            raise ConfigError(f"{source}: cannot read ({exc.strerror})") from None
+        text = read_user_text(p, "config file", "TOML")
     try:
         data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:

@@ -54,16 +54,9 @@ def read_columns(path, wanted: dict[str, str], optional: dict[str, str] | None =
 
 
 def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8-sig")  # a byte-order mark (spreadsheet exports) is not data
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a folder, not a CSV file") from None
-    except UnicodeDecodeError:
-        raise DataError(f"{path}: not a text file (CSV must be UTF-8)") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read it ({exc.strerror or 'input/output error'})") from None
+    from ..files import read_user_text
+
+    return read_user_text(path, "CSV file", "CSV", DataError)
 
 
 def _parse(path, text: str, wanted: dict, wanted_all: dict):
