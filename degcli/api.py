@@ -180,6 +180,9 @@ def dead_load_stress(design: Design, dead_load) -> float:
     from .units import UnitError, parse_quantity
 
     g = design.config.geometry
+    if g.kind != "sheet":
+        raise ParameterError(lambda p: f"{p('dead_load')}: a {g.kind} is loaded by a pressure; give "
+                             f"{p('pressure')} instead")
     try:
         value = parse_quantity(dead_load, "force") / (g.L2 * g.L3)
     except UnitError as force_error:
@@ -195,14 +198,35 @@ def dead_load_stress(design: Design, dead_load) -> float:
     return float(value)
 
 
-def check_limits(design, dead_load=None) -> LimitsReport:
+def held_pressure(design: Design, pressure) -> float:
+    """The pressure [Pa] a balloon or a diaphragm is held at ("2 kPa"; numbers are pascals). Raises
+    ParameterError."""
+    from .errors import ParameterError
+    from .units import UnitError, parse_quantity
+
+    kind = design.config.geometry.kind
+    if kind == "sheet":
+        raise ParameterError(lambda p: f"{p('pressure')}: a sheet has no pressure (a balloon or a diaphragm "
+                             f"does, [geometry] kind); give {p('dead_load')} instead")
+    try:
+        value = parse_quantity(pressure, "pressure")
+    except UnitError as exc:
+        raise ParameterError(lambda p, exc=exc: f"{p('pressure')}: {exc}") from None
+    if not (value >= 0 and np.isfinite(value)):
+        raise ParameterError(lambda p: f"{p('pressure')}: must be a finite pressure of at least 0, got {pressure!r}")
+    return float(value)
+
+
+def check_limits(design, dead_load=None, pressure=None) -> LimitsReport:
     """Margins at every state and along every leg, the operating window, pull-in (under an optional
-    equal-biaxial dead load, see :func:`dead_load_stress`) and the verdict."""
+    equal-biaxial dead load, see :func:`dead_load_stress`; a balloon or a diaphragm under an optional held
+    ``pressure``, :func:`held_pressure`), a balloon's or a diaphragm's snap-through, and the verdict."""
     from .core.analysis import analyse_limits
 
     run = run_cycle(design)
     dead = 0.0 if dead_load is None else dead_load_stress(run.design, dead_load)
-    return LimitsReport(run.design, analyse_limits(run.result, dead_stress_Pa=dead))
+    held = None if pressure is None else held_pressure(run.design, pressure)
+    return LimitsReport(run.design, analyse_limits(run.result, dead_stress_Pa=dead, pressure_Pa=held))
 
 
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,

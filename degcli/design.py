@@ -121,7 +121,14 @@ class Design:
 
     @property
     def force_control(self) -> bool:
-        return self.config.cycle.mechanical_control == "force"
+        """The driver imposes the load (a force, or a balloon's or diaphragm's pressure): instability fails
+        a design."""
+        return self.config.cycle.mechanical_control in ("force", "pressure")
+
+    @property
+    def geometry(self) -> str:
+        """The geometry's kind (``core.ports``): "sheet", "balloon" or "diaphragm"."""
+        return self.config.geometry.kind
 
     def warnings(self) -> list[str]:
         """What the config sets that its cycle shape does not use, one line each."""
@@ -259,6 +266,17 @@ class Design:
                           "(cycle.lambda_m, material.mu.0)")
 
     # --- the core's objects -------------------------------------------------------------
+    def _port(self, col):
+        """The pressure port of a balloon or a diaphragm (``core.ports``) from the columns, or None for a sheet."""
+        from .core.ports import Balloon, Diaphragm
+
+        kind = self.config.geometry.kind
+        if kind == "balloon":
+            return Balloon(col("geometry.radius"), col("geometry.L3"))
+        if kind == "diaphragm":
+            return Diaphragm(col("geometry.radius"), col("geometry.L3"), col("geometry.prestretch"))
+        return None
+
     def batch(self, n: int = 1, overrides: dict | None = None):
         """(Membrane, CycleSpec) for n designs. overrides: dotted path -> array of shape (n,) in SI
         (breakdown coefficients in the config's unit); the others stay scalars."""
@@ -285,16 +303,21 @@ class Design:
         params = {p.name: stack(f"material.{p.name}") if p.per_term else col(f"material.{p.name}")
                   for p in MODELS[m.model].parameters}
         coeffs = stack("material.breakdown.coefficients")
+        port = self._port(col)
+        # a balloon's or a diaphragm's film as the square sheet of its reference area: every energy is its
+        side = (col("geometry.L1"), col("geometry.L2")) if port is None else (np.sqrt(port.reference_area_m2),) * 2
         membrane = Membrane(
             material=Hyperelastic(m.model, params),
             permittivity_F_per_m=col("material.permittivity"),
             breakdown=BreakdownFit(coeffs * (m.breakdown.scale_to_V_per_m * col("material.breakdown.factor"))[:, None],
                                    tuple(m.breakdown.stretch_range)),
-            L1_m=col("geometry.L1"), L2_m=col("geometry.L2"), L3_m=col("geometry.L3"),
+            L1_m=side[0], L2_m=side[1], L3_m=col("geometry.L3"),
             density_kg_per_m3=col("material.density"), rupture_stretch=col("material.rupture_stretch"),
             loading=loading(self.loading, col("cycle.transverse_stretch") if "cycle.transverse_stretch" in values
                             else None),
         )
+        if port is not None:
+            membrane = replace(membrane, port=port)
         ve, lk, tm = m.viscoelastic, m.leakage, self.config.cycle.timing
         if ve is not None:
             branches = Branches(stack("material.viscoelastic.shear_moduli"),
@@ -345,6 +368,8 @@ def schema_parameters(cfg: DegConfig):
                 if dim is None or not dim.parameter:
                     continue
                 if dim.loading is not None and cfg.cycle.loading != dim.loading:
+                    continue
+                if dim.kinds is not None and cfg.geometry.kind not in dim.kinds:
                     continue
                 if dim.read is not None:  # the one SI form of a value said two ways (given either way)
                     value = getattr(table, dim.read)

@@ -21,6 +21,7 @@ def limits(
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     warn_margin: Annotated[float, typer.Option("--warn-margin", help="Slack (ratio - 1) under which a margin shows yellow.")] = 0.1,
     dead_load: Annotated[Optional[str], typer.Option("--dead-load", help="Pull-in under a dead load (on both in-plane directions of an equal-biaxial film, along 1 of a strip): a force per edge (\"2 N\") or a nominal stress (\"10 kPa\").")] = None,
+    pressure: Annotated[Optional[str], typer.Option("--pressure", help="A balloon or a diaphragm: pull-in under this held pressure (\"500 Pa\"), with voltage control.")] = None,
 ):
     """Breakdown, tension, instability and rupture margins of the configured cycle.
 
@@ -33,7 +34,7 @@ def limits(
     from ..errors import ConfigError
 
     try:
-        report = check_limits(design, dead_load)
+        report = check_limits(design, dead_load, pressure)
     except ConfigError as exc:
         fail(exc)
     figures = []
@@ -45,12 +46,13 @@ def limits(
         title = f"{design.name}: allowable states ({control} control) and the cycle"
         try:
             figures.append(str(save_figure(region(report.result, title=title), out_dir / f"limits_region.{fmt.value}")))
-            if dead_load is not None:
+            if dead_load is not None or pressure is not None:
                 from ..present.figures import pull_in_figure
 
                 a = report.analysis
-                fig = pull_in_figure(a, title=f"{design.name}: voltage-stretch curve under {a.dead_load_N_per_edge:.4g} "
-                                              f"N per edge ({a.pull_in.dead_stress_Pa / 1e3:.4g} kPa)")
+                held = (f"a held pressure of {a.pull_in.pressure_Pa:.4g} Pa" if pressure is not None else
+                        f"{a.dead_load_N_per_edge:.4g} N per edge ({a.pull_in.dead_stress_Pa / 1e3:.4g} kPa)")
+                fig = pull_in_figure(a, title=f"{design.name}: voltage-stretch curve under {held}")
                 figures.append(str(save_figure(fig, out_dir / f"pull_in.{fmt.value}")))
         except OSError as exc:
             fail(f"--out: cannot write the figure into {out_dir} ({exc.strerror or exc})")
@@ -67,7 +69,9 @@ def limits(
     name, cfg = design.name, design.config
     con = console()
     control = ("force control: the driver imposes the force, so electromechanical instability fails a design"
-               if doc["mechanical_control"] == "force" else "stretch control: the driver imposes the stretch, but "
+               if doc["mechanical_control"] == "force" else "pressure control: the chamber holds the pressure, so "
+               "past the pressure's limit point (snap-through) instability fails a design"
+               if doc["mechanical_control"] == "pressure" else "stretch control: the driver imposes the stretch, but "
                "nothing holds the width, so instability (EMI) fails a design" if doc["instability_counts"] else
                "stretch control: the driver imposes the stretch, so instability (EMI) is "
                "reported but does not fail a design")
@@ -91,10 +95,11 @@ def limits(
         con.print(f"The allowable region between stretch {cfg.cycle.lambda_min:g} and {cfg.cycle.lambda_m:g} holds "
                   f"{doc['envelope_J']:.6g} J per cycle; {share}.")
     p = doc["pull_in"]
-    loaded = p["dead_load_Pa"] > 0
-    who = (f"under a dead load of {p['dead_load_N_per_edge']:.4g} N per edge ({p['dead_load_Pa'] / 1e3:.4g} kPa), "
-           + ("the film" if p["start_stretch"] is None else f"resting at stretch {p['start_stretch']:.4f} uncharged,")
-           if loaded else "free membrane (s = 0, voltage control):")
+    loaded = p["dead_load_Pa"] > 0 or p.get("pressure_Pa", 0) > 0
+    resting = "the film" if p["start_stretch"] is None else f"resting at stretch {p['start_stretch']:.4f} uncharged,"
+    who = (f"under a held pressure of {p['pressure_Pa']:.4g} Pa (voltage control), " + resting if "pressure_Pa" in p
+           else f"under a dead load of {p['dead_load_N_per_edge']:.4g} N per edge ({p['dead_load_Pa'] / 1e3:.4g} "
+           "kPa), " + resting if loaded else "free membrane (s = 0, voltage control):")
     if loaded and p["start_stretch"] is None:
         con.print(f"{who} is pulled beyond the stretches searched: the load alone is more than the film holds")
     elif p["stretch"] is None:
@@ -106,6 +111,18 @@ def limits(
             msg += (f"; it stiffens again: lower fold (local minimum) at stretch "
                     f"{p['snap_stretch']:.4f}, {p['snap_voltage_V'] / 1e3:.4g} kV")
         con.print(msg)
+    snap = doc.get("snap_through")
+    if snap is not None:
+        kind = doc["geometry"]["kind"]
+        if snap["stretch"] is None:
+            con.print(f"the uncharged {kind}'s pressure rises over the stretches searched: no snap-through")
+        else:
+            msg = (f"uncharged {kind}: the pressure peaks at {snap['pressure_Pa'] / 1e3:.4g} kPa (stretch "
+                   f"{snap['stretch']:.4f}), where it snaps through under pressure control")
+            if snap["lower_stretch"] is not None:
+                msg += (f"; it stiffens again: lower fold at stretch {snap['lower_stretch']:.4f}, "
+                        f"{snap['lower_pressure_Pa'] / 1e3:.4g} kPa")
+            con.print(msg)
     for wmsg in doc["warnings"]:
         warn(wmsg)
     if "frequency_Hz" in doc:

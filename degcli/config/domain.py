@@ -6,6 +6,32 @@ from __future__ import annotations
 import numpy as np
 
 
+def check_geometry(cfg) -> None:
+    """Raise ValueError when the cycle does not fit the geometry: a balloon or a diaphragm is stretched
+    equal-biaxially and driven by a pressure (or its volume held), and a diaphragm is flat at its
+    prestretch, the least stretch of its cycle (lambda_min defaults to it)."""
+    g, c = cfg.geometry, cfg.cycle
+    if g.kind == "sheet":
+        if c.mechanical_control == "pressure":
+            raise ValueError("cycle.mechanical_control: a sheet has no pressure; \"pressure\" drives a balloon or a "
+                             "diaphragm ([geometry] kind), a sheet is under \"stretch\" or \"force\" control")
+        return
+    if c.loading != "equibiaxial":
+        raise ValueError(f"cycle.loading: a {g.kind} is stretched equal-biaxially; loading = {c.loading!r} is a "
+                         "sheet's")
+    if c.mechanical_control == "force":
+        raise ValueError(f"cycle.mechanical_control: a {g.kind} is driven by a pressure: \"pressure\" (the rig "
+                         "holds the pressure) or \"stretch\" (it holds the volume), not \"force\"")
+    flat = g.flat_stretch
+    if "lambda_min" not in c.model_fields_set:
+        c.lambda_min = flat  # a diaphragm's cycle starts flat by default
+    elif c.lambda_min < flat * (1 - 1e-12):
+        raise ValueError(f"cycle.lambda_min: {c.lambda_min:g} is below the {g.kind}'s prestretch ({flat:g}), where "
+                         "it is flat: its stretch is at least that")
+    if c.lambda_m <= c.lambda_min:
+        raise ValueError(f"cycle.lambda_m: must exceed lambda_min ({c.lambda_min:g}), got {c.lambda_m:g}")
+
+
 def check_timing(cfg) -> None:
     """Raise ValueError when a dissipative film has no cycle timing, or its shape does not run in time."""
     m, c = cfg.material, cfg.cycle

@@ -23,7 +23,9 @@ class Dim:
 
     read: the attribute of its table the parameter's SI value is read from, when not the value itself (one
     value said two ways: ``permittivity_F_per_m``, ``frequency_Hz``). loading: the loading mode that alone
-    has the parameter, which is then ``unset`` when not given (a pure-shear strip's clamped stretch)."""
+    has the parameter, which is then ``unset`` when not given (a pure-shear strip's clamped stretch).
+    kinds: the geometries (``[geometry] kind``) that have the parameter, which is then ``unset`` when not
+    given (a diaphragm's prestretch); None: every geometry."""
 
     dimension: str
     unset: float = math.nan
@@ -31,6 +33,7 @@ class Dim:
     valid: tuple[float, float] | None = None
     read: str | None = None
     loading: str | None = None
+    kinds: tuple[str, ...] | None = None
 
 
 def si_validator(dimension: str, valid=None):

@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from ..units import UnitError, parse_quantity, range_problem
-from .domain import check_design_domain, check_timing
+from .domain import check_design_domain, check_geometry, check_timing
 from .fields import (MAX_BRANCHES, STRETCH_RANGE, VACUUM_PERMITTIVITY_F_PER_M, Conductivity, Density, Dim,
                      ElectricField, Fraction, Length, Pressure, SafetyFactor, Stretch, Strict, Time, Voltage,
                      quantity, short, si_validator)
@@ -229,19 +229,57 @@ class MaterialConfig(Strict):
         return self.relative_permittivity * VACUUM_PERMITTIVITY_F_PER_M
 
 
-class GeometryConfig(Strict):
-    """Reference size of the square film [m]."""
+#: the geometries a film may have (``core.ports``): a sheet pulled at its edges, or driven by a pressure
+GEOMETRY_KINDS = ("sheet", "balloon", "diaphragm")
+SheetLength = quantity("length", kinds=("sheet",))
+Radius = quantity("length", kinds=("balloon", "diaphragm"))
+Prestretch = quantity("dimensionless", valid=STRETCH_RANGE, unset=1.0, kinds=("diaphragm",))
 
-    L1: Length
-    L2: Length
+
+class GeometryConfig(Strict):
+    """The film's reference geometry [m]: a sheet of L1 x L2 (``kind = "sheet"``, the default); a balloon of
+    reference radius ``radius``; a diaphragm prestretched by ``prestretch`` to a frame of radius ``radius``.
+    L3 is the thickness."""
+
+    kind: str = "sheet"
+    L1: SheetLength | None = None
+    L2: SheetLength | None = None
     L3: Length
+    radius: Radius | None = None
+    prestretch: Prestretch | None = None
 
     @model_validator(mode="after")
     def _check(self):
-        for key in ("L1", "L2", "L3"):
-            if getattr(self, key) <= 0:
-                raise ValueError(f"{key}: must be positive, got {getattr(self, key):g} m")
+        if self.kind not in GEOMETRY_KINDS:
+            close = difflib.get_close_matches(str(self.kind), GEOMETRY_KINDS, n=1, cutoff=0.5)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"kind: {short(self.kind)} is not one of {', '.join(map(repr, GEOMETRY_KINDS))}{hint}")
+        sheet = self.kind == "sheet"
+        for key in ("L1", "L2"):
+            if sheet and getattr(self, key) is None:
+                raise ValueError(f"{key}: missing (a sheet has a length L1 and a width L2)")
+            if not sheet and getattr(self, key) is not None:
+                raise ValueError(f"{key}: a {self.kind} has no {key}; give its radius (and L3, its thickness)")
+        if not sheet and self.radius is None:
+            what = "reference radius R" if self.kind == "balloon" else "frame radius a"
+            raise ValueError(f"radius: missing (a {self.kind} needs its {what})")
+        if sheet and self.radius is not None:
+            raise ValueError("radius: a sheet has no radius (kind = \"balloon\" or \"diaphragm\" has one)")
+        if self.prestretch is not None and self.kind != "diaphragm":
+            raise ValueError(f"prestretch: only a diaphragm has one (kind = \"diaphragm\"); this is a {self.kind}")
+        for key in ("L1", "L2", "L3", "radius"):
+            v = getattr(self, key)
+            if v is not None and v <= 0:
+                raise ValueError(f"{key}: must be positive, got {v:g} m")
+        if self.prestretch is not None and self.prestretch < 1:
+            raise ValueError(f"prestretch: must be at least 1 (the flat film is held stretched in its frame), "
+                             f"got {self.prestretch:g}")
         return self
+
+    @property
+    def flat_stretch(self) -> float:
+        """The least stretch of the geometry: a diaphragm's prestretch (flat), else 1."""
+        return self.prestretch if self.prestretch is not None else 1.0
 
 
 def shape_names() -> tuple[str, ...]:
@@ -307,7 +345,7 @@ class CycleConfig(Strict):
     phi_out: Voltage | None = None
     breakdown_safety: SafetyFactor = 1.0
     min_stress: Pressure = 0.0
-    mechanical_control: Literal["stretch", "force"] = "stretch"
+    mechanical_control: Literal["stretch", "force", "pressure"] = "stretch"
     timing: TimingConfig | None = None
 
     @model_validator(mode="after")
@@ -417,6 +455,7 @@ class DegConfig(Strict):
 
     @model_validator(mode="after")
     def _check_cross(self):
+        check_geometry(self)
         check_design_domain(self)
         check_timing(self)
         return self

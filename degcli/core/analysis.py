@@ -39,6 +39,8 @@ class LimitsAnalysis:
     window: margins.Window
     pull_in: margins.PullIn
     violations: list[Violation]
+    #: a balloon's or a diaphragm's uncharged pressure limit point (``core.ports.SnapThrough``); None for a sheet
+    snap_through: object = None
 
     @property
     def within_limits(self) -> bool:
@@ -59,9 +61,11 @@ class LimitsAnalysis:
         return lam, phi, margins.breakdown_voltage(m, lam, float(np.ravel(spec.breakdown_safety)[0]))
 
 
-def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0) -> LimitsAnalysis:
+def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0,
+                   pressure_Pa: float | None = None) -> LimitsAnalysis:
     """The :class:`LimitsAnalysis` of design i of a result; pull-in under a dead load of nominal stress
-    ``dead_stress_Pa`` (0: the free membrane)."""
+    ``dead_stress_Pa`` (0: the free membrane), or for a balloon or a diaphragm under a held pressure
+    ``pressure_Pa`` (None: none)."""
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
     force = bool(np.ravel(spec.force_control)[0])
@@ -74,6 +78,14 @@ def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0)
         states[s.key] = StateMargins(mg, str(mg.binding(instability)[0]), float(np.ravel(result.stretch[s.key])[i]))
     worst = leg_worst(result, i)
     legs = {result.leg_key(k): worst[leg.name] for k, leg in enumerate(result.legs)}
+    snap = None
+    if m.port.pressure_driven:
+        from .ports import snap_through
+
+        snap = snap_through(m.port, m)
+    if pressure_Pa is not None:
+        pull = margins.pressure_pull_in(m, pressure_Pa)
+    else:
+        pull = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
     return LimitsAnalysis(result, i, force, instability, states, legs, margins.operating_window(result, i),
-                          margins.pull_in(m, dead_stress_Pa=dead_stress_Pa),
-                          verdict(result.take(one)).violations(0))
+                          pull, verdict(result.take(one)).violations(0), snap)

@@ -172,13 +172,22 @@ def output_voltage_boundary_sq_derivative(membrane: Membrane, lam, output_voltag
 def emi_boundary_sq(membrane: Membrane, lam, force=None):
     """D_EMI(lam)^2 = eps W'' a^4 / (a'^2 + a a'') [C^2/m^4]: stable under force control and voltage control
     below it (the Hessian of F - phi D / L3 over lambda1 and D; equal-biaxially eps lam^6 s_mech' / 3); where
-    lambda2 is free, over lambda2 and D too, under either control (force: per design, under force control)."""
+    lambda2 is free, over lambda2 and D too, under either control (force: per design, under force control).
+    Driven by a pressure (``core.ports``), eps a^4 (W'' - kappa W') / (a'^2 + a a'' - kappa a a'): the Hessian of
+    V0 F - p V - phi Q, which is negative with no charge past the pressure's limit point (snap-through)."""
     if membrane.loading.free:
         return _free_curve_sq(membrane, INSTABILITY, lam, None, force)
     lam = np.asarray(lam, dtype=float)
     a, da, dda = _areal(membrane, lam)
-    return (membrane.permittivity_F_per_m * membrane.loading.work_stiffness(membrane.material, lam) * a**4
-            / (da * da + a * dda))
+    L, mat = membrane.loading, membrane.material
+    if not membrane.port.pressure_driven:
+        return membrane.permittivity_F_per_m * L.work_stiffness(mat, lam) * a**4 / (da * da + a * dda)
+    # a pressure does work on the volume's curvature too: kappa = V'' / V' (core.ports)
+    k = membrane.port.volume_curvature(lam)
+    with np.errstate(invalid="ignore"):
+        d2 = (membrane.permittivity_F_per_m * (L.work_stiffness(mat, lam) - k * L.work_stress(mat, lam)) * a**4
+              / (da * da + a * dda - k * a * da))
+    return np.where(np.isfinite(k), d2, np.inf)  # a flat diaphragm: no pressure holds it, nothing to snap
 
 
 def emi_boundary_sq_derivative(membrane: Membrane, lam, step=1e-6, force=None):

@@ -226,6 +226,8 @@ class PullIn:
     snap_voltage_V: float
     dead_stress_Pa: float = 0.0
     start_stretch: float = 1.0
+    #: a balloon or a diaphragm: the pressure held instead of a dead load [Pa] (nan for a sheet)
+    pressure_Pa: float = np.nan
 
 
 def loaded_membrane_voltage(membrane: Membrane, lam, dead_stress_Pa=0.0):
@@ -299,6 +301,64 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
     return PullIn(*out, s_P, start)
 
 
+def pressure_stress(membrane: Membrane, lam, pressure_Pa):
+    """The nominal stress [Pa] a held pressure asks of a balloon's or a diaphragm's film at stretch lam:
+    s = p V'(lam) / (2 V0) (``core.ports``; inf where no pressure holds it, the flat diaphragm)."""
+    port = membrane.port
+    return float(pressure_Pa) * port.volume_derivative(lam) / (2.0 * port.reference_volume_m3)
+
+
+def pressure_pull_in(membrane: Membrane, pressure_Pa: float, lam_max: float | None = None,
+                     scan_points: int = 2000) -> PullIn:
+    """A balloon or a diaphragm under a held pressure and voltage control (one design): the voltage along
+    its equilibrium p(lam, D) = P, phi = L3 sqrt((s_mech - s_P(lam)) lam / (eps a^2)) with s_P =
+    :func:`pressure_stress`, from where the pressure alone holds the uncharged film; pull-in at its local
+    maximum, the lower fold at the minimum after it (stationary points of the scan, refined on a central
+    difference of phi)."""
+    m, L = membrane, membrane.loading
+    P = float(pressure_Pa)
+    top = float(np.ravel(L.max_stretch(m.material))[0])
+    flat = float(np.ravel(m.port.flat_stretch())[0])
+    hi = min(lam_max or 10.0 * flat, 0.999 * top if np.isfinite(top) else np.inf)
+    grid = np.geomspace(flat * (1.0 + 1e-9), hi, scan_points)
+
+    def excess(x, idx=None):
+        x = np.asarray(x, float)
+        with np.errstate(invalid="ignore"):
+            return L.stress(m.material, x) - pressure_stress(m, x, P)
+
+    e = excess(grid)
+    up = np.flatnonzero((e[:-1] < 0) & (e[1:] >= 0)) if P > 0 else np.array([0])
+    none = PullIn(np.nan, np.nan, np.nan, np.nan, 0.0, np.nan, P)
+    if not up.size:
+        return none  # more than the uncharged film holds (beyond the snap-through): no state
+    start = grid[0] if P <= 0 else float(find_root(excess, [grid[up[0]]], [grid[up[0] + 1]])[0])
+
+    def phi(x):
+        x = np.asarray(x, float)
+        return loaded_membrane_voltage(m, x, pressure_stress(m, x, P))
+
+    def slope(x, idx=None):
+        x = np.asarray(x, float)
+        step = 1e-7 * x
+        return (phi(x + step) - phi(x - step)) / (2.0 * step)
+
+    lam = np.geomspace(start * (1.0 + 1e-6), hi, scan_points)
+    d = slope(lam)
+    out = [np.nan, np.nan, np.nan, np.nan]
+    peak = np.flatnonzero((d[:-1] > 0) & (d[1:] <= 0))
+    if peak.size:
+        k = peak[0]
+        x = float(find_root(slope, [lam[k]], [lam[k + 1]])[0])
+        out[0], out[1] = x, float(np.ravel(phi(x))[0])
+        after = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0) & (np.arange(d.size - 1) > k))
+        if after.size:
+            j = after[0]
+            x = float(find_root(slope, [lam[j]], [lam[j + 1]])[0])
+            out[2], out[3] = x, float(np.ravel(phi(x))[0])
+    return PullIn(*out, 0.0, start, P)
+
+
 def pull_in_curve(membrane: Membrane, p: PullIn, points: int = 400):
     """The voltage-stretch curve of a :func:`pull_in` analysis (one design), from where the load alone
     holds the film to past the fold: (stretch, voltage [V]) arrays."""
@@ -308,7 +368,8 @@ def pull_in_curve(membrane: Membrane, p: PullIn, points: int = 400):
     hi = 1.5 * max(ends) if ends else 3.0 * start
     hi = min(hi, 0.999 * top) if np.isfinite(top) else hi
     lam = np.linspace(start, max(hi, start * 1.01), points)
-    phi = loaded_membrane_voltage(membrane, lam, p.dead_stress_Pa)
+    load = p.dead_stress_Pa if np.isnan(p.pressure_Pa) else pressure_stress(membrane, lam, p.pressure_Pa)
+    phi = loaded_membrane_voltage(membrane, lam, load)
     phi[0] = 0.0  # the load alone holds the film there (rounding may put the root a hair below)
     return lam, phi
 

@@ -26,6 +26,7 @@ import numpy as np
 from .breakdown import BreakdownFit
 from .kinematics import EQUIBIAXIAL, Loading
 from .materials import Hyperelastic
+from .ports import SHEET, Port
 from .viscoelastic import Branches, Leakage
 
 
@@ -43,6 +44,8 @@ class Membrane:
     density_kg_per_m3 [kg/m^3] (nan when unknown); rupture_stretch [-] (inf when none).
     branches, leakage: its dissipation (``core.viscoelastic``), None for an elastic, insulating film.
     loading: how it is stretched (``core.kinematics``; equal-biaxial by default).
+    port: how its driver does work on it (``core.ports``: a sheet by default; a balloon or a diaphragm is
+    driven by a pressure, with L1 = L2 = the square root of its reference area).
     """
 
     material: Hyperelastic
@@ -56,6 +59,7 @@ class Membrane:
     branches: "Branches | None" = None
     leakage: "Leakage | None" = None
     loading: Loading = EQUIBIAXIAL
+    port: Port = SHEET
 
     # --- geometry ---------------------------------------------------------------
     @property
@@ -238,7 +242,7 @@ class Membrane:
             pick(self.rupture_stretch),
             None if self.branches is None else self.branches.take(idx),
             None if self.leakage is None else self.leakage.take(idx),
-            self.loading.take(idx),
+            self.loading.take(idx), self.port.take(idx),
         )
 
     @property

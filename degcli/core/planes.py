@@ -70,3 +70,25 @@ def stretch_limits(membrane: Membrane) -> tuple[float, float]:
     """(rupture stretch, largest stretch where the model is defined) of one design; inf when none."""
     return (float(np.ravel(membrane.rupture_stretch)[0]),
             float(np.ravel(membrane.loading.max_stretch(membrane.material))[0]))
+
+
+def pressure_volume(membrane: Membrane, c: Curve) -> tuple[np.ndarray, np.ndarray]:
+    """A path of a balloon or a diaphragm (one design) in the plane of its driver: (volume [m^3], pressure
+    [Pa]), p = 2 V0 s / V'(lam) (``core.ports``)."""
+    from .ports import pressure
+
+    port = membrane.port
+    return port.volume(c.stretch) * np.ones_like(c.stretch), pressure(port, membrane, c.stretch, c.nominal_stress_Pa)
+
+
+def snap_point(membrane: Membrane) -> tuple[float, float, float] | None:
+    """A balloon's or a diaphragm's zero-charge snap-through (one design) as (volume [m^3], pressure [Pa],
+    stretch), or None (a sheet, or no limit point in the range searched)."""
+    from .ports import snap_through
+
+    if not membrane.port.pressure_driven:
+        return None
+    st = snap_through(membrane.port, membrane)
+    if not np.isfinite(st.stretch):
+        return None
+    return float(np.ravel(membrane.port.volume(st.stretch))[0]), st.pressure_Pa, st.stretch

@@ -162,7 +162,8 @@ def _draw_region(ax, plane: str, result: CycleResult, i=0, upto: float | None = 
     if upto is not None:
         lam = lam[lam <= upto * (1 + 1e-12)]
     edge, free = planes.allowable_edge(m, spec, lam, force_control)
-    label = "allowable states" + (" (force control: EMI included)" if force_control else "")
+    label = "allowable states" + ((" (pressure control: snap-through included)" if m.port.pressure_driven else
+                                   " (force control: EMI included)") if force_control else "")
     if np.isfinite(float(np.ravel(result.frequency_Hz)[i])):  # in time: the elastic region is a reference only
         label = "allowable states of the infinitely slow film (reference)"
     if plane == "stress":
@@ -482,6 +483,50 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     return _finish(ax, "charge $Q$ [uC]", "voltage $\\phi$ [kV]", _mode_title(result, title, i), "upper right")
 
 
+def pressure_volume(result: CycleResult, ax=None, i: int = 0, title: str | None = None):
+    """A balloon or a diaphragm: pressure [kPa] against its volume [mL], the cycle, its states, the uncharged
+    film's curve with its snap-through (the pressure's limit point), the limits mapped into the plane and
+    the locus past which pressure control loses stability. Returns the axes."""
+    ax = _ax(ax, (8.4, 6.4))
+    m, spec = _one(result, i)
+    rate = _rate_label(result, i)
+    p_all, v_all = [], []
+    for k, c in enumerate(_cycle_curves(result, i).values()):
+        V, p = planes.pressure_volume(m, c)
+        v_all.append(V * 1e6)
+        p_all.append(p / 1e3)
+        ax.plot(V * 1e6, p / 1e3, label=f"cycle{rate}" if k == 0 else None, **CYCLE_STYLE)
+        _arrow_along(ax, V * 1e6, p / 1e3)
+    lam_lo, lam_hi = _stretch_span(result, i)
+    lam = np.linspace(lam_lo, lam_lo + 1.25 * (lam_hi - lam_lo), 500)
+    V0, p0 = planes.pressure_volume(m, planes.curve(m, lam, np.zeros_like(lam)))
+    ax.plot(V0 * 1e6, p0 / 1e3, color="0.35", linewidth=1.2, label="uncharged film", zorder=1)
+    styles = {planes.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
+              planes.INSTABILITY: (EMI_STYLE, "stability limit (pressure control, voltage held)")}
+    for name, c in planes.limit_curves(m, spec, lam, instability=True).items():
+        if name in styles:
+            V, p = planes.pressure_volume(m, c)
+            style, label = styles[name]
+            ax.plot(V * 1e6, p / 1e3, label=label, **style)
+    snap = planes.snap_point(m)
+    if snap is not None:
+        ax.plot([snap[0] * 1e6], [snap[1] / 1e3], "D", color="tab:orange",
+                label=f"snap-through, {snap[1] / 1e3:.4g} kPa")
+    pts = {}
+    for st in result.states:
+        xy = (float(np.ravel(result.volume_m3(st.key))[i]) * 1e6, float(np.ravel(result.pressure_Pa(st.key))[i]) / 1e3)
+        same = next((lab for lab, q in pts.items() if np.allclose(q, xy, rtol=1e-9, atol=1e-12)), None)
+        if same is not None:
+            pts[f"{same}, {st.label}"] = pts.pop(same)
+        else:
+            pts[st.label] = xy
+    _label_states(ax, pts, {})
+    vmax, pmax = float(np.max(_finite(*v_all))), float(np.max(_finite(*p_all, p0 / 1e3)))
+    ax.set_xlim(-0.03 * max(vmax, 1e-9) + float(np.min(_finite(*v_all))) * 0, 1.3 * max(vmax, 1e-9))
+    ax.set_ylim(-0.05 * max(pmax, 1e-9), 1.25 * max(pmax, 1e-9))
+    return _finish(ax, "volume $V$ [mL]", "pressure $p$ [kPa]", _mode_title(result, title, i), "upper left")
+
+
 def _rate_label(result: CycleResult, i) -> str:
     f = float(result.frequency_Hz[i])
     return f" at {f:.4g} Hz" if np.isfinite(f) else ""
@@ -528,6 +573,9 @@ def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt
         save_figure(stress_stretch(result, i=i, title=title).figure, Path(out_dir) / f"stress_stretch.{fmt}"),
         save_figure(voltage_charge(result, i=i, title=title).figure, Path(out_dir) / f"voltage_charge.{fmt}"),
     ]
+    if result.membrane.port.pressure_driven:
+        paths.append(save_figure(pressure_volume(result, i=i, title=title).figure,
+                                 Path(out_dir) / f"pressure_volume.{fmt}"))
     if hasattr(result, "time_series"):
         f = float(result.frequency_Hz[i])
         title_t = f"{config_name}: the periodic steady state at {f:.4g} Hz, {float(result.power_W[i]) * 1e3:.4g} mW"
@@ -544,7 +592,9 @@ def pull_in_figure(analysis, ax=None, title: str | None = None):
     lam, phi, phi_b = analysis.pull_in_curve()
     phi_b = phi_b / 1e3
     dead_stress_Pa = p.dead_stress_Pa
-    label = "free membrane" if dead_stress_Pa == 0 else f"dead load {dead_stress_Pa / 1e3:.4g} kPa"
+    label = ("free membrane" if dead_stress_Pa == 0 else f"dead load {dead_stress_Pa / 1e3:.4g} kPa")
+    if np.isfinite(p.pressure_Pa):
+        label = f"held pressure {p.pressure_Pa:.4g} Pa"
     ax.plot(lam, phi / 1e3, color="tab:blue", linewidth=2.0, label=f"equilibrium, {label}")
     if np.isfinite(p.stretch):
         ax.plot([p.stretch], [p.voltage_V / 1e3], "o", color="tab:red",

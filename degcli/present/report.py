@@ -62,9 +62,34 @@ def state_rows(result: CycleResult, i: int = 0) -> dict[str, dict[str, float]]:
             "transverse_stretch": _f(result.transverse_stretch(s.key), i),
             "thickness_stretch": _f(result.thickness_stretch(s.key), i),
             "transverse_stress_Pa": _f(result.transverse_stress_Pa(s.key), i),
+            **port_state_rows(result, s.key, i),
         }
         for s in result.all_states()
     }
+
+
+def port_state_rows(result: CycleResult, key: str, i: int = 0) -> dict:
+    """A balloon's or a diaphragm's state: its pressure and volume (a diaphragm's cap height too); nothing
+    for a sheet."""
+    port = result.membrane.port
+    if not port.pressure_driven:
+        return {}
+    lam = _f(result.stretch[key], i)
+    out = {"pressure_Pa": _f(result.pressure_Pa(key), i), "volume_m3": _f(result.volume_m3(key), i)}
+    if hasattr(port, "cap_height"):
+        out["cap_height_m"] = _f(port.cap_height(lam), i)
+    return out
+
+
+def geometry_rows(result: CycleResult, i: int = 0) -> dict:
+    """A balloon's or a diaphragm's kind, its design values and oint p dV (nothing for a sheet: its
+    documents keep their keys)."""
+    port = result.membrane.port
+    if not port.pressure_driven:
+        return {}
+    values = {"radius_m": _f(port.radius_m, i), **({"prestretch": _f(port.prestretch, i)}
+                                                    if hasattr(port, "prestretch") else {})}
+    return {"geometry": {"kind": port.name, **values}, "pressure_volume_work_J": _f(result.pressure_volume_work_J, i)}
 
 
 def loading_rows(result: CycleResult, i: int = 0) -> dict:
@@ -168,6 +193,7 @@ def cycle_document(result: CycleResult, config_name: str, material_name: str,
         "material": material_name,
         "shape": result.shape,
         **loading_rows(result, i),
+        **geometry_rows(result, i),
         "states": state_rows(result, i),
         "legs": leg_rows(result, i),
         **result.document_extras(i),
@@ -279,6 +305,13 @@ def _margin_row(mg, binding, i=0) -> dict:
     }
 
 
+def _control(result: CycleResult, force: bool) -> str:
+    """The mechanical control as a config names it: a pressure-driven film's imposed load is its pressure."""
+    if force:
+        return "pressure" if result.membrane.port.pressure_driven else "force"
+    return "stretch"
+
+
 def limits_document(analysis, config_name: str, figures: list[str] | None = None, warnings=()) -> dict:
     """The JSON document of ``deg limits --json`` (SI units; null = infinite) of a
     :class:`~degcli.core.analysis.LimitsAnalysis`."""
@@ -296,7 +329,8 @@ def limits_document(analysis, config_name: str, figures: list[str] | None = None
         "config": config_name,
         "shape": result.shape,
         **loading_rows(result, i),
-        "mechanical_control": "force" if analysis.force_control else "stretch",
+        **geometry_rows(result, i),
+        "mechanical_control": _control(result, analysis.force_control),
         "instability_counts": analysis.instability_counts,
         **{k: v for k, v in result.document_extras(i).items()
            if k in (result.event_column, "slack_without_charge", "steady_state")},
@@ -316,7 +350,10 @@ def limits_document(analysis, config_name: str, figures: list[str] | None = None
                     "snap_stretch": json_value(p.snap_stretch), "snap_voltage_V": json_value(p.snap_voltage_V),
                     "dead_load_Pa": p.dead_stress_Pa,
                     "dead_load_N_per_edge": analysis.dead_load_N_per_edge,
-                    "start_stretch": json_value(p.start_stretch)},
+                    "start_stretch": json_value(p.start_stretch),
+                    **({} if np.isnan(p.pressure_Pa) else {"pressure_Pa": p.pressure_Pa})},
+        **({} if analysis.snap_through is None else {"snap_through": {
+            k: json_value(v) for k, v in vars(analysis.snap_through).items()}}),
         "violations": [violation_text(v) for v in viol],
         "violation_details": violation_rows(viol),
         "within_limits": not viol,

@@ -31,10 +31,15 @@ def states_table(result, doc: dict, i: int = 0) -> Table:
     """The states of design i of a cycle result (values from its document, labels from the result)."""
     planar = doc.get("loading", "equibiaxial") != "equibiaxial"  # the transverse direction differs
     title = "States of the cycle" + (f" ({result.membrane.loading.label})" if planar else "")
+    if "geometry" in doc:
+        title += f" (inflated {doc['geometry']['kind']})"
     t = Table(title=title, title_justify="left")
     cols = [("state", "left"), ("stretch", "right"), ("stress\n[kPa]", "right")]
     if planar:
         cols += [("lambda2", "right"), ("s2\n[kPa]", "right")]
+    ported = "geometry" in doc  # a balloon or a diaphragm: its pressure and volume
+    if ported:
+        cols += [("pressure\n[kPa]", "right"), ("volume\n[mL]", "right")]
     cols += [("charge\n[uC]", "right"), ("voltage\n[kV]", "right"), ("true field\n[MV/m]", "right"),
              ("breakdown\n[MV/m]", "right"), ("note", "left")]
     for col, just in cols:
@@ -47,6 +52,8 @@ def states_table(result, doc: dict, i: int = 0) -> Table:
         cells = [result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}"]
         if planar:
             cells += [f"{row['transverse_stretch']:.4f}", f"{row['transverse_stress_Pa'] / 1e3:.3f}"]
+        if ported:
+            cells += [f"{row['pressure_Pa'] / 1e3:.4g}", f"{row['volume_m3'] * 1e6:.4g}"]
         t.add_row(*cells, f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
                   f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}",
                   _note(notes[key]) if key in notes else "")
@@ -74,6 +81,8 @@ def energy_table(result, doc: dict) -> Table:
     else:  # a cycle that leaves its limits: its energy only so labelled
         t.add_row(f"[bold red]harvested if the limits held[/bold red] (violates {escape(doc['violations'][0])})",
                   f"[red]{_num(e['harvested'])}[/red]", "J")
+    if "pressure_volume_work_J" in doc:
+        t.add_row("  oint p dV: the pressure's net work on the film", _num(doc["pressure_volume_work_J"]), "J")
     t.add_row("  per reference volume", _num(doc["energy_density"]["J_per_m3"]), "J/m^3")
     per_g = doc["energy_density"]["J_per_g"]
     t.add_row("  per mass", "n/a (no density)" if per_g is None else f"{per_g:.6g}", "J/g")

@@ -271,6 +271,24 @@ class CycleResult:
         """The stress a state carries along 2 besides s2(lam, D) [Pa] (equal-biaxially: as along 1)."""
         return self.stress_offset_Pa(state, idx)
 
+    # --- a balloon's or a diaphragm's port (core.ports): the pressure and the volume --------
+    def pressure_Pa(self, state):
+        """The pressure that holds a balloon or a diaphragm at a state [Pa]: 2 V0 s / V'(lam), with the
+        stress the state carries (its branches' too)."""
+        from ..ports import pressure
+
+        return pressure(self.membrane.port, self.membrane, self.stretch[state], self.nominal_stress_Pa(state))
+
+    def volume_m3(self, state):
+        """The enclosed (balloon) or displaced (diaphragm) volume at a state [m^3]."""
+        return self.membrane.port.volume(self.stretch[state])
+
+    @property
+    def pressure_volume_work_J(self):
+        """oint p dV over the cycle [J]: the mechanical work on the film, since p dV = V0 2 s dlam (MODEL.md
+        section 10), so it equals the harvest plus what the film dissipates."""
+        return self.mechanical_net_J
+
     # --- one design ---------------------------------------------------------------------
     def take(self, idx) -> "CycleResult":
         """Design(s) idx of the batch, as a batch (an int gives a batch of one)."""

@@ -1,0 +1,206 @@
+"""The mechanical port of a generator (MODEL.md section 10): how its driver does work on the film.
+
+A sheet is pulled along its edges (force and stretch); a balloon and an inflated diaphragm are driven by
+a pressure ``p`` on an enclosed or displaced volume ``V``. In the balloon and in the uniform spherical cap of
+a diaphragm every material point is stretched equal-biaxially by one ``lam``, so the state stays
+``(lam, D)`` and every energy is the flat film's of the same reference volume ``V0``: the port changes what
+the driver sees, not the film. From ``p dV = V0 2 s dlam`` (equal-biaxially ``dF/dlam = 2 s``):
+
+    p(lam, D) = 2 V0 s(lam, D) / V'(lam)
+
+Under pressure control the state is stable while ``V0 F - p V`` (minus ``phi Q`` at a held voltage) has
+a positive second derivative in lam; with ``kappa = V'' / V'`` the voltage-held boundary is
+``D^2 < eps a^4 (W'' - kappa W') / (a'^2 + a a'' - kappa a a')`` (``limits.emi_boundary_sq``; a sheet under
+a dead load has ``kappa = 0``), and at fixed charge the condition is that ``p`` rises with ``lam``.
+
+Each port holds its design values (scalars, or arrays over a batch of designs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+
+def _a(x):
+    return np.asarray(x, dtype=float)
+
+
+@dataclass(frozen=True)
+class Port:
+    """A flat sheet stretched at its edges: no pressure-volume port (``kappa = 0``: a dead load does no
+    work on the film's curvature)."""
+
+    name: ClassVar[str] = "sheet"
+    #: the driver's variables are a pressure and a volume
+    pressure_driven: ClassVar[bool] = False
+
+    def take(self, idx) -> "Port":
+        return self
+
+    def volume_curvature(self, lam):
+        """kappa = V''(lam) / V'(lam) [1/-]: 0 for a sheet."""
+        return np.zeros_like(_a(lam))
+
+    def flat_stretch(self):
+        """The least stretch of the geometry (the diaphragm flat at its prestretch) [-]."""
+        return 1.0
+
+
+@dataclass(frozen=True)
+class Balloon(Port):
+    """A spherical balloon of reference radius R [m] and thickness H: lam = r / R, V = 4/3 pi R^3 lam^3,
+    V0 = 4 pi R^2 H, so p = 2 H s / (R lam^2)."""
+
+    radius_m: np.ndarray = 1.0
+    thickness_m: np.ndarray = 1.0
+
+    name: ClassVar[str] = "balloon"
+    pressure_driven: ClassVar[bool] = True
+
+    def take(self, idx) -> "Balloon":
+        return Balloon(*(_take(v, idx) for v in (self.radius_m, self.thickness_m)))
+
+    @property
+    def reference_area_m2(self):
+        return 4.0 * np.pi * _a(self.radius_m) ** 2
+
+    @property
+    def reference_volume_m3(self):
+        return self.reference_area_m2 * _a(self.thickness_m)
+
+    def volume(self, lam):
+        """The enclosed volume V [m^3]."""
+        return 4.0 / 3.0 * np.pi * _a(self.radius_m) ** 3 * _a(lam) ** 3
+
+    def volume_derivative(self, lam):
+        """dV/dlam [m^3]."""
+        return 4.0 * np.pi * _a(self.radius_m) ** 3 * _a(lam) ** 2
+
+    def volume_curvature(self, lam):
+        return 2.0 / _a(lam)
+
+
+@dataclass(frozen=True)
+class Diaphragm(Port):
+    """A circular film of thickness H prestretched equal-biaxially by lam_p to a frame of radius a [m] and
+    inflated to a uniform spherical cap of height z = zeta a: lam = lam_p sqrt(1 + zeta^2), the displaced
+    volume V = pi a^3 zeta (3 + zeta^2) / 6, V0 = pi a^2 H / lam_p^2, so p = 4 H zeta s / (a lam (1 + zeta^2));
+    flat (zeta = 0, p = 0) at lam = lam_p."""
+
+    radius_m: np.ndarray = 1.0
+    thickness_m: np.ndarray = 1.0
+    prestretch: np.ndarray = 1.0
+
+    name: ClassVar[str] = "diaphragm"
+    pressure_driven: ClassVar[bool] = True
+
+    def take(self, idx) -> "Diaphragm":
+        return Diaphragm(*(_take(v, idx) for v in (self.radius_m, self.thickness_m, self.prestretch)))
+
+    @property
+    def reference_area_m2(self):
+        return np.pi * _a(self.radius_m) ** 2 / _a(self.prestretch) ** 2
+
+    @property
+    def reference_volume_m3(self):
+        return self.reference_area_m2 * _a(self.thickness_m)
+
+    def flat_stretch(self):
+        return self.prestretch
+
+    def cap_height_ratio(self, lam):
+        """zeta = z / a = sqrt((lam / lam_p)^2 - 1) [-] (0 at and below the flat stretch)."""
+        q = (_a(lam) / _a(self.prestretch)) ** 2 - 1.0
+        return np.sqrt(np.maximum(q, 0.0))
+
+    def cap_height(self, lam):
+        """The cap's height z [m]."""
+        return self.cap_height_ratio(lam) * _a(self.radius_m)
+
+    def volume(self, lam):
+        z = self.cap_height_ratio(lam)
+        return np.pi * _a(self.radius_m) ** 3 * z * (3.0 + z * z) / 6.0
+
+    def volume_derivative(self, lam):
+        """dV/dlam = pi a^3 lam^3 / (2 lam_p^4 zeta) [m^3] (inf at the flat stretch)."""
+        z = self.cap_height_ratio(lam)
+        with np.errstate(divide="ignore"):
+            return np.pi * _a(self.radius_m) ** 3 * _a(lam) ** 3 / (2.0 * _a(self.prestretch) ** 4 * z)
+
+    def volume_curvature(self, lam):
+        """kappa = 3 / lam - lam / (lam_p^2 zeta^2) (-inf at the flat stretch)."""
+        lam = _a(lam)
+        z = self.cap_height_ratio(lam)
+        with np.errstate(divide="ignore"):
+            return 3.0 / lam - lam / (_a(self.prestretch) ** 2 * z * z)
+
+
+def _take(v, idx):
+    v = np.asarray(v)
+    return v[idx] if v.ndim else v
+
+
+SHEET = Port()
+
+#: The geometries by name (``[geometry] kind``).
+PORTS: dict[str, type[Port]] = {"sheet": Port, "balloon": Balloon, "diaphragm": Diaphragm}
+
+
+def pressure(port: Port, membrane, lam, s_Pa):
+    """The pressure [Pa] in equilibrium with the nominal stress s at stretch lam: 2 V0 s / V'(lam)."""
+    V0 = port.reference_volume_m3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = 2.0 * V0 * _a(s_Pa) / port.volume_derivative(lam)
+    return np.where(np.isfinite(p), p, 0.0)  # flat diaphragm: no pressure holds it
+
+
+def uncharged_pressure(port: Port, membrane, lam):
+    """The pressure [Pa] that holds the uncharged film at stretch lam."""
+    return pressure(port, membrane, lam, membrane.loading.stress(membrane.material, lam))
+
+
+@dataclass(frozen=True)
+class SnapThrough:
+    """The uncharged film's pressure-stretch curve under pressure control (one design): its limit point
+    (``stretch``, ``pressure_Pa``: the pressure peaks and the film snaps through), and for a stiffening
+    model the minimum after it (``lower_stretch``, ``lower_pressure_Pa``); nan where the curve has none
+    in the range searched."""
+
+    stretch: float
+    pressure_Pa: float
+    lower_stretch: float = np.nan
+    lower_pressure_Pa: float = np.nan
+
+
+def snap_through(port: Port, membrane, lam_max: float | None = None, scan_points: int = 2000) -> SnapThrough:
+    """The stationary points of the uncharged p(lam) (one design), bracketed by a scan and refined to
+    rounding: dp/dlam = 0 where W'' = kappa W' (the zero-charge stability boundary)."""
+    from .roots import find_root
+
+    m = membrane
+    L = m.loading
+    top = float(np.ravel(L.max_stretch(m.material))[0])
+    lo = float(np.ravel(port.flat_stretch())[0]) * (1.0 + 1e-9)
+    hi = min(lam_max or 20.0 * lo, 0.999 * top if np.isfinite(top) else np.inf)
+
+    def rise(x, idx=None):  # the sign of dp/dlam: W'' - kappa W' (V' > 0)
+        x = np.asarray(x, float)
+        return L.work_stiffness(m.material, x) - port.volume_curvature(x) * L.work_stress(m.material, x)
+
+    lam = np.geomspace(lo, hi, scan_points)
+    r = rise(lam)
+    out = [np.nan, np.nan, np.nan, np.nan]
+    peak = np.flatnonzero((r[:-1] > 0) & (r[1:] <= 0))
+    if peak.size:
+        k = peak[0]
+        x = float(find_root(rise, [lam[k]], [lam[k + 1]])[0])
+        out[0], out[1] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
+        after = np.flatnonzero((r[:-1] < 0) & (r[1:] >= 0) & (np.arange(r.size - 1) > k))
+        if after.size:
+            j = after[0]
+            x = float(find_root(rise, [lam[j]], [lam[j + 1]])[0])
+            out[2], out[3] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
+    return SnapThrough(*out)
