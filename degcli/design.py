@@ -293,6 +293,10 @@ class Design:
                 raise KeyError(key)
             values[key] = val
 
+        if (overrides and "geometry.prestretch" in overrides and "cycle.lambda_min" not in overrides
+                and "lambda_min" not in self._data.get("cycle", {})):
+            values["cycle.lambda_min"] = overrides["geometry.prestretch"]  # a diaphragm's cycle starts flat
+
         def col(key):
             return np.broadcast_to(np.asarray(values[key], float), (n,)).copy()
 

@@ -204,3 +204,17 @@ def snap_through(port: Port, membrane, lam_max: float | None = None, scan_points
             x = float(find_root(rise, [lam[j]], [lam[j + 1]])[0])
             out[2], out[3] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
     return SnapThrough(*out)
+
+
+def stable_at_fixed_charge(membrane, lam, D):
+    """Whether a pressure-held state (lam, D) is stable with its charge held (an open circuit): the second
+    derivative of V0 F(lam, D) - p V(lam) in lam, V0 (F_ll - kappa F_l) with F_l = 2 s (equal-biaxially), is
+    positive; the same as p rising with the volume at fixed charge."""
+    lam, D = _a(lam), _a(D)
+    m, L = membrane, membrane.loading
+    a, da, dda = L.areal(lam)
+    eps = m.permittivity_F_per_m
+    # F = W(lam) + D^2 / (2 eps a^2): F_l = W' - D^2 a' / (eps a^3), F_ll = W'' - D^2 (a'' a - 3 a'^2) / (eps a^4)
+    f1 = L.work_stress(m.material, lam) - D * D * da / (eps * a**3)
+    f2 = L.work_stiffness(m.material, lam) - D * D * (dda * a - 3.0 * da * da) / (eps * a**4)
+    return f2 - membrane.port.volume_curvature(lam) * f1 > 0

@@ -1,0 +1,253 @@
+"""Pressure-driven generators (MODEL.md section 10): the balloon and the inflated diaphragm, against the
+section's formulas, its closed-form snap-through values and an independent quadrature of oint p dV."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+import degcli as deg
+from degcli.cli.main import app
+from degcli.core.breakdown import BreakdownFit
+from degcli.core.cycles import SHAPES
+from degcli.core.materials import Hyperelastic
+from degcli.core.membrane import Membrane
+from degcli.core.ports import Balloon, Diaphragm, pressure, snap_through
+
+ROOT = Path(__file__).resolve().parents[1]
+DIAPHRAGM = ROOT / "configs" / "diaphragm.toml"
+runner = CliRunner()
+
+
+def _neo_hookean(mu=1.0):
+    return Membrane(Hyperelastic("neo_hookean", {"mu": mu}), 1.0, BreakdownFit(np.array([1e8]), (1.0, np.inf)),
+                    1.0, 1.0, 1.0)
+
+
+def _balloon_design(**changes):
+    text = DIAPHRAGM.read_text().replace('kind = "diaphragm"', 'kind = "balloon"').replace(
+        "prestretch = 2.0                # the flat film's equal-biaxial prestretch in the frame\n", "")
+    text = text.replace("lambda_m = 2.5", "lambda_m = 1.3")
+    design = deg.Design.from_dict(__import__("tomllib").loads(text), "balloon")
+    return design.replace(**changes) if changes else design
+
+
+def _sheet_of(design):
+    """The flat sheet of the same reference volume (square, L1 = L2 = sqrt(A0)) and the same cycle."""
+    m, _ = design.batch()
+    side = float(np.sqrt(np.ravel(m.port.reference_area_m2)[0]))
+    data = json.loads(json.dumps(design._data))
+    data["geometry"] = {"L1": side, "L2": side, "L3": data["geometry"]["L3"]}
+    data["cycle"]["lambda_min"] = design.config.cycle.lambda_min
+    data["cycle"]["mechanical_control"] = "stretch"
+    return deg.Design.from_dict(data, "sheet")
+
+
+@pytest.mark.parametrize("shape", sorted(SHAPES))
+@pytest.mark.parametrize("kind", ["balloon", "diaphragm"])
+def test_the_harvest_is_the_flat_films_of_the_same_reference_volume(kind, shape):
+    design = (_balloon_design() if kind == "balloon" else deg.load(DIAPHRAGM)).replace(shape=shape,
+                                                                                          mechanical_control="stretch")
+    sheet = _sheet_of(design)
+    a, b = deg.run_cycle(design).harvested_J, deg.run_cycle(sheet).harvested_J
+    assert a == pytest.approx(b, rel=1e-12, abs=0)
+    assert deg.run_cycle(design).result.membrane.volume_m3 == pytest.approx(
+        design.batch()[0].port.reference_volume_m3, rel=1e-12)
+
+
+def test_pressure_and_volume_follow_section_10():
+    run = deg.run_cycle(DIAPHRAGM)
+    doc = run.to_dict()
+    a, H, lp = 0.05, 1e-3, 2.0
+    for key, row in doc["states"].items():
+        lam, s = row["stretch"], row["nominal_stress_Pa"]
+        zeta = np.sqrt((lam / lp) ** 2 - 1.0)
+        assert row["volume_m3"] == pytest.approx(np.pi * a**3 * zeta * (3 + zeta**2) / 6, rel=1e-12, abs=1e-18)
+        assert row["pressure_Pa"] == pytest.approx(4 * H * zeta * s / (a * lam * (1 + zeta**2)), rel=1e-12, abs=1e-12)
+        assert row["cap_height_m"] == pytest.approx(zeta * a, rel=1e-12, abs=1e-15)
+    balloon = deg.run_cycle(_balloon_design()).to_dict()
+    R = 0.05
+    for row in balloon["states"].values():
+        lam, s = row["stretch"], row["nominal_stress_Pa"]
+        assert row["volume_m3"] == pytest.approx(4 / 3 * np.pi * R**3 * lam**3, rel=1e-12)
+        assert row["pressure_Pa"] == pytest.approx(2 * H * s / (R * lam**2), rel=1e-12)
+    assert balloon["geometry"] == {"kind": "balloon", "radius_m": R}
+
+
+@pytest.mark.parametrize("kind", ["balloon", "diaphragm"])
+def test_the_loop_integral_of_p_dv_is_the_harvest(kind):
+    from scipy.integrate import simpson
+
+    design = _balloon_design() if kind == "balloon" else deg.load(DIAPHRAGM)
+    result = deg.run_cycle(design).result
+    m = result.membrane
+    total = 0.0
+    for leg in result.legs:  # an independent quadrature: each leg sampled densely in the (V, p) plane
+        lam, D = (np.ravel(x) for x in np.broadcast_arrays(*leg.sample(40001)))
+        V = m.port.volume(lam)
+        p = pressure(m.port, m, lam, m.nominal_stress(lam, D))
+        if np.ptp(V) > 0:
+            total += simpson(p, x=V)
+    harvested = float(result.harvested_J[0])
+    assert total == pytest.approx(harvested, rel=1e-9)
+    assert float(result.pressure_volume_work_J[0]) == pytest.approx(harvested, rel=1e-12)
+
+
+def test_the_snap_through_of_neo_hookean_films_is_the_closed_form():
+    m = _neo_hookean()
+    lam = 7.0 ** (1.0 / 6.0)
+    st_b = snap_through(Balloon(1.0, 1.0), m)
+    assert st_b.stretch == pytest.approx(lam, rel=1e-10)
+    assert st_b.pressure_Pa == pytest.approx(2 * (lam - lam**-5) / lam**2, rel=1e-10)  # p R / (mu H)
+    assert st_b.pressure_Pa == pytest.approx(1.23946, abs=5e-6) and np.isnan(st_b.lower_stretch)
+    st_d = snap_through(Diaphragm(1.0, 1.0, 1.0), m)
+    zeta = np.sqrt(st_d.stretch**2 - 1.0)
+    assert zeta == pytest.approx(1.25879, abs=5e-6)
+    assert st_d.pressure_Pa == pytest.approx(1.83533, abs=5e-6)  # p a / (mu H)
+    gent = Membrane(Hyperelastic("gent", {"mu": 1.0, "Jlim": 97.0}), 1.0, m.breakdown, 1.0, 1.0, 1.0)
+    st_g = snap_through(Balloon(1.0, 1.0), gent)
+    assert st_g.lower_stretch == pytest.approx(4.08, abs=0.01)  # MODEL.md: "near lam = 4.08"
+
+
+@settings(max_examples=60, deadline=None)
+@given(lam=st.floats(1.02, 3.0), q=st.floats(0.0, 1.0), kind=st.sampled_from(["balloon", "diaphragm"]))
+def test_stability_at_fixed_charge_is_the_rising_pressure_volume_curve(lam, q, kind):
+    """V0 F_lam_lam - p V'' > 0 (the Hessian of the potential at fixed charge) exactly where p rises with V."""
+    from degcli.core.ports import stable_at_fixed_charge
+
+    m = _neo_hookean(1e5)
+    port = Balloon(0.05, 1e-3) if kind == "balloon" else Diaphragm(0.05, 1e-3, 1.0)
+    m = __import__("dataclasses").replace(m, port=port, permittivity_F_per_m=4e-11)
+    D = q * np.sqrt(4e-11 * lam**5 * float(m.loading.stress(m.material, lam)))  # below the tension curve
+
+    def p_of(x):
+        return float(pressure(port, m, x, m.nominal_stress(x, D)))
+
+    h = 1e-6 * lam
+    rises = (p_of(lam + h) - p_of(lam - h)) / (2 * h)
+    stable = stable_at_fixed_charge(m, lam, D)
+    if abs(rises) > 1e-6 * abs(p_of(lam)) / lam:  # away from the limit point itself
+        assert bool(stable) == bool(rises > 0)
+
+
+def test_pressure_control_fails_a_design_past_its_snap_through():
+    design = deg.load(DIAPHRAGM)
+    ok = deg.check_limits(design)
+    assert ok.within_limits and ok.analysis.snap_through.stretch == pytest.approx(2.6425537, rel=1e-6)
+    past = deg.check_limits(design.replace(lambda_m=2.8))
+    assert not past.within_limits and past.violations[0].limit == "instability"
+    held = deg.check_limits(design.replace(lambda_m=2.8, mechanical_control="stretch"))  # volume held
+    assert held.within_limits
+    doc = past.to_dict()
+    assert doc["mechanical_control"] == "pressure" and doc["snap_through"]["pressure_Pa"] > 0
+
+
+def test_pull_in_under_a_held_pressure():
+    report = deg.check_limits(DIAPHRAGM, pressure="500 Pa")
+    p = report.pull_in
+    assert p.pressure_Pa == 500.0 and p.stretch > p.start_stretch > 2.0
+    # at the pull-in the voltage along p(lam, D) = P is stationary
+    lam, phi, _ = report.analysis.pull_in_curve(4001)
+    k = int(np.nanargmax(phi))
+    assert lam[k] == pytest.approx(p.stretch, rel=2e-3) and phi[k] == pytest.approx(p.voltage_V, rel=1e-5)
+    # at the uncharged start the pressure alone holds the film
+    m = report.result.membrane
+    start = np.array([p.start_stretch])
+    assert float(pressure(m.port, m, start, m.loading.stress(m.material, start))[0]) == pytest.approx(500.0, rel=1e-9)
+    res = runner.invoke(app, ["limits", str(DIAPHRAGM), "--pressure", "500 Pa", "--json"])
+    assert res.exit_code == 0 and json.loads(res.stdout)["pull_in"]["pressure_Pa"] == 500.0
+    for args, message in ((["--pressure", "1 kPa"], "--pressure: a sheet has no pressure"),
+                          ([str(DIAPHRAGM), "--dead-load", "1 N"], "--dead-load: a diaphragm is loaded by a pressure"),
+                          ([str(DIAPHRAGM), "--pressure", "2 kV"], "--pressure: ")):
+        res = runner.invoke(app, ["limits", *args])
+        assert res.exit_code == 1 and message in res.stderr and res.stderr.count("\n") == 1, res.stderr
+
+
+def test_cycles_in_time_close_their_balance_in_both_geometries():
+    visco = (ROOT / "configs" / "vhb4910_viscoelastic.toml").read_text()
+    import tomllib
+
+    data = tomllib.loads(visco)
+    for kind, geometry, lam_min, lam_m in (("diaphragm", {"kind": "diaphragm", "radius": "50 mm", "prestretch": 2.0,
+                                                          "L3": "1 mm"}, 2.0, 2.5),
+                                           ("balloon", {"kind": "balloon", "radius": "50 mm", "L3": "1 mm"}, 1.0, 1.3)):
+        d = json.loads(json.dumps(data))
+        d["geometry"] = geometry
+        d["cycle"]["lambda_min"], d["cycle"]["lambda_m"] = lam_min, lam_m
+        run = deg.run_cycle(deg.Design.from_dict(d, kind))
+        assert abs(float(run.result.balance_residual[0])) < 1e-6, kind
+        assert "pressure_Pa" in run.to_dict()["states"]["c"]
+
+
+@pytest.mark.parametrize("edit, message", [
+    ({"radius": None}, "geometry.radius: missing (a diaphragm needs its frame radius a)"),
+    ({"radius": "-5 mm"}, "geometry.radius: must be positive"),
+    ({"radius": "0 mm"}, "geometry.radius: must be positive"),
+    ({"kind": "ballon"}, "geometry.kind: 'ballon' is not one of"),
+    ({"L1": "40 mm"}, "geometry.L1: a diaphragm has no L1"),
+    ({"prestretch": 0.5}, "geometry.prestretch: must be at least 1"),
+    ({"kind": "balloon"}, "geometry.prestretch: only a diaphragm has one"),
+    ({"kind": "sheet"}, "geometry.L1: missing"),
+    ({"lambda_min": 1.5}, "cycle.lambda_min: 1.5 is below the diaphragm's prestretch (2)"),
+    ({"mechanical_control": "force"}, "cycle.mechanical_control: a diaphragm is driven by a pressure"),
+    ({"loading": "pure_shear"}, "cycle.loading: a diaphragm is stretched equal-biaxially"),
+])
+def test_bad_geometry_is_one_line_naming_the_key(tmp_path, edit, message):
+    import tomllib
+
+    import tomlkit
+
+    data = tomllib.loads(DIAPHRAGM.read_text())
+    for key, value in edit.items():
+        table = "cycle" if key in ("lambda_min", "mechanical_control", "loading") else "geometry"
+        if value is None:
+            data[table].pop(key)
+        else:
+            data[table][key] = value
+    path = tmp_path / "bad.toml"
+    path.write_text(tomlkit.dumps(data))
+    res = runner.invoke(app, ["cycle", "run", str(path), "--no-plot"])
+    assert res.exit_code == 1 and message in res.stderr and res.stderr.count("\n") == 1, res.stderr
+
+
+def test_a_sheet_refuses_pressure_control(tmp_path):
+    from conftest import write_seed_config
+
+    path = write_seed_config(tmp_path, "p", [("min_stress = \"0 Pa\"", "min_stress = \"0 Pa\"\nmechanical_control = \"pressure\"")])
+    res = runner.invoke(app, ["limits", str(path)])
+    assert res.exit_code == 1 and "cycle.mechanical_control: a sheet has no pressure" in res.stderr
+
+
+def test_radius_and_prestretch_are_design_parameters():
+    design = deg.load(DIAPHRAGM)
+    assert {"geometry.radius", "geometry.prestretch"} <= set(design.parameters())
+    assert not {"geometry.L1", "geometry.L2"} & set(design.parameters())
+    table = deg.sweep(design, [("prestretch", 1.5, 2.2, 4), ("lambda_m", 2.3, 2.5, 2)])
+    one = deg.run_cycle(design.replace(prestretch=1.5, lambda_m=2.3)).harvested_J
+    assert table["energy_J.harvested"][0] == pytest.approx(one, rel=1e-12)
+    res = runner.invoke(app, ["sweep", str(DIAPHRAGM), "radius=30 mm..60 mm:3", "--no-plot", "--json"])
+    assert res.exit_code == 0, res.output
+    h = [p["energy_J.harvested"] for p in json.loads(res.stdout)["points"]]
+    assert h == pytest.approx([h[0] * (r / 0.03) ** 2 for r in (0.03, 0.045, 0.06)], rel=1e-12)  # V0 ~ a^2
+
+
+def test_the_pressure_volume_figure(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    res = runner.invoke(app, ["cycle", "run", str(DIAPHRAGM), "--out", str(tmp_path)])
+    assert res.exit_code == 0 and (tmp_path / "pressure_volume.png").exists()
+    from degcli.present.figures import pressure_volume
+
+    ax = pressure_volume(deg.run_cycle(DIAPHRAGM).result)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[0] == "cycle" and "uncharged film" in labels and any(t.startswith("snap-through") for t in labels)
+    assert ax.get_xlabel() == "volume $V$ [mL]" and ax.get_ylabel() == "pressure $p$ [kPa]"
+    x0, x1 = ax.get_xlim()
+    assert x0 <= 0 and x1 > 174.8  # the cycle's largest volume, 174.9 mL at stretch 2.5
