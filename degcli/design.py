@@ -337,8 +337,15 @@ class Design:
                 f = 1.0 / col("cycle.timing.period")
             timing = dict(frequency_Hz=f, stretch_fraction=col("cycle.timing.stretch_fraction"),
                           cosine_profile=tm.profile == "cosine")
+        stretch = {"lambda_m": col("cycle.lambda_m"), "lambda_min": col("cycle.lambda_min")}
+        if overrides and port is not None:  # a cycle given by its pressures: each design's own stretches
+            from .core.ports import stretch_at_pressure
+
+            for held, key in (("cycle.pressure_max", "lambda_m"), ("cycle.pressure_min", "lambda_min")):
+                if held in values:
+                    stretch[key] = stretch_at_pressure(port, membrane, col(held))[0]
         spec = CycleSpec(
-            lambda_m=col("cycle.lambda_m"), phi_in_V=col("cycle.phi_in"), lambda_min=col("cycle.lambda_min"),
+            lambda_m=stretch["lambda_m"], phi_in_V=col("cycle.phi_in"), lambda_min=stretch["lambda_min"],
             phi_out_V=col("cycle.phi_out"), breakdown_safety=col("cycle.breakdown_safety"),
             min_stress_Pa=col("cycle.min_stress"), force_control=self.force_control, **timing,
         )
@@ -373,7 +380,7 @@ def schema_parameters(cfg: DegConfig):
                     continue
                 if dim.loading is not None and cfg.cycle.loading != dim.loading:
                     continue
-                if dim.kinds is not None and cfg.geometry.kind not in dim.kinds:
+                if (dim.kinds is not None and cfg.geometry.kind not in dim.kinds) or (value is None and dim.when_given):
                     continue
                 if dim.read is not None:  # the one SI form of a value said two ways (given either way)
                     value = getattr(table, dim.read)

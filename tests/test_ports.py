@@ -251,3 +251,53 @@ def test_the_pressure_volume_figure(tmp_path):
     assert ax.get_xlabel() == "volume $V$ [mL]" and ax.get_ylabel() == "pressure $p$ [kPa]"
     x0, x1 = ax.get_xlim()
     assert x0 <= 0 and x1 > 174.8  # the cycle's largest volume, 174.9 mL at stretch 2.5
+
+
+def _with_pressures(tmp_path, text_edits):
+    text = DIAPHRAGM.read_text()
+    for old, new in text_edits:
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return path
+
+
+LAMBDA_M_LINE = "lambda_m = 2.5                  # stretch at b and c (the inflated cap; it snaps through at 2.64)"
+
+
+def test_a_cycle_given_by_its_pressures(tmp_path):
+    path = _with_pressures(tmp_path, [(LAMBDA_M_LINE, 'pressure_min = "100 Pa"\npressure_max = "600 Pa"')])
+    design = deg.load(path)
+    doc = deg.run_cycle(design).to_dict()
+    assert doc["states"]["a"]["pressure_Pa"] == pytest.approx(100.0, rel=1e-9)
+    assert doc["states"]["b"]["pressure_Pa"] == pytest.approx(600.0, rel=1e-9)
+    assert {"cycle.pressure_min", "cycle.pressure_max"} <= set(design.parameters())
+    swept = deg.sweep(design, "pressure_max", "300 Pa", "700 Pa", steps=3)["energy_J.harvested"]
+    one = [deg.run_cycle(design.replace(pressure_max=P)).harvested_J for P in (300.0, 500.0, 700.0)]
+    assert swept == pytest.approx(one, rel=1e-10)
+    with pytest.raises(deg.ParameterError, match="beyond what the uncharged diaphragm holds"):
+        deg.sweep(design, "pressure_max", "300 Pa", "900 Pa", steps=3)
+
+
+@pytest.mark.parametrize("edits, message", [
+    ([(LAMBDA_M_LINE, 'pressure_max = "900 Pa"')],
+     "cycle.pressure_max: 900 Pa is beyond what the uncharged diaphragm holds: its pressure peaks at 796.895 Pa"),
+    ([(LAMBDA_M_LINE, LAMBDA_M_LINE + '\npressure_max = "600 Pa"')], "cycle.pressure_max: give lambda_m or pressure_max, not both"),
+    ([(LAMBDA_M_LINE, 'pressure_max = "600 Pa"\nlambda_min = 2.1\npressure_min = "10 Pa"')],
+     "cycle.pressure_min: give lambda_min or pressure_min, not both"),
+    ([(LAMBDA_M_LINE, 'pressure_max = "600 Pa"\npressure_min = "700 Pa"')], "cycle.pressure_max: must exceed pressure_min"),
+    ([(LAMBDA_M_LINE, 'pressure_max = "-6 Pa"')], "cycle.pressure_max: "),
+    ([(LAMBDA_M_LINE, "")], "cycle.lambda_m: missing"),
+])
+def test_bad_pressures_are_one_line(tmp_path, edits, message):
+    res = runner.invoke(app, ["cycle", "run", str(_with_pressures(tmp_path, edits)), "--no-plot"])
+    assert res.exit_code == 1 and message in res.stderr and res.stderr.count("\n") == 1, res.stderr
+
+
+def test_a_sheet_has_no_pressures(tmp_path):
+    from conftest import write_seed_config
+
+    path = write_seed_config(tmp_path, "p", [("lambda_m = 4.0", 'pressure_max = "1 kPa"')])
+    res = runner.invoke(app, ["cycle", "run", str(path), "--no-plot"])
+    assert res.exit_code == 1 and "cycle.pressure_max: a sheet has no pressure" in res.stderr, res.stderr

@@ -12,6 +12,10 @@ def check_geometry(cfg) -> None:
     prestretch, the least stretch of its cycle (lambda_min defaults to it)."""
     g, c = cfg.geometry, cfg.cycle
     if g.kind == "sheet":
+        for held in ("pressure_min", "pressure_max"):
+            if getattr(c, held) is not None:
+                raise ValueError(f"cycle.{held}: a sheet has no pressure (a balloon or a diaphragm does); give "
+                                 f"{'lambda_m' if held == 'pressure_max' else 'lambda_min'}")
         if c.mechanical_control == "pressure":
             raise ValueError("cycle.mechanical_control: a sheet has no pressure; \"pressure\" drives a balloon or a "
                              "diaphragm ([geometry] kind), a sheet is under \"stretch\" or \"force\" control")
@@ -23,11 +27,39 @@ def check_geometry(cfg) -> None:
         raise ValueError(f"cycle.mechanical_control: a {g.kind} is driven by a pressure: \"pressure\" (the rig "
                          "holds the pressure) or \"stretch\" (it holds the volume), not \"force\"")
     flat = g.flat_stretch
-    if "lambda_min" not in c.model_fields_set:
+    if c.pressure_min is not None or c.pressure_max is not None:
+        _stretches_from_pressures(cfg)
+    if "lambda_min" not in c.model_fields_set and c.pressure_min is None:
         c.lambda_min = flat  # a diaphragm's cycle starts flat by default
     elif c.lambda_min < flat * (1 - 1e-12):
         raise ValueError(f"cycle.lambda_min: {c.lambda_min:g} is below the {g.kind}'s prestretch ({flat:g}), where "
                          "it is flat: its stretch is at least that")
+    if c.lambda_m <= c.lambda_min:
+        raise ValueError(f"cycle.lambda_m: must exceed lambda_min ({c.lambda_min:g}), got {c.lambda_m:g}")
+
+
+def _stretches_from_pressures(cfg) -> None:
+    """Set lambda_min and lambda_m from the uncharged film's pressures pressure_min and pressure_max (on its
+    stable branch, below the snap-through), or raise ValueError naming the pressure beyond it."""
+    from ..core.breakdown import BreakdownFit
+    from ..core.materials import Hyperelastic
+    from ..core.membrane import Membrane
+    from ..core.ports import Balloon, Diaphragm, stretch_at_pressure
+
+    g, c, m = cfg.geometry, cfg.cycle, cfg.material
+    port = Balloon(g.radius, g.L3) if g.kind == "balloon" else Diaphragm(g.radius, g.L3, g.flat_stretch)
+    side = float(np.sqrt(port.reference_area_m2))
+    film = Membrane(Hyperelastic(m.model, m.parameters), m.permittivity_F_per_m,
+                    BreakdownFit(np.asarray([1.0]), (1.0, np.inf)), side, side, g.L3, port=port)
+    for held, stretch in (("pressure_min", "lambda_min"), ("pressure_max", "lambda_m")):
+        P = getattr(c, held)
+        if P is None:
+            continue
+        lam, snap = stretch_at_pressure(port, film, P)
+        if not np.isfinite(lam[0]):
+            raise ValueError(f"cycle.{held}: {P:g} Pa is beyond what the uncharged {g.kind} holds: its pressure peaks "
+                             f"at {snap[0]:g} Pa (the snap-through), so no stable state has {P:g} Pa")
+        setattr(c, stretch, float(lam[0]))
     if c.lambda_m <= c.lambda_min:
         raise ValueError(f"cycle.lambda_m: must exceed lambda_min ({c.lambda_min:g}), got {c.lambda_m:g}")
 

@@ -25,7 +25,8 @@ class Dim:
     value said two ways: ``permittivity_F_per_m``, ``frequency_Hz``). loading: the loading mode that alone
     has the parameter, which is then ``unset`` when not given (a pure-shear strip's clamped stretch).
     kinds: the geometries (``[geometry] kind``) that have the parameter, which is then ``unset`` when not
-    given (a diaphragm's prestretch); None: every geometry."""
+    given (a diaphragm's prestretch); None: every geometry. when_given: a parameter only when the config
+    gives it (a pressure that stands for a stretch)."""
 
     dimension: str
     unset: float = math.nan
@@ -34,6 +35,7 @@ class Dim:
     read: str | None = None
     loading: str | None = None
     kinds: tuple[str, ...] | None = None
+    when_given: bool = False
 
 
 def si_validator(dimension: str, valid=None):

@@ -234,6 +234,8 @@ GEOMETRY_KINDS = ("sheet", "balloon", "diaphragm")
 SheetLength = quantity("length", kinds=("sheet",))
 Radius = quantity("length", kinds=("balloon", "diaphragm"))
 Prestretch = quantity("dimensionless", valid=STRETCH_RANGE, unset=1.0, kinds=("diaphragm",))
+#: a balloon's or a diaphragm's cycle may be given by the uncharged film's pressures instead of its stretches
+HeldPressure = quantity("pressure", kinds=("balloon", "diaphragm"), when_given=True)
 
 
 class GeometryConfig(Strict):
@@ -339,8 +341,11 @@ class CycleConfig(Strict):
     shape: str = "seed"
     loading: str = "equibiaxial"
     transverse_stretch: ClampedStretch | None = None
-    lambda_m: Stretch
+    lambda_m: Stretch | None = None
     lambda_min: Stretch = 1.0
+    #: a balloon or a diaphragm: the uncharged film's pressures at a and at b, instead of the stretches
+    pressure_min: HeldPressure | None = None
+    pressure_max: HeldPressure | None = None
     phi_in: Voltage | None = None
     phi_out: Voltage | None = None
     breakdown_safety: SafetyFactor = 1.0
@@ -368,7 +373,18 @@ class CycleConfig(Strict):
             raise ValueError(f"phi_in: missing (the {self.shape} cycle is primed at phi_in)")
         if self.lambda_min <= 0:
             raise ValueError(f"lambda_min: must be positive, got {self.lambda_min:g}")
-        if self.lambda_m <= self.lambda_min:
+        for stretch, held in (("lambda_m", "pressure_max"), ("lambda_min", "pressure_min")):
+            if stretch in self.model_fields_set and getattr(self, held) is not None:
+                raise ValueError(f"{held}: give {stretch} or {held}, not both (the pressure sets the stretch)")
+            if getattr(self, held) is not None and getattr(self, held) < 0:
+                raise ValueError(f"{held}: must be at least 0, got {getattr(self, held):g} Pa")
+        if self.lambda_m is None and self.pressure_max is None:
+            raise ValueError("lambda_m: missing (the stretch at b; a balloon or a diaphragm may give pressure_max)")
+        if (self.pressure_min is not None and self.pressure_max is not None
+                and self.pressure_max <= self.pressure_min):
+            raise ValueError(f"pressure_max: must exceed pressure_min ({self.pressure_min:g} Pa), got "
+                             f"{self.pressure_max:g} Pa")
+        if self.lambda_m is not None and self.pressure_min is None and self.lambda_m <= self.lambda_min:
             raise ValueError(f"lambda_m: must exceed lambda_min ({self.lambda_min:g}), got {self.lambda_m:g}")
         if self.phi_in is not None and self.phi_in <= 0:
             raise ValueError(f"phi_in: must be positive, got {self.phi_in:g} V")

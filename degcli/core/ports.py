@@ -218,3 +218,60 @@ def stable_at_fixed_charge(membrane, lam, D):
     f1 = L.work_stress(m.material, lam) - D * D * da / (eps * a**3)
     f2 = L.work_stiffness(m.material, lam) - D * D * (dda * a - 3.0 * da * da) / (eps * a**4)
     return f2 - membrane.port.volume_curvature(lam) * f1 > 0
+
+
+def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 400):
+    """The stretch [-] where the uncharged film's pressure equals ``pressure_Pa`` on its stable branch (from
+    flat up to the snap-through), per design of a batch, and the snap-through pressure [Pa] of each (the
+    largest pressure that branch holds): (stretch, snap pressure), the stretch nan where the pressure is
+    beyond the snap-through or below 0. A scan brackets both, ``core.roots`` refines them."""
+    from .roots import find_root
+
+    m, L = membrane, membrane.loading
+    P = np.atleast_1d(_a(pressure_Pa))
+    n = max(P.size, int(np.size(port.flat_stretch())), int(np.size(_a(getattr(port, "radius_m", 1.0)))))
+    P = np.broadcast_to(P, (n,))
+    flat = np.broadcast_to(_a(port.flat_stretch()), (n,)) * (1.0 + 1e-9)
+    top = np.broadcast_to(_a(L.max_stretch(m.material)), (n,))
+    hi = np.minimum(20.0 * flat, np.where(np.isfinite(top), 0.999 * top, np.inf))
+    frac = np.linspace(0.0, 1.0, scan_points)[:, None]
+    lam = flat * (hi / flat) ** frac  # (scan, n), geometric from flat
+
+    whole_m, whole_port = m.batch_size > 1, max(np.size(v) for v in vars(port).values()) > 1 if vars(port) else False
+
+    def p_of(x, idx=None):  # the designs idx (a batch of one design broadcasts over the pressures)
+        sub = m.take(idx) if idx is not None and whole_m else m
+        prt = port.take(idx) if idx is not None and whole_port else port
+        return uncharged_pressure(prt, sub, x)
+
+    p = p_of(lam)
+    falling = np.diff(p, axis=0) <= 0
+    k = np.where(falling.any(axis=0), np.argmax(falling, axis=0), scan_points - 1)  # the scan's last rise
+    snap = p[k, np.arange(n)]
+    # refine the peak where the scan has one: the root of dp/dlam, by a central difference of p
+    peaked = np.flatnonzero(falling.any(axis=0) & (k > 0))
+    if peaked.size:
+        def dp(x, j):
+            h = 1e-7 * x
+            return p_of(x + h, peaked[j]) - p_of(x - h, peaked[j])
+
+        lo_x, hi_x = lam[k[peaked] - 1, peaked], lam[np.minimum(k[peaked] + 1, scan_points - 1), peaked]
+        x = find_root(dp, lo_x, hi_x, xtol=0.0)
+        snap = snap.copy()
+        snap[peaked] = np.maximum(snap[peaked], p_of(x, peaked))
+    out = np.full(n, np.nan)
+    ok = np.flatnonzero((P >= 0) & (P < snap))
+    if ok.size:
+        below = p[:, ok] < P[ok]  # the branch rises from 0 (flat) or from the uncharged balloon's 0
+        upto = np.arange(scan_points)[:, None] <= k[ok][None, :]
+        j = np.argmax(~below & upto, axis=0)  # the first scan node at or above P
+        j = np.maximum(j, 1)
+        lo_x, hi_x = lam[j - 1, ok], lam[j, ok]
+        P_ok = P[ok]
+
+        def f(x, jj):
+            return p_of(x, ok[jj]) - P_ok[jj]
+
+        out[ok] = find_root(f, lo_x, hi_x, xtol=0.0)
+        out[ok] = np.where(P_ok == 0, flat[ok] / (1.0 + 1e-9), out[ok])
+    return out, snap
