@@ -38,6 +38,7 @@ nav:
       - Read the failure limits: howto/limits.md
       - Choose a cycle shape: howto/shapes.md
       - Pure-shear and uniaxial strips: howto/loading-modes.md
+      - Balloons and inflated diaphragms: howto/pressure.md
       - Fit your film from raw data: howto/fit.md
       - Optimise a design: howto/optimise.md
       - Sweep, on one machine or a cluster: howto/sweep.md
@@ -49,6 +50,7 @@ nav:
       - gallery/compare_shapes.md
       - gallery/priming_sweep.md
       - gallery/pure_shear_prestretch.md
+      - gallery/diaphragm_cycle.md
   - Notebook: examples/optimise_a_design.md
   - Reference:
       - Configuration and materials: reference/configuration.md

@@ -301,3 +301,26 @@ def test_a_sheet_has_no_pressures(tmp_path):
     path = write_seed_config(tmp_path, "p", [("lambda_m = 4.0", 'pressure_max = "1 kPa"')])
     res = runner.invoke(app, ["cycle", "run", str(path), "--no-plot"])
     assert res.exit_code == 1 and "cycle.pressure_max: a sheet has no pressure" in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("changes", [dict(prestretch=1.932983, lambda_m=2.3, phi_in=5175.6), dict(lambda_m=2.6)])
+def test_the_envelope_under_pressure_control_is_the_quadrature_of_the_allowable_region(changes):
+    """V0 times the integral of 2 D_up^2 / (eps lam^5), D_up the lowest limit with the pressure's stability
+    boundary among them (a brute-force trapezoid on 200001 points), and no cycle converts more."""
+    from degcli.core import limits
+
+    design = deg.load(DIAPHRAGM).replace(**changes)
+    r = deg.run_cycle(design).result
+    m = r.membrane
+    lo, hi = float(r.spec.lambda_min[0]) if np.ndim(r.spec.lambda_min) else float(r.spec.lambda_min), \
+        float(np.ravel(r.spec.lambda_m)[0])
+    lam = np.linspace(lo, hi, 200001)
+    up = np.minimum.reduce([np.maximum(limits.emi_boundary_sq(m, lam), 0), np.maximum(limits.tension_boundary_sq(m, lam), 0),
+                            limits.breakdown_boundary_sq(m, lam)])
+    V0, eps = float(np.ravel(m.volume_m3)[0]), float(np.ravel(m.permittivity_F_per_m)[0])
+    brute = V0 * np.trapezoid(2 * up / (eps * lam**5), lam)
+    env = deg.run_cycle(design.replace(shape="envelope"))
+    assert env.harvested_J == pytest.approx(brute, rel=1e-7)
+    assert float(r.envelope_J[0]) == pytest.approx(brute, rel=1e-7)
+    if deg.check_limits(design).within_limits:
+        assert deg.run_cycle(design).harvested_J <= brute * (1 + 1e-9)

@@ -77,7 +77,7 @@ def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
         out[m] = np.broadcast_to(-k**2 * a * a / (2.0 * eps), np.shape(lam))[m]
     m = mode == limits.ROW[limits.INSTABILITY]
     p = L.areal_exponent()
-    if m.any() and p is not None:
+    if m.any() and p is not None and not membrane.port.pressure_driven:  # a pressure's boundary: quadrature
         out[m] = (-(lam * L.work_stress(mat, lam) - membrane.strain_energy(lam)) / (2.0 * p - 1.0))[m]
     return out
 

@@ -71,6 +71,12 @@ def _finite(*arrays):
     return vals if vals.size else np.zeros(1)
 
 
+def _instability_label(membrane) -> str:
+    if membrane.port.pressure_driven:
+        return "instability under a held pressure, voltage control"
+    return "instability (EMI), voltage control"
+
+
 def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False):
     """Limit curves in the stress-stretch plane [kPa]: breakdown (red dotted, the seed's eq. 20),
     loss of tension, output voltage; optionally EMI (dashed) and the rupture stretch."""
@@ -87,7 +93,7 @@ def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False
         ax.plot(lam, curves[planes.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
                 **OUTPUT_STYLE)
     if instability:
-        ax.plot(lam, curves[planes.INSTABILITY].nominal_stress_Pa / 1e3, label="instability (EMI), voltage control",
+        ax.plot(lam, curves[planes.INSTABILITY].nominal_stress_Pa / 1e3, label=_instability_label(membrane),
                 **EMI_STYLE)
     lam_r, _ = planes.stretch_limits(membrane)
     if rupture and np.isfinite(lam_r):
@@ -99,7 +105,7 @@ def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=Fals
     styles = {planes.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
               planes.TENSION: (TENSION_STYLE, "loss of tension"),
               planes.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, "clamped direction slack (s2 = s_min)"),
-              planes.INSTABILITY: (EMI_STYLE, "instability (EMI), voltage control")}
+              planes.INSTABILITY: (EMI_STYLE, _instability_label(membrane))}
     for name, c in planes.limit_curves(membrane, spec, lam, instability).items():
         if name == planes.OUTPUT_VOLTAGE:
             continue

@@ -6,7 +6,7 @@ and never changes matplotlib's global state.
 """
 
 from .figures import compare as _compare_plane
-from .figures import region, save_figure, stress_stretch, voltage_charge
+from .figures import pressure_volume, region, save_figure, stress_stretch, voltage_charge
 from .sweep_figures import sweep_1d, sweep_2d
 
 
@@ -27,4 +27,4 @@ def compare(comparison, plane: str = "stress", ax=None, title=None):
     return _compare_plane({k: r.result for k, r in comparison.runs.items()}, plane, ax=ax, title=title)
 
 
-__all__ = ["compare", "stress_stretch", "voltage_charge", "region", "sweep", "sweep_1d", "sweep_2d", "save_figure"]
+__all__ = ["compare", "stress_stretch", "voltage_charge", "pressure_volume", "region", "sweep", "sweep_1d", "sweep_2d", "save_figure"]
