@@ -23,7 +23,7 @@ import numpy as np
 from . import limits
 from .cycles.base import CycleResult
 from .membrane import Membrane
-from .roots import find_root
+from .roots import find_root, peak_and_fold
 
 #: the limits of an equal-biaxial film's states (``limit_names`` gives a film's own)
 LIMIT_NAMES = (limits.BREAKDOWN, limits.TENSION, limits.INSTABILITY, limits.RUPTURE)
@@ -286,18 +286,10 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
         a, da, _ = L.areal(x)
         return x * L.stress_derivative(m.material, x) + excess(x) * (1.0 - 2.0 * x * da / a)
 
-    hv = h(lam)
     out = [np.nan, np.nan, np.nan, np.nan]
-    peak = np.flatnonzero((hv[:-1] > 0) & (hv[1:] <= 0))
-    if peak.size:
-        k = peak[0]
-        lp = float(find_root(h, [lam[k]], [lam[k + 1]])[0])
-        out[0], out[1] = lp, float(loaded_membrane_voltage(m, lp, s_P)[0])
-        after = np.flatnonzero((hv[:-1] < 0) & (hv[1:] >= 0) & (np.arange(hv.size - 1) > k))
-        if after.size:
-            j = after[0]
-            ls = float(find_root(h, [lam[j]], [lam[j + 1]])[0])
-            out[2], out[3] = ls, float(loaded_membrane_voltage(m, ls, s_P)[0])
+    for k, x in enumerate(peak_and_fold(h, lam)):
+        if np.isfinite(x):
+            out[2 * k], out[2 * k + 1] = x, float(loaded_membrane_voltage(m, x, s_P)[0])
     return PullIn(*out, s_P, start)
 
 
@@ -343,19 +335,10 @@ def pressure_pull_in(membrane: Membrane, pressure_Pa: float, lam_max: float | No
         step = 1e-7 * x
         return (phi(x + step) - phi(x - step)) / (2.0 * step)
 
-    lam = np.geomspace(start * (1.0 + 1e-6), hi, scan_points)
-    d = slope(lam)
     out = [np.nan, np.nan, np.nan, np.nan]
-    peak = np.flatnonzero((d[:-1] > 0) & (d[1:] <= 0))
-    if peak.size:
-        k = peak[0]
-        x = float(find_root(slope, [lam[k]], [lam[k + 1]])[0])
-        out[0], out[1] = x, float(np.ravel(phi(x))[0])
-        after = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0) & (np.arange(d.size - 1) > k))
-        if after.size:
-            j = after[0]
-            x = float(find_root(slope, [lam[j]], [lam[j + 1]])[0])
-            out[2], out[3] = x, float(np.ravel(phi(x))[0])
+    for k, x in enumerate(peak_and_fold(slope, np.geomspace(start * (1.0 + 1e-6), hi, scan_points))):
+        if np.isfinite(x):
+            out[2 * k], out[2 * k + 1] = x, float(np.ravel(phi(x))[0])
     return PullIn(*out, 0.0, start, P)
 
 

@@ -178,7 +178,7 @@ class SnapThrough:
 def snap_through(port: Port, membrane, lam_max: float | None = None, scan_points: int = 2000) -> SnapThrough:
     """The stationary points of the uncharged p(lam) (one design), bracketed by a scan and refined to
     rounding: dp/dlam = 0 where W'' = kappa W' (the zero-charge stability boundary)."""
-    from .roots import find_root
+    from .roots import peak_and_fold
 
     m = membrane
     L = m.loading
@@ -190,19 +190,10 @@ def snap_through(port: Port, membrane, lam_max: float | None = None, scan_points
         x = np.asarray(x, float)
         return L.work_stiffness(m.material, x) - port.volume_curvature(x) * L.work_stress(m.material, x)
 
-    lam = np.geomspace(lo, hi, scan_points)
-    r = rise(lam)
     out = [np.nan, np.nan, np.nan, np.nan]
-    peak = np.flatnonzero((r[:-1] > 0) & (r[1:] <= 0))
-    if peak.size:
-        k = peak[0]
-        x = float(find_root(rise, [lam[k]], [lam[k + 1]])[0])
-        out[0], out[1] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
-        after = np.flatnonzero((r[:-1] < 0) & (r[1:] >= 0) & (np.arange(r.size - 1) > k))
-        if after.size:
-            j = after[0]
-            x = float(find_root(rise, [lam[j]], [lam[j + 1]])[0])
-            out[2], out[3] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
+    for k, x in enumerate(peak_and_fold(rise, np.geomspace(lo, hi, scan_points))):
+        if np.isfinite(x):
+            out[2 * k], out[2 * k + 1] = x, float(np.ravel(uncharged_pressure(port, m, x))[0])
     return SnapThrough(*out)
 
 

@@ -75,3 +75,22 @@ def find_root(f, a, b, fa=None, fb=None, xtol=1e-13, maxiter=100):
         active = active[keep]
         a, b, c, fa, fb, fc, t = (v[keep] for v in (a, b, c, fa, fb, fc, t))
     return root
+
+
+def peak_and_fold(slope, grid) -> tuple[float, float]:
+    """The first local maximum of a function on a scan ``grid`` (its ``slope`` falls through zero) and the
+    local minimum after it (the slope rises through zero again), each refined to rounding by
+    :func:`find_root` on the slope: (peak, fold), nan where there is none. ``slope(x, idx)``: the derivative
+    (or anything of its sign) at points x."""
+    grid = np.asarray(grid, float)
+    d = slope(grid, None)
+    out = [np.nan, np.nan]
+    peak = np.flatnonzero((d[:-1] > 0) & (d[1:] <= 0))
+    if peak.size:
+        k = peak[0]
+        out[0] = float(find_root(slope, [grid[k]], [grid[k + 1]])[0])
+        after = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0) & (np.arange(d.size - 1) > k))
+        if after.size:
+            j = after[0]
+            out[1] = float(find_root(slope, [grid[j]], [grid[j + 1]])[0])
+    return out[0], out[1]
