@@ -508,6 +508,7 @@ def pressure_volume(result: CycleResult, ax=None, i: int = 0, title: str | None 
     V0, p0 = planes.pressure_volume(m, planes.curve(m, lam, np.zeros_like(lam)))
     ax.plot(V0 * 1e6, p0 / 1e3, color="0.35", linewidth=1.2, label="uncharged film", zorder=1)
     styles = {planes.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
+              planes.TENSION: (TENSION_STYLE, "loss of tension, s = s_min"),
               planes.INSTABILITY: (EMI_STYLE, "stability limit (pressure control, voltage held)")}
     for name, c in planes.limit_curves(m, spec, lam, instability=True).items():
         if name in styles:
