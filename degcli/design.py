@@ -69,6 +69,7 @@ class Design:
         self._data = data  # the table as written (preset expanded): what replace edits
         self.name = name
         self.source = source
+        self._parameters = None
 
     # --- construction ---------------------------------------------------------------
     @classmethod
@@ -207,6 +208,11 @@ class Design:
     def parameters(self) -> dict[str, ParameterInfo]:
         """Every numeric parameter by dotted path: the model's from the model registry, every other from the
         config schema's quantity markers (:func:`schema_parameters`)."""
+        if self._parameters is None:  # a design does not change (replace makes a new one)
+            self._parameters = self._parameter_table()
+        return dict(self._parameters)
+
+    def _parameter_table(self) -> dict[str, ParameterInfo]:
         from .core.materials import MODELS
 
         cfg = self.config

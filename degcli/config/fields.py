@@ -3,6 +3,7 @@ parameter, valid magnitudes) and the annotated types the schema is written in.""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Annotated
@@ -80,6 +81,7 @@ Fraction = quantity("dimensionless", valid=(1e-6, 1.0))
 MAX_BRANCHES = 12
 
 
+@functools.cache  # a schema's markers do not change: read once per field
 def field_dim(model: type[BaseModel], name: str) -> Dim | None:
     """The Dim marker of a config field (also inside ``X | None``), or None when it is not a quantity."""
     import typing
