@@ -231,6 +231,9 @@ def test_radius_and_prestretch_are_design_parameters():
     table = deg.sweep(design, [("prestretch", 1.5, 2.2, 4), ("lambda_m", 2.3, 2.5, 2)])
     one = deg.run_cycle(design.replace(prestretch=1.5, lambda_m=2.3)).harvested_J
     assert table["energy_J.harvested"][0] == pytest.approx(one, rel=1e-12)
+    states = deg.run_cycle(design.replace(prestretch=1.5, lambda_m=2.3)).to_dict()["states"]
+    assert table["pressure_max_Pa"][0] == pytest.approx(max(r["pressure_Pa"] for r in states.values()), rel=1e-12)
+    assert table["volume_max_m3"][0] == pytest.approx(max(r["volume_m3"] for r in states.values()), rel=1e-12)
     res = runner.invoke(app, ["sweep", str(DIAPHRAGM), "radius=30 mm..60 mm:3", "--no-plot", "--json"])
     assert res.exit_code == 0, res.output
     h = [p["energy_J.harvested"] for p in json.loads(res.stdout)["points"]]

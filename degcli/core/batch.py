@@ -44,6 +44,10 @@ def summarise(result, envelope: bool = False) -> dict[str, np.ndarray]:
         "energy_density.J_per_g": result.harvested_J_per_g,
         **result.summary_columns(),
     }
+    if result.membrane.port.pressure_driven:  # a balloon's or a diaphragm's driver: its largest pressure and volume
+        keys = [st.key for st in result.states]
+        out["pressure_max_Pa"] = np.max([np.broadcast_to(result.pressure_Pa(k), (result.size,)) for k in keys], axis=0)
+        out["volume_max_m3"] = np.max([np.broadcast_to(result.volume_m3(k), (result.size,)) for k in keys], axis=0)
     if envelope:
         out["envelope_J"] = np.asarray(result.envelope_J, float) * np.ones(result.size)
         out["fraction_of_envelope"] = np.where(within, result.fraction_of_envelope, np.nan)
