@@ -160,6 +160,42 @@ def test_mutated_configs(tmp_path_factory, edit_list, command):
         assert all(abs(r["balance_residual"]) < 1e-9 for r in doc["rows"])
 
 
+DIAPHRAGM = tomllib.loads((SEED_CONFIG.parent / "diaphragm.toml").read_text())
+PORT_PATHS = [("geometry", k) for k in ("kind", "radius", "prestretch", "L1", "L2", "L3")] + [
+    ("cycle", k) for k in ("lambda_m", "lambda_min", "pressure_min", "pressure_max", "mechanical_control", "loading")]
+PRESSURES = st.sampled_from(["0 Pa", "100 Pa", "600 Pa", "796 Pa", "900 Pa", "-1 Pa", "1 kPa", "nan Pa", "2 kV",
+                             "1e300 Pa", 500, 0, -3])
+port_edits = st.lists(st.one_of(
+    st.tuples(st.just("set"), st.sampled_from(PORT_PATHS), values),
+    st.tuples(st.just("del"), st.sampled_from(PORT_PATHS), st.none()),
+    st.tuples(st.just("set"), st.just(("geometry", "kind")), st.sampled_from(["sheet", "balloon", "diaphragm", "ballon"])),
+    st.tuples(st.just("set"), st.sampled_from([("cycle", "pressure_max"), ("cycle", "pressure_min")]), PRESSURES),
+    st.tuples(st.just("set"), st.just(("geometry", "prestretch")), st.sampled_from([1.0, 1.5, 2.0, 3.0, 0.5, "2", "x"])),
+    st.tuples(st.just("set"), st.just(("cycle", "mechanical_control")), st.sampled_from(["pressure", "stretch", "force"])),
+    st.tuples(st.just("set"), st.just(("cycle", "shape")), st.sampled_from(SHAPES)),
+), min_size=1, max_size=4)
+
+
+@FUZZ
+@given(edit_list=port_edits, command=st.sampled_from(["run", "limits", "sweep"]))
+def test_mutated_balloon_and_diaphragm_configs(tmp_path_factory, edit_list, command):
+    folder = tmp_path_factory.mktemp("port")
+    cfg = folder / "design.toml"
+    cfg.write_text(_dump(_apply(DIAPHRAGM, edit_list)))
+    before = _snapshot(folder)
+    args = {"run": ["cycle", "run", str(cfg), "--json", "--no-plot"],
+            "limits": ["limits", str(cfg), "--json", "--pressure", "300 Pa"],
+            "sweep": ["sweep", str(cfg), "phi_in=0.5 kV..2 kV:3", "--json", "--no-plot"]}[command]
+    res = runner.invoke(app, args)
+    doc = _check(res, json_out=True)
+    assert _snapshot(folder) == before
+    if doc is not None and command == "run":
+        assert abs(doc["balance_residual"]) < 1e-9
+        if "pressure_volume_work_J" in doc:  # the mechanical net: the harvest, to the balance of the cycle's works
+            scale = max(abs(v) for v in doc["energy_J"].values() if isinstance(v, float))
+            assert abs(doc["pressure_volume_work_J"] - doc["energy_J"]["harvested"]) <= 1e-9 * scale
+
+
 IN_TIME = tomllib.loads((SEED_CONFIG.parent / "vhb4910_viscoelastic.toml").read_text())
 IN_TIME["material"]["viscoelastic"] = {"shear_moduli": ["26.06 kPa", "26.53 kPa", "10.83 kPa"],
                                        "relaxation_times": ["0.6074 s", "6.56 s", "61.25 s"]}
