@@ -23,6 +23,7 @@ _API = {
     "load": ("degcli.api", "load"),
     "run_cycle": ("degcli.api", "run_cycle"),
     "check_limits": ("degcli.api", "check_limits"),
+    "dead_load": ("degcli.api", "dead_load"),
     "sweep": ("degcli.api", "sweep"),
     "open_sweep": ("degcli.api", "open_sweep"),
     "compare": ("degcli.api", "compare"),

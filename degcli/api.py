@@ -229,6 +229,16 @@ def check_limits(design, dead_load=None, pressure=None) -> LimitsReport:
     return LimitsReport(run.design, analyse_limits(run.result, dead_stress_Pa=dead, pressure_Pa=held))
 
 
+def dead_load(design, load):
+    """The film's voltage-controlled pull-in under a dead load (as ``deg limits --dead-load``): ``load`` a
+    force per edge ("2 N") or a nominal stress ("10 kPa"); a balloon or a diaphragm under a held pressure
+    instead ("500 Pa", as ``deg limits --pressure``). Returns the :class:`~degcli.core.margins.PullIn`."""
+    design = _as_design(design)
+    if design.config.geometry.kind != "sheet":
+        return check_limits(design, pressure=load).pull_in
+    return check_limits(design, dead_load=load).pull_in
+
+
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,
           sample: int | None = None, method: str = "lhs", seed: int = 0, out_data=None, scheduler=None,
           resume: bool = False, force: bool = False, envelope: bool = False,

@@ -191,3 +191,13 @@ def test_the_bundled_materials_and_models_through_the_api():
         deg.material_toml("no-such-film")
     listed = runner.invoke(app, ["materials"])
     assert listed.exit_code == 0 and all(s["preset"] in listed.stdout for s in sets)
+
+
+def test_dead_load_is_the_pull_in_of_deg_limits():
+    import degcli as deg
+
+    p = deg.dead_load(deg.load(), "2 N")
+    doc = json.loads(runner.invoke(app, ["limits", "--dead-load", "2 N", "--json"]).stdout)["pull_in"]
+    assert p.stretch == doc["stretch"] and p.voltage_V == doc["voltage_V"] and p.dead_stress_Pa == doc["dead_load_Pa"]
+    held = deg.dead_load(Path(__file__).resolve().parents[1] / "configs" / "diaphragm.toml", "500 Pa")
+    assert held.pressure_Pa == 500.0 and held.stretch > held.start_stretch

@@ -65,7 +65,7 @@ def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0,
                    pressure_Pa: float | None = None) -> LimitsAnalysis:
     """The :class:`LimitsAnalysis` of design i of a result; pull-in under a dead load of nominal stress
     ``dead_stress_Pa`` (0: the free membrane), or for a balloon or a diaphragm under a held pressure
-    ``pressure_Pa`` (None: none)."""
+    ``pressure_Pa`` (None: no pressure)."""
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
     force = bool(np.ravel(spec.force_control)[0])
@@ -83,8 +83,8 @@ def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0,
         from .ports import snap_through
 
         snap = snap_through(m.port, m)
-    if pressure_Pa is not None:
-        pull = margins.pressure_pull_in(m, pressure_Pa)
+    if pressure_Pa is not None or m.port.pressure_driven:  # a balloon or a diaphragm: under its pressure (0: none)
+        pull = margins.pressure_pull_in(m, 0.0 if pressure_Pa is None else pressure_Pa)
     else:
         pull = margins.pull_in(m, dead_stress_Pa=dead_stress_Pa)
     return LimitsAnalysis(result, i, force, instability, states, legs, margins.operating_window(result, i),
