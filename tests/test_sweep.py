@@ -509,3 +509,48 @@ def test_the_api_sweep_checks_its_arguments_before_any_work(tmp_path):
     with pytest.raises(OutputExists, match="path: .* exists"):
         by_spec.write_csv(csv)
     assert len(csv.read_text().splitlines()) == 7
+
+
+def test_an_interrupted_api_sweep_says_what_was_done_and_keeps_it(tmp_path, monkeypatch):
+    """A signal mid-sweep (here raised from the progress callback, between chunks) ends in SweepInterrupted:
+    in memory nothing is kept; streamed to a file, the finished chunks are, and a resume completes it."""
+    import degcli as deg
+    from degcli.errors import Interrupted
+    from degcli.sweeping import SweepInterrupted
+
+    design = deg.load()
+
+    def stop(done, designs):
+        raise Interrupted("SIGTERM", 143)
+
+    with pytest.raises(SweepInterrupted) as mem:
+        deg.sweep(design, "lambda_m=2..4:5", progress=stop)
+    assert (mem.value.designs, mem.value.out_data, mem.value.exit_code) == (5, None, 143)
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "s.parquet"
+    from degcli.core import batch
+
+    monkeypatch.setattr(batch, "DEFAULT_CHUNK", 2)  # three chunks: the first is finished when the signal comes
+    with pytest.raises(SweepInterrupted) as filed:
+        deg.sweep(design, "lambda_m=2..4:5", out_data=out, progress=stop)
+    left = filed.value.done  # the chunks in flight when the signal came finish their part
+    assert filed.value.out_data == out and 2 <= left <= 5 and filed.value.work_folder.exists()
+    assert not out.exists()
+    done = deg.sweep(design, "lambda_m=2..4:5", out_data=out, resume=True)
+    whole = deg.sweep(design, "lambda_m=2..4:5")
+    assert done.resumed_designs == left and np.array_equal(done["energy_J.harvested"], whole["energy_J.harvested"])
+
+
+def test_api_sweep_output_errors_name_the_parameter(tmp_path):
+    import degcli as deg
+    from degcli.errors import ParameterError
+
+    design = deg.load()
+    with pytest.raises(ParameterError, match="^param: name a parameter to sweep"):
+        deg.sweep(design, [])
+    result = deg.sweep(design, "lambda_m=2..4:3")
+    (tmp_path / "folder.csv").mkdir()
+    with pytest.raises(ParameterError, match=r"^path: .*folder.csv is a folder"):
+        result.write_csv(tmp_path / "folder.csv")
+    with pytest.raises(ParameterError, match=r"^path: cannot write /proc/missing/x.csv"):
+        result.write_csv(Path("/proc/missing/x.csv"), force=True)
