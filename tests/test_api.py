@@ -52,8 +52,9 @@ def test_sweep_columns_equal_the_csv(tmp_path):
     table = deg.sweep(deg.load(), "lambda_m", 2, 4, steps=5)
     header = out.read_text().splitlines()[0].split(",")
     assert header == list(table.columns)
-    assert np.allclose(table["energy_J.harvested"],
-                       [float(r.split(",")[header.index("energy_J.harvested")]) for r in out.read_text().splitlines()[1:]])
+    # the CSV holds every number at full precision (repr): the same floats
+    assert table["energy_J.harvested"].tolist() == \
+        [float(r.split(",")[header.index("energy_J.harvested")]) for r in out.read_text().splitlines()[1:]]
 
 
 def test_figures_draw_into_a_given_ax_and_leave_matplotlib_alone():
