@@ -279,13 +279,14 @@ def test_a_cycle_given_by_its_pressures(tmp_path):
     swept = deg.sweep(design, "pressure_max", "300 Pa", "700 Pa", steps=3)["energy_J.harvested"]
     one = [deg.run_cycle(design.replace(pressure_max=P)).harvested_J for P in (300.0, 500.0, 700.0)]
     assert swept == pytest.approx(one, rel=1e-10)
-    with pytest.raises(deg.ParameterError, match="beyond what the uncharged diaphragm holds"):
+    with pytest.raises(deg.ParameterError, match="beyond the uncharged diaphragm's stable branch"):
         deg.sweep(design, "pressure_max", "300 Pa", "900 Pa", steps=3)
 
 
 @pytest.mark.parametrize("edits, message", [
     ([(LAMBDA_M_LINE, 'pressure_max = "900 Pa"')],
-     "cycle.pressure_max: 900 Pa is beyond what the uncharged diaphragm holds: its pressure peaks at 796.895 Pa"),
+     "cycle.pressure_max: 900 Pa is beyond the uncharged diaphragm's stable branch from flat: its pressure peaks at "
+     "796.895 Pa"),
     ([(LAMBDA_M_LINE, LAMBDA_M_LINE + '\npressure_max = "600 Pa"')], "cycle.pressure_max: give lambda_m or pressure_max, not both"),
     ([(LAMBDA_M_LINE, 'pressure_max = "600 Pa"\nlambda_min = 2.1\npressure_min = "10 Pa"')],
      "cycle.pressure_min: give lambda_min or pressure_min, not both"),
@@ -327,3 +328,52 @@ def test_the_envelope_under_pressure_control_is_the_quadrature_of_the_allowable_
     assert float(r.envelope_J[0]) == pytest.approx(brute, rel=1e-7)
     if deg.check_limits(design).within_limits:
         assert deg.run_cycle(design).harvested_J <= brute * (1 + 1e-9)
+
+
+def test_an_uncharged_stretch_through_the_snap_through_fails_under_pressure_control(tmp_path):
+    """A Gent balloon stretched uncharged from 1 to 5 crosses its unstable window (1.40 to 4.08) on a -> b:
+    under a held pressure that fails the design on that leg, however stable its charged states are."""
+    text = _balloon_design()._data
+    data = json.loads(json.dumps(text))
+    data["material"] = {**{k: v for k, v in data["material"].items() if k not in ("mu", "alpha")},
+                        "model": "gent", "mu": "30 kPa", "Jlim": 97.0}
+    data["cycle"].update(lambda_min=1.0, lambda_m=5.0, phi_in="100 V")
+    design = deg.Design.from_dict(data, "gent")
+    report = deg.check_limits(design)
+    assert [(v.limit, v.where) for v in report.violations][:1] == [("instability", "a->b")]
+    held = deg.check_limits(design.replace(mechanical_control="stretch"))  # the volume held: reported, not failed
+    assert "instability" not in [v.limit for v in held.violations]
+
+
+def test_stretch_at_pressure_just_below_the_snap_through_and_over_any_batch():
+    from dataclasses import replace
+
+    from degcli.core.ports import stretch_at_pressure, uncharged_pressure
+
+    b = Balloon(0.05, 1e-3)
+    m = replace(_neo_hookean(1e5), port=b)
+    snap = snap_through(b, m)
+    lam, top = stretch_at_pressure(b, m, np.array([snap.pressure_Pa * (1 - 1e-7), 0.5 * snap.pressure_Pa]))
+    assert top == pytest.approx(snap.pressure_Pa, rel=1e-12)
+    assert uncharged_pressure(b, m, lam) == pytest.approx([snap.pressure_Pa * (1 - 1e-7), 0.5 * snap.pressure_Pa],
+                                                          rel=1e-10)
+    assert lam[0] < snap.stretch
+    thick = Balloon(0.05, np.array([1e-3, 2e-3, 3e-3]))  # a batch over the thickness alone
+    lam3, top3 = stretch_at_pressure(thick, replace(m, port=thick, L3_m=thick.thickness_m), 100.0)
+    assert top3 == pytest.approx(snap.pressure_Pa * np.array([1, 2, 3]), rel=1e-12)
+    assert uncharged_pressure(thick, replace(m, port=thick), lam3) == pytest.approx([100.0] * 3, rel=1e-10)
+
+
+def test_the_flat_diaphragm_and_its_pull_in_under_no_pressure():
+    from degcli.core import limits
+
+    design = deg.load(DIAPHRAGM)
+    m, _ = design.batch()
+    flat = np.array([2.0])
+    assert limits.emi_boundary_sq(m, flat) == pytest.approx(limits.tension_boundary_sq(m, flat), rel=1e-12)
+    near = np.array([2.0 * (1 + 1e-7)])
+    assert limits.emi_boundary_sq(m, near) == pytest.approx(limits.tension_boundary_sq(m, flat), rel=1e-5)
+    p = deg.check_limits(design).pull_in  # no pressure: the voltage falls from flat, so flat is its peak
+    s = float(m.loading.stress(m.material, flat)[0])
+    assert p.stretch == pytest.approx(2.0, rel=1e-8)
+    assert p.voltage_V == pytest.approx(1e-3 * np.sqrt(s / (4.832e-11 * 2.0**3)), rel=1e-6)

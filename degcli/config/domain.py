@@ -57,8 +57,8 @@ def _stretches_from_pressures(cfg) -> None:
             continue
         lam, snap = stretch_at_pressure(port, film, P)
         if not np.isfinite(lam[0]):
-            raise ValueError(f"cycle.{held}: {P:g} Pa is beyond what the uncharged {g.kind} holds: its pressure peaks "
-                             f"at {snap[0]:g} Pa (the snap-through), so no stable state has {P:g} Pa")
+            raise ValueError(f"cycle.{held}: {P:g} Pa is beyond the uncharged {g.kind}'s stable branch from flat: its "
+                             f"pressure peaks at {snap[0]:g} Pa (the snap-through) before it reaches {P:g} Pa")
         setattr(c, stretch, float(lam[0]))
     if c.lambda_m <= c.lambda_min:
         raise ValueError(f"cycle.lambda_m: must exceed lambda_min ({c.lambda_min:g}), got {c.lambda_m:g}")

@@ -56,6 +56,12 @@ REFINE = 8
 
 #: Limits that hold along a leg by construction (no need to check its interior).
 NO_CHARGE = frozenset({limits.BREAKDOWN, limits.INSTABILITY})
+
+
+def no_charge(membrane: Membrane) -> frozenset:
+    """What an uncharged leg guarantees: no breakdown, and no instability, except for a film driven by a
+    pressure, which snaps through uncharged past its pressure's limit point (``core.ports``)."""
+    return frozenset({limits.BREAKDOWN}) if membrane.port.pressure_driven else NO_CHARGE
 ON_OR_INSIDE_BOUNDARY = frozenset({limits.BREAKDOWN, limits.TENSION, limits.TRANSVERSE_TENSION})
 
 
@@ -153,7 +159,7 @@ def stretch_at_fixed_charge(name, membrane: Membrane, lam_start, lam_end, D) -> 
         return lam, _linear(D_s, D_s, points, idx)
 
     return Leg(name, lam_start, D_s, lam_end, D_e, mech, zero, path,
-               NO_CHARGE if not np.any(D) else frozenset())
+               no_charge(membrane) if not np.any(D) else frozenset())
 
 
 def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Leg:

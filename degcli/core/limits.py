@@ -187,7 +187,9 @@ def emi_boundary_sq(membrane: Membrane, lam, force=None):
     with np.errstate(invalid="ignore"):
         d2 = (membrane.permittivity_F_per_m * (L.work_stiffness(mat, lam) - k * L.work_stress(mat, lam)) * a**4
               / (da * da + a * dda - k * a * da))
-    return np.where(np.isfinite(k), d2, np.inf)  # a flat diaphragm: no pressure holds it, nothing to snap
+    # a flat diaphragm (kappa -> -inf): the limit eps a^3 W' / a', which is the tension boundary with s_min = 0
+    flat = membrane.permittivity_F_per_m * a**3 * L.work_stress(mat, lam) / da
+    return np.where(np.isfinite(k), d2, flat)
 
 
 def emi_boundary_sq_derivative(membrane: Membrane, lam, step=1e-6, force=None):
@@ -446,13 +448,15 @@ def instability_counts(membrane: Membrane, force):
 
 
 def emi_ratio(membrane: Membrane, lam, D, force=None):
-    """D_EMI(lam) / D: above 1 stable under voltage control, inf with no charge, 0 where W'' <= 0 [-]
-    (force: per design, under force control; where lambda2 is free the criterion depends on it)."""
+    """D_EMI(lam) / D: above 1 stable under voltage control, inf with no charge, 0 where no state is stable
+    there, with no charge either (D_EMI^2 < 0: W'' <= 0, or a pressure past its limit point) [-] (force: per
+    design, under force control; where lambda2 is free the criterion depends on it)."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     d2 = emi_boundary_sq(membrane, lam, force)
     D = np.abs(D)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(D > 0, np.sqrt(np.maximum(d2, 0.0)) / np.where(D > 0, D, 1.0), np.inf)
+        ratio = np.where(D > 0, np.sqrt(np.maximum(d2, 0.0)) / np.where(D > 0, D, 1.0), np.inf)
+    return np.where(d2 < 0, 0.0, ratio)
 
 
 def rupture_ratio(membrane: Membrane, lam, D=None):

@@ -77,10 +77,12 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
     charged = (D > 0) | np.isnan(D)  # (nan: no state there, which the instability of a free width reports)
     safeD = np.where(charged, D, 1.0)
     out = {}
-    if not charged.any():  # no charge: the charge limits are infinitely far (skip evaluating them)
+    if not charged.any():  # no charge: the charge limits are infinitely far (skip evaluating them), but a
+        # pressure past its limit point snaps the uncharged film through
+        far = (limits.BREAKDOWN,) if membrane.port.pressure_driven else (limits.BREAKDOWN, limits.INSTABILITY)
         inf = np.full(np.broadcast_shapes(lam.shape, D.shape), np.inf)
-        names = [x for x in names if x not in (limits.BREAKDOWN, limits.INSTABILITY)]
-        out.update({x: inf for x in (limits.BREAKDOWN, limits.INSTABILITY)})
+        names = [x for x in names if x not in far]
+        out.update({x: inf for x in far})
     with np.errstate(divide="ignore", invalid="ignore"):
         if limits.BREAKDOWN in names:
             out[limits.BREAKDOWN] = limits.breakdown_ratio(membrane, lam, D, safety) - 1.0
@@ -336,9 +338,13 @@ def pressure_pull_in(membrane: Membrane, pressure_Pa: float, lam_max: float | No
         return (phi(x + step) - phi(x - step)) / (2.0 * step)
 
     out = [np.nan, np.nan, np.nan, np.nan]
-    for k, x in enumerate(peak_and_fold(slope, np.geomspace(start * (1.0 + 1e-6), hi, scan_points))):
+    grid = np.geomspace(start * (1.0 + 1e-6), hi, scan_points)
+    for k, x in enumerate(peak_and_fold(slope, grid)):
         if np.isfinite(x):
             out[2 * k], out[2 * k + 1] = x, float(np.ravel(phi(x))[0])
+    if np.isnan(out[0]) and float(np.ravel(slope(grid[:1]))[0]) < 0:
+        # the voltage falls from the start (a prestretched diaphragm under no pressure, flat): the start is its peak
+        out[0], out[1] = float(start), float(np.ravel(phi(np.array([start])))[0])
     return PullIn(*out, 0.0, start, P)
 
 

@@ -220,7 +220,8 @@ def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 40
 
     m, L = membrane, membrane.loading
     P = np.atleast_1d(_a(pressure_Pa))
-    n = max(P.size, int(np.size(port.flat_stretch())), int(np.size(_a(getattr(port, "radius_m", 1.0)))))
+    fields = [np.size(v) for v in vars(port).values()]
+    n = max([P.size, m.batch_size] + fields)
     P = np.broadcast_to(P, (n,))
     flat = np.broadcast_to(_a(port.flat_stretch()), (n,)) * (1.0 + 1e-9)
     top = np.broadcast_to(_a(L.max_stretch(m.material)), (n,))
@@ -228,7 +229,7 @@ def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 40
     frac = np.linspace(0.0, 1.0, scan_points)[:, None]
     lam = flat * (hi / flat) ** frac  # (scan, n), geometric from flat
 
-    whole_m, whole_port = m.batch_size > 1, max(np.size(v) for v in vars(port).values()) > 1 if vars(port) else False
+    whole_m, whole_port = m.batch_size > 1, max(fields, default=1) > 1
 
     def p_of(x, idx=None):  # the designs idx (a batch of one design broadcasts over the pressures)
         sub = m.take(idx) if idx is not None and whole_m else m
@@ -248,16 +249,25 @@ def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 40
 
         lo_x, hi_x = lam[k[peaked] - 1, peaked], lam[np.minimum(k[peaked] + 1, scan_points - 1), peaked]
         x = find_root(dp, lo_x, hi_x, xtol=0.0)
-        snap = snap.copy()
-        snap[peaked] = np.maximum(snap[peaked], p_of(x, peaked))
+        snap, peak_at = snap.copy(), lam[k, np.arange(n)].copy()
+        refined = p_of(x, peaked)
+        higher = refined > snap[peaked]
+        snap[peaked] = np.where(higher, refined, snap[peaked])
+        peak_at[peaked] = np.where(higher, x, peak_at[peaked])
+    else:
+        peak_at = lam[k, np.arange(n)]
     out = np.full(n, np.nan)
     ok = np.flatnonzero((P >= 0) & (P < snap))
     if ok.size:
         below = p[:, ok] < P[ok]  # the branch rises from 0 (flat) or from the uncharged balloon's 0
         upto = np.arange(scan_points)[:, None] <= k[ok][None, :]
-        j = np.argmax(~below & upto, axis=0)  # the first scan node at or above P
-        j = np.maximum(j, 1)
+        reached = ~below & upto
+        j = np.maximum(np.argmax(reached, axis=0), 1)  # the first scan node at or above P
         lo_x, hi_x = lam[j - 1, ok], lam[j, ok]
+        # P above every scan node but below the refined peak: between the scan's last rise and the peak
+        past = ~reached.any(axis=0)
+        lo_x = np.where(past, lam[k[ok], ok], lo_x)
+        hi_x = np.where(past, peak_at[ok], hi_x)
         P_ok = P[ok]
 
         def f(x, jj):

@@ -15,7 +15,7 @@ from functools import cache, cached_property
 import numpy as np
 
 from .. import limits
-from ..legs import NO_CHARGE, ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch
+from ..legs import ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch, no_charge
 from ..membrane import Membrane
 from ..rate import (
     DEFAULT_STEPS,
@@ -94,7 +94,7 @@ def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with
 
 def _t_stretch(w: _WalkInTime, name):
     up = w.ramps[0]
-    leg = _series(w, name, *run_stretch(w.membrane, w.branches, up, w.e, w.steps), NO_CHARGE)
+    leg = _series(w, name, *run_stretch(w.membrane, w.branches, up, w.e, w.steps), no_charge(w.membrane))
     w.lam = w.spec.lambda_m * np.ones(np.size(w.lam))  # exactly (the ramp's last sample may round off it)
     return leg
 
