@@ -302,11 +302,14 @@ def optimize(design, vary, objective: str = "harvested", margins=(), shape: str 
 
 
 def pareto(design, vary, trace: str, steps: int = 11, objective: str = "harvested", margins=(),
-           shape: str | None = None, seed: int = 0, progress=None):
+           shape: str | None = None, seed: int = 0, progress=None, csv=None, force: bool = False):
     """The best objective against one required margin (as ``deg optimize --pareto``): ``trace`` a range
     ``"LIMIT=LOW..HIGH"`` (e.g. ``"breakdown=1..2"``) of ``steps`` values, the other ``margins`` held, each
-    optimisation starting from the previous optimum. Returns a :class:`~degcli.optimization.Pareto`."""
+    optimisation starting from the previous optimum. csv: also write its rows there (an existing file only with
+    ``force``, else :class:`~degcli.errors.OutputExists` before any work). Returns a
+    :class:`~degcli.optimization.Pareto`."""
     from .optimization import Margin, Pareto, Problem, pareto as run, pareto_values, with_margins
+    from .sweeping import refuse_existing
 
     design, variables, ms = _optimisation_inputs(design, vary, margins, shape, seed)
     limit, values = pareto_values(trace, steps)
@@ -314,8 +317,13 @@ def pareto(design, vary, trace: str, steps: int = 11, objective: str = "harveste
     for v in (values[0], values[-1]):  # every margin value must give valid designs before any work
         end = [m for m in ms if m.limit != limit] + [Margin(limit, float(v))]
         Problem(with_margins(design, end, "pareto"), variables, objective, end)
+    if csv is not None:
+        refuse_existing(Path(csv), force, "csv")
     points = run(design, variables, objective, ms, limit, values, seed, progress=progress)
-    return Pareto(design, variables, objective, limit, points)
+    result = Pareto(design, variables, objective, limit, points)
+    if csv is not None:
+        result.write_csv(csv)
+    return result
 
 
 def uq(design, samples: int = 1000, method: str = "lhs", seed: int = 0, sensitivity: bool = False,

@@ -329,3 +329,22 @@ def test_a_family_of_optima_is_reported_not_written_as_one_point(tmp_path, phi_i
     assert res.exit_code == 0 and "not unique" in res.stdout and not out.exists()
     assert "nothing written" in res.stderr
     assert phi_in_and_lambda_m.unique  # deg.optimize(design, ["phi_in", ("lambda_m", 1.5, 5.0)]), shared
+
+
+def test_a_pareto_csv_is_refused_after_the_arguments_are_checked(tmp_path):
+    import degcli as deg
+    from degcli.errors import OutputExists
+
+    csv_path = tmp_path / "p.csv"
+    csv_path.write_text("keep me")
+    bad = runner.invoke(app, ["optimize", "--vary", "nope", "--pareto", "breakdown=1..2", "--steps", "2",
+                              "--csv", str(csv_path), "--no-plot"])
+    assert bad.exit_code == 1 and "--vary" in bad.stderr and "exists" not in bad.stderr, bad.stderr
+    taken = runner.invoke(app, ["optimize", "--vary", "phi_in", "--pareto", "breakdown=1..2", "--steps", "2",
+                                "--csv", str(csv_path), "--no-plot"])
+    assert taken.exit_code == 1 and "--csv: " in taken.stderr and "--force" in taken.stderr
+    assert csv_path.read_text() == "keep me"
+    with pytest.raises(OutputExists, match="^csv: .* exists; pass force"):
+        deg.pareto(deg.load(), ["phi_in"], "breakdown=1..2", steps=2, csv=csv_path)
+    trace = deg.pareto(deg.load(), ["phi_in"], "breakdown=1..2", steps=2, csv=csv_path, force=True)
+    assert len(csv_path.read_text().splitlines()) == 1 + len(trace.rows())

@@ -46,13 +46,19 @@ def optimize(
             raise ConfigError("--csv: writes the --pareto table; give --pareto")
         if pareto is not None and reliability is not None:
             raise ConfigError("--reliability: not with --pareto (one optimum at a stated reliability)")
-        if csv_path is not None:
-            refuse_overwrite(csv_path, force, "--csv")
         if pareto is not None:
+            from ..errors import OutputExists
+
             progress, stop = progress_bar(steps, "optimisations", enabled=not as_json)
+            call = dict(progress=progress, csv=csv_path)
             try:
-                trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
-                                   progress=progress)
+                try:
+                    trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
+                                       force=force, **call)
+                except OutputExists as exc:  # at a terminal, asked; then the same call, allowed to replace it
+                    refuse_overwrite(exc.path, force, "--csv")
+                    trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
+                                       force=True, **call)
             finally:
                 stop()
             _show_pareto(trace, csv_path, out, fmt, no_plot, as_json)
@@ -120,8 +126,6 @@ def optimize(
 def _show_pareto(trace, csv_path, out, fmt, no_plot, as_json):
     design, objective = trace.design, trace.objective
     figures = []
-    if csv_path is not None:
-        trace.write_csv(csv_path)
     rows = trace.rows()
     if not no_plot:
         from ..present.figures import save_figure
