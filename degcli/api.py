@@ -242,7 +242,7 @@ def dead_load(design, load):
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,
           sample: int | None = None, method: str = "lhs", seed: int = 0, out_data=None, scheduler=None,
           resume: bool = False, force: bool = False, envelope: bool = False,
-          max_designs: int | None = None) -> SweepResult:
+          max_designs: int | None = None, csv=None, summary_beyond_memory: bool = False) -> SweepResult:
     """Sweep one parameter (a dotted path or alias; bounds as numbers in SI or strings with units; or a spec
     ``"lambda_m=1.5..5:200"``), or a grid: ``param`` a list of specs or (name, start, stop, steps[, log])
     tuples. The same engine as ``deg sweep``; everything is checked before any work.
@@ -254,13 +254,15 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
     it over). envelope: also each design's envelope and the fraction of it harvested (a second run of each).
     scheduler: run the chunks on dask ("dask", an address or a ``dask.distributed.Client``). progress:
     callable(designs done, designs). max_designs: refuse a larger sweep (:class:`~degcli.sweeping.TooManyDesigns`).
+    csv: also write every design to this CSV file (refused, as ``out_data``, unless ``force``).
 
-    Returns a :class:`SweepResult`: the rows in memory (up to :data:`~degcli.sweeping.MEMORY_LIMIT`
-    designs; beyond, its summary and the file). Interrupted by a signal: :class:`~degcli.sweeping.SweepInterrupted`."""
+    Returns a :class:`SweepResult`: the rows in memory, up to :data:`~degcli.sweeping.MEMORY_LIMIT` designs;
+    beyond it a sweep needs ``out_data`` (or ``summary_beyond_memory``: keep the summary alone). Interrupted by
+    a signal or Ctrl-C: :class:`~degcli.sweeping.SweepInterrupted`."""
     from .sweeping import sweep as run
 
     return run(_as_design(design), param, start, stop, steps, log, progress, sample, method, seed, out_data,
-               scheduler, resume, force, envelope, max_designs)
+               scheduler, resume, force, envelope, max_designs, csv, summary_beyond_memory)
 
 
 def _optimisation_inputs(design, vary, margins, shape, seed):

@@ -19,11 +19,12 @@ KEPT_ROWS = 21
 
 
 class TooManyDesigns(ParameterError):
-    """A sweep of more designs than the caller allows (``max_designs``): refused before any work."""
+    """A sweep of more designs than allowed: by the caller (``parameter`` "max_designs"), or than memory holds
+    for what was asked ("csv", "out_data"); refused before any work."""
 
-    def __init__(self, words, designs: int, limit: int):
+    def __init__(self, words, designs: int, limit: int, parameter: str = "max_designs"):
         super().__init__(words)
-        self.designs, self.limit = designs, limit
+        self.designs, self.limit, self.parameter = designs, limit, parameter
 
 
 class SweepInterrupted(Interrupted):
@@ -70,8 +71,10 @@ class SweepResult:
 
     def _columns(self) -> dict:
         if self.columns is None:
+            where = (f"read them from {self.out_data} (open_sweep)" if self.out_data is not None else
+                     "only its summary was kept")
             raise ValueError(f"the sweep's {len(self)} designs are more than it holds in memory ({MEMORY_LIMIT}): "
-                             f"read them from {self.out_data} (open_sweep)")
+                             f"{where}")
         return self.columns
 
     @property
@@ -128,14 +131,14 @@ class SweepResult:
             "figures": list(figures or []),
         }
 
-    def write_csv(self, path, force: bool = False) -> Path:
+    def write_csv(self, path, force: bool = False, parameter: str = "path") -> Path:
         """Write every design to a CSV file (SI units, full precision), atomically; an existing file is
-        refused (:class:`~degcli.errors.OutputExists`) unless ``force``."""
+        refused (:class:`~degcli.errors.OutputExists`) unless ``force``. parameter: how errors name the path."""
         from .files import atomic_path
 
         path = Path(path)
         cols = self._columns()
-        refuse_existing(path, force, "path")
+        refuse_existing(path, force, parameter)
         try:
             with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
                 fh.write(",".join(cols) + "\n")
@@ -146,7 +149,7 @@ class SweepResult:
                     texts = [[str(x) for x in a[start:start + 100_000].tolist()] for a in cols.values()]
                     fh.write("\n".join(map(",".join, zip(*texts))) + "\n")
         except OSError as exc:
-            raise ParameterError(lambda p, exc=exc: f"{p('path')}: cannot write {path} ({exc.strerror or exc})") from None
+            raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: cannot write {path} ({exc.strerror or exc})") from None
         return path
 
     def to_xarray(self):
@@ -223,6 +226,9 @@ def sweep_axes(design: Design, param, start=None, stop=None, steps: int = 100, l
 
     if isinstance(param, str):
         name, lo, hi, n, lg = parse_axis_spec(design, param, steps)
+        if lo is not None and (start is not None or stop is not None or log):
+            raise ParameterError(lambda p: f"{p('param')}: {param!r} gives its range; give {p('start')}, "
+                                 f"{p('stop')} and {p('log')} only with a bare name")
         specs = [(name, start, stop, steps, log)] if lo is None else [(name, lo, hi, n, lg)]
     else:
         specs = [parse_axis_spec(design, s, steps) if isinstance(s, str) else tuple(s) for s in param]
@@ -239,20 +245,40 @@ def sweep_axes(design: Design, param, start=None, stop=None, steps: int = 100, l
 def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,
           sample: int | None = None, method: str = "lhs", seed: int = 0, out_data=None, scheduler=None,
           resume: bool = False, force: bool = False, envelope: bool = False,
-          max_designs: int | None = None) -> SweepResult:
-    """The sweep of :func:`degcli.sweep`, checked whole before any work: axes, sample, the designs' count
-    against ``max_designs`` (:class:`TooManyDesigns`), the output and its interrupted work. Interrupted by a
-    signal, it raises :class:`SweepInterrupted` (what was done, and where it is kept)."""
-    from .sweeps import MemorySink, Sample, best_index, grid_size, spread_indices, stream_sweep
+          max_designs: int | None = None, csv=None, summary_beyond_memory: bool = False) -> SweepResult:
+    """The sweep of :func:`degcli.sweep`, checked whole before any work (nothing is created, replaced or
+    removed before every check passed): axes and their range, sample, the designs' count against
+    ``max_designs`` (:class:`TooManyDesigns`), the outputs (``out_data``, ``csv``: an existing file only with
+    ``force``, else :class:`~degcli.errors.OutputExists`) and an interrupted sweep's work. More designs than
+    :data:`MEMORY_LIMIT` need ``out_data``, or ``summary_beyond_memory`` (keep the summary alone: the best
+    designs and a subsample of rows). Interrupted by a signal or Ctrl-C, it raises :class:`SweepInterrupted`
+    (what was done, and where it is kept)."""
+    from .sweeps import MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
 
     axes = sweep_axes(design, param, start, stop, steps, log)
+    check_axes(design, axes)  # before any output is touched
     plan = Sample(axes, sample, method, seed) if sample is not None else None
     target = plan if plan is not None else axes
     n = plan.size if plan is not None else grid_size(axes)
     if max_designs is not None and n > max_designs:
         raise TooManyDesigns(lambda p: f"{p('max_designs')}: {n} designs are more than {max_designs}", n, max_designs)
+    in_memory = n <= MEMORY_LIMIT
+    if not in_memory and csv is not None:
+        raise TooManyDesigns(lambda p: f"{p('csv')}: {n} designs are more than a sweep holds in memory "
+                             f"({MEMORY_LIMIT}); stream them to a .csv or .parquet file ({p('out_data')})", n,
+                             MEMORY_LIMIT, "csv")
+    if not in_memory and out_data is None and not summary_beyond_memory:
+        raise TooManyDesigns(lambda p: f"{p('out_data')}: {n} designs are more than a sweep holds in memory "
+                             f"({MEMORY_LIMIT}); stream them to a file, or keep their summary alone "
+                             f"({p('summary_beyond_memory')})", n, MEMORY_LIMIT, "out_data")
+    if csv is not None:
+        csv = Path(csv)
+        if out_data is not None and csv.resolve() == Path(out_data).resolve():
+            raise ParameterError(lambda p: f"{p('csv')}: {csv} is also {p('out_data')}; give two files")
     sink = _file_sink(design, target, out_data, scheduler, resume, force, envelope)
-    memory = MemorySink() if n <= MEMORY_LIMIT else None
+    if csv is not None:
+        refuse_existing(csv, force, "csv")
+    memory = MemorySink() if in_memory else None
     sinks = [s for s in (memory, sink) if s is not None]
 
     def report(done):
@@ -269,14 +295,14 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
         else:
             with sink:
                 summary = run()
-    except Interrupted as exc:
+    except (Interrupted, KeyboardInterrupt) as exc:
+        name, code = (exc.signal_name, exc.exit_code) if isinstance(exc, Interrupted) else ("SIGINT", 130)
         if sink is None:
-            raise SweepInterrupted(exc.signal_name, exc.exit_code, n) from None
+            raise SweepInterrupted(name, code, n) from None
         from .sinks import interrupted_sweep, work_folder
 
         left = interrupted_sweep(sink.path) or {"done": 0}
-        raise SweepInterrupted(exc.signal_name, exc.exit_code, n, left["done"], sink.path,
-                               work_folder(sink.path)) from None
+        raise SweepInterrupted(name, code, n, left["done"], sink.path, work_folder(sink.path)) from None
     except OSError as exc:
         if sink is None:
             raise
@@ -284,10 +310,13 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
                              f"({exc.strerror or exc})") from None
     columns = memory.columns() if memory is not None else None
     best = best_index(columns) if columns is not None else summary.best
-    return SweepResult(design, axes, columns, best, sampled=plan is not None, plan=plan, summary=summary,
-                       out_data=None if sink is None else sink.path, out_format=None if sink is None else sink.format,
-                       out_parts=sink.part_count if sink is not None and sink.parts else 0,
-                       resumed_designs=0 if sink is None else sink.resumed_rows)
+    result = SweepResult(design, axes, columns, best, sampled=plan is not None, plan=plan, summary=summary,
+                         out_data=None if sink is None else sink.path, out_format=None if sink is None else sink.format,
+                         out_parts=sink.part_count if sink is not None and sink.parts else 0,
+                         resumed_designs=0 if sink is None else sink.resumed_rows)
+    if csv is not None:
+        result.write_csv(csv, force=True, parameter="csv")  # checked above, before any work
+    return result
 
 
 def _file_sink(design, target, out_data, scheduler, resume: bool, force: bool, envelope: bool):

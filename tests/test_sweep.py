@@ -554,3 +554,62 @@ def test_api_sweep_output_errors_name_the_parameter(tmp_path):
         result.write_csv(tmp_path / "folder.csv")
     with pytest.raises(ParameterError, match=r"^path: cannot write /proc/missing/x.csv"):
         result.write_csv(Path("/proc/missing/x.csv"), force=True)
+
+
+def test_nothing_is_touched_before_every_check_passed(tmp_path, monkeypatch):
+    """An invalid range is refused before an interrupted sweep's work is started over or a folder created;
+    an existing --csv does not hide another error; --csv and --out-data may not be one file."""
+    pytest.importorskip("pyarrow")
+    import degcli as deg
+    from degcli.errors import Interrupted, ParameterError
+    from degcli.sinks import work_folder
+    from degcli.sweeping import SweepInterrupted
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "s.parquet"
+    with pytest.raises(SweepInterrupted):
+        deg.sweep(deg.load(), "lambda_m=2..4:5", out_data=out,
+                  progress=lambda done, n: (_ for _ in ()).throw(Interrupted("SIGTERM", 143)))
+    kept = sorted(p.name for p in work_folder(out).iterdir())
+    res = runner.invoke(app, ["sweep", "lambda_m=0.1..4:5", "--out-data", str(out), "--force", "--no-plot"])
+    assert res.exit_code == 1 and "leaves the valid designs" in res.stderr
+    assert sorted(p.name for p in work_folder(out).iterdir()) == kept
+    res = runner.invoke(app, ["sweep", "lambda_m=0.1..4:5", "--out-data", "new/sub/x.parquet", "--no-plot"])
+    assert res.exit_code == 1 and not (tmp_path / "new").exists()
+    (tmp_path / "ex.csv").write_text("keep me")
+    res = runner.invoke(app, ["sweep", "lambda_m=2..4:400", "phi_in=1kV..2kV:300", "--json", "--csv", "ex.csv"])
+    assert res.exit_code == 1 and "--json: 120000 designs are too many" in res.stderr
+    res = runner.invoke(app, ["sweep", "lambda_m=2..4:3", "--csv", "same.csv", "--out-data", "same.csv", "--no-plot"])
+    assert res.exit_code == 1 and "--csv: same.csv is also --out-data" in res.stderr
+    (tmp_path / "cdir.csv").mkdir()
+    res = runner.invoke(app, ["sweep", "lambda_m=2..4:3", "--csv", "cdir.csv", "--force", "--out-data", "f.parquet",
+                              "--no-plot"])
+    assert res.exit_code == 1 and "--csv: cdir.csv is a folder" in res.stderr and not (tmp_path / "f.parquet").exists()
+    assert (tmp_path / "ex.csv").read_text() == "keep me"
+    with pytest.raises(ParameterError, match="gives its range; give start, stop and log only with a bare name"):
+        deg.sweep(deg.load(), "lambda_m=2..4:3", start=3)
+
+
+def test_a_sweep_beyond_memory_needs_a_file_or_asks_for_its_summary(monkeypatch):
+    import degcli as deg
+    from degcli import sweeping
+    from degcli.sweeping import SweepInterrupted, TooManyDesigns
+
+    monkeypatch.setattr(sweeping, "MEMORY_LIMIT", 10)
+    with pytest.raises(TooManyDesigns, match=r"^out_data: 30 designs are more than a sweep holds in memory \(10\)"):
+        deg.sweep(deg.load(), "lambda_m=2..4:30")
+    summary = deg.sweep(deg.load(), "lambda_m=2..4:30", summary_beyond_memory=True)
+    assert summary.columns is None and len(summary) == 30 and summary.best_row is not None
+    with pytest.raises(ValueError, match="only its summary was kept"):
+        summary.to_dict()
+    res = runner.invoke(app, ["sweep", "lambda_m=2..4:30"])
+    assert res.exit_code == 0 and "stream them with --out-data FILE to plot them" in res.stderr
+    res = runner.invoke(app, ["sweep", "lambda_m=2..4:30", "--json"])
+    assert res.exit_code == 1 and "--json: 30 designs are too many for one JSON document (at most 10)" in res.stderr
+
+    def ctrl_c(done, n):
+        raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterrupted) as stopped:  # Ctrl-C in a notebook: said what was done, as a signal is
+        deg.sweep(deg.load(), "lambda_m=2..4:5", progress=ctrl_c)
+    assert (stopped.value.signal_name, stopped.value.exit_code) == ("SIGINT", 130)

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, said, warn
+from .common import console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
 from .cycle import FigureFormat
 
 
@@ -58,24 +58,24 @@ def sweep(
         axes = _axes(design, params, start, stop, steps, log, param2, start2, stop2, steps2, log2)
     except ConfigError as exc:
         fail(exc)
-    if csv_path is not None:
-        refuse_overwrite(csv_path, force, "--csv")
-    limit = JSON_LIMIT if as_json else MEMORY_LIMIT if csv_path is not None else None
     progress, stop_bar = progress_bar(0, "designs", enabled=not as_json)
+    # a --json document holds every row; a table or a figure alone can do with the summary of a huge sweep
     call = dict(sample=sample, method=method, seed=seed, out_data=out_data, scheduler=scheduler, resume=resume,
-                envelope=envelope, max_designs=limit, progress=progress)
+                envelope=envelope, max_designs=min(JSON_LIMIT, MEMORY_LIMIT) if as_json else None, csv=csv_path,
+                summary_beyond_memory=not as_json, progress=progress)
     try:
         try:
             result = run_sweep(design, axes, force=force, **call)
-        except OutputExists as exc:  # at a terminal, asked; then the same call, allowed to replace it
-            refuse_overwrite(exc.path, force, "--out-data", folder_ok=True)
+        except OutputExists:  # at a terminal, asked about each output there; then the same call, allowed to replace
+            for path, what in ((out_data, "--out-data"), (csv_path, "--csv")):
+                if path is not None and path.exists() and not (resume and what == "--out-data"):
+                    refuse_overwrite(path, force, what, folder_ok=what == "--out-data")
             result = run_sweep(design, axes, force=True, **call)
     except TooManyDesigns as exc:
-        if as_json:
-            fail(f"--json: {exc.designs} designs are too many for one JSON document (at most {JSON_LIMIT}); "
-                 "stream them with --out-data FILE.parquet")
-        fail(f"--csv: {exc.designs} designs are more than a sweep holds in memory ({MEMORY_LIMIT}); stream "
-             "them with --out-data FILE.csv or FILE.parquet")
+        if exc.parameter == "max_designs":
+            fail(f"--json: {exc.designs} designs are too many for one JSON document (at most "
+                 f"{min(JSON_LIMIT, MEMORY_LIMIT)}); stream them with --out-data FILE.parquet")
+        fail(exc)
     except SweepInterrupted as exc:
         stop_bar()
         if exc.out_data is None:
@@ -91,15 +91,11 @@ def sweep(
     finally:
         stop_bar()
     n = len(result)
-    if csv_path is not None:
-        try:
-            result.write_csv(csv_path, force=True)
-        except ConfigError as exc:
-            fail(f"--csv: {said(exc.detail).partition(': ')[2]}")
 
     figures = []
     if not no_plot and result.columns is None:
-        warn(f"no figure for {n} designs (more than {MEMORY_LIMIT}): plot them from {out_data}")
+        warn(f"no figure for {n} designs (more than {MEMORY_LIMIT}): " + (
+            f"plot them from {out_data}" if out_data is not None else "stream them with --out-data FILE to plot them"))
     elif not no_plot:  # a map over one or two axes; a sample, or more axes: the harvest against each input
         from ..present.sweep_figures import save_sweep_figure
 
