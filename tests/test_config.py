@@ -254,3 +254,47 @@ def test_every_parameter_of_the_table_is_a_schema_value_that_replace_writes_and_
             assert repr(m1) == repr(m2) and repr(s1) == repr(s2), path
     assert "cycle.transverse_stretch" not in Design.load(root / "vhb4910.toml").values()
     assert designs[0].values()["cycle.timing.period"] == pytest.approx(1 / designs[0].values()["cycle.timing.frequency"])
+
+
+@pytest.mark.parametrize("table, key, value, message", [
+    ("material", "mu", [1e4, 2e4], None),  # an Ogden list of two terms needs two alphas: named either way
+    ("material.breakdown", "stretch_range", [3.0, 2.0], "material.breakdown.stretch_range: need 0 < low < high"),
+    ("material.breakdown", "coefficients", [float("nan"), 1.0], "material.breakdown.coefficients.0"),
+    ("material", "relative_permittivity", -3.0, "material.relative_permittivity"),  # (permittivity dropped)
+    ("material", "density", "-5 kg/m^3", "material.density"),
+    ("material", "rupture_stretch", 0.9, "material.rupture_stretch: must exceed 1"),
+    ("material", "fitted_stretch_range", [2.0, 1.0], "material.fitted_stretch_range: need 0 < low < high"),
+    ("material", "parameters", {"mu": 1.0}, "material.parameters: unknown key"),
+    ("material.viscoelastic", "shear_moduli", ["1 kPa"] * 13, "material.viscoelastic.shear_moduli: at most 12"),
+    ("material.viscoelastic", "relaxation_times", ["1 s"] * 2, "material.viscoelastic.relaxation_times: 2 given"),
+    ("material.leakage", "field_scale", "-1 MV/m", "material.leakage.field_scale"),
+    ("cycle", "lambda_min", -1.0, "cycle.lambda_min"),
+    ("cycle", "phi_out", "-1 kV", "cycle.phi_out"),
+    ("cycle.timing", "period", "-2 s", "cycle.timing.period"),
+    ("cycle.timing", "stretch_fraction", 1.5, "cycle.timing.stretch_fraction"),
+    ("geometry", "radius", "20 mm", "geometry.radius: a sheet has no radius"),
+])
+def test_every_bad_value_of_a_table_is_one_line_naming_its_key(table, key, value, message):
+    import copy
+
+    from degcli.presets import apply_preset
+
+    data = tomllib.loads((Path(__file__).resolve().parents[1] / "configs" / "vhb4910_viscoelastic.toml").read_text())
+    data = copy.deepcopy(apply_preset(data, "x.toml"))  # the preset's keys written out, to be edited
+    if table == "material.leakage":
+        data["material"]["leakage"] = {"sigma_0": "1e-14 S/m", "field_scale": "40 MV/m"}
+    if key == "relative_permittivity":
+        data["material"].pop("permittivity", None)
+    if key == "period":
+        data["cycle"]["timing"].pop("frequency", None)
+    if key == "shear_moduli":
+        data["material"]["viscoelastic"]["relaxation_times"] = ["1 s"] * len(value)
+    node = data
+    for part in table.split("."):
+        node = node.setdefault(part, {})
+    node[key] = value
+    with pytest.raises(ConfigError) as err:
+        parse_config(data, "x.toml")
+    text = str(err.value)
+    assert text.startswith("x.toml: ") and "\n" not in text and len(text) < 260, text
+    assert (message or f"material.{key}") in text or (message is None and "material." in text), text
