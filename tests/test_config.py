@@ -3,6 +3,7 @@
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import write_seed_config
@@ -298,3 +299,17 @@ def test_every_bad_value_of_a_table_is_one_line_naming_its_key(table, key, value
     text = str(err.value)
     assert text.startswith("x.toml: ") and "\n" not in text and len(text) < 260, text
     assert (message or f"material.{key}") in text or (message is None and "material." in text), text
+
+
+def test_a_swept_period_sets_the_frequency_and_a_scalar_reads_as_its_list_form():
+    """cycle.period swept in time is the frequency's reciprocal per design (as replace says); a scalar
+    parameter answers to its list form (``geometry.L3.0``), and an override the table lacks is refused."""
+    design = Design.load(Path(__file__).resolve().parents[1] / "configs" / "vhb4910_viscoelastic.toml")
+    m, spec = design.batch(2, {"cycle.timing.period": np.array([1.0, 4.0])})
+    assert spec.frequency_Hz.tolist() == [1.0, 0.25]
+    one = design.replace(period="4 s").batch()[1]
+    assert float(np.ravel(one.frequency_Hz)[0]) == 0.25
+    assert design.resolve("geometry.L3.0") == "geometry.L3"
+    with pytest.raises(KeyError):
+        design.batch(1, {"geometry.L4": np.array([1.0])})
+    assert repr(design).startswith("Design('vhb4910_viscoelastic'") and design.geometry == "sheet"
