@@ -274,14 +274,13 @@ class Design:
     # --- the core's objects -------------------------------------------------------------
     def _port(self, col):
         """The pressure port of a balloon or a diaphragm (``core.ports``) from the columns, or None for a sheet."""
-        from .core.ports import Balloon, Diaphragm
+        from .core.ports import port_for
 
         kind = self.config.geometry.kind
-        if kind == "balloon":
-            return Balloon(col("geometry.radius"), col("geometry.L3"))
-        if kind == "diaphragm":
-            return Diaphragm(col("geometry.radius"), col("geometry.L3"), col("geometry.prestretch"))
-        return None
+        if kind == "sheet":
+            return None
+        return port_for(kind, col("geometry.radius"), col("geometry.L3"),
+                        col("geometry.prestretch") if kind == "diaphragm" else None)
 
     def batch(self, n: int = 1, overrides: dict | None = None):
         """(Membrane, CycleSpec) for n designs. overrides: dotted path -> array of shape (n,) in SI

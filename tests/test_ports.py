@@ -91,7 +91,7 @@ def test_the_loop_integral_of_p_dv_is_the_harvest(kind):
     for leg in result.legs:  # an independent quadrature: each leg sampled densely in the (V, p) plane
         lam, D = (np.ravel(x) for x in np.broadcast_arrays(*leg.sample(40001)))
         V = m.port.volume(lam)
-        p = pressure(m.port, m, lam, m.nominal_stress(lam, D))
+        p = pressure(m.port, lam, m.nominal_stress(lam, D))
         if np.ptp(V) > 0:
             total += simpson(p, x=V)
     harvested = float(result.harvested_J[0])
@@ -127,7 +127,7 @@ def test_stability_at_fixed_charge_is_the_rising_pressure_volume_curve(lam, q, k
     D = q * np.sqrt(4e-11 * lam**5 * float(m.loading.stress(m.material, lam)))  # below the tension curve
 
     def p_of(x):
-        return float(pressure(port, m, x, m.nominal_stress(x, D)))
+        return float(pressure(port, x, m.nominal_stress(x, D)))
 
     h = 1e-6 * lam
     rises = (p_of(lam + h) - p_of(lam - h)) / (2 * h)
@@ -159,7 +159,7 @@ def test_pull_in_under_a_held_pressure():
     # at the uncharged start the pressure alone holds the film
     m = report.result.membrane
     start = np.array([p.start_stretch])
-    assert float(pressure(m.port, m, start, m.loading.stress(m.material, start))[0]) == pytest.approx(500.0, rel=1e-9)
+    assert float(pressure(m.port, start, m.loading.stress(m.material, start))[0]) == pytest.approx(500.0, rel=1e-9)
     res = runner.invoke(app, ["limits", str(DIAPHRAGM), "--pressure", "500 Pa", "--json"])
     assert res.exit_code == 0 and json.loads(res.stdout)["pull_in"]["pressure_Pa"] == 500.0
     for args, message in ((["--pressure", "1 kPa"], "--pressure: a sheet has no pressure"),

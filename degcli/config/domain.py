@@ -44,10 +44,10 @@ def _stretches_from_pressures(cfg) -> None:
     from ..core.breakdown import BreakdownFit
     from ..core.materials import Hyperelastic
     from ..core.membrane import Membrane
-    from ..core.ports import Balloon, Diaphragm, stretch_at_pressure
+    from ..core.ports import port_for, stretch_at_pressure
 
     g, c, m = cfg.geometry, cfg.cycle, cfg.material
-    port = Balloon(g.radius, g.L3) if g.kind == "balloon" else Diaphragm(g.radius, g.L3, g.flat_stretch)
+    port = port_for(g.kind, g.radius, g.L3, g.prestretch)
     side = float(np.sqrt(port.reference_area_m2))
     film = Membrane(Hyperelastic(m.model, m.parameters), m.permittivity_F_per_m,
                     BreakdownFit(np.asarray([1.0]), (1.0, np.inf)), side, side, g.L3, port=port)
@@ -59,9 +59,7 @@ def _stretches_from_pressures(cfg) -> None:
         if not np.isfinite(lam[0]):
             raise ValueError(f"cycle.{held}: {P:g} Pa is beyond the uncharged {g.kind}'s stable branch from flat: its "
                              f"pressure peaks at {snap[0]:g} Pa (the snap-through) before it reaches {P:g} Pa")
-        setattr(c, stretch, float(lam[0]))
-    if c.lambda_m <= c.lambda_min:
-        raise ValueError(f"cycle.lambda_m: must exceed lambda_min ({c.lambda_min:g}), got {c.lambda_m:g}")
+        setattr(c, stretch, float(lam[0]))  # (check_geometry then checks lambda_m > lambda_min)
 
 
 def check_timing(cfg) -> None:

@@ -229,8 +229,6 @@ class MaterialConfig(Strict):
         return self.relative_permittivity * VACUUM_PERMITTIVITY_F_PER_M
 
 
-#: the geometries a film may have (``core.ports``): a sheet pulled at its edges, or driven by a pressure
-GEOMETRY_KINDS = ("sheet", "balloon", "diaphragm")
 SheetLength = quantity("length", kinds=("sheet",))
 Radius = quantity("length", kinds=("balloon", "diaphragm"))
 Prestretch = quantity("dimensionless", valid=STRETCH_RANGE, unset=1.0, kinds=("diaphragm",))
@@ -252,10 +250,11 @@ class GeometryConfig(Strict):
 
     @model_validator(mode="after")
     def _check(self):
-        if self.kind not in GEOMETRY_KINDS:
-            close = difflib.get_close_matches(str(self.kind), GEOMETRY_KINDS, n=1, cutoff=0.5)
+        kinds = geometry_kinds()
+        if self.kind not in kinds:
+            close = difflib.get_close_matches(str(self.kind), kinds, n=1, cutoff=0.5)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ValueError(f"kind: {short(self.kind)} is not one of {', '.join(map(repr, GEOMETRY_KINDS))}{hint}")
+            raise ValueError(f"kind: {short(self.kind)} is not one of {', '.join(map(repr, kinds))}{hint}")
         sheet = self.kind == "sheet"
         for key in ("L1", "L2"):
             if sheet and getattr(self, key) is None:
@@ -282,6 +281,13 @@ class GeometryConfig(Strict):
     def flat_stretch(self) -> float:
         """The least stretch of the geometry: a diaphragm's prestretch (flat), else 1."""
         return self.prestretch if self.prestretch is not None else 1.0
+
+
+def geometry_kinds() -> tuple[str, ...]:
+    """The geometries a film may have (``core.ports``): a sheet pulled at its edges, or driven by a pressure."""
+    from ..core.ports import PORTS
+
+    return tuple(PORTS)
 
 
 def shape_names() -> tuple[str, ...]:

@@ -184,11 +184,12 @@ def emi_boundary_sq(membrane: Membrane, lam, force=None):
         return membrane.permittivity_F_per_m * L.work_stiffness(mat, lam) * a**4 / (da * da + a * dda)
     # a pressure does work on the volume's curvature too: kappa = V'' / V' (core.ports)
     k = membrane.port.volume_curvature(lam)
+    w1 = L.work_stress(mat, lam)
     with np.errstate(invalid="ignore"):
-        d2 = (membrane.permittivity_F_per_m * (L.work_stiffness(mat, lam) - k * L.work_stress(mat, lam)) * a**4
+        d2 = (membrane.permittivity_F_per_m * (L.work_stiffness(mat, lam) - k * w1) * a**4
               / (da * da + a * dda - k * a * da))
     # a flat diaphragm (kappa -> -inf): the limit eps a^3 W' / a', which is the tension boundary with s_min = 0
-    flat = membrane.permittivity_F_per_m * a**3 * L.work_stress(mat, lam) / da
+    flat = membrane.permittivity_F_per_m * a**3 * w1 / da
     return np.where(np.isfinite(k), d2, flat)
 
 

@@ -78,7 +78,7 @@ def pressure_volume(membrane: Membrane, c: Curve) -> tuple[np.ndarray, np.ndarra
     from .ports import pressure
 
     port = membrane.port
-    return port.volume(c.stretch) * np.ones_like(c.stretch), pressure(port, membrane, c.stretch, c.nominal_stress_Pa)
+    return port.volume(c.stretch) * np.ones_like(c.stretch), pressure(port, c.stretch, c.nominal_stress_Pa)
 
 
 def snap_point(membrane: Membrane) -> tuple[float, float, float] | None:

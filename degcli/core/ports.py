@@ -37,6 +37,11 @@ class Port:
     #: the driver's variables are a pressure and a volume
     pressure_driven: ClassVar[bool] = False
 
+    @classmethod
+    def build(cls, radius_m=None, thickness_m=None, prestretch=None) -> "Port":
+        """The port of a geometry's design values (a sheet has none of them)."""
+        return SHEET
+
     def take(self, idx) -> "Port":
         return self
 
@@ -59,6 +64,10 @@ class Balloon(Port):
 
     name: ClassVar[str] = "balloon"
     pressure_driven: ClassVar[bool] = True
+
+    @classmethod
+    def build(cls, radius_m=None, thickness_m=None, prestretch=None) -> "Balloon":
+        return cls(radius_m, thickness_m)
 
     def take(self, idx) -> "Balloon":
         return Balloon(*(_take(v, idx) for v in (self.radius_m, self.thickness_m)))
@@ -96,6 +105,10 @@ class Diaphragm(Port):
 
     name: ClassVar[str] = "diaphragm"
     pressure_driven: ClassVar[bool] = True
+
+    @classmethod
+    def build(cls, radius_m=None, thickness_m=None, prestretch=None) -> "Diaphragm":
+        return cls(radius_m, thickness_m, 1.0 if prestretch is None else prestretch)
 
     def take(self, idx) -> "Diaphragm":
         return Diaphragm(*(_take(v, idx) for v in (self.radius_m, self.thickness_m, self.prestretch)))
@@ -149,7 +162,12 @@ SHEET = Port()
 PORTS: dict[str, type[Port]] = {"sheet": Port, "balloon": Balloon, "diaphragm": Diaphragm}
 
 
-def pressure(port: Port, membrane, lam, s_Pa):
+def port_for(kind: str, radius_m=None, thickness_m=None, prestretch=None) -> Port:
+    """The port of a geometry (``[geometry] kind``) with its design values (scalars or arrays)."""
+    return PORTS[kind].build(radius_m, thickness_m, prestretch)
+
+
+def pressure(port: Port, lam, s_Pa):
     """The pressure [Pa] in equilibrium with the nominal stress s at stretch lam: 2 V0 s / V'(lam)."""
     V0 = port.reference_volume_m3
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -159,7 +177,7 @@ def pressure(port: Port, membrane, lam, s_Pa):
 
 def uncharged_pressure(port: Port, membrane, lam):
     """The pressure [Pa] that holds the uncharged film at stretch lam."""
-    return pressure(port, membrane, lam, membrane.loading.stress(membrane.material, lam))
+    return pressure(port, lam, membrane.loading.stress(membrane.material, lam))
 
 
 @dataclass(frozen=True)

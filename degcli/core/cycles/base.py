@@ -277,7 +277,7 @@ class CycleResult:
         stress the state carries (its branches' too)."""
         from ..ports import pressure
 
-        return pressure(self.membrane.port, self.membrane, self.stretch[state], self.nominal_stress_Pa(state))
+        return pressure(self.membrane.port, self.stretch[state], self.nominal_stress_Pa(state))
 
     def volume_m3(self, state):
         """The enclosed (balloon) or displaced (diaphragm) volume at a state [m^3]."""
