@@ -82,21 +82,19 @@ class SweepResult:
         """The best design's row (column -> value), or None when no design is within limits."""
         if self.columns is None:
             return self.summary.best_row
-        if self.best is None:
-            return None
-        return {k: v[self.best].item() if hasattr(v[self.best], "item") else v[self.best]
-                for k, v in self.columns.items()}
+        from .sweeps import row_of
+
+        return None if self.best is None else row_of(self.columns, self.best)
 
     @property
     def best_power_row(self) -> dict | None:
         """Cycles in time: the row of the design with the best average power within limits (else None)."""
         if self.columns is None:
             return self.summary.best_power_row
-        from .sweeps import best_index
+        from .sweeps import best_index, row_of
 
         i = best_index(self.columns, "power_W") if "power_W" in self.columns else None
-        return None if i is None else {k: v[i].item() if hasattr(v[i], "item") else v[i]
-                                       for k, v in self.columns.items()}
+        return None if i is None else row_of(self.columns, i)
 
     @property
     def event_column(self) -> str:

@@ -275,6 +275,11 @@ class ChunkSummary:
     kept: dict
 
 
+def row_of(cols: dict, i: int) -> dict:
+    """Design i of a sweep's columns as a row (column -> a Python number or name)."""
+    return {k: v[i].item() if hasattr(v[i], "item") else v[i] for k, v in cols.items()}
+
+
 def summarise_chunk(cols: dict, start: int, keep: np.ndarray) -> ChunkSummary:
     """Reduce a chunk's columns (``keep``: indices in the whole sweep whose rows to keep)."""
     ok = cols["within_limits"]
@@ -283,8 +288,7 @@ def summarise_chunk(cols: dict, start: int, keep: np.ndarray) -> ChunkSummary:
     for column in BEST_COLUMNS:
         j = best_index(cols, column) if m and column in cols else None
         if j is not None:
-            bests[column] = (j, float(cols[column][j]),
-                             {k: v[j].item() if hasattr(v[j], "item") else v[j] for k, v in cols.items()})
+            bests[column] = (j, float(cols[column][j]), row_of(cols, j))
     sel = keep[(keep >= start) & (keep < start + m)] - start
     kept = {k: v[sel] for k, v in cols.items()} if sel.size else {}
     return ChunkSummary(start, m, int(np.count_nonzero(ok)), bests, kept)

@@ -76,6 +76,21 @@ def refuse_overwrite(path: Path, force: bool, what: str, folder_ok: bool = False
         fail(f"{what}: {path} exists; pass --force to overwrite it")
 
 
+def asking_to_replace(call, force: bool, outputs):
+    """``call(force)`` (a library call that checks everything before any work and refuses to replace an
+    existing output, ``OutputExists``); on a refusal, at a terminal, ask about each existing output of
+    ``outputs`` ((path or None, option, folder_ok)) and call again allowed to replace them; else exit 1."""
+    from ..errors import OutputExists
+
+    try:
+        return call(force)
+    except OutputExists:
+        for path, what, folder_ok in outputs:
+            if path is not None and Path(path).exists():
+                refuse_overwrite(Path(path), force, what, folder_ok=folder_ok)
+        return call(True)
+
+
 def progress_bar(total: int, what: str, enabled: bool = True):
     """A transient rich progress bar shown after half a second, as (callable(done), stop); a no-op when
     output is not a terminal."""

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import CONFIG_HELP, console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
+from .common import CONFIG_HELP, asking_to_replace, console, esc, fail, load, out_dir_for, progress_bar, warn
 from .cycle import FigureFormat
 from .limits import EXIT_VIOLATION
 
@@ -47,18 +47,12 @@ def optimize(
         if pareto is not None and reliability is not None:
             raise ConfigError("--reliability: not with --pareto (one optimum at a stated reliability)")
         if pareto is not None:
-            from ..errors import OutputExists
-
             progress, stop = progress_bar(steps, "optimisations", enabled=not as_json)
-            call = dict(progress=progress, csv=csv_path)
             try:
-                try:
-                    trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
-                                       force=force, **call)
-                except OutputExists as exc:  # at a terminal, asked; then the same call, allowed to replace it
-                    refuse_overwrite(exc.path, force, "--csv")
-                    trace = api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
-                                       force=True, **call)
+                trace = asking_to_replace(
+                    lambda f: api.pareto(design, vary or [], pareto, steps, objective, min_margin or [], shape, seed,
+                                         progress=progress, csv=csv_path, force=f),
+                    force, [(csv_path, "--csv", False)])
             finally:
                 stop()
             _show_pareto(trace, csv_path, out, fmt, no_plot, as_json)

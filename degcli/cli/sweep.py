@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .common import console, esc, fail, load, out_dir_for, progress_bar, refuse_overwrite, warn
+from .common import asking_to_replace, console, esc, fail, load, out_dir_for, progress_bar, warn
 from .cycle import FigureFormat
 
 
@@ -51,7 +51,7 @@ def sweep(
             fail("PARAM: missing; name a parameter to sweep after the config (e.g. lambda_m=1.5..5:50)")
     design = load(config)
     from ..api import sweep as run_sweep
-    from ..errors import ConfigError, OutputExists
+    from ..errors import ConfigError
     from ..sweeping import MEMORY_LIMIT, SweepInterrupted, TooManyDesigns
 
     try:
@@ -63,14 +63,9 @@ def sweep(
     call = dict(sample=sample, method=method, seed=seed, out_data=out_data, scheduler=scheduler, resume=resume,
                 envelope=envelope, max_designs=min(JSON_LIMIT, MEMORY_LIMIT) if as_json else None, csv=csv_path,
                 summary_beyond_memory=not as_json, progress=progress)
-    try:
-        try:
-            result = run_sweep(design, axes, force=force, **call)
-        except OutputExists:  # at a terminal, asked about each output there; then the same call, allowed to replace
-            for path, what in ((out_data, "--out-data"), (csv_path, "--csv")):
-                if path is not None and path.exists() and not (resume and what == "--out-data"):
-                    refuse_overwrite(path, force, what, folder_ok=what == "--out-data")
-            result = run_sweep(design, axes, force=True, **call)
+    try:  # a resume replaces what its run would have: only a new output is asked about
+        result = asking_to_replace(lambda f: run_sweep(design, axes, force=f, **call), force,
+                                   [(None if resume else out_data, "--out-data", True), (csv_path, "--csv", False)])
     except TooManyDesigns as exc:
         if exc.parameter == "max_designs":
             fail(f"--json: {exc.designs} designs are too many for one JSON document (at most "
