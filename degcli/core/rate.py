@@ -25,11 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
-from .integrate import quadrature, sdirk_step
+from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .viscoelastic import Branches, Leakage, PlanarBranches, branch_flow
+from .stepping import stage_times, step_leg
+from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
 DEFAULT_STEPS = 160
@@ -114,41 +115,6 @@ def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
     return Leakage(lk.sigma_0_S_per_m * np.ones(n), lk.field_scale_V_per_m * np.ones(n))
 
 
-# --- the systems integrated ----------------------------------------------------------------
-
-
-def _flow(branches: Branches, ramp: Ramp):
-    """The branches' flow as an integrate.sdirk_step system: at time t, e -> (de/dt, its derivative)."""
-    tau = branches.relaxation_times_s
-    if branches.paired:  # two viscous stretches per branch, coupled: 2x2 blocks
-        def at_paired(t):
-            lam = ramp.at(t)[0]
-            return lambda e: branches.flow(lam, e)
-
-        return at_paired
-
-    def at(t):
-        log_lam = np.log(ramp.at(t)[0])[:, None]
-        return lambda e: branch_flow(np.exp(log_lam - e), tau)
-
-    return at
-
-
-def _leak(leakage: Leakage | None, ramp: Ramp, eps, loading=None):
-    """The leaking charge as a system: at time t, D -> (dD/dt, its derivative); None (a constant state)
-    without leakage. loading: the film's (``core.kinematics``; its areal stretch sets the true field),
-    equal-biaxial when None."""
-    if leakage is None:
-        return None
-
-    def at(t):
-        lam = ramp.at(t)[0]
-        areal = lam * lam if loading is None else loading.areal_stretch(lam)
-        return lambda D: leakage.displacement_rate(areal, D, eps)
-
-    return at
-
-
 # --- the one-cycle map of the branches and its fixed point ------------------------------------
 
 
@@ -159,12 +125,11 @@ def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensiti
     de = np.ones_like(e)
     sensitivity = sensitivity and not branches.paired  # coupled pairs: their derivative by differences
     for ramp in ramps:
-        f = _flow(branches, ramp)
-        dt = ramp.duration_s / steps
-        for k in range(steps):
-            (e,), _, sens = sdirk_step([f], [e], ramp.start_s + k * dt, dt, sensitivity)
-            if sensitivity:
-                de = de * sens[0]
+        tr = step_leg(branches, ramp, ramp.start_s, ramp.duration_s / steps, steps, e, sensitivity=sensitivity,
+                      stages=False)
+        e = tr.e_ends[-1]
+        if sensitivity:
+            de = de * tr.sensitivity
     return e, de
 
 
@@ -382,32 +347,57 @@ def _power(membrane, branches, leakage, lam, lam_dot, e, D):
     return 2.0 * s * lam_dot, v, lk, 2.0 * D**2 / (eps * lam**5) * lam_dot
 
 
+@dataclass
+class _Grid:
+    """A leg's time grid, per design: the stage times, stretches and rates (steps, stages, n), the step
+    size (n,), and the step ends' times and stretches (steps + 1, n; the last time is t1 itself)."""
+
+    t: np.ndarray
+    lam: np.ndarray
+    lam_dot: np.ndarray
+    dt: np.ndarray
+    end_t: np.ndarray
+    end_lam: np.ndarray
+
+
+def _grid(ramp: Ramp, t0, t1, steps: int) -> _Grid:
+    n = np.size(ramp.start_s)
+    t0 = np.asarray(t0, float) * np.ones(n)
+    dt = (t1 - t0) / steps
+    T = stage_times(t0, dt, steps)
+    lam, lam_dot = ramp.at(T)
+    starts = t0 + np.arange(steps)[:, None] * dt
+    end_t = np.vstack([t0[None], starts + dt])  # as the stepper reaches them
+    end_lam = ramp.at(end_t)[0]
+    end_t[-1] = t1  # not t0 + steps * dt, which may round past it
+    return _Grid(T, lam, lam_dot, dt, end_t, end_lam)
+
+
+def _per_step(dt, values):
+    """Each step's integral of a quantity given at its stages (steps, stages, n), with the method's
+    weights (order 4) [per step, (steps, n)]."""
+    acc = B[0] * values[:, 0]
+    for i in range(1, len(B)):
+        acc = acc + B[i] * values[:, i]
+    return dt * acc
+
+
 def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ramp: Ramp, e0, D0, t0, t1,
              steps: int):
     """A leg in open circuit from t0 to t1 (per design): the stretch by ``ramp``, the charge moved by
     leakage alone (fixed without it). Returns (Series, LegEnergies per volume)."""
     n = np.size(t0)
     eps = membrane.permittivity_F_per_m * np.ones(n)
-    dt = (t1 - t0) / steps
-    e, D = np.array(e0, float), np.array(D0, float) * np.ones(n)
-    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps, membrane.loading)]
-    out = _Recorder(steps, n)
-    mech = visc = leak = np.zeros(n)
-    lam0, _ = ramp.at(t0)
-    out.put(0, t0, lam0, D, *branch_stresses(branches, lam0, e))
-
-    def rates(t, e_, D_):
-        return _power(membrane, branches, leakage, *ramp.at(t), e_, D_)[:3]
-
-    for k in range(steps):
-        t = t0 + k * dt
-        (e, D), st, _ = sdirk_step(systems, [e, D], t, dt)
-        q = quadrature(st, rates, dt)
-        mech, visc, leak = mech + q[0], visc + q[1], leak + q[2]
-        lam, _ = ramp.at(t + dt)
-        out.put(k + 1, t + dt, lam, D, *branch_stresses(branches, lam, e))
-    out.t[-1] = t1  # not t0 + steps * dt, which may round past it
-    return out.series(e), LegEnergies(mech, np.zeros(n), visc, leak)
+    g = _grid(ramp, t0, t1, steps)
+    D0 = np.array(D0, float) * np.ones(n)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading)
+    D_stages = D0 if tr.D is None else tr.D
+    D_ends = np.broadcast_to(D0, g.end_lam.shape).copy() if tr.D_ends is None else tr.D_ends
+    mech, visc, leak = (_per_step(g.dt, q).sum(axis=0) for q in
+                        _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages)[:3])
+    s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
+    series = Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br)
+    return series, LegEnergies(mech, np.zeros(n), visc, leak)
 
 
 #: the limit curves of the edge: the whole table of ``limits.CHARGE_LIMITS`` (CURVE_NAMES, then instability)
@@ -429,7 +419,7 @@ def _slack(membrane, branches, bounds, lam, e, D):
                          transverse_offset_Pa=s2_br)
     k = np.argmin(c, axis=0)
     low = np.take_along_axis(c, k[None], axis=0)[0]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a charge near zero: no limit near
         return np.where(D > 0, low / np.where(D > 0, D, 1.0) ** 2 - 1.0, np.inf), k
 
 
@@ -452,36 +442,28 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     eps = membrane.permittivity_F_per_m * np.ones(n)
     t0, t1 = ramp.start_s, ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
-    e, D = np.array(e0, float), np.array(D0, float) * np.ones(n)
-    systems = [_flow(branches, ramp), _leak(leakage, ramp, eps, membrane.loading)]
-    g0, k0 = _slack(membrane, branches, bounds, ramp.at(t0)[0], e, D)
-    started = g0 < -tol
+    D0 = np.array(D0, float) * np.ones(n)
+    tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
+    D = np.broadcast_to(D0, (steps + 1, n)) if tr.D_ends is None else tr.D_ends
+    t_ends = np.vstack([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])
+    g, k = _slack(membrane, branches, bounds, ramp.at(t_ends)[0], tr.e_ends, D)
+    started = g[0] < -tol
     t_end = np.where(started, t0, t1)
-    event = np.where(started, k0, -1)
-    open_ = ~started
-    e_at, D_at, t_at = e.copy(), D.copy(), t0 * np.ones(n)
-    crossed = np.zeros(n, bool)
-    for k in range(steps):
-        if not open_.any():
-            break
-        t = t0 + k * dt
-        (e_new, D_new), _, _ = sdirk_step(systems, [e, D], t, dt)
-        g, _ = _slack(membrane, branches, bounds, ramp.at(t + dt)[0], e_new, D_new)
-        hit = open_ & (g < 0.0)
-        if hit.any():
-            e_at[hit], D_at[hit], t_at[hit] = e[hit], D[hit], t[hit]
-            crossed |= hit
-            open_ &= ~hit
-        e, D = e_new, D_new
+    event = np.where(started, k[0], -1)
+    below = g[1:] < 0.0
+    crossed = below.any(axis=0) & ~started
+    first = np.argmax(below, axis=0)  # the step that brackets the first crossing
+    cols = np.arange(n)
+    e_at, D_at, t_at = tr.e_ends[first, cols], D[first, cols], t0 + first * dt
     idx = np.flatnonzero(crossed)
     if idx.size:
         def partial_step(theta, J):  # the state a fraction theta into the bracketing step
             lk = None if leakage is None else leakage.take(J)
             b, r = branches.take(J), ramp.take(J)
             h = theta * dt[J]
-            (ee, DD), _, _ = sdirk_step([_flow(b, r), _leak(lk, r, eps[J], membrane.loading.take(J))],
-                                        [e_at[J], D_at[J]], t_at[J], h)
-            return _slack(membrane.take(J), b, bounds.take(J), r.at(t_at[J] + h)[0], ee, DD)
+            one = step_leg(b, r, t_at[J], h, 1, e_at[J], lk, D_at[J], eps[J], membrane.loading.take(J), stages=False)
+            DD = D_at[J] if one.D_ends is None else one.D_ends[-1]
+            return _slack(membrane.take(J), b, bounds.take(J), r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
 
         theta = find_root(lambda x, j: partial_step(x, idx[j])[0], np.zeros(idx.size), np.ones(idx.size),
                           xtol=1e-12)
@@ -503,7 +485,6 @@ class _Edge:
         n = np.size(ramp.start_s)
         self.force = np.zeros(n, bool) if force is None else np.broadcast_to(np.asarray(force, bool), (n,))
         self.eps = membrane.permittivity_F_per_m * np.ones(n)
-        self.flow = _flow(branches, ramp)
 
     def take(self, J) -> "_Edge":
         return _Edge(self.membrane.take(J), self.branches.take(J),
@@ -520,11 +501,16 @@ class _Edge:
 
     def mode(self, t, e, cap_sq):
         v = self.levels(t, e, cap_sq)[3]
+        return self.mode_of(v), v
+
+    @classmethod
+    def mode_of(cls, v):
+        """The active level of the stacked candidates v (the cap first): the lowest, EMPTY where it is <= 0."""
         # a cap equal to the curve it was taken from (every step's start) is on the curve, not held
         tied = v.copy()
         tied[0] = v[0] * (1.0 + 1e-12) + 1e-300
         k = np.argmin(tied, axis=0)
-        return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, self.EMPTY, k), v
+        return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, cls.EMPTY, k)
 
     def displacement(self, t, e, cap_sq):
         lam, lam_dot, s_br, v = self.levels(t, e, cap_sq)
@@ -536,8 +522,10 @@ class _Edge:
         return _power(self.membrane, self.branches, self.leakage, lam, lam_dot, e, D)
 
     def step(self, t, e, dt, cap_sq):
-        (e_new,), st, _ = sdirk_step([self.flow], [e], t, dt)
-        return e_new, quadrature(st, lambda tt, ee: self.rates(tt, ee, cap_sq), dt)
+        """One step of the viscous stretches from e, and its integrals on the edge under the cap."""
+        tr = step_leg(self.branches, self.ramp, t, dt, 1, e)
+        values = self.rates(stage_times(t, dt, 1)[0], tr.e[0], cap_sq)
+        return tr.e_ends[-1], tuple(_per_step(dt, x[None])[0] for x in values)
 
     @classmethod
     def _leave(cls, v, mode):
@@ -564,7 +552,7 @@ class _Edge:
 
             def gap(x, j):
                 sub = self if j.size == n else self.take(j)
-                (e_x,), _, _ = sdirk_step([sub.flow], [e[j]], start[j], x * rest[j])
+                e_x = step_leg(sub.branches, sub.ramp, start[j], x * rest[j], 1, e[j], stages=False).e_ends[-1]
                 return self._leave(sub.mode(start[j] + x * rest[j], e_x, cap[j])[1], mode[j])
 
             g1 = gap(np.ones(n), np.arange(n))
@@ -597,50 +585,70 @@ class _Edge:
         return e, total, cap
 
 
+#: passes at most over a leg along the edge to settle its caps and corners (a corner can lower the cap of
+#: every later step: the lowest level inside its step)
+EDGE_PASSES = 4
+
+
 def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | None, bounds, ramp: Ramp, e0, D0,
                    t0, t1, steps: int, force=None):
     """A leg from t0 to t1 on which the circuit draws charge off as the edge of the allowable region
     requires (D never above the lowest limit curve, never put back), ending with the discharge of what
     is left. Leakage through the film is made up by the circuit. A step with a corner of the edge in it
-    (the active curve changes) is split at the corner. ``force``: per design, under force control (the
-    instability curve counts). Returns (Series, LegEnergies per volume); the electrical work includes the
-    final discharge."""
+    (the active curve changes) has its integrals taken piece by piece, split at the corner. ``force``: per
+    design, under force control (the instability curve counts). Returns (Series, LegEnergies per volume);
+    the electrical work includes the final discharge.
+
+    The viscous stretches do not depend on the charge, so they are stepped first over the whole leg; the
+    charge at each step's end is then the lowest level met so far (the cap: the charge held at the step's
+    start, the limit curves at its end, and the lowest level inside a step with corners)."""
     n = np.size(t0)
     edge = _Edge(membrane, branches, leakage, bounds, ramp, force)
     eps = edge.eps
-    dt = (t1 - t0) / steps
-    e = np.array(e0, float)
+    g = _grid(ramp, t0, t1, steps)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0)
     D_start = np.array(D0, float) * np.ones(n)
-    lam0, _, s_br0, D = edge.displacement(t0, e, D_start**2)
-    out = _Recorder(steps, n)
-    out.put(0, t0, lam0, D, s_br0, edge.last_transverse)
-    mech = visc = leak = flow = np.zeros(n)
-    for k in range(steps):
-        t = t0 + k * dt
-        cap = D**2
-        mode0 = edge.mode(t, e, cap)[0]
-        e_new, q = edge.step(t, e, dt, cap)
-        mode1 = edge.mode(t + dt, e_new, cap)[0]
-        corner = np.flatnonzero(mode0 != mode1)
-        cap_end = cap
-        if corner.size:
-            e_c, q_c, cap_c = edge.take(corner).split_step(t[corner], e[corner], dt[corner], cap[corner],
-                                                           mode0[corner], mode1[corner])
-            e_new[corner] = e_c
-            q = tuple(np.array(a, copy=True) for a in q)
-            for a, b in zip(q, q_c):
-                a[corner] = b
-            cap_end = np.array(cap, copy=True)
-            cap_end[corner] = cap_c
-        e = e_new
-        mech, visc, leak, flow = mech + q[0], visc + q[1], leak + q[2], flow + q[3]
-        lam, _, s_br, D = edge.displacement(t + dt, e, cap_end)
-        out.put(k + 1, t + dt, lam, D, s_br, edge.last_transverse)
-    out.t[-1] = t1
+    s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
+    c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
+    low_end = np.min(c_end, axis=0)
+    starts = g.end_t[0] + np.arange(steps)[:, None] * g.dt  # the steps' starts, as the stepper has them
+    inside = np.full((steps, n), np.inf)  # the lowest level inside a step with corners
+    done = {}  # (step, design) -> (cap, modes, (q, cap after)) of the corners taken
+    for _ in range(EDGE_PASSES):
+        first = np.minimum(D_start**2, low_end[0])[None]
+        cap = np.maximum(np.minimum.accumulate(np.vstack([first, np.minimum(low_end[1:], inside)]), axis=0), 0.0)
+        mode0 = _Edge.mode_of(np.concatenate([cap[None, :-1], c_end[:, :-1]]))
+        mode1 = _Edge.mode_of(np.concatenate([cap[None, :-1], c_end[:, 1:]]))
+        kk, jj = np.nonzero(mode0 != mode1)
+        keys = [(k, j, cap[k, j], mode0[k, j], mode1[k, j]) for k, j in zip(kk.tolist(), jj.tolist())]
+        new = [i for i, key in enumerate(keys) if done.get(key[:2], (None,))[:3] != key[2:]]
+        if not new and len(done) == len(keys):
+            break
+        if new:
+            sel = np.array(new)
+            K, J = kk[sel], jj[sel]
+            _, q_c, cap_c = edge.take(J).split_step(starts[K, J], tr.e_ends[K, J], g.dt[J], cap[K, J], mode0[K, J],
+                                                    mode1[K, J])
+            for i, k, j in zip(range(sel.size), K.tolist(), J.tolist()):
+                done[(k, j)] = (cap[k, j], mode0[k, j], mode1[k, j], tuple(q[i] for q in q_c), cap_c[i])
+        done = {key[:2]: done[key[:2]] for key in keys}
+        inside = np.full((steps, n), np.inf)
+        for (k, j), entry in done.items():
+            inside[k, j] = entry[4]
+    # the integrals over the steps, at the stages on the edge with each step's cap
+    s_st, s2_st = branch_stresses(branches, g.lam, tr.e)
+    c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)
+    D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
+    q = [_per_step(g.dt, x) for x in _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st)]
+    for (k, j), entry in done.items():
+        for a, value in zip(q, entry[3]):
+            a[k, j] = value
+    mech, visc, leak, flow = (x.sum(axis=0) for x in q)
+    series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, tr.e_ends[-1], s2_end)
     # phi dQ = d(D^2 / (2 eps lam^4)) + 2 D^2 / (eps lam^5) dlam per volume; what is left is discharged
-    a0 = membrane.areal_stretch(lam0)
+    a0 = membrane.areal_stretch(g.end_lam[0])
     elec = -D_start**2 / (2.0 * eps * a0 * a0) + flow + leak
-    return out.series(e), LegEnergies(mech, elec, visc, leak)
+    return series, LegEnergies(mech, elec, visc, leak)
 
 
 def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, ramp: Ramp, e0, t0, t1, steps: int,
@@ -650,33 +658,17 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     Returns (Series, LegEnergies per volume); no discharge at the end."""
     n = np.size(t0)
     eps = membrane.permittivity_F_per_m * np.ones(n)
-    dt = (t1 - t0) / steps
-    e = np.array(e0, float)
-    systems = [_flow(branches, ramp)]
-    out = _Recorder(steps, n)
-    lam0, _ = ramp.at(t0)
-    D0 = displacement(lam0)
-    out.put(0, t0, lam0, D0, *branch_stresses(branches, lam0, e))
-    mech = visc = leak = flow = np.zeros(n)
-
-    def rates(t, e_):
-        lam, lam_dot = ramp.at(t)
-        return _power(membrane, branches, leakage, lam, lam_dot, e_, displacement(lam))
-
-    for k in range(steps):
-        t = t0 + k * dt
-        (e,), st, _ = sdirk_step(systems, [e], t, dt)
-        q = quadrature(st, rates, dt)
-        mech, visc, leak, flow = mech + q[0], visc + q[1], leak + q[2], flow + q[3]
-        lam, _ = ramp.at(t + dt)
-        D = displacement(lam)
-        out.put(k + 1, t + dt, lam, D, *branch_stresses(branches, lam, e))
-    out.t[-1] = t1
-    lam1, _ = ramp.at(t1)
-    D1 = displacement(lam1)
+    g = _grid(ramp, t0, t1, steps)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0)
+    q = _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, displacement(g.lam))
+    mech, visc, leak, flow = (_per_step(g.dt, x).sum(axis=0) for x in q)
+    D_ends = displacement(g.end_lam) * np.ones_like(g.end_lam)
+    s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
+    lam0, lam1 = g.end_lam[0], ramp.at(t1)[0]
+    D0, D1 = D_ends[0], displacement(lam1)
     a0, a1 = membrane.areal_stretch(lam0), membrane.areal_stretch(lam1)
     elec = D1**2 / (2.0 * eps * a1 * a1) - D0**2 / (2.0 * eps * a0 * a0) + flow + leak
-    return out.series(e), LegEnergies(mech, elec, visc, leak)
+    return Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br), LegEnergies(mech, elec, visc, leak)
 
 
 def run_stretch(membrane: Membrane, branches: Branches, ramp: Ramp, e0, steps: int):
@@ -684,18 +676,6 @@ def run_stretch(membrane: Membrane, branches: Branches, ramp: Ramp, e0, steps: i
     n = np.size(ramp.start_s)
     return run_held(membrane, branches, None, ramp, e0, np.zeros(n), ramp.start_s,
                     ramp.start_s + ramp.duration_s, steps)
-
-
-class _Recorder:
-    def __init__(self, steps, n):
-        self.t, self.lam, self.D, self.s, self.s2 = (np.empty((steps + 1, n)) for _ in range(5))
-
-    def put(self, k, t, lam, D, s_br, s2_br=None):
-        self.t[k], self.lam[k], self.D[k], self.s[k] = t, lam, D, s_br
-        self.s2[k] = s_br if s2_br is None else s2_br
-
-    def series(self, e_end) -> Series:
-        return Series(self.t, self.lam, self.D, self.s, e_end, self.s2)
 
 
 def series_leg(name, membrane, series, energies: LegEnergies, guarantees=frozenset(), ends_with_discharge=False,

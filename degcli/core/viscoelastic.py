@@ -173,6 +173,11 @@ class PlanarBranches(Branches):
         N = self.count
         return np.concatenate([np.log(lam)[..., None] * np.ones(N), np.log(l2)[..., None] * np.ones(N)], axis=-1)
 
+    def drive_logs(self, lam):
+        """(ln lambda1, ln lambda2) at driven stretches lam: what the flow reads of the stretch."""
+        lam = _a(lam)
+        return np.log(lam), np.log(self.loading.transverse_stretch(lam))
+
     def _squares(self, lam, e):
         """x_1^2, x_2^2, x_3^2 of each branch (..., N) for lam (...,) and e (..., 2 N)."""
         lam, e = _a(lam), _a(e)

@@ -1,0 +1,201 @@
+"""The time loop of a cycle in time: the branches' viscous stretches and the leaking charge stepped over a leg.
+
+Of a film in time only two things need a loop over time steps: the viscous stretches (their flow depends
+on the stretch history alone, never on the charge) and the charge of an open circuit that leaks (it
+depends on the stretch and on itself). Everything else along a leg (stresses, limit curves, energies) is
+algebraic in those states, so ``core.rate`` evaluates it afterwards over every step and stage at once,
+with the material models of the registry. What is stepped here is material-free: the stretch is the
+driver's, known at every stage time before the loop starts.
+
+Two engines step it, with the same method and arithmetic (``core.integrate``: SDIRK4, Newton per stage):
+
+- ``"numpy"``, the reference: the designs of a batch vectorised, a Python loop over the steps;
+- ``"compiled"``: kernels compiled by numba (``core.compiled``, the ``compiled`` extra), one call per leg.
+
+The engine is the compiled one where numba is installed, else numpy; ``DEG_ENGINE=numpy`` (or
+``compiled``) in the environment, or :func:`using`, chooses. The two agree to rounding (tests: 1e-10).
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from .integrate import C, sdirk_step
+from .viscoelastic import branch_flow
+
+ENGINES = ("numpy", "compiled")
+_chosen: list = []  # the engine set by using(), innermost last
+
+
+def compiled_available() -> bool:
+    """Whether the compiled engine can run here (numba importable)."""
+    from importlib.util import find_spec
+
+    return find_spec("numba") is not None
+
+
+def engine() -> str:
+    """The engine that steps cycles in time now: :func:`using`'s, else ``DEG_ENGINE``'s, else compiled where
+    numba is installed. ValueError for an unknown name, or for ``compiled`` without numba."""
+    name = _chosen[-1] if _chosen else os.environ.get("DEG_ENGINE", "").strip().lower()
+    if not name:
+        return "compiled" if compiled_available() else "numpy"
+    if name not in ENGINES:
+        raise ValueError(f"DEG_ENGINE: unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
+    if name == "compiled" and not compiled_available():
+        raise ValueError("DEG_ENGINE: the compiled engine needs numba (pip install 'degcli[compiled]')")
+    return name
+
+
+@contextmanager
+def using(name: str):
+    """Step cycles in time with engine ``name`` inside the block (tests, benchmarks)."""
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
+    _chosen.append(name)
+    try:
+        engine()
+        yield
+    finally:
+        _chosen.pop()
+
+
+def _kernels():
+    from . import compiled
+
+    return compiled
+
+
+# --- the systems the numpy engine steps ------------------------------------------------------
+
+
+def flow_system(branches, ramp):
+    """The branches' flow as an integrate.sdirk_step system: at time t, e -> (de/dt, its derivative)."""
+    tau = branches.relaxation_times_s
+    if branches.paired:  # two viscous stretches per branch, coupled: 2x2 blocks
+        def at_paired(t):
+            lam = ramp.at(t)[0]
+            return lambda e: branches.flow(lam, e)
+
+        return at_paired
+
+    def at(t):
+        log_lam = np.log(ramp.at(t)[0])[:, None]
+        return lambda e: branch_flow(np.exp(log_lam - e), tau)
+
+    return at
+
+
+def leak_system(leakage, ramp, eps, loading):
+    """The leaking charge as a system: at time t, D -> (dD/dt, its derivative); None (a constant state)
+    without leakage. loading: the film's (``core.kinematics``; its areal stretch sets the true field)."""
+    if leakage is None:
+        return None
+
+    def at(t):
+        areal = loading.areal_stretch(ramp.at(t)[0])
+        return lambda D: leakage.displacement_rate(areal, D, eps)
+
+    return at
+
+
+# --- a leg's steps -------------------------------------------------------------------------
+
+
+def stage_times(t0, dt, steps: int):
+    """The stage times of ``steps`` steps of size dt from t0 (per design): (steps, stages, n), each
+    ``(t0 + k dt) + c_i dt`` as the stepper forms it."""
+    t0, dt = np.asarray(t0, float), np.asarray(dt, float)
+    starts = t0 + np.arange(steps)[:, None] * dt
+    return starts[:, None, :] + np.asarray(C)[None, :, None] * dt
+
+
+@dataclass
+class Trajectory:
+    """A leg stepped: per step and stage the viscous stretches ``e`` (steps, stages, n, K) and the charge
+    ``D`` (steps, stages, n; None when held without leakage), the states at the step ends (``e_ends``
+    (steps + 1, n, K), ``D_ends`` (steps + 1, n), the start first), and d(e at the end)/d(e at the start)
+    per component when asked (n, K)."""
+
+    e: np.ndarray
+    D: np.ndarray
+    e_ends: np.ndarray
+    D_ends: np.ndarray
+    sensitivity: np.ndarray = None
+
+
+def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=None, loading=None,
+             sensitivity: bool = False, stages: bool = True) -> Trajectory:
+    """Step the viscous stretches (and, with ``leakage``, the leaking charge from D0) over ``steps`` steps
+    of size dt from t0 along ``ramp``. ``stages=False`` keeps the step ends alone (``e``, ``D`` None)."""
+    if engine() == "compiled":
+        return _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
+    return _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
+
+
+def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages):
+    e = np.array(e0, float)
+    n, K = e.shape
+    dt = np.asarray(dt, float) * np.ones(n)
+    t0 = np.asarray(t0, float) * np.ones(n)
+    systems, ys = [flow_system(branches, ramp) if K else None], [e]
+    leaking = leakage is not None
+    if leaking:
+        systems.append(leak_system(leakage, ramp, eps, loading))
+        ys.append(np.array(D0, float) * np.ones(n))
+    sensitivity = sensitivity and K and not branches.paired
+    E = np.empty((steps, len(C), n, K)) if stages else None
+    Dst = np.empty((steps, len(C), n)) if stages and leaking else None
+    e_ends, D_ends = np.empty((steps + 1, n, K)), np.empty((steps + 1, n)) if leaking else None
+    e_ends[0] = e
+    if leaking:
+        D_ends[0] = ys[1]
+    de = np.ones_like(e)
+    for k in range(steps):
+        ys, st, sens = sdirk_step(systems, ys, t0 + k * dt, dt, sensitivity)
+        if sensitivity:
+            de = de * sens[0]
+        e_ends[k + 1] = ys[0]
+        if stages:
+            E[k] = np.stack(st.y[0])
+        if leaking:
+            D_ends[k + 1] = ys[1]
+            if stages:
+                Dst[k] = np.stack(st.y[1])
+    return Trajectory(E, Dst, e_ends, D_ends, de if sensitivity else None)
+
+
+def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages):
+    kernels = _kernels()
+    e = np.ascontiguousarray(e0, float)
+    n, K = e.shape
+    dt = np.asarray(dt, float) * np.ones(n)
+    T = stage_times(np.asarray(t0, float) * np.ones(n), dt, steps)
+    lam = ramp.at(T)[0]
+    keep = steps if stages else 0
+    E = np.empty((keep, len(C), n, K))
+    e_ends = np.empty((steps + 1, n, K))
+    de = np.ones((n, K))
+    if K and branches.paired:
+        log1, log2 = branches.drive_logs(lam)
+        kernels.paired_flow(np.ascontiguousarray(log1), np.ascontiguousarray(log2),
+                            np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K // 2))), e, dt, E, e_ends)
+    elif K:
+        kernels.flow(np.ascontiguousarray(np.log(lam)), np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K))),
+                     e, dt, bool(sensitivity), E, e_ends, de)
+    else:
+        e_ends[:] = e
+    Dst = D_ends = None
+    if leakage is not None:
+        areal = loading.areal_stretch(lam)
+        Dst = np.empty((keep, len(C), n))
+        D_ends = np.empty((steps + 1, n))
+        kernels.leak(np.ascontiguousarray(areal), leakage.sigma_0_S_per_m * np.ones(n),
+                     leakage.field_scale_V_per_m * np.ones(n), np.asarray(eps, float) * np.ones(n),
+                     np.asarray(D0, float) * np.ones(n), dt, Dst, D_ends)
+    sens = de if sensitivity and K and not branches.paired else None
+    return Trajectory(E if stages else None, Dst if stages else None, e_ends, D_ends, sens)
