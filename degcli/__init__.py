@@ -13,6 +13,8 @@ The public API (docs/api.md)::
     deg.uq(design, samples=10000, sensitivity=True)   # the spread of the harvest, P(within limits), Sobol
     deg.fit_tensile("uniaxial.csv", model="ogden").toml   # and fit_viscoelastic, fit_breakdown, fit_permittivity
     deg.figures.stress_stretch(deg.run_cycle(design).result, ax=ax)
+    deg.engine()                         # what steps cycles in time: "compiled" (numba) or "numpy"
+    with deg.using_engine("numpy"): ...  # the reference engine inside the block (or DEG_ENGINE=numpy)
 
 Names are imported on first use, so ``import degcli`` (and ``deg --help``) stays fast.
 """
@@ -47,6 +49,8 @@ _API = {
     "ParameterError": ("degcli.errors", "ParameterError"),
     "OutputExists": ("degcli.errors", "OutputExists"),
     "figures": ("degcli.present.plots", None),
+    "engine": ("degcli.core.engines", "engine"),
+    "using_engine": ("degcli.core.engines", "using"),
 }
 
 __all__ = list(_API)

@@ -73,6 +73,14 @@ def main(argv: list[str] | None = None):
 
     try:
         command = typer.main.get_command(app)
+        if os.environ.get("DEG_ENGINE"):  # checked before any work (no numpy, no numba imported for it)
+            from .. import engine
+
+            try:
+                engine()
+            except ValueError as exc:
+                typer.echo(f"deg: error: {exc}", err=True)
+                raise SystemExit(1) from None
         repeated = _repeated_option(command, args)
         if repeated:
             typer.echo(f"deg: error: {repeated}", err=True)

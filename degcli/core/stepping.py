@@ -13,56 +13,19 @@ Two engines step it, with the same method and arithmetic (``core.integrate``: SD
 - ``"compiled"``: kernels compiled by numba (``core.compiled``, the ``compiled`` extra), one call per leg.
 
 The engine is the compiled one where numba is installed, else numpy; ``DEG_ENGINE=numpy`` (or
-``compiled``) in the environment, or :func:`using`, chooses. The two agree to rounding (tests: 1e-10).
+``compiled``) in the environment, or ``core.engines.using``, chooses. The two agree to rounding (tests:
+1e-10).
 """
 
 from __future__ import annotations
 
-import os
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
+from .engines import engine
 from .integrate import C, sdirk_step
 from .viscoelastic import branch_flow
-
-ENGINES = ("numpy", "compiled")
-_chosen: list = []  # the engine set by using(), innermost last
-
-
-def compiled_available() -> bool:
-    """Whether the compiled engine can run here (numba importable)."""
-    from importlib.util import find_spec
-
-    return find_spec("numba") is not None
-
-
-def engine() -> str:
-    """The engine that steps cycles in time now: :func:`using`'s, else ``DEG_ENGINE``'s, else compiled where
-    numba is installed. ValueError for an unknown name, or for ``compiled`` without numba."""
-    name = _chosen[-1] if _chosen else os.environ.get("DEG_ENGINE", "").strip().lower()
-    if not name:
-        return "compiled" if compiled_available() else "numpy"
-    if name not in ENGINES:
-        raise ValueError(f"DEG_ENGINE: unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
-    if name == "compiled" and not compiled_available():
-        raise ValueError("DEG_ENGINE: the compiled engine needs numba (pip install 'degcli[compiled]')")
-    return name
-
-
-@contextmanager
-def using(name: str):
-    """Step cycles in time with engine ``name`` inside the block (tests, benchmarks)."""
-    if name not in ENGINES:
-        raise ValueError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
-    _chosen.append(name)
-    try:
-        engine()
-        yield
-    finally:
-        _chosen.pop()
-
 
 def _kernels():
     from . import compiled

@@ -1,0 +1,47 @@
+"""Which engine steps cycles in time (``core.stepping``): "numpy", the reference, or "compiled" (numba).
+
+Chosen by :func:`using` (innermost block), else the environment's ``DEG_ENGINE``, else compiled where numba
+is installed. Reading the choice imports neither numpy nor numba, so the command line checks
+``DEG_ENGINE`` before anything else.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+ENGINES = ("numpy", "compiled")
+_chosen: list = []  # the engine set by using(), innermost last
+
+
+def compiled_available() -> bool:
+    """Whether the compiled engine can run here (numba importable)."""
+    from importlib.util import find_spec
+
+    return find_spec("numba") is not None
+
+
+def engine() -> str:
+    """The engine that steps cycles in time now: :func:`using`'s, else ``DEG_ENGINE``'s, else compiled where
+    numba is installed. ValueError for an unknown name, or for ``compiled`` without numba."""
+    name = _chosen[-1] if _chosen else os.environ.get("DEG_ENGINE", "").strip().lower()
+    if not name:
+        return "compiled" if compiled_available() else "numpy"
+    if name not in ENGINES:
+        raise ValueError(f"DEG_ENGINE: unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
+    if name == "compiled" and not compiled_available():
+        raise ValueError("DEG_ENGINE: the compiled engine needs numba (pip install 'deg[compiled]')")
+    return name
+
+
+@contextmanager
+def using(name: str):
+    """Step cycles in time with engine ``name`` inside the block (tests, benchmarks)."""
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
+    _chosen.append(name)
+    try:
+        engine()
+        yield
+    finally:
+        _chosen.pop()

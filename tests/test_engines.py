@@ -1,0 +1,183 @@
+"""The two engines of cycles in time: the compiled kernels (numba) agree with the numpy reference."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zlib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import degcli as deg
+from degcli.core import engines, stepping
+from degcli.core.cycles import rate_shapes
+from degcli.core.kinematics import PureShear
+from degcli.core.rate import Ramp, branches_of, cycle_map, cycle_ramps, periodic_steady_state
+from degcli.core.viscoelastic import Branches, Leakage
+
+pytest.importorskip("numba")
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
+RTOL = 1e-10
+
+
+def _close(a, b, what, scale=None):
+    """Equal to RTOL of the quantity's scale (its largest magnitude over the batch, or ``scale`` for a
+    residual: what it is the residual of), exactly where not finite."""
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape, what
+    if a.dtype.kind not in "fc":
+        assert np.array_equal(a, b), what
+        return
+    finite = np.isfinite(a)
+    assert np.array_equal(finite, np.isfinite(b)) and np.array_equal(a[~finite], b[~finite]), what
+    scale = np.max(np.abs(a[finite]), initial=0.0) if scale is None else scale
+    assert np.all(np.abs(a[finite] - b[finite]) <= RTOL * scale + 1e-300), (what, np.max(np.abs(a - b)), scale)
+
+
+def _random_batch(mode, n, seed):
+    """Random designs in time of the example film: frequency, stretches, voltage, leakage on some, force
+    control on some; pure shear with a random transverse stretch."""
+    rng = np.random.default_rng(seed)
+    membrane, spec = deg.load(EXAMPLE).batch(n)
+    if mode == "pure_shear":
+        membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    leaking = rng.random(n) < 0.5
+    lk = membrane.leakage
+    membrane = replace(membrane, leakage=Leakage(np.where(leaking, lk.sigma_0_S_per_m, 0.0) * np.ones(n),
+                                                 lk.field_scale_V_per_m * np.ones(n)))
+    spec = replace(spec, frequency_Hz=rng.uniform(0.1, 5.0, n), lambda_m=rng.uniform(3.0, 5.0, n),
+                   lambda_min=rng.uniform(1.3, 2.2, n), phi_in_V=rng.uniform(500.0, 4000.0, n),
+                   force_control=rng.random(n) < 0.3)
+    return membrane, spec
+
+
+def _outputs(r):
+    """Every number a cycle in time reports: its columns, legs, sampled series and steady state."""
+    out = {f"col {k}": v for k, v in r.summary_columns().items()}
+    for i, leg in enumerate(r.legs):
+        out[f"leg {i} mechanical"], out[f"leg {i} electrical"] = leg.mechanical_work_J, leg.electrical_work_J
+        lam, D = leg.path(9, None)
+        out[f"leg {i} path lam"], out[f"leg {i} path D"] = lam, D
+    for i, s in enumerate(r.series):
+        for name in ("t", "lam", "D", "branch_stress", "transverse_branch_stress", "e_end"):
+            out[f"series {i} {name}"] = getattr(s, name)
+    for key in ("start_log_xi", "steady_change", "cycles_to_steady", "viscous_J", "leakage_J", "stored_change_J"):
+        out[key] = getattr(r, key)
+    return out
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+@pytest.mark.parametrize("shape", sorted(rate_shapes()))
+def test_the_engines_agree_on_every_output(shape, mode):
+    membrane, spec = _random_batch(mode, 5, seed=zlib.crc32(f"{shape} {mode}".encode()))
+    cls = rate_shapes()[shape]
+    runs = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            runs[name] = cls.run(membrane, spec, steps=40)
+    a, b = (_outputs(runs[name]) for name in engines.ENGINES)
+    assert a.keys() == b.keys()
+    # rounding-level residuals, on the scale of what they are residuals of: ln xi (~1), the energy dissipated
+    residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+    stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))
+    residual.update({k: stress_scale for k in a if k.endswith("margin_Pa")})  # a margin: on the stress's scale
+    for key in a:
+        _close(a[key], b[key], key, residual.get(key))
+    assert np.all(np.abs(runs["compiled"].balance_residual) < 1e-6)
+
+
+@pytest.mark.parametrize("paired", [False, True])
+def test_a_leg_stepped_by_either_engine_is_the_same(paired):
+    """Every stage value of the stretches and of the leaking charge, the step ends and the sensitivity,
+    for linear and half-cosine ramps, one step of zero length among them."""
+    rng = np.random.default_rng(7)
+    n, N = 6, 3
+    G, tau = rng.uniform(1e3, 3e4, (n, N)), np.geomspace(0.01, 50.0, N) * rng.uniform(0.5, 2.0, (n, 1))
+    membrane, _ = deg.load(EXAMPLE).batch(n)
+    if paired:
+        membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    membrane = replace(membrane, branches=Branches(G, tau))
+    branches = branches_of(membrane, n)
+    ramp = Ramp(np.zeros(n), rng.uniform(0.1, 2.0, n), rng.uniform(1.2, 2.0, n), rng.uniform(3.0, 5.0, n),
+                rng.random(n) < 0.5)
+    e0 = branches.relaxed(ramp.lam_from) + rng.normal(0.0, 0.1, (n, branches.relaxed(ramp.lam_from).shape[1]))
+    dt = ramp.duration_s / 30
+    dt[2] = 0.0
+    leakage = Leakage(np.full(n, 3e-14), np.full(n, 40e6))
+    eps = membrane.permittivity_F_per_m * np.ones(n)
+    D0 = rng.uniform(1e-4, 4e-3, n)
+    legs = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            legs[name] = stepping.step_leg(branches, ramp, ramp.start_s, dt, 30, e0, leakage, D0, eps,
+                                           membrane.loading, sensitivity=True)
+    a, b = legs["numpy"], legs["compiled"]
+    for field in ("e", "D", "e_ends", "D_ends", "sensitivity"):
+        if getattr(a, field) is None:
+            assert getattr(b, field) is None and (field == "sensitivity" and paired)
+            continue
+        _close(getattr(a, field), getattr(b, field), field)
+    assert np.array_equal(a.e_ends[-1, 2], e0[2])  # no time, no flow
+
+
+def test_the_steady_state_is_the_same_by_either_engine():
+    membrane, spec = _random_batch("pure_shear", 3, seed=3)
+    branches, ramps = branches_of(membrane, 3), cycle_ramps(spec.broadcast(3), 3)
+    relaxed = branches.relaxed(spec.lambda_min)
+    found = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            found[name] = periodic_steady_state(branches, ramps, relaxed, 40)
+            again, _ = cycle_map(branches, ramps, found[name].e, 40)
+            assert np.max(np.abs(again - found[name].e)) < 1e-10
+    _close(found["numpy"].e, found["compiled"].e, "e")
+    # paired branches: the map's derivative is a forward difference (step 1e-7), good to about 1e-7 itself
+    assert np.allclose(found["numpy"].contraction, found["compiled"].contraction, rtol=1e-6, atol=0)
+
+
+def test_the_engine_is_chosen_by_using_then_the_environment(monkeypatch):
+    monkeypatch.delenv("DEG_ENGINE", raising=False)
+    assert engines.engine() == "compiled"
+    monkeypatch.setenv("DEG_ENGINE", " NumPy ")
+    assert engines.engine() == "numpy"
+    with engines.using("compiled"):
+        assert engines.engine() == "compiled"
+    monkeypatch.setenv("DEG_ENGINE", "fast")
+    with pytest.raises(ValueError, match="DEG_ENGINE: unknown engine 'fast'; choose one of: numpy, compiled"):
+        engines.engine()
+    with pytest.raises(ValueError, match="unknown engine 'gpu'"):
+        with engines.using("gpu"):
+            pass
+    monkeypatch.setattr(engines, "compiled_available", lambda: False)
+    monkeypatch.delenv("DEG_ENGINE")
+    assert engines.engine() == "numpy"  # the fallback where numba is absent
+    monkeypatch.setenv("DEG_ENGINE", "compiled")
+    with pytest.raises(ValueError, match=r"needs numba \(pip install 'deg\[compiled\]'\)"):
+        engines.engine()
+
+
+@pytest.mark.parametrize("value, message", [
+    ("fast", "deg: error: DEG_ENGINE: unknown engine 'fast'; choose one of: numpy, compiled"),
+    ("numpy", None),
+])
+def test_deg_engine_from_the_command_line(value, message):
+    proc = subprocess.run([sys.executable, "-m", "degcli", "cycle", "run", "--no-plot", "--json"],
+                          capture_output=True, text=True, env={**os.environ, "DEG_ENGINE": value})
+    if message is None:
+        assert proc.returncode == 0 and proc.stderr == ""
+    else:
+        assert proc.returncode == 1 and proc.stderr.strip() == message and proc.stdout == ""
+
+
+def test_elastic_commands_and_help_never_import_the_compiler():
+    code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
+            "r = CliRunner().invoke(app, ['cycle', 'run', '--no-plot', '--json']); assert r.exit_code == 0; "
+            "h = CliRunner().invoke(app, ['--help']); assert h.exit_code == 0; print('numba' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "False"
