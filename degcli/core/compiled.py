@@ -23,7 +23,7 @@ for _i, _row in enumerate(A):
     _A[_i, : len(_row)] = _row
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _biaxial_rate(L, z, k):
     """de/dt of an equal-biaxial branch (viscoelastic.branch_flow, q = 4) and its derivative in e."""
     x = np.exp(L - z)
@@ -32,7 +32,7 @@ def _biaxial_rate(L, z, k):
     return (x2 - xq) * k, -(2.0 * x2 + 4.0 * xq) * k
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def flow(log_lam, tau, e, dt, sensitivity, E, e_ends, de):
     """The equal-biaxial branches: log_lam (steps, stages, n) the driven ln lambda at the stage times, tau and
     e (n, N), dt (n,). Writes the stage values into E (steps, stages, n, N; or (0, ...) to keep none), the
@@ -89,7 +89,7 @@ def flow(log_lam, tau, e, dt, sensitivity, E, e_ends, de):
             de[j, i] = d
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def paired_flow(log1, log2, tau, e, dt, E, e_ends):
     """Branches with two viscous stretches each, flowing isotropically (viscoelastic.PlanarBranches.flow):
     log1, log2 (steps, stages, n) ln lambda1 and ln lambda2 at the stage times, tau (n, N), e (n, 2 N) (the
@@ -161,7 +161,7 @@ def paired_flow(log1, log2, tau, e, dt, E, e_ends):
                 e_ends[k + 1, j, N + i] = v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
     """The charge leaking through the film (viscoelastic.Leakage.displacement_rate): areal (steps, stages, n)
     the areal stretch at the stage times, sigma_0, field_scale, eps, D0, dt (n,). Writes the stage values
