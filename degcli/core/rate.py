@@ -322,27 +322,19 @@ class LegEnergies:
     leakage: np.ndarray
 
 
-def _stress(membrane, branches, lam, e, D):
-    """(s1 with the branches' stress, the branches' stress along 1) [Pa]."""
-    s_br = branches.stress(lam, e) if branches.count else 0.0 * lam
-    if branches.paired:
-        return membrane.nominal_stress(lam, D) + s_br, s_br
-    eps = membrane.permittivity_F_per_m
-    return membrane.material.stress(lam) + s_br - D**2 / (eps * lam**5), s_br
-
-
 def _power(membrane, branches, leakage, lam, lam_dot, e, D):
     """The integrands of a leg per volume [W/m^3]: mechanical power 2 s lam_dot, viscous and leakage
     dissipation, and 2 D^2 lam_dot / (eps lam^5) (with d(D^2 / (2 eps lam^4)), the electrical power of a
     circuit that sets D)."""
     eps = membrane.permittivity_F_per_m
-    v = branches.dissipation_rate(lam, e) if branches.count else 0.0 * lam
     if branches.paired:  # any loading mode: the work conjugate along it, dF/dlambda1
+        v = branches.dissipation_rate(lam, e) if branches.count else 0.0 * lam
         a, da, _ = membrane.loading.areal(lam)
         lk = leakage.dissipation_rate(D / (eps * a)) if leakage is not None else 0.0 * lam
         g = membrane.work_stress(lam, D) + (branches.work_stress(lam, e) if branches.count else 0.0)
         return g * lam_dot, v, lk, D**2 * da / (eps * a**3) * lam_dot
-    s, _ = _stress(membrane, branches, lam, e, D)
+    s_br, v = branches.stress_and_dissipation(lam, e) if branches.count else (0.0 * lam, 0.0 * lam)
+    s = membrane.material.stress(lam) + s_br - D**2 / (eps * lam**5)
     lk = leakage.dissipation_rate(D / (eps * lam**2)) if leakage is not None else 0.0 * lam
     return 2.0 * s * lam_dot, v, lk, 2.0 * D**2 / (eps * lam**5) * lam_dot
 

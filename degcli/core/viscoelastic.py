@@ -112,9 +112,18 @@ class Branches:
         return np.exp(np.log(_a(lam))[..., None] - _a(e))
 
     def stress(self, lam, e):
-        """Sum over branches of s_i = G_i (x_i - x_i^-5) / xi_i [Pa]."""
+        """Sum over branches of s_i = G_i (x_i - x_i^-5) / xi_i = G_i (x_i^2 - x_i^-4) / lam [Pa]
+        (1 / xi_i = x_i / lam: no second exponential)."""
+        return self.stress_and_dissipation(lam, e)[0]
+
+    def stress_and_dissipation(self, lam, e):
+        """(sum of s_i [Pa], the dissipation rate [W/m^3]) from one evaluation of the elastic stretches."""
         x = self._x(lam, e)
-        return np.sum(self.shear_moduli_Pa * branch_stress_per_modulus(x, _a(e)), axis=-1)
+        x2 = x * x
+        d = x2 - 1.0 / (x2 * x2)  # x^2 - x^-4, without pow
+        G = self.shear_moduli_Pa
+        return (np.sum(G * d, axis=-1) / _a(lam),
+                np.sum(G * (d * d) / (3.0 * self.relaxation_times_s), axis=-1))
 
     def stress_derivative(self, lam, e):
         """d(sum s_i)/dlam at fixed viscous stretches [Pa]: G_i (1 + 5 x_i^-6) / xi_i^2 > 0."""
@@ -138,8 +147,7 @@ class Branches:
 
     def dissipation_rate(self, lam, e):
         """Sum over branches of G_i (x_i^2 - x_i^-4)^2 / (3 tau_i) [W/m^3], >= 0."""
-        x = self._x(lam, e)
-        return np.sum(self.shear_moduli_Pa * (x**2 - x**-4.0) ** 2 / (3.0 * self.relaxation_times_s), axis=-1)
+        return self.stress_and_dissipation(lam, e)[1]
 
 
 @dataclass(frozen=True)
@@ -215,6 +223,10 @@ class PlanarBranches(Branches):
         """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
         x1, x2, x3 = self._squares(lam, e)
         return np.sum(0.5 * self.shear_moduli_Pa * (x1 + x2 + x3 - 3.0), axis=-1)
+
+    def stress_and_dissipation(self, lam, e):
+        """(the branches' stress along 1 [Pa], the dissipation rate [W/m^3])."""
+        return self.stress(lam, e), self.dissipation_rate(lam, e)
 
     def dissipation_rate(self, lam, e):
         """sum G_i / (2 tau_i) sum_k (x_ik^2 - mean)^2 [W/m^3], >= 0."""
