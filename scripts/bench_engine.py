@@ -61,7 +61,7 @@ def _startup() -> tuple[float, float]:
             "import numpy as np; from degcli.core import compiled; "
             "E = np.empty((1, 5, 1, 1)); ends = np.empty((2, 1, 1)); de = np.empty((1, 1)); "
             "t2 = time.perf_counter(); "
-            "compiled.flow(np.zeros((1, 5, 1)), np.ones((1, 1)), np.zeros((1, 1)), np.full(1, 0.1), True, E, ends, de); "
+            "compiled.flow(np.zeros((1, 5, 1)), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)), np.full(1, 0.1), True, E, ends, de, np.empty((1, 5, 1)), np.empty((1, 5, 1))); "
             "compiled.paired_flow(np.zeros((1, 5, 1)), np.zeros((1, 5, 1)), np.ones((1, 1)), np.zeros((1, 2)), "
             "np.full(1, 0.1), np.empty((1, 5, 1, 2)), np.empty((2, 1, 2))); "
             "compiled.leak(np.ones((1, 5, 1)), np.ones(1), np.ones(1), np.ones(1), np.ones(1), np.full(1, 0.1), "

@@ -35,7 +35,7 @@ def _close(a, b, what, scale=None):
         assert np.array_equal(a, b), what
         return
     finite = np.isfinite(a)
-    assert np.array_equal(finite, np.isfinite(b)) and np.array_equal(a[~finite], b[~finite]), what
+    assert np.array_equal(finite, np.isfinite(b)) and np.array_equal(a[~finite], b[~finite], equal_nan=True), what
     scale = np.max(np.abs(a[finite]), initial=0.0) if scale is None else scale
     assert np.all(np.abs(a[finite] - b[finite]) <= RTOL * scale + 1e-300), (what, np.max(np.abs(a - b)), scale)
 
@@ -181,3 +181,22 @@ def test_elastic_commands_and_help_never_import_the_compiler():
             "h = CliRunner().invoke(app, ['--help']); assert h.exit_code == 0; print('numba' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"
+
+
+def test_unphysical_inputs_are_nan_by_either_engine_never_an_exception():
+    """A relaxation time of zero or a stretch of nan gives nan where numpy does (the command line reports
+    such a design as infeasible); the compiled kernels divide as numpy does, without raising."""
+    n = 3
+    membrane, _ = deg.load(EXAMPLE).batch(n)
+    membrane = replace(membrane, branches=Branches(np.full((n, 2), 1e4), np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 1.0]])))
+    branches = branches_of(membrane, n)
+    ramp = Ramp(np.zeros(n), np.ones(n), np.array([1.5, np.nan, 1.5]), np.full(n, 3.0), np.zeros(n, bool))
+    e0 = branches.relaxed(np.full(n, 1.5))
+    legs = {}
+    for name in engines.ENGINES:
+        with engines.using(name), np.errstate(all="ignore"):
+            legs[name] = stepping.step_leg(branches, ramp, ramp.start_s, np.full(n, 0.1), 5, e0, sensitivity=True)
+    for field in ("e", "e_ends", "sensitivity"):
+        _close(getattr(legs["numpy"], field), getattr(legs["compiled"], field), field)
+    assert np.isnan(legs["compiled"].e_ends[-1, 0, 0]) and np.isnan(legs["compiled"].e_ends[-1, 1]).all()
+    assert np.isfinite(legs["compiled"].e_ends[-1, 2]).all()

@@ -17,17 +17,17 @@ from .membrane import Membrane
 from .verdict import verdict
 
 DEFAULT_CHUNK = 16384
-#: designs per chunk of cycles run in time: each keeps its legs sampled in time (steps x designs arrays,
-#: ~100 MB at this size); a chunk's time is mostly the steps' Python overhead, paid once per chunk
-#: (measured, 2048 designs in one thread: 193 designs/s in chunks of 256, 385 of 1024, 450 of 2048)
-RATE_CHUNK = 2048
+#: designs per chunk of cycles run in time: each keeps its legs sampled in time (steps x stages x designs
+#: arrays, ~10 MB each at this size). With the compiled engine a chunk's time is arithmetic, about the
+#: same per design from 64 designs up, so chunks are small enough for a sweep of a few thousand designs to
+#: use every core (2048 designs on two processes: 428 designs/s in one chunk of 2048, 887 in chunks of 512)
+RATE_CHUNK = 512
 
 
 def chunking(in_time: bool, chunk: int | None = None, workers: int | None = None) -> tuple[int, int]:
     """Designs per chunk and threads of a run of many designs (``chunk``, ``workers`` kept when given).
-    Cycles run in time: RATE_CHUNK on one thread, since a chunk is bound by the time steps' Python
-    overhead, which holds the GIL, so threads only contend (2048 designs in chunks of 1024: 385 designs/s
-    in one thread, 227 in two; a streamed sweep runs them on processes instead, ``sweeps.stream_sweep``).
+    Cycles run in time: RATE_CHUNK on one thread, since a chunk's evaluation between its time loops holds
+    the GIL much of the time (a streamed sweep runs chunks on processes instead, ``sweeps.stream_sweep``).
     Elastic cycles: DEFAULT_CHUNK on every core."""
     if in_time:
         return chunk or RATE_CHUNK, workers or 1

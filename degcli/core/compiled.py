@@ -59,14 +59,17 @@ def _slopes(s, dt, rhs, z, fz, slopes):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def flow(log_lam, tau, e, dt, sensitivity, E, e_ends, de):
+def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     """The equal-biaxial branches (viscoelastic.branch_flow, q = 4): log_lam (steps, stages, n) the driven
-    ln lambda at the stage times, tau and e (n, N), dt (n,). Writes the stage values into E (steps, stages,
-    n, N; or (0, ...) to keep none), the step ends into e_ends (steps + 1, n, N) and, with ``sensitivity``,
-    d e_end / d e_start into de (n, N)."""
+    ln lambda at the stage times, tau, G and e (n, N), dt (n,). Writes the stage values into E (steps,
+    stages, n, N; or (0, ...) to keep none), the step ends into e_ends (steps + 1, n, N), with
+    ``sensitivity`` d e_end / d e_start into de (n, N), and at every stage (into SB and VB, (steps, stages,
+    n); or (0, ...)) sum G_i (x_i^2 - x_i^-4) (the branches' stress times lambda) and the dissipation rate
+    sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches.stress_and_dissipation forms them."""
     steps = log_lam.shape[0]
     n, N = e.shape
     keep = E.shape[0] > 0
+    values = SB.shape[0] > 0
     y = e.copy()
     k_tau = 1.0 / (6.0 * tau)
     slopes = np.empty((_S, n, N))
@@ -104,6 +107,19 @@ def flow(log_lam, tau, e, dt, sensitivity, E, e_ends, de):
             _slopes(s, dt, rhs, z, fz, slopes)
             if keep:
                 E[k, s] = z
+            if values:
+                for j in range(n):
+                    L = log_lam[k, s, j]
+                    acc_s = 0.0
+                    acc_v = 0.0
+                    for i in range(N):
+                        x = np.exp(L - z[j, i])
+                        x2 = x * x
+                        d = x2 - 1.0 / (x2 * x2)
+                        acc_s += G[j, i] * d
+                        acc_v += G[j, i] * (d * d) / (3.0 * tau[j, i])
+                    SB[k, s, j] = acc_s
+                    VB[k, s, j] = acc_v
             if sensitivity:
                 for j in range(n):
                     h = dt[j]

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
+from functools import cache
 
 ENGINES = ("numpy", "compiled")
 _chosen: list = []  # the engine set by using(), innermost last
 
 
+@cache
 def compiled_available() -> bool:
-    """Whether the compiled engine can run here (numba importable)."""
+    """Whether the compiled engine can run here (numba importable; looked up once)."""
     from importlib.util import find_spec
 
     return find_spec("numba") is not None

@@ -322,18 +322,17 @@ class LegEnergies:
     leakage: np.ndarray
 
 
-def _power(membrane, branches, leakage, lam, lam_dot, e, D):
+def _power(membrane, branches, leakage, lam, lam_dot, e, D, values=None):
     """The integrands of a leg per volume [W/m^3]: mechanical power 2 s lam_dot, viscous and leakage
     dissipation, and 2 D^2 lam_dot / (eps lam^5) (with d(D^2 / (2 eps lam^4)), the electrical power of a
-    circuit that sets D)."""
+    circuit that sets D). values: the branches' ``state_values`` at (lam, e), when already known."""
     eps = membrane.permittivity_F_per_m
+    s_br, s2_br, v = branches.state_values(lam, e) if values is None else values
     if branches.paired:  # any loading mode: the work conjugate along it, dF/dlambda1
-        v = branches.dissipation_rate(lam, e) if branches.count else 0.0 * lam
         a, da, _ = membrane.loading.areal(lam)
         lk = leakage.dissipation_rate(D / (eps * a)) if leakage is not None else 0.0 * lam
-        g = membrane.work_stress(lam, D) + (branches.work_stress(lam, e) if branches.count else 0.0)
+        g = membrane.work_stress(lam, D) + branches.work_of(lam, s_br, s2_br)
         return g * lam_dot, v, lk, D**2 * da / (eps * a**3) * lam_dot
-    s_br, v = branches.stress_and_dissipation(lam, e) if branches.count else (0.0 * lam, 0.0 * lam)
     s = membrane.material.stress(lam) + s_br - D**2 / (eps * lam**5)
     lk = leakage.dissipation_rate(D / (eps * lam**2)) if leakage is not None else 0.0 * lam
     return 2.0 * s * lam_dot, v, lk, 2.0 * D**2 / (eps * lam**5) * lam_dot
@@ -382,11 +381,11 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     eps = membrane.permittivity_F_per_m * np.ones(n)
     g = _grid(ramp, t0, t1, steps)
     D0 = np.array(D0, float) * np.ones(n)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading, values=True)
     D_stages = D0 if tr.D is None else tr.D
     D_ends = np.broadcast_to(D0, g.end_lam.shape).copy() if tr.D_ends is None else tr.D_ends
     mech, visc, leak = (_per_step(g.dt, q).sum(axis=0) for q in
-                        _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages)[:3])
+                        _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages, tr.values)[:3])
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
     series = Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br)
     return series, LegEnergies(mech, np.zeros(n), visc, leak)
@@ -598,7 +597,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     edge = _Edge(membrane, branches, leakage, bounds, ramp, force)
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True)
     D_start = np.array(D0, float) * np.ones(n)
     s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
     c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
@@ -628,10 +627,10 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         for (k, j), entry in done.items():
             inside[k, j] = entry[4]
     # the integrals over the steps, at the stages on the edge with each step's cap
-    s_st, s2_st = branch_stresses(branches, g.lam, tr.e)
+    s_st, s2_st, _ = tr.values
     c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)
     D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
-    q = [_per_step(g.dt, x) for x in _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st)]
+    q = [_per_step(g.dt, x) for x in _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st, tr.values)]
     for (k, j), entry in done.items():
         for a, value in zip(q, entry[3]):
             a[k, j] = value
@@ -651,8 +650,8 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     n = np.size(t0)
     eps = membrane.permittivity_F_per_m * np.ones(n)
     g = _grid(ramp, t0, t1, steps)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0)
-    q = _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, displacement(g.lam))
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True)
+    q = _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, displacement(g.lam), tr.values)
     mech, visc, leak, flow = (_per_step(g.dt, x).sum(axis=0) for x in q)
     D_ends = displacement(g.end_lam) * np.ones_like(g.end_lam)
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)

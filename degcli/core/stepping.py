@@ -81,23 +81,31 @@ def stage_times(t0, dt, steps: int):
 class Trajectory:
     """A leg stepped: per step and stage the viscous stretches ``e`` (steps, stages, n, K) and the charge
     ``D`` (steps, stages, n; None when held without leakage), the states at the step ends (``e_ends``
-    (steps + 1, n, K), ``D_ends`` (steps + 1, n), the start first), and d(e at the end)/d(e at the start)
-    per component when asked (n, K)."""
+    (steps + 1, n, K), ``D_ends`` (steps + 1, n), the start first), d(e at the end)/d(e at the start)
+    per component when asked (n, K), and the branches' ``state_values`` at every stage when asked (their
+    stress along 1 and 2 and their dissipation rate, each (steps, stages, n))."""
 
     e: np.ndarray
     D: np.ndarray
     e_ends: np.ndarray
     D_ends: np.ndarray
     sensitivity: np.ndarray = None
+    values: tuple = None
 
 
 def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=None, loading=None,
-             sensitivity: bool = False, stages: bool = True) -> Trajectory:
+             sensitivity: bool = False, stages: bool = True, values: bool = False) -> Trajectory:
     """Step the viscous stretches (and, with ``leakage``, the leaking charge from D0) over ``steps`` steps
-    of size dt from t0 along ``ramp``. ``stages=False`` keeps the step ends alone (``e``, ``D`` None)."""
+    of size dt from t0 along ``ramp``. ``stages=False`` keeps the step ends alone (``e``, ``D`` None);
+    ``values``: the branches' stresses and dissipation at every stage too."""
     if engine() == "compiled":
-        return _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
-    return _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
+        return _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
+                              values)
+    tr = _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
+    if values:
+        tr.values = branches.state_values(ramp.at(stage_times(np.asarray(t0, float) * np.ones(tr.e.shape[2]),
+                                                               dt, steps))[0], tr.e)
+    return tr
 
 
 def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages):
@@ -132,7 +140,7 @@ def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, se
     return Trajectory(E, Dst, e_ends, D_ends, de if sensitivity else None)
 
 
-def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages):
+def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages, values):
     kernels = _kernels()
     e = np.ascontiguousarray(e0, float)
     n, K = e.shape
@@ -143,15 +151,25 @@ def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading,
     E = np.empty((keep, len(C), n, K))
     e_ends = np.empty((steps + 1, n, K))
     de = np.ones((n, K))
+    stage_values = None
     if K and branches.paired:
         log1, log2 = branches.drive_logs(lam)
         kernels.paired_flow(np.ascontiguousarray(log1), np.ascontiguousarray(log2),
                             np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K // 2))), e, dt, E, e_ends)
+        if values:
+            stage_values = branches.state_values(lam, E)
     elif K:
+        SB, VB = (np.empty((steps if values else 0, len(C), n)) for _ in range(2))
         kernels.flow(np.ascontiguousarray(np.log(lam)), np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K))),
-                     e, dt, bool(sensitivity), E, e_ends, de)
+                     np.ascontiguousarray(branches.shear_moduli_Pa * np.ones((n, K))), e, dt, bool(sensitivity), E,
+                     e_ends, de, SB, VB)
+        if values:
+            s_br = SB / lam
+            stage_values = (s_br, s_br, VB)
     else:
         e_ends[:] = e
+        if values:
+            stage_values = branches.state_values(lam, E)
     Dst = D_ends = None
     if leakage is not None:
         areal = loading.areal_stretch(lam)
@@ -161,4 +179,4 @@ def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading,
                      leakage.field_scale_V_per_m * np.ones(n), np.asarray(eps, float) * np.ones(n),
                      np.asarray(D0, float) * np.ones(n), dt, Dst, D_ends)
     sens = de if sensitivity and K and not branches.paired else None
-    return Trajectory(E if stages else None, Dst if stages else None, e_ends, D_ends, sens)
+    return Trajectory(E if stages else None, Dst if stages else None, e_ends, D_ends, sens, stage_values)

@@ -107,6 +107,19 @@ class Branches:
         """The branches' part of dW/dlam, 2 s [Pa] (both in-plane directions work)."""
         return 2.0 * self.stress(lam, e)
 
+    def work_of(self, lam, s1, s2):
+        """The branches' part of dW/dlam from their stresses along 1 and 2, s1 + s2 [Pa]."""
+        return s1 + s2
+
+    def state_values(self, lam, e):
+        """(stress along 1 [Pa], along 2 [Pa], dissipation rate [W/m^3]) from one evaluation of the elastic
+        stretches; zeros without branches."""
+        if not self.count:
+            zero = 0.0 * _a(lam)
+            return zero, zero, zero
+        s, v = self.stress_and_dissipation(lam, e)
+        return s, s, v
+
     def _x(self, lam, e):
         """Elastic stretch of each branch, x = lam / xi [-], for lam (...,) and e = ln xi (..., N)."""
         return np.exp(np.log(_a(lam))[..., None] - _a(e))
@@ -215,9 +228,24 @@ class PlanarBranches(Branches):
 
     def work_stress(self, lam, e):
         """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
-        d2 = self.loading.transverse(_a(lam))[1]
-        s1, s2 = self.stresses(lam, e)
-        return s1 + s2 * d2
+        return self.work_of(lam, *self.stresses(lam, e))
+
+    def work_of(self, lam, s1, s2):
+        """The branches' part of dW/dlambda1 from their stresses along 1 and 2, s1 + s2 lambda2' [Pa]."""
+        return s1 + s2 * self.loading.transverse(_a(lam))[1]
+
+    def state_values(self, lam, e):
+        """(stress along 1 [Pa], along 2 [Pa], dissipation rate [W/m^3]) from one evaluation of the elastic
+        stretches; zeros without branches."""
+        if not self.count:
+            zero = 0.0 * _a(lam)
+            return zero, zero, zero
+        x1, x2, x3 = self._squares(lam, e)
+        G = self.shear_moduli_Pa
+        m = (x1 + x2 + x3) / 3.0
+        v = np.sum(G / (2.0 * self.relaxation_times_s) * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
+        return (np.sum(G * (x1 - x3), axis=-1) / _a(lam),
+                np.sum(G * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam), v)
 
     def strain_energy(self, lam, e):
         """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
