@@ -9,18 +9,20 @@ measured with ``deg.using_engine("numpy")`` and then ``deg.using_engine("compile
   --objective power --vary phi_in --vary lambda_m=3..5``), with the optima's difference;
 - a streamed sweep in time of N values of phi_in (``sweeps.stream_sweep`` as ``deg sweep`` runs it: chunks
   on a process per core), in designs/s;
-- ``deg cycle run configs/vhb4910_viscoelastic.toml --no-plot`` as a whole process under each engine
-  (``DEG_ENGINE``), with ``import numba`` and the kernels' first call timed in fresh processes of their own.
+- ``deg cycle run configs/vhb4910_viscoelastic.toml --no-plot`` as a whole process (wall time, medians of
+  interleaved runs): with ``DEG_ENGINE=numpy``, ``=compiled``, unset (``auto``: one design run once stays on
+  numpy, see ``core.engines``) and, with ``--baseline REV``, the commit REV from a git worktree; ``import
+  numba`` and the kernels' first call are timed in fresh processes of their own.
 
 One line each:
 
     bench_engine_one: numpy_ms=<ms> compiled_ms=<ms> ratio=<x>
     bench_engine_optimize: numpy_s=<s> compiled_s=<s> ratio=<x> best_rel_diff=<x>
     bench_engine_sweep: designs=<n> numpy_rate=<designs/s> compiled_rate=<designs/s> ratio=<x>
-    bench_engine_process: numpy_s=<s> compiled_s=<s> ratio=<x>
+    bench_engine_process: numpy_s=<s> compiled_s=<s> auto_s=<s> [baseline_s=<s> auto_vs_baseline=<x>]
     bench_engine_startup: import_numba_s=<s> first_call_s=<s>
 
-Usage: python scripts/bench_engine.py [--sweep N] [--repeat R] [--skip-optimize]
+Usage: python scripts/bench_engine.py [--sweep N] [--repeat R] [--skip-optimize] [--skip-process] [--baseline REV]
 """
 
 from __future__ import annotations
@@ -48,11 +50,22 @@ def _timed(f, repeat=1):
     return statistics.median(times), out
 
 
-def _process_seconds(env_engine: str, repeat: int) -> float:
+def _process_seconds(repeat: int, baseline: Path | None) -> dict[str, float]:
+    """Wall seconds of ``deg cycle run EXAMPLE --no-plot`` per variant, medians of interleaved runs."""
     cmd = [sys.executable, "-m", "degcli", "cycle", "run", str(EXAMPLE), "--no-plot"]
-    env = {**os.environ, "DEG_ENGINE": env_engine}
-    subprocess.run(cmd, env=env, capture_output=True, check=True)  # a warm file cache
-    return _timed(lambda: subprocess.run(cmd, env=env, capture_output=True, check=True), repeat)[0]
+    base = {k: v for k, v in os.environ.items() if k not in ("DEG_ENGINE", "PYTHONPATH")}
+    variants = {"numpy": ({**base, "DEG_ENGINE": "numpy"}, ROOT), "compiled": ({**base, "DEG_ENGINE": "compiled"}, ROOT),
+                "auto": (base, ROOT)}
+    if baseline is not None:
+        variants["baseline"] = ({**base, "PYTHONPATH": str(baseline)}, baseline)
+    times = {k: [] for k in variants}
+    for r in range(repeat + 1):
+        for name, (env, cwd) in variants.items():
+            t0 = time.perf_counter()
+            subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, check=True)
+            if r:  # the first round warms the file cache
+                times[name].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def _startup() -> tuple[float, float]:
@@ -79,6 +92,8 @@ def main(argv=None):
     ap.add_argument("--sweep", type=int, default=2048, help="designs of the streamed sweep in time")
     ap.add_argument("--repeat", type=int, default=5, help="runs of the one design and of the process (median)")
     ap.add_argument("--skip-optimize", action="store_true", help="leave out the optimisation (the longest part)")
+    ap.add_argument("--skip-process", action="store_true", help="leave out the whole processes and the start-up")
+    ap.add_argument("--baseline", metavar="REV", help="also time the whole process of the commit REV (a git worktree)")
     args = ap.parse_args(argv)
 
     design = deg.load(EXAMPLE)
@@ -118,9 +133,23 @@ def main(argv=None):
     print(f"bench_engine_sweep: designs={args.sweep} numpy_rate={rate['numpy']:.0f} "
           f"compiled_rate={rate['compiled']:.0f} ratio={rate['compiled'] / rate['numpy']:.2f}")
 
-    proc = {name: _process_seconds(name, args.repeat) for name in ("numpy", "compiled")}
+    if args.skip_process:
+        return 0
+    checkout = None
+    if args.baseline:
+        sys.path.insert(0, str(ROOT / "scripts"))
+        from benchlib import remove_worktree, worktree
+
+        checkout = worktree(args.baseline, "bench_engine")
+    try:
+        proc = _process_seconds(args.repeat, checkout)
+    finally:
+        if checkout is not None:
+            remove_worktree(checkout)
+    tail = (f" baseline_s={proc['baseline']:.2f} auto_vs_baseline={proc['auto'] / proc['baseline']:.2f}"
+            if "baseline" in proc else "")
     print(f"bench_engine_process: numpy_s={proc['numpy']:.2f} compiled_s={proc['compiled']:.2f} "
-          f"ratio={proc['numpy'] / proc['compiled']:.2f}")
+          f"auto_s={proc['auto']:.2f}{tail}")
     import_s, first_s = _startup()
     print(f"bench_engine_startup: import_numba_s={import_s:.3f} first_call_s={first_s:.3f}")
     return 0
