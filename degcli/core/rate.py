@@ -448,13 +448,23 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     e_at, D_at, t_at = tr.e_ends[first, cols], D[first, cols], t0 + first * dt
     idx = np.flatnonzero(crossed)
     if idx.size:
+        taken = {}
+
+        def parts(J):  # the batch's parts for designs J, taken once per set of designs
+            key = J.tobytes()
+            if key not in taken:
+                everyone = J.size == n and bool(np.all(J == cols))
+                taken[key] = ((membrane, branches, ramp, leakage, bounds) if everyone else
+                              (membrane.take(J), branches.take(J), ramp.take(J),
+                               None if leakage is None else leakage.take(J), bounds.take(J)))
+            return taken[key]
+
         def partial_step(theta, J):  # the state a fraction theta into the bracketing step
-            lk = None if leakage is None else leakage.take(J)
-            b, r = branches.take(J), ramp.take(J)
+            m, b, r, lk, bd = parts(J)
             h = theta * dt[J]
-            one = step_leg(b, r, t_at[J], h, 1, e_at[J], lk, D_at[J], eps[J], membrane.loading.take(J), stages=False)
+            one = step_leg(b, r, t_at[J], h, 1, e_at[J], lk, D_at[J], eps[J], m.loading, stages=False)
             DD = D_at[J] if one.D_ends is None else one.D_ends[-1]
-            return _slack(membrane.take(J), b, bounds.take(J), r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
+            return _slack(m, b, bd, r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
 
         theta = find_root(lambda x, j: partial_step(x, idx[j])[0], np.zeros(idx.size), np.ones(idx.size),
                           xtol=1e-12)
@@ -478,9 +488,14 @@ class _Edge:
         self.eps = membrane.permittivity_F_per_m * np.ones(n)
 
     def take(self, J) -> "_Edge":
-        return _Edge(self.membrane.take(J), self.branches.take(J),
-                     None if self.leakage is None else self.leakage.take(J), self.bounds.take(J), self.ramp.take(J),
-                     self.force[J])
+        """The edge of designs J (taken once per set: a root search asks for the same sets again)."""
+        key = np.asarray(J).tobytes()
+        taken = self.__dict__.setdefault("_taken", {})
+        if key not in taken:
+            taken[key] = _Edge(self.membrane.take(J), self.branches.take(J),
+                               None if self.leakage is None else self.leakage.take(J), self.bounds.take(J),
+                               self.ramp.take(J), self.force[J])
+        return taken[key]
 
     def levels(self, t, e, cap_sq):
         """(stretch, rate, branch stress, the candidates for D^2 (the cap, then the EDGE_CURVES curves) stacked)."""
