@@ -5,7 +5,8 @@ The sweep: the seed's cycle (lambda 1 -> 4, 1 kV) on the preset vhb4910_viscoela
 leakage), N frequencies log-spaced from 0.01 to 10 Hz, on the batch engine (all designs stepping
 together). The baseline: :func:`solve_ivp_cycle`, one cycle per design by solve_ivp (Radau, rtol 1e-10)
 from the engine's own steady state, in a Python loop over a sample of the same designs, in the same
-process. Each design's steady state costs the engine several cycles; the baseline is timed per cycle,
+process. The batch runs once untimed first: the compiled engine's start-up (``scripts/bench_engine.py``
+reports it) is not the engine's speed. Each design's steady state costs the engine several cycles; the baseline is timed per cycle,
 so the ratio printed is per design-cycle and flatters the baseline (it is given the steady state).
 
 Ends with one line:
@@ -116,6 +117,7 @@ def main(argv=None):
     membrane, spec = design.batch(n)
     spec = replace(spec, frequency_Hz=np.geomspace(0.01, 10.0, n))
 
+    run_cycle(membrane, spec, design.shape)  # once untimed: the compiled engine's start-up is not its speed
     t0 = time.perf_counter()
     result = run_cycle(membrane, spec, design.shape)
     seconds = time.perf_counter() - t0
