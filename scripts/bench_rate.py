@@ -14,7 +14,7 @@ Ends with one line:
     bench_rate: designs=<n> seconds=<s> per_design_cycle_ms=<ms> solve_ivp_per_cycle_ms=<ms> speedup=<x> max_rel_diff=<x> max_residual=<x>
 
 With --sweep N, also a streamed sweep (``sweeps.stream_sweep``) of N values of phi_in on the example
-configs/vhb4910_viscoelastic.toml as it runs by default (chunks of RATE_CHUNK on a process per core),
+configs/vhb4910_viscoelastic.toml as it runs by default (chunks of core.batch.RATE_CHUNK on a process per core),
 against the same chunks on one thread (the earlier default), in the same process; one more line:
 
     bench_rate_sweep: designs=<n> rate=<designs/s> one_thread=<designs/s> ratio=<x>

@@ -17,20 +17,24 @@ from .membrane import Membrane
 from .verdict import verdict
 
 DEFAULT_CHUNK = 16384
-#: designs per chunk of cycles run in time: each keeps its legs sampled in time (steps x stages x designs
-#: arrays, ~10 MB each at this size). With the compiled engine a chunk's time is arithmetic, about the
-#: same per design from 64 designs up, so chunks are small enough for a sweep of a few thousand designs to
-#: use every core (2048 designs on two processes: 428 designs/s in one chunk of 2048, 887 in chunks of 512)
-RATE_CHUNK = 512
+#: designs per chunk of cycles run in time, by the engine that steps them (``core.engines``). Each chunk keeps
+#: its legs sampled in time (steps x stages x designs arrays). The numpy engine pays its steps' Python
+#: overhead once per chunk, so it wants large ones (2048 designs in one thread: 193 designs/s in chunks of
+#: 256, 385 of 1024, 450 of 2048); the compiled engine's chunk is arithmetic, about the same per design from
+#: 64 designs up, so its chunks are small enough for a sweep of a few thousand designs to use every core
+#: (2048 designs on two processes: 428 designs/s in one chunk of 2048, 887 in chunks of 512)
+RATE_CHUNK = {"numpy": 2048, "compiled": 512}
 
 
 def chunking(in_time: bool, chunk: int | None = None, workers: int | None = None) -> tuple[int, int]:
     """Designs per chunk and threads of a run of many designs (``chunk``, ``workers`` kept when given).
-    Cycles run in time: RATE_CHUNK on one thread, since a chunk's evaluation between its time loops holds
+    Cycles run in time: RATE_CHUNK of the engine on one thread, since a chunk's evaluation between its time loops holds
     the GIL much of the time (a streamed sweep runs chunks on processes instead, ``sweeps.stream_sweep``).
     Elastic cycles: DEFAULT_CHUNK on every core."""
     if in_time:
-        return chunk or RATE_CHUNK, workers or 1
+        from .engines import engine
+
+        return chunk or RATE_CHUNK[engine()], workers or 1
     return chunk or DEFAULT_CHUNK, workers or os.cpu_count() or 1
 
 def summarise(result, envelope: bool = False) -> dict[str, np.ndarray]:

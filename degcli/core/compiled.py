@@ -4,11 +4,13 @@ Each kernel steps every design's components over all of a leg's steps with the m
 ``core.integrate`` (the 5-stage SDIRK4, gamma = 1/4, Newton's method per stage with the exact derivative,
 the stage's slope from its solved equation) and the laws of ``core.viscoelastic``, in the order of the
 numpy engine: at each stage, Newton's iteration runs over all components of the batch together until
-every one has converged, so both engines take the same iterations and agree to the rounding of exp. The
-components of a batch are independent, so one iteration's work over them overlaps in the processor
-(lanes) instead of waiting on each Newton iteration's exp and divisions in turn. The stretch at every
-stage time is an input (the driver's, evaluated by the kinematics layer beforehand), so no material
-model is compiled here.
+every one has converged, so both engines take the same iterations and agree to the rounding of exp.
+
+Lanes: the arrays are component-major, (components, designs), and every loop that does a stage's work
+runs over the designs innermost, without a branch, so the compiler turns it into vector instructions (4
+designs at a time with AVX2). The one call that would stop it, ``exp``, is :func:`vexp`: the same
+function to an ulp, written in arithmetic the vector units do. The stretch at every stage time is an input
+(the driver's, evaluated by the kinematics layer beforehand), so no material model is compiled here.
 
 Imported only by ``core.stepping`` when the compiled engine runs: numba is not imported otherwise.
 Kernels are cached on disk (numba's ``cache=True``): a process pays compilation once per machine.
@@ -17,7 +19,8 @@ Kernels are cached on disk (numba's ``cache=True``): a process pays compilation 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from .integrate import A, GAMMA, NEWTON_ITERATIONS, NEWTON_RTOL
 
@@ -26,171 +29,205 @@ _A = np.zeros((_S, _S))
 for _i, _row in enumerate(A):
     _A[_i, : len(_row)] = _row
 
+_KERNEL = dict(cache=True, nogil=True, error_model="numpy")
 
-@njit(cache=True, nogil=True, error_model="numpy")
+
+@intrinsic
+def _bits_as_float(typingctx, bits):
+    """The float64 whose IEEE bits are the int64 ``bits`` (a bit cast, which vectorises)."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return sig, codegen
+
+
+#: 1 / k! for k = 13 down to 2: exp(r) on |r| <= ln 2 / 2 to its r^13 term (remainder below 5e-18)
+_INV_FACTORIALS = np.array([1.0 / float(np.prod(np.arange(1, k + 1))) for k in range(13, 1, -1)])
+
+
+@njit(inline="always", **_KERNEL)
+def vexp(x):
+    """exp(x) to an ulp of numpy's, branch-free: x = k ln 2 + r, exp(r) by its Taylor series, 2^k from its
+    bits. nan stays nan, overflow is inf, and below -708.4 it is 0 (numpy's subnormals are flushed)."""
+    k = np.floor(x * 1.4426950408889634 + 0.5)
+    r = (x - k * 0.6931471803691238) - k * 1.9082149292705877e-10  # ln 2 in two parts: r exact to rounding
+    p = _INV_FACTORIALS[0]
+    for q in range(1, _INV_FACTORIALS.size):
+        p = p * r + _INV_FACTORIALS[q]
+    p = (p * r + 1.0) * r + 1.0
+    kc = k if k > -1022.0 else -1022.0
+    kc = kc if kc < 1023.0 else 1023.0
+    y = p * _bits_as_float((np.int64(kc) + 1023) << 52)
+    y = np.inf if x > 709.782712893384 else y
+    return 0.0 if x < -708.3964185322641 else y
+
+
+@njit(**_KERNEL)
 def _start(s, y, slopes, dt, rhs, z):
-    """A stage's right-hand side and Newton start of every component (rows: designs): the step's start
+    """A stage's right-hand side and Newton start of every component (columns: designs): the step's start
     plus dt times the stages so far, then the previous stage's slope as a predictor."""
-    n, M = y.shape
-    for j in range(n):
-        h = dt[j]
-        hg = h * GAMMA
-        for c in range(M):
-            if s:
-                acc = _A[s, 0] * slopes[0, j, c]
+    M, n = y.shape
+    for c in range(M):
+        yc, rc, zc = y[c], rhs[c], z[c]
+        if s:
+            for j in range(n):
+                acc = _A[s, 0] * slopes[0, c, j]
                 for q in range(1, s):
-                    acc = acc + _A[s, q] * slopes[q, j, c]
-                r = y[j, c] + h * acc
-                rhs[j, c] = r
-                z[j, c] = r + hg * slopes[s - 1, j, c]
-            else:
-                rhs[j, c] = y[j, c]
-                z[j, c] = y[j, c]
+                    acc = acc + _A[s, q] * slopes[q, c, j]
+                r = yc[j] + dt[j] * acc
+                rc[j] = r
+                zc[j] = r + (dt[j] * GAMMA) * slopes[s - 1, c, j]
+        else:
+            for j in range(n):
+                rc[j] = yc[j]
+                zc[j] = yc[j]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_KERNEL)
 def _slopes(s, dt, rhs, z, fz, slopes):
     """The stage's slope from its solved equation, (z - rhs) / (dt gamma), where the step has a length."""
-    n, M = z.shape
-    for j in range(n):
-        hg = dt[j] * GAMMA
-        for c in range(M):
-            slopes[s, j, c] = (z[j, c] - rhs[j, c]) / hg if hg > 0 else fz[j, c]
+    M, n = z.shape
+    for c in range(M):
+        for j in range(n):
+            hg = dt[j] * GAMMA
+            slopes[s, c, j] = (z[c, j] - rhs[c, j]) / hg if hg > 0 else fz[c, j]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_KERNEL)
 def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
-    """The equal-biaxial branches (viscoelastic.branch_flow, q = 4): log_lam (steps, stages, n) the driven
-    ln lambda at the stage times, tau, G and e (n, N), dt (n,). Writes the stage values into E (steps,
-    stages, n, N; or (0, ...) to keep none), the step ends into e_ends (steps + 1, n, N), with
-    ``sensitivity`` d e_end / d e_start into de (n, N), and at every stage (into SB and VB, (steps, stages,
-    n); or (0, ...)) sum G_i (x_i^2 - x_i^-4) (the branches' stress times lambda) and the dissipation rate
-    sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches.stress_and_dissipation forms them."""
+    """The equal-biaxial branches (viscoelastic.branch_flow, q = 4), component-major: log_lam (steps,
+    stages, n) the driven ln lambda at the stage times, tau, G and e (N, n), dt (n,). Writes the stage values
+    into E (steps, stages, N, n; or (0, ...) to keep none), the step ends into e_ends (steps + 1, N, n),
+    with ``sensitivity`` d e_end / d e_start into de (N, n), and at every stage (into SB and VB, (steps,
+    stages, n); or (0, ...)) sum G_i (x_i^2 - x_i^-4) (the branches' stress times lambda) and the
+    dissipation rate sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches forms them."""
     steps = log_lam.shape[0]
-    n, N = e.shape
+    N, n = e.shape
     keep = E.shape[0] > 0
     values = SB.shape[0] > 0
     y = e.copy()
     k_tau = 1.0 / (6.0 * tau)
-    slopes = np.empty((_S, n, N))
-    dslopes = np.empty((_S, n, N))
-    rhs = np.empty((n, N))
-    z = np.empty((n, N))
-    fz = np.zeros((n, N))
-    dfz = np.zeros((n, N))
-    last_dz = np.ones((n, N))
+    slopes = np.empty((_S, N, n))
+    dslopes = np.empty((_S, N, n))
+    rhs = np.empty((N, n))
+    z = np.empty((N, n))
+    fz = np.zeros((N, n))
+    dfz = np.zeros((N, n))
+    last_dz = np.ones((N, n))
     de[:, :] = 1.0
     e_ends[0] = y
     for k in range(steps):
         for s in range(_S):
             _start(s, y, slopes, dt, rhs, z)
+            L = log_lam[k, s]
             for _ in range(NEWTON_ITERATIONS):
-                done = True
-                for j in range(n):
-                    L = log_lam[k, s, j]
-                    hg = dt[j] * GAMMA
-                    for i in range(N):
-                        x = np.exp(L - z[j, i])
+                bad = 0
+                for i in range(N):
+                    zi, ri, ki, fi, di = z[i], rhs[i], k_tau[i], fz[i], dfz[i]
+                    for j in range(n):
+                        hg = dt[j] * GAMMA
+                        x = vexp(L[j] - zi[j])
                         x2 = x * x
                         xq = 1.0 / (x2 * x2)
-                        f = (x2 - xq) * k_tau[j, i]
-                        df = -(2.0 * x2 + 4.0 * xq) * k_tau[j, i]
-                        step = (z[j, i] - rhs[j, i] - hg * f) / (1.0 - hg * df)
-                        zz = z[j, i] - step
-                        z[j, i] = zz
-                        fz[j, i] = f
-                        dfz[j, i] = df
-                        if not abs(step) <= NEWTON_RTOL * (1.0 + abs(zz)):
-                            done = False
-                if done:
+                        f = (x2 - xq) * ki[j]
+                        df = -(2.0 * x2 + 4.0 * xq) * ki[j]
+                        step = (zi[j] - ri[j] - hg * f) / (1.0 - hg * df)
+                        zz = zi[j] - step
+                        zi[j] = zz
+                        fi[j] = f
+                        di[j] = df
+                        bad += 0 if abs(step) <= NEWTON_RTOL * (1.0 + abs(zz)) else 1
+                if bad == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
             if keep:
                 E[k, s] = z
             if values:
-                for j in range(n):
-                    L = log_lam[k, s, j]
-                    acc_s = 0.0
-                    acc_v = 0.0
-                    for i in range(N):
-                        x = np.exp(L - z[j, i])
+                sb, vb = SB[k, s], VB[k, s]
+                sb[:] = 0.0
+                vb[:] = 0.0
+                for i in range(N):
+                    zi, Gi, ti = z[i], G[i], tau[i]
+                    for j in range(n):
+                        x = vexp(L[j] - zi[j])
                         x2 = x * x
                         d = x2 - 1.0 / (x2 * x2)
-                        acc_s += G[j, i] * d
-                        acc_v += G[j, i] * (d * d) / (3.0 * tau[j, i])
-                    SB[k, s, j] = acc_s
-                    VB[k, s, j] = acc_v
+                        sb[j] += Gi[j] * d
+                        vb[j] += Gi[j] * (d * d) / (3.0 * ti[j])
             if sensitivity:
-                for j in range(n):
-                    h = dt[j]
-                    hg = h * GAMMA
-                    for i in range(N):
+                for i in range(N):
+                    for j in range(n):
+                        h = dt[j]
                         drhs = 1.0
                         for q in range(s):
-                            drhs = drhs + h * _A[s, q] * dslopes[q, j, i]
-                        dz = drhs / (1.0 - hg * dfz[j, i])
-                        dslopes[s, j, i] = dfz[j, i] * dz
-                        last_dz[j, i] = dz
+                            drhs = drhs + h * _A[s, q] * dslopes[q, i, j]
+                        dz = drhs / (1.0 - (h * GAMMA) * dfz[i, j])
+                        dslopes[s, i, j] = dfz[i, j] * dz
+                        last_dz[i, j] = dz
         y[:, :] = z
         e_ends[k + 1] = y
         if sensitivity:
-            for j in range(n):
-                for i in range(N):
-                    de[j, i] = de[j, i] * last_dz[j, i]
+            for i in range(N):
+                for j in range(n):
+                    de[i, j] = de[i, j] * last_dz[i, j]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_KERNEL)
 def paired_flow(log1, log2, tau, e, dt, E, e_ends):
-    """Branches with two viscous stretches each, flowing isotropically (viscoelastic.PlanarBranches.flow):
-    log1, log2 (steps, stages, n) ln lambda1 and ln lambda2 at the stage times, tau (n, N), e (n, 2 N) (the
-    first stretches, then the second). Writes E and e_ends as :func:`flow` does."""
+    """Branches with two viscous stretches each, flowing isotropically (viscoelastic.PlanarBranches.flow),
+    component-major: log1, log2 (steps, stages, n) ln lambda1 and ln lambda2 at the stage times, tau (N, n),
+    e (2 N, n) (the first stretches, then the second). Writes E and e_ends as :func:`flow` does."""
     steps = log1.shape[0]
-    n, N = tau.shape
+    N, n = tau.shape
     keep = E.shape[0] > 0
     y = e.copy()
     k_tau = 1.0 / (6.0 * tau)
-    slopes = np.empty((_S, n, 2 * N))
-    rhs = np.empty((n, 2 * N))
-    z = np.empty((n, 2 * N))
-    fz = np.zeros((n, 2 * N))
+    slopes = np.empty((_S, 2 * N, n))
+    rhs = np.empty((2 * N, n))
+    z = np.empty((2 * N, n))
+    fz = np.zeros((2 * N, n))
     e_ends[0] = y
     for k in range(steps):
         for s in range(_S):
             _start(s, y, slopes, dt, rhs, z)
+            L1, L2 = log1[k, s], log2[k, s]
             for _ in range(NEWTON_ITERATIONS):
-                done = True
-                for j in range(n):
-                    L1 = log1[k, s, j]
-                    L2 = log2[k, s, j]
-                    hg = dt[j] * GAMMA
-                    for i in range(N):
-                        kt = k_tau[j, i]
-                        z1 = z[j, i]
-                        z2 = z[j, N + i]
-                        x1 = np.exp(2.0 * (L1 - z1))
-                        x2 = np.exp(2.0 * (L2 - z2))
+                bad = 0
+                for i in range(N):
+                    u, v, ru, rv, kt, fu, fv = z[i], z[N + i], rhs[i], rhs[N + i], k_tau[i], fz[i], fz[N + i]
+                    for j in range(n):
+                        hg = dt[j] * GAMMA
+                        z1 = u[j]
+                        z2 = v[j]
+                        x1 = vexp(2.0 * (L1[j] - z1))
+                        x2 = vexp(2.0 * (L2[j] - z2))
                         x3 = 1.0 / (x1 * x2)
-                        f1 = (2.0 * x1 - x2 - x3) * kt
-                        f2 = (2.0 * x2 - x1 - x3) * kt
-                        J11 = (-4.0 * x1 - 2.0 * x3) * kt
-                        J12 = (2.0 * x2 - 2.0 * x3) * kt
-                        J21 = (2.0 * x1 - 2.0 * x3) * kt
-                        J22 = (-4.0 * x2 - 2.0 * x3) * kt
-                        q1 = z1 - rhs[j, i] - hg * f1
-                        q2 = z2 - rhs[j, N + i] - hg * f2
-                        a11, a12, a21, a22 = 1.0 - hg * J11, -hg * J12, -hg * J21, 1.0 - hg * J22
+                        f1 = (2.0 * x1 - x2 - x3) * kt[j]
+                        f2 = (2.0 * x2 - x1 - x3) * kt[j]
+                        J11 = (-4.0 * x1 - 2.0 * x3) * kt[j]
+                        J12 = (2.0 * x2 - 2.0 * x3) * kt[j]
+                        J21 = (2.0 * x1 - 2.0 * x3) * kt[j]
+                        J22 = (-4.0 * x2 - 2.0 * x3) * kt[j]
+                        q1 = z1 - ru[j] - hg * f1
+                        q2 = z2 - rv[j] - hg * f2
+                        a11 = 1.0 - hg * J11
+                        a12 = -hg * J12
+                        a21 = -hg * J21
+                        a22 = 1.0 - hg * J22
                         det = a11 * a22 - a12 * a21
                         st1 = (a22 * q1 - a12 * q2) / det
                         st2 = (a11 * q2 - a21 * q1) / det
                         z1 = z1 - st1
                         z2 = z2 - st2
-                        z[j, i] = z1
-                        z[j, N + i] = z2
-                        fz[j, i] = f1
-                        fz[j, N + i] = f2
-                        if not (abs(st1) <= NEWTON_RTOL * (1.0 + abs(z1)) and abs(st2) <= NEWTON_RTOL * (1.0 + abs(z2))):
-                            done = False
-                if done:
+                        u[j] = z1
+                        v[j] = z2
+                        fu[j] = f1
+                        fv[j] = f2
+                        ok = abs(st1) <= NEWTON_RTOL * (1.0 + abs(z1)) and abs(st2) <= NEWTON_RTOL * (1.0 + abs(z2))
+                        bad += 0 if ok else 1
+                if bad == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
             if keep:
@@ -199,7 +236,7 @@ def paired_flow(log1, log2, tau, e, dt, E, e_ends):
         e_ends[k + 1] = y
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_KERNEL)
 def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
     """The charge leaking through the film (viscoelastic.Leakage.displacement_rate): areal (steps, stages, n)
     the areal stretch at the stage times, sigma_0, field_scale, eps, D0, dt (n,). Writes the stage values
@@ -207,34 +244,35 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
     steps = areal.shape[0]
     n = D0.shape[0]
     keep = Dst.shape[0] > 0
-    y = D0.copy().reshape((n, 1))
-    slopes = np.empty((_S, n, 1))
-    rhs = np.empty((n, 1))
-    z = np.empty((n, 1))
-    fz = np.zeros((n, 1))
+    y = D0.copy().reshape((1, n))
+    slopes = np.empty((_S, 1, n))
+    rhs = np.empty((1, n))
+    z = np.empty((1, n))
+    fz = np.zeros((1, n))
     D_ends[0] = D0
     for k in range(steps):
         for s in range(_S):
             _start(s, y, slopes, dt, rhs, z)
+            a = areal[k, s]
+            zs, rs, fs = z[0], rhs[0], fz[0]
             for _ in range(NEWTON_ITERATIONS):
-                done = True
+                bad = 0
                 for j in range(n):
                     hg = dt[j] * GAMMA
-                    zj = z[j, 0]
-                    E = zj / (eps[j] * areal[k, s, j])
-                    sig = sigma_0[j] * np.exp(abs(E) / field_scale[j])
+                    zj = zs[j]
+                    E = zj / (eps[j] * a[j])
+                    sig = sigma_0[j] * vexp(abs(E) / field_scale[j])
                     f = -sig * zj / eps[j]
                     df = -(sig / eps[j]) * (1.0 + abs(E) / field_scale[j])
-                    step = (zj - rhs[j, 0] - hg * f) / (1.0 - hg * df)
+                    step = (zj - rs[j] - hg * f) / (1.0 - hg * df)
                     zj = zj - step
-                    z[j, 0] = zj
-                    fz[j, 0] = f
-                    if not abs(step) <= NEWTON_RTOL * (1.0 + abs(zj)):
-                        done = False
-                if done:
+                    zs[j] = zj
+                    fs[j] = f
+                    bad += 0 if abs(step) <= NEWTON_RTOL * (1.0 + abs(zj)) else 1
+                if bad == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
             if keep:
-                Dst[k, s] = z[:, 0]
+                Dst[k, s] = z[0]
         y[:, :] = z
-        D_ends[k + 1] = y[:, 0]
+        D_ends[k + 1] = y[0]

@@ -142,34 +142,35 @@ def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, se
 
 def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages, values):
     kernels = _kernels()
-    e = np.ascontiguousarray(e0, float)
+    e = np.asarray(e0, float)
     n, K = e.shape
+    eT = np.ascontiguousarray(e.T)  # the kernels are component-major: designs innermost, in lanes
     dt = np.asarray(dt, float) * np.ones(n)
     T = stage_times(np.asarray(t0, float) * np.ones(n), dt, steps)
     lam = ramp.at(T)[0]
     keep = steps if stages else 0
-    E = np.empty((keep, len(C), n, K))
-    e_ends = np.empty((steps + 1, n, K))
-    de = np.ones((n, K))
+    E = np.empty((keep, len(C), K, n))
+    e_ends = np.empty((steps + 1, K, n))
+    de = np.ones((K, n))
     stage_values = None
     if K and branches.paired:
         log1, log2 = branches.drive_logs(lam)
-        kernels.paired_flow(np.ascontiguousarray(log1), np.ascontiguousarray(log2),
-                            np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K // 2))), e, dt, E, e_ends)
+        tau = np.ascontiguousarray((branches.relaxation_times_s * np.ones((n, K // 2))).T)
+        kernels.paired_flow(np.ascontiguousarray(log1), np.ascontiguousarray(log2), tau, eT, dt, E, e_ends)
         if values:
-            stage_values = branches.state_values(lam, E)
+            stage_values = branches.state_values(lam, E.transpose(0, 1, 3, 2))
     elif K:
         SB, VB = (np.empty((steps if values else 0, len(C), n)) for _ in range(2))
-        kernels.flow(np.ascontiguousarray(np.log(lam)), np.ascontiguousarray(branches.relaxation_times_s * np.ones((n, K))),
-                     np.ascontiguousarray(branches.shear_moduli_Pa * np.ones((n, K))), e, dt, bool(sensitivity), E,
+        kernels.flow(np.ascontiguousarray(np.log(lam)), np.ascontiguousarray((branches.relaxation_times_s * np.ones((n, K))).T),
+                     np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((n, K))).T), eT, dt, bool(sensitivity), E,
                      e_ends, de, SB, VB)
         if values:
             s_br = SB / lam
             stage_values = (s_br, s_br, VB)
     else:
-        e_ends[:] = e
+        e_ends[:] = eT
         if values:
-            stage_values = branches.state_values(lam, E)
+            stage_values = branches.state_values(lam, E.transpose(0, 1, 3, 2))
     Dst = D_ends = None
     if leakage is not None:
         areal = loading.areal_stretch(lam)
@@ -178,5 +179,6 @@ def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading,
         kernels.leak(np.ascontiguousarray(areal), leakage.sigma_0_S_per_m * np.ones(n),
                      leakage.field_scale_V_per_m * np.ones(n), np.asarray(eps, float) * np.ones(n),
                      np.asarray(D0, float) * np.ones(n), dt, Dst, D_ends)
-    sens = de if sensitivity and K and not branches.paired else None
-    return Trajectory(E if stages else None, Dst if stages else None, e_ends, D_ends, sens, stage_values)
+    sens = de.T if sensitivity and K and not branches.paired else None
+    return Trajectory(E.transpose(0, 1, 3, 2) if stages else None, Dst if stages else None,
+                      e_ends.transpose(0, 2, 1), D_ends, sens, stage_values)
