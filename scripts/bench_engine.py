@@ -9,7 +9,7 @@ measured with ``deg.using_engine("numpy")`` and then ``deg.using_engine("compile
   --objective power --vary phi_in --vary lambda_m=3..5``), with the optima's difference;
 - a streamed sweep in time of N values of phi_in (``sweeps.stream_sweep`` as ``deg sweep`` runs it: chunks
   on a process per core), in designs/s;
-- ``deg cycle run configs/vhb4910_viscoelastic.toml --no-plot`` as a whole process (wall time, medians of
+- ``deg cycle run configs/vhb4910_viscoelastic.toml --no-plot`` as a whole process (CPU time, medians of
   interleaved runs): with ``DEG_ENGINE=numpy``, ``=compiled``, unset (``auto``: one design run once stays on
   numpy, see ``core.engines``) and, with ``--baseline REV``, the commit REV from a git worktree; ``import
   numba`` and the kernels' first call are timed in fresh processes of their own.
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -51,7 +52,8 @@ def _timed(f, repeat=1):
 
 
 def _process_seconds(repeat: int, baseline: Path | None) -> dict[str, float]:
-    """Wall seconds of ``deg cycle run EXAMPLE --no-plot`` per variant, medians of interleaved runs."""
+    """CPU seconds (user + system: less moved by the machine's other load than wall time) of ``deg cycle run
+    EXAMPLE --no-plot`` per variant, medians of interleaved runs."""
     cmd = [sys.executable, "-m", "degcli", "cycle", "run", str(EXAMPLE), "--no-plot"]
     base = {k: v for k, v in os.environ.items() if k not in ("DEG_ENGINE", "PYTHONPATH")}
     variants = {"numpy": ({**base, "DEG_ENGINE": "numpy"}, ROOT), "compiled": ({**base, "DEG_ENGINE": "compiled"}, ROOT),
@@ -61,25 +63,24 @@ def _process_seconds(repeat: int, baseline: Path | None) -> dict[str, float]:
     times = {k: [] for k in variants}
     for r in range(repeat + 1):
         for name, (env, cwd) in variants.items():
-            t0 = time.perf_counter()
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, check=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
             if r:  # the first round warms the file cache
-                times[name].append(time.perf_counter() - t0)
+                times[name].append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
     return {k: statistics.median(v) for k, v in times.items()}
 
 
 def _startup() -> tuple[float, float]:
-    """(import numba, the first call of the cached kernels: one leg stepped) in a fresh process [s]."""
-    code = ("import time; t0 = time.perf_counter(); import numba; t1 = time.perf_counter(); "
-            "import numpy as np; from degcli.core import compiled; "
-            "E = np.empty((1, 5, 1, 1)); ends = np.empty((2, 1, 1)); de = np.empty((1, 1)); "
-            "t2 = time.perf_counter(); "
-            "compiled.flow(np.zeros((1, 5, 1)), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)), np.full(1, 0.1), True, E, ends, de, np.empty((1, 5, 1)), np.empty((1, 5, 1))); "
-            "compiled.paired_flow(np.zeros((1, 5, 1)), np.zeros((1, 5, 1)), np.ones((1, 1)), np.zeros((1, 2)), "
-            "np.full(1, 0.1), np.empty((1, 5, 1, 2)), np.empty((2, 1, 2))); "
-            "compiled.leak(np.ones((1, 5, 1)), np.ones(1), np.ones(1), np.ones(1), np.ones(1), np.full(1, 0.1), "
-            "np.empty((1, 5, 1)), np.empty((2, 1))); "
-            "print(t1 - t0, time.perf_counter() - t2)")
+    """(import numba, the compiled engine's first run beyond its second: loading the cached kernels) in a
+    fresh process [s]."""
+    code = ("import time; t0 = time.perf_counter(); import numba; t1 = time.perf_counter(); import degcli as deg; "
+            f"d = deg.load({str(EXAMPLE)!r}); times = []\n"
+            "for _ in range(2):\n"
+            "    t = time.perf_counter()\n"
+            "    with deg.using_engine('compiled'): deg.run_cycle(d)\n"
+            "    times.append(time.perf_counter() - t)\n"
+            "print(t1 - t0, times[0] - times[1])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), float(out[1])
 
