@@ -136,12 +136,13 @@ def test_a_second_start_imports_neither_pint_scipy_dask_nor_matplotlib(tmp_path)
     assert not imported(second) & {"pint", "scipy", "dask", "matplotlib", "pandas", "pyarrow", "xarray"}
 
 
-def test_no_plot_never_imports_matplotlib():
+def test_no_plot_never_imports_matplotlib_nor_an_elastic_run_the_compiler():
     code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
-            "r = CliRunner().invoke(app, ['cycle', 'run', '--no-plot', '--json']); "
-            "assert r.exit_code == 0, r.output; print('matplotlib' in sys.modules)")
+            "r = CliRunner().invoke(app, ['cycle', 'run', '--no-plot', '--json']); assert r.exit_code == 0, r.output; "
+            "h = CliRunner().invoke(app, ['--help']); assert h.exit_code == 0; "
+            "print('matplotlib' in sys.modules, 'numba' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert proc.stdout.strip() == "False"
+    assert proc.stdout.split() == ["False", "False"]
 
 
 def test_brackets_in_names_paths_and_sources_are_shown_not_read_as_markup(tmp_path):

@@ -175,14 +175,6 @@ def test_deg_engine_from_the_command_line(value, message):
         assert proc.returncode == 1 and proc.stderr.strip() == message and proc.stdout == ""
 
 
-def test_elastic_commands_and_help_never_import_the_compiler():
-    code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
-            "r = CliRunner().invoke(app, ['cycle', 'run', '--no-plot', '--json']); assert r.exit_code == 0; "
-            "h = CliRunner().invoke(app, ['--help']); assert h.exit_code == 0; print('numba' in sys.modules)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert proc.stdout.strip() == "False"
-
-
 def test_unphysical_inputs_are_nan_by_either_engine_never_an_exception():
     """A relaxation time of zero or a stretch of nan gives nan where numpy does (the command line reports
     such a design as infeasible); the compiled kernels divide as numpy does, without raising."""

@@ -64,6 +64,15 @@ def vexp(x):
     return 0.0 if x < -708.3964185322641 else y
 
 
+@njit(inline="always", **_KERNEL)
+def _newton(z, rhs, hg, f, df):
+    """One Newton step of a stage equation z - rhs - hg f(z) = 0 with f's derivative df: the new z and whether
+    the step was within NEWTON_RTOL (the numpy engine's test)."""
+    step = (z - rhs - hg * f) / (1.0 - hg * df)
+    zz = z - step
+    return zz, abs(step) <= NEWTON_RTOL * (1.0 + abs(zz))
+
+
 @njit(**_KERNEL)
 def _start(s, y, slopes, dt, rhs, z):
     """A stage's right-hand side and Newton start of every component (columns: designs): the step's start
@@ -133,12 +142,10 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                         xq = 1.0 / (x2 * x2)
                         f = (x2 - xq) * ki[j]
                         df = -(2.0 * x2 + 4.0 * xq) * ki[j]
-                        step = (zi[j] - ri[j] - hg * f) / (1.0 - hg * df)
-                        zz = zi[j] - step
-                        zi[j] = zz
+                        zi[j], ok = _newton(zi[j], ri[j], hg, f, df)
                         fi[j] = f
                         di[j] = df
-                        bad += 0 if abs(step) <= NEWTON_RTOL * (1.0 + abs(zz)) else 1
+                        bad += 0 if ok else 1
                 if bad == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
@@ -264,11 +271,9 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
                     sig = sigma_0[j] * vexp(abs(E) / field_scale[j])
                     f = -sig * zj / eps[j]
                     df = -(sig / eps[j]) * (1.0 + abs(E) / field_scale[j])
-                    step = (zj - rs[j] - hg * f) / (1.0 - hg * df)
-                    zj = zj - step
-                    zs[j] = zj
+                    zs[j], ok = _newton(zj, rs[j], hg, f, df)
                     fs[j] = f
-                    bad += 0 if abs(step) <= NEWTON_RTOL * (1.0 + abs(zj)) else 1
+                    bad += 0 if ok else 1
                 if bad == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
