@@ -10,16 +10,16 @@ measured with ``deg.using_engine("numpy")`` and then ``deg.using_engine("compile
 - a streamed sweep in time of N values of phi_in (``sweeps.stream_sweep`` as ``deg sweep`` runs it: chunks
   on a process per core), in designs/s;
 - ``deg cycle run configs/vhb4910_viscoelastic.toml --no-plot`` as a whole process (CPU time, medians of
-  interleaved runs): with ``DEG_ENGINE=numpy``, ``=compiled``, unset (``auto``: one design run once stays on
-  numpy, see ``core.engines``) and, with ``--baseline REV``, the commit REV from a git worktree; ``import
-  numba`` and the kernels' first call are timed in fresh processes of their own.
+  interleaved runs): with ``DEG_ENGINE=numpy``, with ``=compiled`` (the default where numba is installed)
+  and, with ``--baseline REV``, the commit REV from a git worktree; ``import numba`` and the compiled
+  engine's first run beyond its second are timed in a fresh process of their own.
 
 One line each:
 
     bench_engine_one: numpy_ms=<ms> compiled_ms=<ms> ratio=<x>
     bench_engine_optimize: numpy_s=<s> compiled_s=<s> ratio=<x> best_rel_diff=<x>
     bench_engine_sweep: designs=<n> numpy_rate=<designs/s> compiled_rate=<designs/s> ratio=<x>
-    bench_engine_process: numpy_s=<s> compiled_s=<s> auto_s=<s> [baseline_s=<s> auto_vs_baseline=<x>]
+    bench_engine_process: numpy_s=<s> compiled_s=<s> [baseline_s=<s> compiled_vs_baseline=<x>]
     bench_engine_startup: import_numba_s=<s> first_call_s=<s>
 
 Usage: python scripts/bench_engine.py [--sweep N] [--repeat R] [--skip-optimize] [--skip-process] [--baseline REV]
@@ -56,8 +56,7 @@ def _process_seconds(repeat: int, baseline: Path | None) -> dict[str, float]:
     EXAMPLE --no-plot`` per variant, medians of interleaved runs."""
     cmd = [sys.executable, "-m", "degcli", "cycle", "run", str(EXAMPLE), "--no-plot"]
     base = {k: v for k, v in os.environ.items() if k not in ("DEG_ENGINE", "PYTHONPATH")}
-    variants = {"numpy": ({**base, "DEG_ENGINE": "numpy"}, ROOT), "compiled": ({**base, "DEG_ENGINE": "compiled"}, ROOT),
-                "auto": (base, ROOT)}
+    variants = {"numpy": ({**base, "DEG_ENGINE": "numpy"}, ROOT), "compiled": ({**base, "DEG_ENGINE": "compiled"}, ROOT)}
     if baseline is not None:
         variants["baseline"] = ({**base, "PYTHONPATH": str(baseline)}, baseline)
     times = {k: [] for k in variants}
@@ -147,10 +146,9 @@ def main(argv=None):
     finally:
         if checkout is not None:
             remove_worktree(checkout)
-    tail = (f" baseline_s={proc['baseline']:.2f} auto_vs_baseline={proc['auto'] / proc['baseline']:.2f}"
+    tail = (f" baseline_s={proc['baseline']:.2f} compiled_vs_baseline={proc['compiled'] / proc['baseline']:.2f}"
             if "baseline" in proc else "")
-    print(f"bench_engine_process: numpy_s={proc['numpy']:.2f} compiled_s={proc['compiled']:.2f} "
-          f"auto_s={proc['auto']:.2f}{tail}")
+    print(f"bench_engine_process: numpy_s={proc['numpy']:.2f} compiled_s={proc['compiled']:.2f}{tail}")
     import_s, first_s = _startup()
     print(f"bench_engine_startup: import_numba_s={import_s:.3f} first_call_s={first_s:.3f}")
     return 0

@@ -194,33 +194,16 @@ def test_unphysical_inputs_are_nan_by_either_engine_never_an_exception():
     assert np.isfinite(legs["compiled"].e_ends[-1, 2]).all()
 
 
-def test_an_unchosen_run_compiles_when_the_work_repays_the_compilers_start(monkeypatch):
-    monkeypatch.delenv("DEG_ENGINE", raising=False)
-    monkeypatch.setattr(engines, "_runs", [0])
-    monkeypatch.delitem(sys.modules, "degcli.core.compiled", raising=False)
-    assert engines.engine_for(1) == "numpy"  # one design run once: numpy is done before numba has started
-    assert engines.engine_for(1) == "compiled"  # a second run repays it
-    monkeypatch.setattr(engines, "_runs", [0])
-    assert engines.engine_for(engines.COMPILE_FROM_DESIGNS) == "compiled"  # so does a batch this large
-    monkeypatch.setattr(engines, "_runs", [0])
-    monkeypatch.setitem(sys.modules, "degcli.core.compiled", object())
-    assert engines.engine_for(1) == "compiled"  # kernels loaded: always
-    with engines.using("numpy"):
-        assert engines.engine_for(10**6) == "numpy"
-    monkeypatch.setenv("DEG_ENGINE", "numpy")
-    assert engines.engine_for(10**6) == "numpy"
-    monkeypatch.setattr(engines, "compiled_available", lambda: False)
-    monkeypatch.delenv("DEG_ENGINE")
-    assert engines.engine_for(10**6) == "numpy"
-
-
-def test_one_design_in_time_from_the_command_line_runs_without_starting_the_compiler():
+@pytest.mark.parametrize("engine, imported", [("numpy", "False"), ("", "True")])
+def test_the_numpy_engine_runs_in_time_without_numba(engine, imported):
+    """The fallback needs no compiler: with DEG_ENGINE=numpy a cycle in time never imports numba (as where the
+    extra is absent); unchosen, numba is installed here, and the compiled engine runs."""
     code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
             f"r = CliRunner().invoke(app, ['cycle', 'run', {str(EXAMPLE)!r}, '--no-plot', '--json']); "
             "assert r.exit_code == 0, r.output; print('numba' in sys.modules)")
-    env = {k: v for k, v in os.environ.items() if k != "DEG_ENGINE"}
+    env = {**{k: v for k, v in os.environ.items() if k != "DEG_ENGINE"}, **({"DEG_ENGINE": engine} if engine else {})}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
-    assert proc.stdout.strip() == "False"
+    assert proc.stdout.strip() == imported
 
 
 def test_the_engine_benchmark_runs_small(capsys, monkeypatch):

@@ -1,28 +1,21 @@
 """Which engine steps cycles in time (``core.stepping``): "numpy", the reference, or "compiled" (numba).
 
-Chosen by :func:`using` (innermost block), else the environment's ``DEG_ENGINE``. Unchosen, a run in time
-takes the compiled engine where numba is installed and the work repays the compiler's start-up (about
-0.9 s a process: importing numba, and the scipy.linalg it checks for BLAS, then loading the cached
-kernels; a numpy batch of about COMPILE_FROM_DESIGNS designs costs as much): a batch that large, a second
-run in this process, or any run once the kernels are loaded (:func:`engine_for`). So a single design
-run once (``deg cycle run``) stays on numpy, and sweeps, optimisations and a session's repeated runs
-compile. Reading the choice imports neither numpy nor numba, so the command line checks ``DEG_ENGINE``
-before anything else.
+Chosen by :func:`using` (innermost block), else the environment's ``DEG_ENGINE``, else compiled where numba
+is installed. The choice never depends on the work at hand or on what ran before: the same design gives
+the same numbers, bit for bit, however often and in whatever order it runs (the engines agree to 1e-10,
+not to the bit). The compiled engine's start-up, about 0.8 s a process (importing numba, and the
+scipy.linalg it imports to check for BLAS, then loading the cached kernels), is paid once. Reading the
+choice imports neither numpy nor numba, so the command line checks ``DEG_ENGINE`` before anything else.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from contextlib import contextmanager
 from functools import cache
 
 ENGINES = ("numpy", "compiled")
-#: a batch in time of this many designs loads the compiler (when no engine is chosen): about the size of a
-#: numpy batch that costs as much as the compiler's start-up
-COMPILE_FROM_DESIGNS = 32
 _chosen: list = []  # the engine set by using(), innermost last
-_runs: list = [0]  # runs in time in this process that were not given an engine
 
 
 @cache
@@ -57,16 +50,3 @@ def using(name: str):
         yield
     finally:
         _chosen.pop()
-
-
-def engine_for(designs: int) -> str:
-    """The engine of a run in time of a batch of ``designs`` designs: the chosen one (:func:`using`,
-    ``DEG_ENGINE``); unchosen, compiled where numba is installed and the work repays its start-up (the
-    kernels already loaded, a second run in this process, or a batch of COMPILE_FROM_DESIGNS or more),
-    else numpy. Counts the run."""
-    chosen = bool(_chosen) or bool(os.environ.get("DEG_ENGINE", "").strip())
-    runs, _runs[0] = _runs[0], _runs[0] + 1
-    if chosen or not compiled_available():
-        return engine()
-    loaded = __package__ + ".compiled" in sys.modules
-    return "compiled" if loaded or runs or designs >= COMPILE_FROM_DESIGNS else "numpy"

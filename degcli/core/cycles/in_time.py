@@ -14,7 +14,7 @@ from functools import cache, cached_property
 
 import numpy as np
 
-from .. import engines, limits
+from .. import limits
 from ..legs import ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch, no_charge
 from ..membrane import Membrane
 from ..rate import (
@@ -224,11 +224,7 @@ class InTime(CycleResult):
     @classmethod
     def run(cls, membrane: Membrane, spec: CycleSpec, steps: int = DEFAULT_STEPS) -> "InTime":
         n = batch_size(membrane, spec)
-        with engines.using(engines.engine_for(n)):  # the time loop's engine, by the work at hand
-            return cls._run(membrane, spec.broadcast(n), n, steps)
-
-    @classmethod
-    def _run(cls, membrane: Membrane, spec: CycleSpec, n: int, steps: int) -> "InTime":
+        spec = spec.broadcast(n)
         branches, leakage = branches_of(membrane, n), leakage_of(membrane, n)
         ramps = cycle_ramps(spec, n)
         relaxed = branches.relaxed(spec.lambda_min)
