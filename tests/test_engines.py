@@ -215,3 +215,34 @@ def test_the_engine_benchmark_runs_small(capsys, monkeypatch):
     one = next(x for x in out.splitlines() if x.startswith("bench_engine_one:"))
     sweep = next(x for x in out.splitlines() if x.startswith("bench_engine_sweep:"))
     assert float(one.split("ratio=")[1]) > 1.0 and "designs=4" in sweep
+
+
+def test_a_block_choosing_the_engine_is_its_threads_own():
+    """Two threads in blocks of their own, the first leaving while the second is inside: each sees its own
+    choice throughout, and none is left behind."""
+    import threading
+
+    seen, a_in, b_in, a_out = {}, threading.Event(), threading.Event(), threading.Event()
+
+    def first():
+        with engines.using("numpy"):
+            a_in.set()
+            b_in.wait()
+            seen["first inside"] = engines.engine()
+        a_out.set()
+
+    def second():
+        a_in.wait()
+        seen["second before"] = engines.engine()
+        with engines.using("compiled"):
+            b_in.set()
+            a_out.wait()
+            seen["second inside, the first gone"] = engines.engine()
+
+    threads = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    default = engines.engine()
+    assert seen == {"first inside": "numpy", "second before": default, "second inside, the first gone": "compiled"}

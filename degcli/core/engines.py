@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
+from contextvars import ContextVar
 from functools import cache
 
 ENGINES = ("numpy", "compiled")
-_chosen: list = []  # the engine set by using(), innermost last
+#: the engine set by using() in this thread (or task): each thread its own, as numpy's errstate
+_chosen: ContextVar = ContextVar("deg_engine", default=None)
 
 
 @cache
@@ -29,7 +31,7 @@ def compiled_available() -> bool:
 def engine() -> str:
     """The engine that steps cycles in time now: :func:`using`'s, else ``DEG_ENGINE``'s, else compiled where
     numba is installed. ValueError for an unknown name, or for ``compiled`` without numba."""
-    name = _chosen[-1] if _chosen else os.environ.get("DEG_ENGINE", "").strip().lower()
+    name = _chosen.get() or os.environ.get("DEG_ENGINE", "").strip().lower()
     if not name:
         return "compiled" if compiled_available() else "numpy"
     if name not in ENGINES:
@@ -41,12 +43,13 @@ def engine() -> str:
 
 @contextmanager
 def using(name: str):
-    """Step cycles in time with engine ``name`` inside the block (tests, benchmarks)."""
+    """Step cycles in time with engine ``name`` inside the block, in this thread: other threads are not
+    affected (for worker processes, set ``DEG_ENGINE``)."""
     if name not in ENGINES:
         raise ValueError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
-    _chosen.append(name)
+    token = _chosen.set(name)
     try:
         engine()
         yield
     finally:
-        _chosen.pop()
+        _chosen.reset(token)
