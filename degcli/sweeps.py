@@ -8,6 +8,7 @@ A parameter is a numeric value of the design by its dotted path (``cycle.lambda_
 
 from __future__ import annotations
 
+import contextvars
 import math
 import os
 from dataclasses import dataclass, field
@@ -376,14 +377,18 @@ def _process_pool(workers: int):
     import sys
     from concurrent.futures import ProcessPoolExecutor
 
+    from .core.engines import engine
+
     method = "fork" if sys.platform.startswith("linux") else None
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
-                               initializer=_leave_signals_to_the_parent)
+                               initializer=_worker_start, initargs=(engine(),))
 
 
-def _leave_signals_to_the_parent():
+def _worker_start(engine_name: str):
+    """A worker process: the engine of the process that started it, and Ctrl-C and SIGTERM left to that one."""
     import signal
 
+    os.environ["DEG_ENGINE"] = engine_name
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
@@ -439,7 +444,12 @@ def stream_sweep(design: Design, axes: list[Axis], sinks=(), keep=(), chunk: int
         # one chunk to compute: on a thread here, no processes to start
         processes = in_time_here and workers > 1 and math.ceil(n / chunk) - len(finished) > 1
         pool = _process_pool(workers) if processes else ThreadPoolExecutor(max_workers=workers)
-        compute, window = (lambda st: pool.submit(run_task, *args(st))), 2 * workers
+        # a thread runs each chunk in the caller's context (the engine chosen there); a process is told it
+        if processes:
+            compute = lambda st: pool.submit(run_task, *args(st))  # noqa: E731
+        else:
+            compute = lambda st: pool.submit(contextvars.copy_context().run, run_task, *args(st))  # noqa: E731
+        window = 2 * workers
 
         def close():  # interrupted: the chunks not started are dropped, those running finish their part
             pool.shutdown(wait=True, cancel_futures=True)

@@ -246,3 +246,78 @@ def test_a_block_choosing_the_engine_is_its_threads_own():
         t.join()
     default = engines.engine()
     assert seen == {"first inside": "numpy", "second before": default, "second inside, the first gone": "compiled"}
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_the_engines_agree_where_the_edge_turns_corners_near_its_limits(mode):
+    """Designs near their limits (a tension floor, a breakdown safety, an output voltage, stretch fractions
+    away from a half) make the edge turn corners where the charge held ties with a curve: each corner step
+    is split between the very times its modes are read at, so the engines still agree (an ulp of time once
+    moved such a tie and cost 3e-5 of the harvest) and the leg energies converge with the steps."""
+    n = 24
+    rng = np.random.default_rng(1000 + zlib.crc32(("pslim" if mode == "pure_shear" else "eblim").encode()) % 997)
+    membrane, spec = deg.load(EXAMPLE).batch(n)
+    if mode == "pure_shear":
+        membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    lk = membrane.leakage
+    leaking = rng.random(n) < 0.5
+    sigma_0 = np.where(leaking, lk.sigma_0_S_per_m * rng.choice([1, 30, 1000], n), 0.0)
+    membrane = replace(membrane, leakage=Leakage(sigma_0 * np.ones(n), lk.field_scale_V_per_m * np.ones(n)))
+    spec = replace(spec, frequency_Hz=rng.choice([0.05, 0.3, 1.0, 3.0, 10.0], n) * rng.uniform(0.8, 1.2, n),
+                   lambda_m=rng.uniform(2.6, 5.5, n), lambda_min=rng.uniform(1.1, 2.6, n),
+                   phi_in_V=np.exp(rng.uniform(np.log(300), np.log(12000), n)), force_control=rng.random(n) < 0.4,
+                   min_stress_Pa=rng.choice([0.0, 2e3, 1e4], n),
+                   phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan),
+                   breakdown_safety=rng.choice([1.0, 1.5, 3.0], n), cosine_profile=rng.random(n) < 0.5,
+                   stretch_fraction=rng.uniform(0.2, 0.8, n))
+    runs = {}
+    for name in engines.ENGINES:
+        with engines.using(name), np.errstate(all="ignore"):
+            runs[name] = rate_shapes()["seed"].run(membrane, spec)
+    a, b = runs["numpy"], runs["compiled"]
+    np.testing.assert_allclose(a.harvested_J, b.harvested_J, rtol=1e-9, atol=1e-12 * np.max(np.abs(a.harvested_J)))
+    for la, lb in zip(a.legs, b.legs):
+        scale = np.max(np.abs(la.mechanical_work_J))
+        assert np.max(np.abs(la.mechanical_work_J - lb.mechanical_work_J)) <= 1e-9 * scale
+
+
+def test_vexp_is_numpys_exp_to_an_ulp_from_underflow_to_overflow():
+    from numba import njit
+
+    from degcli.core import compiled
+
+    many = njit(lambda xs: np.array([compiled.vexp(x) for x in xs]))
+    xs = np.concatenate([np.linspace(-746.0, -700.0, 20001), np.linspace(700.0, 710.0, 20001),
+                         np.random.default_rng(5).uniform(-60.0, 60.0, 20000), [np.inf, -np.inf, np.nan, 0.0]])
+    with np.errstate(over="ignore"):
+        ref = np.exp(xs)
+    got = many(xs)
+    assert np.array_equal(np.isnan(got), np.isnan(ref)) and np.array_equal(np.isinf(got), np.isinf(ref))
+    assert np.array_equal(got == 0.0, ref == 0.0)
+    fine = np.isfinite(ref) & (ref > 0)
+    assert np.max(np.abs(got[fine] - ref[fine]) / np.spacing(ref[fine])) <= 1.0
+
+
+def test_a_batch_on_threads_runs_on_the_engine_its_caller_chose(monkeypatch):
+    """The chunks of a batch run on a thread pool; each runs in its caller's context, so a block choosing the
+    numpy engine holds for them too."""
+    from degcli.core import batch
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the compiled engine ran inside using('numpy')")
+
+    monkeypatch.setattr(stepping, "_step_compiled", refuse)
+    membrane, spec = _random_batch("equibiaxial", 2, seed=1)
+    with engines.using("numpy"):
+        cols = batch.summarise_cycles(membrane, spec, "seed", chunk=1, workers=2)
+    assert cols["energy_J.harvested"].shape == (2,)
+
+
+def test_the_stage_values_need_the_stages():
+    membrane, _ = deg.load(EXAMPLE).batch(1)
+    branches = branches_of(membrane, 1)
+    ramp = Ramp(np.zeros(1), np.ones(1), np.full(1, 1.5), np.full(1, 3.0), np.zeros(1, bool))
+    for name in engines.ENGINES:
+        with engines.using(name), pytest.raises(ValueError, match="need the stages"):
+            stepping.step_leg(branches, ramp, ramp.start_s, np.full(1, 0.1), 2, branches.relaxed(ramp.lam_from),
+                              stages=False, values=True)

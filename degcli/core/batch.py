@@ -7,6 +7,7 @@ and threading change no number.
 
 from __future__ import annotations
 
+import contextvars
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -80,8 +81,9 @@ def summarise_cycles(membrane: Membrane, spec: CycleSpec, shape: str = "seed", c
         return idx, summarise(run(membrane.take(idx), spec.take(idx)))
 
     done = 0
+    contexts = [contextvars.copy_context() for _ in starts]  # each chunk in the caller's context (its engine)
     with ThreadPoolExecutor(max_workers=min(workers, max(1, len(starts)))) as pool:
-        for idx, part in pool.map(work, starts):
+        for idx, part in pool.map(lambda ctx, start: ctx.run(work, start), contexts, starts):
             for k, v in part.items():
                 if k not in out:
                     out[k] = np.empty(n, dtype=v.dtype)

@@ -50,18 +50,21 @@ _INV_FACTORIALS = np.array([1.0 / float(np.prod(np.arange(1, k + 1))) for k in r
 @njit(inline="always", **_KERNEL)
 def vexp(x):
     """exp(x) to an ulp of numpy's, branch-free: x = k ln 2 + r, exp(r) by its Taylor series, 2^k from its
-    bits. nan stays nan, overflow is inf, and below -708.4 it is 0 (numpy's subnormals are flushed)."""
+    bits in two halves (each a normal number, so the largest results and the subnormals come out right).
+    nan stays nan, overflow is inf, underflow 0."""
     k = np.floor(x * 1.4426950408889634 + 0.5)
     r = (x - k * 0.6931471803691238) - k * 1.9082149292705877e-10  # ln 2 in two parts: r exact to rounding
     p = _INV_FACTORIALS[0]
     for q in range(1, _INV_FACTORIALS.size):
         p = p * r + _INV_FACTORIALS[q]
     p = (p * r + 1.0) * r + 1.0
-    kc = k if k > -1022.0 else -1022.0
-    kc = kc if kc < 1023.0 else 1023.0
-    y = p * _bits_as_float((np.int64(kc) + 1023) << 52)
+    kc = k if k > -1100.0 else -1100.0
+    kc = kc if kc < 1100.0 else 1100.0
+    half = np.int64(kc) >> 1  # floor(k / 2)
+    rest = np.int64(kc) - half
+    y = (p * _bits_as_float((half + 1023) << 52)) * _bits_as_float((rest + 1023) << 52)
     y = np.inf if x > 709.782712893384 else y
-    return 0.0 if x < -708.3964185322641 else y
+    return 0.0 if x < -745.1332191019412 else y
 
 
 @njit(inline="always", **_KERNEL)

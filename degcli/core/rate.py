@@ -592,8 +592,9 @@ class _Edge:
 
 
 #: passes at most over a leg along the edge to settle its caps and corners (a corner can lower the cap of
-#: every later step: the lowest level inside its step)
-EDGE_PASSES = 4
+#: every later step: the lowest level inside its step; one pass finds them, the next confirms, and a
+#: lowered cap can make a new corner or two)
+EDGE_PASSES = 8
 
 
 def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | None, bounds, ramp: Ramp, e0, D0,
@@ -617,12 +618,18 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
     c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
     low_end = np.min(c_end, axis=0)
-    starts = g.end_t[0] + np.arange(steps)[:, None] * g.dt  # the steps' starts, as the stepper has them
+    # a corner step is split between the very times its two modes are read at (an ulp apart would move a
+    # near-tie of the cap and a curve, 1e-12, and with it the mode the split starts in)
+    starts, spans = g.end_t[:-1], g.end_t[1:] - g.end_t[:-1]
     inside = np.full((steps, n), np.inf)  # the lowest level inside a step with corners
     done = {}  # (step, design) -> (cap, modes, (q, cap after)) of the corners taken
+    first = np.minimum(D_start**2, low_end[0])[None]
+
+    def caps():  # D^2 at every step end: the lowest level met so far
+        return np.maximum(np.minimum.accumulate(np.vstack([first, np.minimum(low_end[1:], inside)]), axis=0), 0.0)
+
     for _ in range(EDGE_PASSES):
-        first = np.minimum(D_start**2, low_end[0])[None]
-        cap = np.maximum(np.minimum.accumulate(np.vstack([first, np.minimum(low_end[1:], inside)]), axis=0), 0.0)
+        cap = caps()
         mode0 = _Edge.mode_of(np.concatenate([cap[None, :-1], c_end[:, :-1]]))
         mode1 = _Edge.mode_of(np.concatenate([cap[None, :-1], c_end[:, 1:]]))
         kk, jj = np.nonzero(mode0 != mode1)
@@ -633,14 +640,16 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         if new:
             sel = np.array(new)
             K, J = kk[sel], jj[sel]
-            _, q_c, cap_c = edge.take(J).split_step(starts[K, J], tr.e_ends[K, J], g.dt[J], cap[K, J], mode0[K, J],
-                                                    mode1[K, J])
+            _, q_c, cap_c = edge.take(J).split_step(starts[K, J], tr.e_ends[K, J], spans[K, J], cap[K, J],
+                                                    mode0[K, J], mode1[K, J])
             for i, k, j in zip(range(sel.size), K.tolist(), J.tolist()):
                 done[(k, j)] = (cap[k, j], mode0[k, j], mode1[k, j], tuple(q[i] for q in q_c), cap_c[i])
         done = {key[:2]: done[key[:2]] for key in keys}
         inside = np.full((steps, n), np.inf)
         for (k, j), entry in done.items():
             inside[k, j] = entry[4]
+    else:  # out of passes: the caps from the last corners found (their lowest levels inside), as they are
+        cap = caps()
     # the integrals over the steps, at the stages on the edge with each step's cap
     s_st, s2_st, _ = tr.values
     c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)

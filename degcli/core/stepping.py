@@ -97,7 +97,9 @@ def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=
              sensitivity: bool = False, stages: bool = True, values: bool = False) -> Trajectory:
     """Step the viscous stretches (and, with ``leakage``, the leaking charge from D0) over ``steps`` steps
     of size dt from t0 along ``ramp``. ``stages=False`` keeps the step ends alone (``e``, ``D`` None);
-    ``values``: the branches' stresses and dissipation at every stage too."""
+    ``values``: the branches' stresses and dissipation at every stage too (with the stages only)."""
+    if values and not stages:
+        raise ValueError("step_leg: the branches' values at the stages need the stages (stages=True)")
     if engine() == "compiled":
         return _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
                               values)
