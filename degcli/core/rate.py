@@ -381,7 +381,8 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     eps = membrane.permittivity_F_per_m * np.ones(n)
     g = _grid(ramp, t0, t1, steps)
     D0 = np.array(D0, float) * np.ones(n)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading, values=True)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading, values=True,
+                  stage_stretch=g.lam)
     D_stages = D0 if tr.D is None else tr.D
     D_ends = np.broadcast_to(D0, g.end_lam.shape).copy() if tr.D_ends is None else tr.D_ends
     mech, visc, leak = (_per_step(g.dt, q).sum(axis=0) for q in
@@ -502,7 +503,6 @@ class _Edge:
         lam, lam_dot = self.ramp.at(t)
         s_br, s2_br = branch_stresses(self.branches, lam, e)
         c = curves_sq(self.membrane, self.bounds, lam, s_br, self.force, s2_br)
-        self.last_transverse = s2_br  # the branches' stress along 2 at the last levels asked for
         return lam, lam_dot, s_br, np.concatenate([np.broadcast_to(cap_sq, lam.shape)[None], c])
 
     def mode(self, t, e, cap_sq):
@@ -613,7 +613,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     edge = _Edge(membrane, branches, leakage, bounds, ramp, force)
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
     D_start = np.array(D0, float) * np.ones(n)
     s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
     c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
@@ -674,7 +674,7 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     n = np.size(t0)
     eps = membrane.permittivity_F_per_m * np.ones(n)
     g = _grid(ramp, t0, t1, steps)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True)
+    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
     q = _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, displacement(g.lam), tr.values)
     mech, visc, leak, flow = (_per_step(g.dt, x).sum(axis=0) for x in q)
     D_ends = displacement(g.end_lam) * np.ones_like(g.end_lam)

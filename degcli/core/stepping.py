@@ -94,19 +94,27 @@ class Trajectory:
 
 
 def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=None, loading=None,
-             sensitivity: bool = False, stages: bool = True, values: bool = False) -> Trajectory:
+             sensitivity: bool = False, stages: bool = True, values: bool = False,
+             stage_stretch=None) -> Trajectory:
     """Step the viscous stretches (and, with ``leakage``, the leaking charge from D0) over ``steps`` steps
     of size dt from t0 along ``ramp``. ``stages=False`` keeps the step ends alone (``e``, ``D`` None);
-    ``values``: the branches' stresses and dissipation at every stage too (with the stages only)."""
+    ``values``: the branches' stresses and dissipation at every stage too (with the stages only);
+    ``stage_stretch``: the ramp's stretch at the :func:`stage_times`, when the caller has it already."""
     if values and not stages:
         raise ValueError("step_leg: the branches' values at the stages need the stages (stages=True)")
+    n = np.shape(e0)[0]
+
+    def at_stages():
+        if stage_stretch is not None:
+            return stage_stretch
+        return ramp.at(stage_times(np.asarray(t0, float) * np.ones(n), np.asarray(dt, float) * np.ones(n), steps))[0]
+
     if engine() == "compiled":
-        return _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
+        return _step_compiled(branches, at_stages(), dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
                               values)
     tr = _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages)
     if values:
-        tr.values = branches.state_values(ramp.at(stage_times(np.asarray(t0, float) * np.ones(tr.e.shape[2]),
-                                                               dt, steps))[0], tr.e)
+        tr.values = branches.state_values(at_stages(), tr.e)
     return tr
 
 
@@ -142,14 +150,13 @@ def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, se
     return Trajectory(E, Dst, e_ends, D_ends, de if sensitivity else None)
 
 
-def _step_compiled(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages, values):
+def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages, values):
+    """The compiled engine's leg; lam: the driven stretch at the stage times (steps, stages, n)."""
     kernels = _kernels()
     e = np.asarray(e0, float)
     n, K = e.shape
     eT = np.ascontiguousarray(e.T)  # the kernels are component-major: designs innermost, in lanes
     dt = np.asarray(dt, float) * np.ones(n)
-    T = stage_times(np.asarray(t0, float) * np.ones(n), dt, steps)
-    lam = ramp.at(T)[0]
     keep = steps if stages else 0
     E = np.empty((keep, len(C), K, n))
     e_ends = np.empty((steps + 1, K, n))

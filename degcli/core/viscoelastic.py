@@ -117,6 +117,9 @@ class Branches:
         if not self.count:
             zero = 0.0 * _a(lam)
             return zero, zero, zero
+        return self._values(lam, e)
+
+    def _values(self, lam, e):
         s, v = self.stress_and_dissipation(lam, e)
         return s, s, v
 
@@ -221,10 +224,17 @@ class PlanarBranches(Branches):
 
     def stresses(self, lam, e):
         """(along 1, along 2) [Pa] from one evaluation of the elastic stretches."""
-        x1, x2, x3 = self._squares(lam, e)
+        return self._stresses_of(lam, *self._squares(lam, e))
+
+    def _stresses_of(self, lam, x1, x2, x3):
         G = self.shear_moduli_Pa
         return (np.sum(G * (x1 - x3), axis=-1) / _a(lam),
                 np.sum(G * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam))
+
+    def _dissipation_of(self, x1, x2, x3):
+        m = (x1 + x2 + x3) / 3.0
+        return np.sum(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
+                      * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
 
     def work_stress(self, lam, e):
         """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
@@ -234,18 +244,9 @@ class PlanarBranches(Branches):
         """The branches' part of dW/dlambda1 from their stresses along 1 and 2, s1 + s2 lambda2' [Pa]."""
         return s1 + s2 * self.loading.transverse(_a(lam))[1]
 
-    def state_values(self, lam, e):
-        """(stress along 1 [Pa], along 2 [Pa], dissipation rate [W/m^3]) from one evaluation of the elastic
-        stretches; zeros without branches."""
-        if not self.count:
-            zero = 0.0 * _a(lam)
-            return zero, zero, zero
-        x1, x2, x3 = self._squares(lam, e)
-        G = self.shear_moduli_Pa
-        m = (x1 + x2 + x3) / 3.0
-        v = np.sum(G / (2.0 * self.relaxation_times_s) * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
-        return (np.sum(G * (x1 - x3), axis=-1) / _a(lam),
-                np.sum(G * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam), v)
+    def _values(self, lam, e):
+        squares = self._squares(lam, e)
+        return (*self._stresses_of(lam, *squares), self._dissipation_of(*squares))
 
     def strain_energy(self, lam, e):
         """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
@@ -254,14 +255,12 @@ class PlanarBranches(Branches):
 
     def stress_and_dissipation(self, lam, e):
         """(the branches' stress along 1 [Pa], the dissipation rate [W/m^3])."""
-        return self.stress(lam, e), self.dissipation_rate(lam, e)
+        s1, _, v = self._values(lam, e)
+        return s1, v
 
     def dissipation_rate(self, lam, e):
         """sum G_i / (2 tau_i) sum_k (x_ik^2 - mean)^2 [W/m^3], >= 0."""
-        x1, x2, x3 = self._squares(lam, e)
-        m = (x1 + x2 + x3) / 3.0
-        return np.sum(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
-                      * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
+        return self._dissipation_of(*self._squares(lam, e))
 
     def flow(self, lam, e):
         """d e / dt (.., 2 N) and its Jacobian per branch, the blocks (J11, J12, J21, J22) (..., N) [1/s]
