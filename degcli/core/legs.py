@@ -22,7 +22,7 @@ import numpy as np
 
 from . import limits
 from .membrane import Membrane
-from .pieces import FLAT, lowest_curve_work, piece_work
+from .pieces import FLAT, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one
@@ -606,8 +606,28 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
                         c[ii[j], np.arange(j.size)] = np.inf
                         return mine - c.min(axis=0)
 
-                    fb = np.minimum(g(cursor[sel], np.arange(sel.size)), -tiny)
-                    t = find_root(g, lo[sel], cursor[sel], fb=fb, xtol=xtol)
+                    # where the mode knows where the followed curve meets the one lowest below it, and no
+                    # third curve is lower there, the corner is there (a pure-shear strip's two tensions)
+                    below_at_lo = np.where(np.arange(rows)[:, None] == ii[None, :], np.inf, curve[:, k, sel])
+                    t, known = known_crossing(membrane, sel, ii, np.argmin(below_at_lo, axis=0), lo[sel], cursor[sel])
+                    if known.any():
+                        kn = np.flatnonzero(known)
+                        c_kn = curves_at(t[kn], sel[kn])
+                        mine = c_kn[ii[kn], np.arange(kn.size)]
+                        c_kn[ii[kn], np.arange(kn.size)] = np.inf
+                        known[kn] = np.abs(mine - c_kn.min(axis=0)) <= limits.BOUNDARY_RTOL * mine
+                    search = np.flatnonzero(~known)
+                    if search.size:
+                        sub_sel, sub_ii = sel[search], ii[search]
+
+                        def g_search(x, j, sub_sel=sub_sel, sub_ii=sub_ii):
+                            c = curves_at(x, sub_sel[j])
+                            mine = c[sub_ii[j], np.arange(j.size)]
+                            c[sub_ii[j], np.arange(j.size)] = np.inf
+                            return mine - c.min(axis=0)
+
+                        fb = np.minimum(g_search(cursor[sub_sel], np.arange(search.size)), -tiny)
+                        t[search] = find_root(g_search, lo[sub_sel], cursor[sub_sel], fb=fb, xtol=xtol)
                     better = t > cand_t[sel]
                     cand_t[sel[better]], cand_kind[sel[better]] = t[better], 2
 

@@ -141,6 +141,23 @@ def _free_piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from,
     return mech, dF - mech
 
 
+def known_crossing(membrane: Membrane, sel, a, b, lo, hi):
+    """Where the loading mode knows that rows a and b of ``limits.CHARGE_LIMITS`` cross
+    (``Loading.crossings``), per design sel of the batch, in [lo, hi]: (stretch, known) arrays of
+    sel's shape (stretch nan where not known)."""
+    at_out = np.full(np.shape(sel), np.nan)
+    known = np.zeros(np.shape(sel), bool)
+    for pair, at in membrane.loading.crossings().items():
+        rows_ab = [k for k, c in enumerate(limits.CHARGE_LIMITS) if c.name in pair]
+        if len(rows_ab) != 2:
+            continue
+        at = np.broadcast_to(np.asarray(at, float), (membrane.batch_size,))[sel] if np.ndim(at) else \
+            np.full(np.shape(sel), float(at))
+        hit = np.isin(a, rows_ab) & np.isin(b, rows_ab) & (a != b) & (lo <= at) & (at <= hi)
+        at_out[hit], known[hit] = at[hit], True
+    return at_out, known
+
+
 def lowest_curve_work(membrane: Membrane, spec, curves, lam_top, lam_bottom, scan_points: int = EDGE_SCAN_POINTS,
                       xtol: float = 1e-13, scan=None):
     """Work done ON the film per reference volume [J/m^3] along D^2 = max(0, lowest of ``curves``) from
@@ -207,15 +224,9 @@ rows to evaluate, the others inf); membrane and
         t = np.array(hi, dtype=float)
         bracket = ga * gb <= 0.0
         # where the mode knows the two curves' crossing in the bracket, the corner is there
-        known = np.zeros(sel.size, bool)
-        for pair, at in membrane.loading.crossings().items():
-            rows_ab = [k for k, c in enumerate(limits.CHARGE_LIMITS) if c.name in pair]
-            if len(rows_ab) != 2:
-                continue
-            at = np.broadcast_to(np.asarray(at, float), (membrane.batch_size,))[sel] if np.ndim(at) else \
-                np.full(sel.size, float(at))
-            hit = bracket & (np.isin(a, rows_ab) & np.isin(b, rows_ab) & (a != b)) & (lo <= at) & (at <= hi)
-            t[hit], known[hit] = at[hit], True
+        at, known = known_crossing(membrane, sel, a, b, lo, hi)
+        known &= bracket
+        t[known] = at[known]
         search = np.flatnonzero(bracket & ~known)
         if search.size == sel.size:
             t = find_root(g, lo, hi, fa=ga, fb=gb, xtol=xtol)
