@@ -270,16 +270,24 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
     l1, mu, alpha = _terms(l1, mu, alpha)
     l2 = np.asarray(l2, dtype=float)[..., None]
     p1, p2 = l1**alpha, l2**alpha
-    p3 = 1.0 / (p1 * p2)
+    p3 = p1 * p2
+    np.divide(1.0, p3, out=p3)
     w = _sum_terms(mu / alpha * (p1 + p2 + p3 - 3.0)) if energy or order == 0 else None
     if order == 0:
         return (w,)
-    out = (w, _sum_terms(mu * (p1 - p3) / l1), _sum_terms(mu * (p2 - p3) / l2))
+    # the same operations as mu (x - y) / z, in place (a sweep's grids are large: fewer temporaries)
+    out = (w, _sum_terms(_scaled(mu, p1 - p3, l1)), _sum_terms(_scaled(mu, p2 - p3, l2)))
     if order == 1:
         return out
-    return out + (_sum_terms(mu * ((alpha - 1.0) * p1 + (alpha + 1.0) * p3) / (l1 * l1)),
-                  _sum_terms(mu * alpha * p3 / (l1 * l2)),
-                  _sum_terms(mu * ((alpha - 1.0) * p2 + (alpha + 1.0) * p3) / (l2 * l2)))
+    w11 = _sum_terms(_scaled(mu, (alpha - 1.0) * p1 + (alpha + 1.0) * p3, l1 * l1))
+    w22 = _sum_terms(_scaled(mu, (alpha - 1.0) * p2 + (alpha + 1.0) * p3, l2 * l2))
+    return out + (w11, _sum_terms(_scaled(mu * alpha, p3, l1 * l2)), w22)  # (p3's last use: into its memory)
+
+
+def _scaled(scale, x, over):
+    """scale * x / over, rounded as written, into x's memory where the shapes allow."""
+    t = np.multiply(scale, x, out=x if np.broadcast_shapes(np.shape(scale), x.shape) == x.shape else None)
+    return np.divide(t, over, out=t if np.broadcast_shapes(np.shape(over), t.shape) == t.shape else None)
 
 
 def ogden_shear_modulus(mu, alpha):

@@ -38,6 +38,8 @@ def curve_sq_of_mode(membrane: Membrane, bounds: object, mode, level_sq, lam):
     out = np.broadcast_to(np.asarray(level_sq, float), np.shape(lam)).copy()
     for k, c in enumerate(limits.CHARGE_LIMITS):
         m = mode == k
+        if m.all():  # every piece on this curve (the usual case): no masks
+            return np.broadcast_to(c.curve(membrane, lam, bounds), np.shape(lam)).copy()
         if np.any(m):
             out[m] = np.broadcast_to(c.curve(membrane, lam, bounds), np.shape(lam))[m]
     return out
@@ -89,7 +91,7 @@ def _quadrature_field_work(membrane: Membrane, bounds: object, mode, level_sq, l
     lam = l_from + span * _QUAD_T[:, None]
     d2 = np.maximum(curve_sq_of_mode(membrane, bounds, np.broadcast_to(mode, lam.shape), level_sq, lam), 0.0)
     a, da, _ = membrane.loading.areal(lam)
-    return -span * np.tensordot(_QUAD_W, d2 * da / (membrane.permittivity_F_per_m * a**3), axes=1)
+    return -span * np.tensordot(_QUAD_W, d2 * da / (membrane.permittivity_F_per_m * a * a * a), axes=1)
 
 
 def piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to):
