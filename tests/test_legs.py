@@ -1,5 +1,7 @@
 """Leg builders: every leg's work is a state-function difference, and legs compose into other cycles."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,33 @@ def test_a_two_battery_cycle_is_a_composition_of_legs():
     scale = sum(abs(leg.mechanical_work_J) + abs(leg.electrical_work_J) for leg in legs)
     assert abs((mech + elec) / scale)[0] < 1e-12
     assert -elec[0] > 0  # it harvests
+
+
+@pytest.mark.parametrize("c", [1.0, 2.0, 3.5])
+def test_a_relaxation_along_known_crossings_matches_the_general_walk(c):
+    """The relaxation's whole-array paths (one curve to the bottom, or a pure-shear strip's two tensions taking
+    turns at lambda1 = lambda2) give what the corner-by-corner walk gives on the same scan."""
+    from degcli.core import legs
+    from degcli.design import Design
+
+    design = Design.load(Path(__file__).parents[1] / "configs" / "vhb4910.toml").replace(
+        loading="pure_shear", transverse_stretch=c)
+    g1, g2 = np.meshgrid(np.linspace(1.5, 6.0, 24), np.linspace(300.0, 9000.0, 24))
+    m, spec = design.batch(g1.size, {"cycle.lambda_m": g1.ravel(), "cycle.phi_in": g2.ravel()})
+    D_top = m.displacement_at_voltage(spec.lambda_m, spec.phi_in_V)
+    lam_min = spec.lambda_min * np.ones(g1.size)
+    relax = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, lam_min, refine=False)
+    G = legs.DEFAULT_SCAN_POINTS
+    nodes = spec.lambda_m - (spec.lambda_m - lam_min) * np.linspace(0.0, 1.0, G)[:, None]
+    raw = legs._curves_sq(m, spec.bounds, nodes)
+    d_lam, event, outside, mech, elec, _ = legs._relax_corner_by_corner(m, spec.bounds, spec.lambda_m, D_top,
+                                                                         lam_min, nodes, raw, 1e-13)
+    V0 = m.volume_m3
+    crossed = (relax.d_prime_stretch > c) & (c > lam_min) & (relax.event >= 0)
+    assert crossed.sum() >= (10 if c > lam_min.max() else 0)  # paths that turn at lambda1 = lambda2
+    np.testing.assert_allclose(relax.d_prime_stretch, d_lam, rtol=1e-12)
+    np.testing.assert_array_equal(relax.event, event)
+    for k, leg in enumerate((relax.open_circuit, relax.boundary)):
+        scale = np.abs(leg.mechanical_work_J).max()
+        np.testing.assert_allclose(leg.mechanical_work_J, V0 * mech[k], rtol=0, atol=1e-11 * scale)
+        np.testing.assert_allclose(leg.electrical_work_J, V0 * elec[k], rtol=0, atol=1e-11 * scale)

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import limits
 from .membrane import Membrane
-from .pieces import FLAT, known_crossing, lowest_curve_work, piece_work
+from .pieces import FLAT, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one
@@ -365,6 +365,8 @@ def relax_along_boundary(
     d_lam = lam_bottom.copy()
     event = np.full(n, -1)
     along = np.zeros(n, bool)  # relaxed along the lowest curve of several (settled below with whole arrays)
+    crossing_row = np.full(n, -1)  # a simple path's second curve, from the stretch crossing_at down
+    crossing_at = np.full(n, -np.inf)
     ev = np.flatnonzero(simple & has_event)
     if ev.size:
         hi, lo, lv = nodes[k_d[ev] - 1, ev], nodes[k_d[ev], ev], level[ev]
@@ -385,28 +387,36 @@ def relax_along_boundary(
         d_lam[ev] = t
         event[ev] = np.argmin(c_t, axis=0)
 
-        # simple: the event's curve stays lowest, positive and falling (as lam falls) to the bottom
+        # simple: the event's curve stays lowest, positive and falling (as lam falls) to the bottom; or, where
+        # the mode knows that it meets another curve below d' (a pure-shear strip's two tensions at lambda1 =
+        # lambda2), the event's curve down to there and that one below it
         j = event[ev]
         after = np.arange(G)[:, None] >= k_d[ev][None, :]
-        followed = raw[j, :, ev].T  # (G, designs with an event): the event's curve
+        j2, at = crossing_partner(membrane, ev, j, lam_bottom[ev], d_lam[ev])
+        switch = (j2 >= 0) & (at > lam_bottom[ev]) & (at < d_lam[ev])
+        j2, at = np.where(switch, j2, j), np.where(switch, at, -np.inf)
+        row = np.where(nodes[:, ev] < at[None, :], j2[None, :], j[None, :])  # (G, designs with an event)
+        followed = np.take_along_axis(raw[:, :, ev], row[None], axis=0)[0]  # the curve followed
         stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, ev]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
         falling = np.ones(ev.size, dtype=bool)  # (the output curve always falls)
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
-            on = np.flatnonzero(ok & (j == curve_row))
+            uses = after & (row == curve_row)
+            on = np.flatnonzero(ok & uses.any(axis=0))
             if on.size:
                 sel, lam_n = ev[on], nodes[:, ev[on]]
                 m_sel = membrane.take(sel)
                 if curve_row == CURVE_TENSION and not m_sel.loading.free:
                     # d(D_T^2)/dlam = D_T^2 (2 a'/a + 1/lam) + eps a^2 lam W_1', reusing D_T^2 from the scan
                     a, da, _ = m_sel.loading.areal(lam_n)
-                    d = followed[:, on] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
+                    d = raw[curve_row][:, sel] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
                         m_sel.loading.stress_derivative(m_sel.material, lam_n)
                 else:
                     d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None)
-                falling[on] = np.all(~after[:, on] | (d >= 0.0), axis=0)
+                falling[on] &= np.all(~uses[:, on] | (d >= 0.0), axis=0)
         simple[ev] = ok & falling
+        crossing_row[ev], crossing_at[ev] = j2, at
 
         # along the lowest curve: it falls (as lam falls) from d' to the bottom, so the running minimum is the
         # lowest curve itself, however many curves take turns (a pure-shear strip's two tensions cross at
@@ -444,9 +454,18 @@ def relax_along_boundary(
         mech[0, fast], elec[0, fast] = piece_work(m, b, mode_top[fast], lv, top, lam_d)
         on_curve = e >= 0
         mode_on = np.where(on_curve, e, FLAT)
-        mech[1, fast], elec[1, fast] = piece_work(m, b, mode_on, lv, lam_d, bottom)
+        turn = crossing_at[fast]  # where the path turns onto the curve it meets (-inf: none)
+        turns = np.flatnonzero(turn > bottom)
+        mid = np.where(turn > bottom, turn, bottom)
+        mech[1, fast], elec[1, fast] = piece_work(m, b, mode_on, lv, lam_d, mid)
+        if turns.size:
+            w = piece_work(m.take(turns), b.take(turns), crossing_row[fast][turns], lv[turns], mid[turns],
+                           bottom[turns])
+            mech[1, fast[turns]] += w[0]
+            elec[1, fast[turns]] += w[1]
+        last = np.where(turn > bottom, crossing_row[fast], e)
         bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
-        bottom_sq = np.where(on_curve, bottom_c[np.maximum(e, 0), np.arange(fast.size)], lv)
+        bottom_sq = np.where(on_curve, bottom_c[np.maximum(last, 0), np.arange(fast.size)], lv)
         elec[1, fast] += m.charging_work(bottom, np.sqrt(bottom_sq), 0.0)
 
     slow = np.flatnonzero(~simple & ~along)

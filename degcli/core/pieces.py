@@ -143,21 +143,29 @@ def _free_piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from,
     return mech, dF - mech
 
 
-def known_crossing(membrane: Membrane, sel, a, b, lo, hi):
-    """Where the loading mode knows that rows a and b of ``limits.CHARGE_LIMITS`` cross
-    (``Loading.crossings``), per design sel of the batch, in [lo, hi]: (stretch, known) arrays of
-    sel's shape (stretch nan where not known)."""
+def crossing_partner(membrane: Membrane, sel, a, lo, hi):
+    """The curve that row a of ``limits.CHARGE_LIMITS`` is known to meet in [lo, hi] (``Loading.crossings``), per
+    design sel of the batch, and where: (row, stretch) arrays of sel's shape (-1 and nan where none is known)."""
+    partner = np.full(np.shape(sel), -1)
     at_out = np.full(np.shape(sel), np.nan)
-    known = np.zeros(np.shape(sel), bool)
     for pair, at in membrane.loading.crossings().items():
         rows_ab = [k for k, c in enumerate(limits.CHARGE_LIMITS) if c.name in pair]
         if len(rows_ab) != 2:
             continue
         at = np.broadcast_to(np.asarray(at, float), (membrane.batch_size,))[sel] if np.ndim(at) else \
             np.full(np.shape(sel), float(at))
-        hit = np.isin(a, rows_ab) & np.isin(b, rows_ab) & (a != b) & (lo <= at) & (at <= hi)
-        at_out[hit], known[hit] = at[hit], True
-    return at_out, known
+        for row, other in (rows_ab, rows_ab[::-1]):
+            hit = (a == row) & (lo <= at) & (at <= hi)
+            partner[hit], at_out[hit] = other, at[hit]
+    return partner, at_out
+
+
+def known_crossing(membrane: Membrane, sel, a, b, lo, hi):
+    """Where rows a and b of ``limits.CHARGE_LIMITS`` are known to cross in [lo, hi], per design sel:
+    (stretch, known) arrays of sel's shape (stretch nan where not known)."""
+    partner, at = crossing_partner(membrane, sel, a, lo, hi)
+    known = (partner >= 0) & (partner == b) & (a != b)
+    return np.where(known, at, np.nan), known
 
 
 def lowest_curve_work(membrane: Membrane, spec, curves, lam_top, lam_bottom, scan_points: int = EDGE_SCAN_POINTS,
