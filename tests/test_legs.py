@@ -71,15 +71,16 @@ def test_a_two_battery_cycle_is_a_composition_of_legs():
     assert -elec[0] > 0  # it harvests
 
 
-@pytest.mark.parametrize("c", [1.0, 2.0, 3.5])
+@pytest.mark.parametrize("c", [None, 1.0, 2.0, 3.5])
 def test_a_relaxation_along_known_crossings_matches_the_general_walk(c):
     """The relaxation's whole-array paths (one curve to the bottom, or a pure-shear strip's two tensions taking
-    turns at lambda1 = lambda2) give what the corner-by-corner walk gives on the same scan."""
+    turns at lambda1 = lambda2, from d' or from a top already beyond a limit) give what the corner-by-corner
+    walk gives on the same scan."""
     from degcli.core import legs
     from degcli.design import Design
 
-    design = Design.load(Path(__file__).parents[1] / "configs" / "vhb4910.toml").replace(
-        loading="pure_shear", transverse_stretch=c)
+    design = Design.load(Path(__file__).parents[1] / "configs" / "vhb4910.toml")  # c None: equal-biaxial
+    design = design if c is None else design.replace(loading="pure_shear", transverse_stretch=c)
     g1, g2 = np.meshgrid(np.linspace(1.5, 6.0, 24), np.linspace(300.0, 9000.0, 24))
     m, spec = design.batch(g1.size, {"cycle.lambda_m": g1.ravel(), "cycle.phi_in": g2.ravel()})
     D_top = m.displacement_at_voltage(spec.lambda_m, spec.phi_in_V)
@@ -91,8 +92,9 @@ def test_a_relaxation_along_known_crossings_matches_the_general_walk(c):
     d_lam, event, outside, mech, elec, _ = legs._relax_corner_by_corner(m, spec.bounds, spec.lambda_m, D_top,
                                                                          lam_min, nodes, raw, 1e-13)
     V0 = m.volume_m3
-    crossed = (relax.d_prime_stretch > c) & (c > lam_min) & (relax.event >= 0)
-    assert crossed.sum() >= (10 if c > lam_min.max() else 0)  # paths that turn at lambda1 = lambda2
+    crossed = (relax.d_prime_stretch > (c or np.inf)) & ((c or 0.0) > lam_min) & (relax.event >= 0)
+    assert crossed.sum() >= (10 if c is not None and c > lam_min.max() else 0)  # turns at lambda1 = lambda2
+    assert relax.started_outside.sum() >= 10  # and tops already beyond a limit, discharged there at once
     np.testing.assert_allclose(relax.d_prime_stretch, d_lam, rtol=1e-12)
     np.testing.assert_array_equal(relax.event, event)
     for k, leg in enumerate((relax.open_circuit, relax.boundary)):

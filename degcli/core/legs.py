@@ -387,25 +387,32 @@ def relax_along_boundary(
         d_lam[ev] = t
         event[ev] = np.argmin(c_t, axis=0)
 
+    # a top already beyond a limit: d' is the top, where the film is discharged onto the lowest curve at once
+    outs = np.flatnonzero(started_outside & (np.take_along_axis(raw[:, 0], np.argmin(curve[:, 0], axis=0)[None],
+                                                                axis=0)[0] > 0.0))
+    d_lam[outs], event[outs] = lam_top[outs], np.argmin(curve[:, 0, outs], axis=0)
+    cand = np.concatenate([ev, outs])  # the designs that may follow one curve (or two in turn) to the bottom
+    if cand.size:
+        k_first = np.concatenate([k_d[ev], np.zeros(outs.size, int)])  # the first node on the curve
         # simple: the event's curve stays lowest, positive and falling (as lam falls) to the bottom; or, where
         # the mode knows that it meets another curve below d' (a pure-shear strip's two tensions at lambda1 =
         # lambda2), the event's curve down to there and that one below it
-        j = event[ev]
-        after = np.arange(G)[:, None] >= k_d[ev][None, :]
-        j2, at = crossing_partner(membrane, ev, j, lam_bottom[ev], d_lam[ev])
-        switch = (j2 >= 0) & (at > lam_bottom[ev]) & (at < d_lam[ev])
+        j = event[cand]
+        after = np.arange(G)[:, None] >= k_first[None, :]
+        j2, at = crossing_partner(membrane, cand, j, lam_bottom[cand], d_lam[cand])
+        switch = (j2 >= 0) & (at > lam_bottom[cand]) & (at < d_lam[cand])
         j2, at = np.where(switch, j2, j), np.where(switch, at, -np.inf)
-        row = np.where(nodes[:, ev] < at[None, :], j2[None, :], j[None, :])  # (G, designs with an event)
-        followed = np.take_along_axis(raw[:, :, ev], row[None], axis=0)[0]  # the curve followed
-        stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, ev]), axis=0)
+        row = np.where(nodes[:, cand] < at[None, :], j2[None, :], j[None, :])  # (G, designs with an event)
+        followed = np.take_along_axis(raw[:, :, cand], row[None], axis=0)[0]  # the curve followed
+        stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, cand]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
-        falling = np.ones(ev.size, dtype=bool)  # (the output curve always falls)
+        falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
             uses = after & (row == curve_row)
             on = np.flatnonzero(ok & uses.any(axis=0))
             if on.size:
-                sel, lam_n = ev[on], nodes[:, ev[on]]
+                sel, lam_n = cand[on], nodes[:, cand[on]]
                 m_sel = membrane.take(sel)
                 if curve_row == CURVE_TENSION and not m_sel.loading.free:
                     # d(D_T^2)/dlam = D_T^2 (2 a'/a + 1/lam) + eps a^2 lam W_1', reusing D_T^2 from the scan
@@ -415,13 +422,13 @@ def relax_along_boundary(
                 else:
                     d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None)
                 falling[on] &= np.all(~uses[:, on] | (d >= 0.0), axis=0)
-        simple[ev] = ok & falling
-        crossing_row[ev], crossing_at[ev] = j2, at
+        simple[cand] = ok & falling
+        crossing_row[cand], crossing_at[cand] = j2, at
 
         # along the lowest curve: it falls (as lam falls) from d' to the bottom, so the running minimum is the
-        # lowest curve itself, however many curves take turns (a pure-shear strip's two tensions cross at
-        # lambda1 = lambda2): a path along the lowest curve, its corners found by a scan
-        rest = np.flatnonzero(~simple[ev])
+        # lowest curve itself, however many curves take turns: a path along the lowest curve, its corners found
+        # by a scan (a top beyond a limit that does not follow one curve takes the corner-by-corner walk)
+        rest = np.flatnonzero(~simple[ev])  # (ev leads cand: its columns of `after` come first)
         if rest.size:
             sel = ev[rest]
             aft = after[:, rest]
@@ -467,6 +474,10 @@ def relax_along_boundary(
         bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
         bottom_sq = np.where(on_curve, bottom_c[np.maximum(last, 0), np.arange(fast.size)], lv)
         elec[1, fast] += m.charging_work(bottom, np.sqrt(bottom_sq), 0.0)
+        out_top = np.flatnonzero(started_outside[fast])  # discharged at the top onto the curve
+        if out_top.size:
+            elec[1, fast[out_top]] += m.take(out_top).charging_work(top[out_top], D_top[fast[out_top]],
+                                                                     np.sqrt(fmin[0, fast[out_top]]))
 
     slow = np.flatnonzero(~simple & ~along)
     if slow.size:
