@@ -266,8 +266,11 @@ def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
         w1 = mat.planar(lam, l20, 1, False)[1]
         slack = w1 - bounds.min_stress_Pa
         d2 = np.where(slack <= 0, eps * lam * lam * l20 * l20 * lam * slack, d2)
+        l2 = np.where(slack <= 0, l20, l2)
     if name == OUTPUT_VOLTAGE:
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
+    if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
+        m.remember_transverse(lam, np.sqrt(np.maximum(d2, 0.0)), l2)
     return d2
 
 

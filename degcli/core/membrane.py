@@ -19,6 +19,8 @@ C = eps lam**4 A0 / L3. Arrays broadcast; the design axis of a batch is the last
 
 from __future__ import annotations
 
+import hashlib
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +34,15 @@ from .viscoelastic import Branches, Leakage
 
 def _a(x):
     return np.asarray(x, dtype=float)
+
+
+#: the states' lambda2 a film with a free width remembers (``Membrane._l2``)
+_TRANSVERSE_MEMO = 8
+_MEMO_LOCK = threading.Lock()
+
+
+def _state_key(lam, D):
+    return lam.shape, D.shape, hashlib.blake2b(lam.tobytes() + b"|" + D.tobytes(), digest_size=20).digest()
 
 
 @dataclass(frozen=True)
@@ -88,7 +99,27 @@ class Membrane:
             from .kinematics import NeedsCharge
 
             raise NeedsCharge("a uniaxial strip's lambda2 depends on its charge: give the state's D")
-        return L.transverse_at(self.material, self.permittivity_F_per_m, lam, D)
+        # each state's lambda2 is a root search: a check of the same states against several limits asks for
+        # it several times, so this film remembers the last few (by the states' values)
+        lam, D = _a(lam), _a(D)
+        key = _state_key(lam, D)
+        l2 = self.__dict__.get("_transverse_memo", {}).get(key)
+        if l2 is None:
+            l2 = self.remember_transverse(lam, D, L.transverse_at(self.material, self.permittivity_F_per_m, lam, D),
+                                          key)
+        return l2
+
+    def remember_transverse(self, lam, D, l2, key=None):
+        """Keep lambda2 of states (lam, D) where it is free, found by a caller (a limit curve's root is the
+        lambda2 of the states on it): the states' functions then need no root search (returns l2)."""
+        l2 = np.array(l2, dtype=float)
+        l2.flags.writeable = False
+        memo = self.__dict__.setdefault("_transverse_memo", {})
+        with _MEMO_LOCK:  # (a batch's threads may share a film)
+            while len(memo) >= _TRANSVERSE_MEMO:
+                memo.pop(next(iter(memo)))
+            memo[_state_key(_a(lam), _a(D)) if key is None else key] = l2
+        return l2
 
     def _areal(self, lam, D):
         return self.loading.areal_stretch(lam) if not self.loading.free else _a(lam) * self._l2(lam, D)
