@@ -445,3 +445,29 @@ def test_the_pull_in_figure_of_a_strip_under_a_dead_load(tmp_path):
     r = CliRunner().invoke(app, ["limits", str(src), "--plot", "--out", str(tmp_path), "--dead-load", "10 kPa"])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "pull_in.png").stat().st_size > 0 and (tmp_path / "limits_region.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+@pytest.mark.parametrize("force", [False, True])
+def test_the_limit_curves_slopes_are_their_derivatives(model, force):
+    """Each limit curve's slope (from its lambda2 and the residual's partial derivatives, no second root search) is
+    the central difference of the curve itself, wherever the curve is smooth."""
+    from degcli.core.legs import BoundaryLimits
+
+    rng = np.random.default_rng(11)
+    n = 60
+    m = _membrane(model, n)
+    top = 4.0 if np.all(np.isfinite(m.material.max_stretch())) else 6.5
+    lam = rng.uniform(1.02, top, (4, n))
+    b = BoundaryLimits(rng.uniform(-2e3, 5e3, n), rng.uniform(1.0, 2.0, n), rng.uniform(500.0, 6000.0, n),
+                       np.full(n, force))
+    for c in limits.CHARGE_LIMITS:
+        if not c.applies(m):
+            continue
+        curve = c.curve(m, lam, b)
+        h = 1e-6 * lam
+        with np.errstate(invalid="ignore"):
+            fd = (c.curve(m, lam + h, b) - c.curve(m, lam - h, b)) / (2 * h)
+        smooth = np.isfinite(curve) & np.isfinite(fd)
+        scale = np.maximum(np.abs(fd), np.abs(curve) / lam)[smooth]
+        assert np.all(np.abs(c.slope(m, lam, b)[smooth] - fd[smooth]) <= 1e-5 * scale), c.name

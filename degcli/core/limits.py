@@ -243,17 +243,21 @@ def _free_residual(m: Membrane, name, bounds, force):
     return emi, 2
 
 
-def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
-    """A limit's D^2 [C^2/m^4] at driven stretches lam where lambda2 is free: at the first lambda2 above the
-    uncharged one where the limit's residual falls to 0 (inf: never; the tension curve continues below 0 as
-    eps a^2 l1 (W_1 - s_min) at the uncharged lambda2, where even the uncharged strip is slack)."""
+def _free_curve(m: Membrane, name, lam, bounds, force=None):
+    """(D^2 [C^2/m^4], lambda2 [-], the residual whose first root lambda2 is, as ``make(l1)(l2, w)``, and the
+    material order it reads) of a limit where lambda2 is free: at the first lambda2 above the uncharged one where
+    the limit's residual falls to 0 (D^2 inf: never; the tension curve continues below 0 as eps a^2 l1 (W_1 -
+    s_min) at the uncharged lambda2, where even the uncharged strip is slack)."""
     lam = np.asarray(lam, dtype=float)
     L, mat, eps = m.loading, m.material, m.permittivity_F_per_m
     if name == OUTPUT_VOLTAGE and np.isnan(bounds.output_voltage_V).all():
-        return np.full(np.broadcast_shapes(lam.shape, np.shape(bounds.output_voltage_V)), np.inf)
+        inf = np.full(np.broadcast_shapes(lam.shape, np.shape(bounds.output_voltage_V)), np.inf)
+        return inf, inf, None, 1
     if name == OUTPUT_VOLTAGE:  # below the runaway, where the voltage rises with the charge
-        k = bounds.output_voltage_V**2 * eps / m.L3_m**2 * lam * lam
-        l2 = L.voltage_transverse(mat, lam, np.where(np.isnan(k), 0.0, k))
+        c = bounds.output_voltage_V**2 * eps / m.L3_m**2
+        c = np.where(np.isnan(c), 0.0, c)
+        l2 = L.voltage_transverse(mat, lam, c * lam * lam)
+        make, order = (lambda l1: lambda l2, w: c * l1 * l1 * l2 - w[2]), 1
     else:
         make, order = _free_residual(m, name, bounds, force)
         l2 = L.first_root(mat, lam, make(lam), order=order)
@@ -271,16 +275,52 @@ def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
     if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
         m.remember_transverse(lam, np.sqrt(np.maximum(d2, 0.0)), l2)
-    return d2
+    return d2, l2, make, order
+
+
+def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
+    """A limit's D^2 [C^2/m^4] at driven stretches lam where lambda2 is free (:func:`_free_curve`)."""
+    return _free_curve(m, name, lam, bounds, force)[0]
 
 
 def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1e-6):
-    """d/dlam of :func:`_free_curve_sq`, by a central difference [C^2/m^4]."""
+    """d/dlam of :func:`_free_curve_sq` [C^2/m^4] along the curve, from its lambda2 alone (no second root search):
+    d(D^2)/dl1 = eps (2 l1 l2^3 W_2 + l1^2 l2^3 W_12 + (3 l1^2 l2^2 W_2 + l1^2 l2^3 W_22) l2'), with
+    l2' = -r_1 / r_2 (r: the limit's residual, its partial derivatives by central differences of relative
+    ``step``); where the uncharged strip is slack, the derivative of eps l1^2 (W_1(l1, l1^-1/2) - s_min).
+    0 where the curve is not finite (or folds: r_2 = 0)."""
     lam = np.asarray(lam, dtype=float)
-    h = step * lam
-    with np.errstate(invalid="ignore"):
-        d = (_free_curve_sq(m, name, lam + h, bounds, force) - _free_curve_sq(m, name, lam - h, bounds, force)) / (2 * h)
+    mat, eps = m.material, m.permittivity_F_per_m
+    d2, l2, make, order = _free_curve(m, name, lam, bounds, force)
+    if make is None:
+        return np.zeros(np.shape(d2))
+    finite = np.isfinite(d2) & np.isfinite(l2)
+    l2f = np.where(finite, l2, 1.0)
+    shape = np.broadcast_shapes(lam.shape, l2f.shape)
+    l1 = np.broadcast_to(lam, shape)
+    h1, h2 = step * l1, step * l2f
+
+    def r(x1, x2):
+        return make(x1)(x2, mat.planar(x1, x2, order, False))
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)
+        r2 = (make(l1)(l2f + h2, mat.planar(l1, l2f + h2, order, False))
+              - make(l1)(l2f - h2, mat.planar(l1, l2f - h2, order, False))) / (2.0 * h2)
+        l20 = m.loading.uncharged_transverse(l1)
+        dl2 = np.where(l2f == l20, -0.5 * l1**-1.5, -r1 / r2)  # a root pinned at the start follows the uncharged width
+        w = mat.planar(l1, l2f, 2, False)
+        d = eps * (2.0 * l1 * l2f**3 * w[2] + l1 * l1 * l2f**3 * w[4]
+                   + (3.0 * l1 * l1 * l2f * l2f * w[2] + l1 * l1 * l2f**3 * w[5]) * dl2)
+        if name == TENSION:
+            w0 = mat.planar(l1, l20, 2, False)
+            slack = w0[1] - bounds.min_stress_Pa
+            d_slack = eps * (2.0 * l1 * slack + l1 * l1 * (w0[3] - 0.5 * l1**-1.5 * w0[4]))
+            d = np.where(slack <= 0, d_slack, d)
+            finite = finite | (slack <= 0)
+    d = np.where(finite, d, 0.0)
     return np.where(np.isfinite(d), d, 0.0)
+
 
 
 # --- the table --------------------------------------------------------------------------------
