@@ -101,3 +101,32 @@ def test_a_relaxation_along_known_crossings_matches_the_general_walk(c):
         scale = np.abs(leg.mechanical_work_J).max()
         np.testing.assert_allclose(leg.mechanical_work_J, V0 * mech[k], rtol=0, atol=1e-11 * scale)
         np.testing.assert_allclose(leg.electrical_work_J, V0 * elec[k], rtol=0, atol=1e-11 * scale)
+
+
+@pytest.mark.parametrize("neo_hookean, case", [
+    # the breakdown curve passes under the corner where the two tensions meet, over a window narrower than the
+    # scan: from d', and from a top already beyond a limit
+    (False, dict(transverse_stretch=2.3344361182512077, mechanical_control="force", lambda_m=3.2065311423495615,
+                 lambda_min=2.3251753579071, phi_in=5416.985496180867, breakdown_safety=1.0438576945640237)),
+    (True, dict(transverse_stretch=2.2284094311409057, lambda_m=6.523619404216868, lambda_min=1.299079835308299,
+                phi_in=8890.985876778668, min_stress=34.210699162386945)),
+])
+def test_a_limit_passing_under_the_tensions_crossing_is_not_stepped_over(tmp_path, neo_hookean, case):
+    """The relaxation's result does not depend on its scan: the default scan gives what a scan 32 times finer
+    gives, where a third curve dips under the corner of the two tensions between two scan nodes."""
+    from conftest import write_seed_config
+
+    from degcli.core import legs
+    from degcli.design import Design
+
+    edits = [('model = "ogden"', 'model = "neo_hookean"'), ('mu = ["29.54 kPa"]', 'mu = "24 kPa"'),
+             ("alpha = [1.615]", "")] if neo_hookean else []
+    d = Design.load(write_seed_config(tmp_path, "film", edits)).replace(loading="pure_shear", **case)
+    m, spec = d.batch()
+    D_top = m.displacement_at_voltage(spec.lambda_m, spec.phi_in_V)
+    bottom = spec.lambda_min * np.ones(1)
+    coarse = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, bottom)
+    fine = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, bottom, scan_points=1025)
+    for a, b in ((coarse.open_circuit, fine.open_circuit), (coarse.boundary, fine.boundary)):
+        np.testing.assert_allclose(a.mechanical_work_J, b.mechanical_work_J, rtol=1e-10)
+        np.testing.assert_allclose(a.electrical_work_J, b.electrical_work_J, rtol=1e-10)

@@ -471,3 +471,17 @@ def test_the_limit_curves_slopes_are_their_derivatives(model, force):
         smooth = np.isfinite(curve) & np.isfinite(fd)
         scale = np.maximum(np.abs(fd), np.abs(curve) / lam)[smooth]
         assert np.all(np.abs(c.slope(m, lam, b)[smooth] - fd[smooth]) <= 1e-5 * scale), c.name
+
+
+def test_a_remembered_width_is_not_the_callers_to_change():
+    """A free width's lambda2 is solved once per set of states and remembered by the film: asked again, the
+    same values come back, each time in an array of the caller's own (changing it changes nothing kept)."""
+    m = _membrane("ogden", 3)
+    lam, D = np.array([2.0, 3.0, 4.0]), np.array([1e-4, 2e-4, 3e-4])
+    first = m.transverse_stretch(lam, D)
+    expected = [_l2_brentq(m, l1, d) for l1, d in zip(lam, D)]
+    np.testing.assert_allclose(first, expected, rtol=1e-13)
+    first *= 2.0
+    np.testing.assert_allclose(m.transverse_stretch(lam, D), expected, rtol=1e-13)
+    np.testing.assert_allclose(m.transverse_stretch(lam, 2 * D), [_l2_brentq(m, l1, 2 * d) for l1, d in zip(lam, D)],
+                               rtol=1e-13)

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import limits
 from .membrane import Membrane
-from .pieces import FLAT, crossing_partner, known_crossing, lowest_curve_work, piece_work
+from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
 
 # Boundary-path modes. A path along the edge of the allowable region follows one
@@ -407,6 +407,19 @@ def relax_along_boundary(
         stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, cand]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
+        # the lower of two crossing curves has a corner where they meet: a third curve may pass under it over a
+        # window narrower than the scan, so the scan interval holding the crossing is scanned finer (as the
+        # lowest-curve walk does), the crossing itself included
+        turn = np.flatnonzero(ok & switch)
+        if turn.size:
+            sel = cand[turn]
+            k = np.argmax(nodes[:, sel] < at[turn][None, :], axis=0)  # the crossing lies in (node k, node k-1]
+            sub = nodes[k - 1, sel] - (nodes[k - 1, sel] - nodes[k, sel]) * np.linspace(0.0, 1.0, SUB_POINTS)[:, None]
+            sub = np.vstack([sub, at[turn][None, :]])
+            c_sub = _curves_sq(membrane.take(sel), bounds.take(sel), sub)
+            on = np.take_along_axis(c_sub, np.where(sub < at[turn][None, :], j2[turn], j[turn])[None], axis=0)[0]
+            low = np.maximum(c_sub, 0.0).min(axis=0)
+            ok[turn] = np.all((on >= 0.0) & (on <= low * (1.0 + limits.BOUNDARY_RTOL)), axis=0)
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
             uses = after & (row == curve_row)

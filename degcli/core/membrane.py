@@ -125,8 +125,9 @@ class Membrane:
         return self.loading.areal_stretch(lam) if not self.loading.free else _a(lam) * self._l2(lam, D)
 
     def transverse_stretch(self, lam, D=None):
-        """lambda2 [-] (a free mode: of the state (lam, D))."""
-        return self._l2(lam, D)
+        """lambda2 [-] (a free mode: of the state (lam, D); the caller's own array, not the remembered one)."""
+        l2 = self._l2(lam, D)
+        return np.array(l2) if self.loading.free else l2
 
     def thickness_stretch(self, lam, D=None):
         """lambda3 = 1 / (lambda1 lambda2) [-]."""
