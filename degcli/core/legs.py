@@ -402,8 +402,10 @@ def relax_along_boundary(
         j2, at = crossing_partner(membrane, cand, j, lam_bottom[cand], d_lam[cand])
         switch = (j2 >= 0) & (at > lam_bottom[cand]) & (at < d_lam[cand])
         j2, at = np.where(switch, j2, j), np.where(switch, at, -np.inf)
-        row = np.where(nodes[:, cand] < at[None, :], j2[None, :], j[None, :])  # (G, designs with an event)
-        followed = np.take_along_axis(raw[:, :, cand], row[None], axis=0)[0]  # the curve followed
+        followed = raw[j, :, cand].T  # (G, designs with an event): the curve followed, the other below a crossing
+        sw = np.flatnonzero(switch)
+        if sw.size:
+            followed[:, sw] = np.where(nodes[:, cand[sw]] < at[sw][None, :], raw[j2[sw], :, cand[sw]].T, followed[:, sw])
         stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, cand]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
@@ -422,9 +424,12 @@ def relax_along_boundary(
             ok[turn] = np.all((on >= 0.0) & (on <= low * (1.0 + limits.BOUNDARY_RTOL)), axis=0)
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
-            uses = after & (row == curve_row)
-            on = np.flatnonzero(ok & uses.any(axis=0))
+            on = np.flatnonzero(ok & ((j == curve_row) | (j2 == curve_row)))
             if on.size:
+                uses = after[:, on]  # the nodes on this curve: after the first, and on the right side of a crossing
+                if switch[on].any():
+                    below = nodes[:, cand[on]] < at[on][None, :]
+                    uses = uses & (np.where(below, j2[on][None, :], j[on][None, :]) == curve_row)
                 sel, lam_n = cand[on], nodes[:, cand[on]]
                 m_sel = membrane.take(sel)
                 if curve_row == CURVE_TENSION and not m_sel.loading.free:
@@ -434,7 +439,7 @@ def relax_along_boundary(
                         m_sel.loading.stress_derivative(m_sel.material, lam_n)
                 else:
                     d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None)
-                falling[on] &= np.all(~uses[:, on] | (d >= 0.0), axis=0)
+                falling[on] &= np.all(~uses | (d >= 0.0), axis=0)
         simple[cand] = ok & falling
         crossing_row[cand], crossing_at[cand] = j2, at
 
