@@ -257,6 +257,12 @@ class PureShear(Loading):
         zero = 0.0 * c
         return c, zero, zero
 
+    def areal(self, l1):
+        l1 = _a(l1)
+        c = self.transverse_stretch_value  # a = c l1: a' = c, a'' = 0 (no arithmetic on the grid for them)
+        a = l1 * c
+        return a, np.broadcast_to(c, a.shape), np.zeros(a.shape)
+
     def areal_exponent(self):
         return 1.0
 
