@@ -423,7 +423,23 @@ def relax_along_boundary(
             low = np.maximum(c_sub, 0.0).min(axis=0)
             ok[turn] = np.all((on >= 0.0) & (on <= low * (1.0 + limits.BOUNDARY_RTOL)), axis=0)
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
+        done = ()
+        if membrane.loading.clamped and not membrane.loading.free:
+            # a clamped strip's two tensions: both slopes from one evaluation of the material (W_1, W_2 and their
+            # derivatives), for the designs that follow either
+            both = np.flatnonzero(ok & (np.isin(j, TENSION_CURVES) | np.isin(j2, TENSION_CURVES)))
+            if both.size:
+                sel, lam_n = cand[both], nodes[:, cand[both]]
+                m_sel, b_sel = membrane.take(sel), bounds.take(sel)
+                cache = {"dw": m_sel.loading.stresses_and_derivatives(m_sel.material, lam_n)}
+                row = np.where(lam_n < at[both][None, :], j2[both][None, :], j[both][None, :])
+                for curve_row in TENSION_CURVES:
+                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, b_sel, cache)
+                    falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d >= 0.0), axis=0)
+            done = TENSION_CURVES
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
+            if curve_row in done:
+                continue
             on = np.flatnonzero(ok & ((j == curve_row) | (j2 == curve_row)))
             if on.size:
                 uses = after[:, on]  # the nodes on this curve: after the first, and on the right side of a crossing
