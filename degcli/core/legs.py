@@ -388,9 +388,9 @@ def relax_along_boundary(
         event[ev] = np.argmin(c_t, axis=0)
 
     # a top already beyond a limit: d' is the top, where the film is discharged onto the lowest curve at once
-    outs = np.flatnonzero(started_outside & (np.take_along_axis(raw[:, 0], np.argmin(curve[:, 0], axis=0)[None],
-                                                                axis=0)[0] > 0.0))
-    d_lam[outs], event[outs] = lam_top[outs], np.argmin(curve[:, 0, outs], axis=0)
+    low_top = np.argmin(curve[:, 0], axis=0)
+    outs = np.flatnonzero(started_outside & (np.take_along_axis(raw[:, 0], low_top[None], axis=0)[0] > 0.0))
+    d_lam[outs], event[outs] = lam_top[outs], low_top[outs]
     cand = np.concatenate([ev, outs])  # the designs that may follow one curve (or two in turn) to the bottom
     if cand.size:
         k_first = np.concatenate([k_d[ev], np.zeros(outs.size, int)])  # the first node on the curve
@@ -425,17 +425,15 @@ def relax_along_boundary(
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
         done = ()
         if membrane.loading.clamped and not membrane.loading.free:
-            # a clamped strip's two tensions: both slopes from one evaluation of the material (W_1, W_2 and their
-            # derivatives), for the designs that follow either
+            # a clamped strip's two tensions: both slopes from one evaluation of the material (limits' table shares
+            # it between the two rows), for the designs that follow either
             both = np.flatnonzero(ok & (np.isin(j, TENSION_CURVES) | np.isin(j2, TENSION_CURVES)))
             if both.size:
                 sel, lam_n = cand[both], nodes[:, cand[both]]
-                m_sel, b_sel = membrane.take(sel), bounds.take(sel)
-                cache = {"dw": m_sel.loading.stresses_and_derivatives(m_sel.material, lam_n)}
+                d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), lam_n, only=set(TENSION_CURVES))
                 row = np.where(lam_n < at[both][None, :], j2[both][None, :], j[both][None, :])
                 for curve_row in TENSION_CURVES:
-                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, b_sel, cache)
-                    falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d >= 0.0), axis=0)
+                    falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d[curve_row] >= 0.0), axis=0)
             done = TENSION_CURVES
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
             if curve_row in done:
@@ -495,16 +493,16 @@ def relax_along_boundary(
         mech[0, fast], elec[0, fast] = piece_work(m, b, mode_top[fast], lv, top, lam_d)
         on_curve = e >= 0
         mode_on = np.where(on_curve, e, FLAT)
-        turn = crossing_at[fast]  # where the path turns onto the curve it meets (-inf: none)
-        turns = np.flatnonzero(turn > bottom)
-        mid = np.where(turn > bottom, turn, bottom)
+        turning = crossing_at[fast] > bottom  # the path turns onto the curve it meets, at crossing_at
+        turns = np.flatnonzero(turning)
+        mid = np.where(turning, crossing_at[fast], bottom)
         mech[1, fast], elec[1, fast] = piece_work(m, b, mode_on, lv, lam_d, mid)
         if turns.size:
             w = piece_work(m.take(turns), b.take(turns), crossing_row[fast][turns], lv[turns], mid[turns],
                            bottom[turns])
             mech[1, fast[turns]] += w[0]
             elec[1, fast[turns]] += w[1]
-        last = np.where(turn > bottom, crossing_row[fast], e)
+        last = np.where(turning, crossing_row[fast], e)
         bottom_c = np.maximum(_curves_sq(m, b, bottom), 0.0)
         bottom_sq = np.where(on_curve, bottom_c[np.maximum(last, 0), np.arange(fast.size)], lv)
         elec[1, fast] += m.charging_work(bottom, np.sqrt(bottom_sq), 0.0)
@@ -682,16 +680,9 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
                         known[kn] = np.abs(mine - c_kn.min(axis=0)) <= limits.BOUNDARY_RTOL * mine
                     search = np.flatnonzero(~known)
                     if search.size:
-                        sub_sel, sub_ii = sel[search], ii[search]
-
-                        def g_search(x, j, sub_sel=sub_sel, sub_ii=sub_ii):
-                            c = curves_at(x, sub_sel[j])
-                            mine = c[sub_ii[j], np.arange(j.size)]
-                            c[sub_ii[j], np.arange(j.size)] = np.inf
-                            return mine - c.min(axis=0)
-
-                        fb = np.minimum(g_search(cursor[sub_sel], np.arange(search.size)), -tiny)
-                        t[search] = find_root(g_search, lo[sub_sel], cursor[sub_sel], fb=fb, xtol=xtol)
+                        fb = np.minimum(g(cursor[sel[search]], search), -tiny)
+                        t[search] = find_root(lambda x, j, search=search: g(x, search[j]), lo[sel[search]],
+                                              cursor[sel[search]], fb=fb, xtol=xtol)
                     better = t > cand_t[sel]
                     cand_t[sel[better]], cand_kind[sel[better]] = t[better], 2
 

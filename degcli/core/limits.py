@@ -305,8 +305,7 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
 
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)
-        r2 = (make(l1)(l2f + h2, mat.planar(l1, l2f + h2, order, False))
-              - make(l1)(l2f - h2, mat.planar(l1, l2f - h2, order, False))) / (2.0 * h2)
+        r2 = (r(l1, l2f + h2) - r(l1, l2f - h2)) / (2.0 * h2)
         l20 = m.loading.uncharged_transverse(l1)
         dl2 = np.where(l2f == l20, -0.5 * l1**-1.5, -r1 / r2)  # a root pinned at the start follows the uncharged width
         w = mat.planar(l1, l2f, 2, False)
@@ -320,7 +319,6 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
             finite = finite | (slack <= 0)
     d = np.where(finite, d, 0.0)
     return np.where(np.isfinite(d), d, 0.0)
-
 
 
 # --- the table --------------------------------------------------------------------------------
