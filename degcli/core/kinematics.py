@@ -335,6 +335,10 @@ class Uniaxial(Loading):
     #: rounding decides the residuals)
     GROW: ClassVar[float] = 2.0
     MARCH: ClassVar[int] = 10
+    #: a first root asked at many driven stretches of one film comes from a table of exact roots this far apart in
+    #: lambda1 (:meth:`tabulated_first_root`), kept where interpolation and one Newton step agree to TABLE_RTOL
+    TABLE_STEP: ClassVar[float] = 0.01
+    TABLE_RTOL: ClassVar[float] = 1e-8
 
     def transverse(self, l1):
         raise NeedsCharge("a uniaxial strip's lambda2 depends on its charge: ask with the state's D")
@@ -443,6 +447,67 @@ class Uniaxial(Loading):
         if sign_at_start is not None:  # a residual that is 0 at the start and positive above it: the start
             out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(l1))
         return out
+
+    def tabulated_first_root(self, material, l1, make, order, exact):
+        """:meth:`first_root` of ``make(l1)`` at many driven stretches of one film (the material's parameters
+        and the residual's the same at every point, so the root is a function of l1 alone): ``exact`` (the
+        first roots at 1-D points) at a table of l1 TABLE_STEP apart and at its midpoints, a cubic Hermite
+        interpolant of them (slopes -r_1 / r_2 from the residual's partial derivatives), then one Newton step
+        per point. A point keeps it where its table interval is regular (a finite root above the uncharged
+        width at both ends, the midpoint interpolated to TABLE_RTOL) and the step, on a falling residual, is
+        below TABLE_RTOL: the root to rounding (the step's error is the interpolant's squared). Every other
+        point is found by ``exact`` [-]."""
+        from scipy.interpolate import CubicHermiteSpline
+
+        l1 = _a(l1)
+        q = l1.ravel()
+        out = np.full(q.shape, np.nan)
+        fin = np.isfinite(q)
+        if not fin.any():
+            return out.reshape(l1.shape)
+        lo, hi = q[fin].min(), q[fin].max()
+        if not hi - lo > 1e-9 * hi:  # (one stretch: nothing to tabulate)
+            return exact(l1)
+        M = int(np.clip(np.ceil((hi - lo) / self.TABLE_STEP), 16, 4096)) + 1
+        x = np.linspace(lo, hi, M)
+        xm = 0.5 * (x[1:] + x[:-1])
+        y_all = exact(np.concatenate([x, xm]))
+        y, ym = y_all[:M], y_all[M:]
+
+        def r(x1, x2):
+            return make(x1)(x2, material.planar(x1, x2, order, False))
+
+        start = self.uncharged_transverse(x)
+        yf = np.where(np.isfinite(y), y, start)
+        h1, h2 = 1e-6 * x, 1e-6 * yf
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            r1 = (r(x + h1, yf) - r(x - h1, yf)) / (2.0 * h1)
+            r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
+            dy = -r1 / r2
+        regular = np.isfinite(y) & (y > start) & np.isfinite(dy)
+        y = np.where(regular, y, start)
+        dy = np.where(regular, dy, 0.0)
+        table = CubicHermiteSpline(x, y, dy)
+        with np.errstate(invalid="ignore"):
+            good_interval = (regular[:-1] & regular[1:] & np.isfinite(ym)
+                             & (np.abs(table(xm) - ym) <= self.TABLE_RTOL * ym))
+        at = np.flatnonzero(fin)
+        j = np.clip(np.searchsorted(x, q[at], side="right") - 1, 0, M - 2)
+        at = at[good_interval[j]]
+        if at.size:
+            p = q[at]
+            z0 = table(p)
+            hz = 1e-7 * z0
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                f0 = r(p, z0)
+                slope = (r(p, z0 + hz) - f0) / hz
+                step = f0 / slope
+            ok = (slope < 0) & (np.abs(step) <= self.TABLE_RTOL * z0)
+            out[at[ok]] = (z0 - step)[ok]
+        rest = np.flatnonzero(np.isnan(out))
+        if rest.size:
+            out[rest] = exact(q[rest])
+        return out.reshape(l1.shape)
 
     def max_stretch(self, material):
         top = material.max_stretch()

@@ -243,6 +243,58 @@ def _free_residual(m: Membrane, name, bounds, force):
     return emi, 2
 
 
+def _curve_root(m: Membrane, name, bounds, force):
+    """(lambda2 on a limit's curve where lambda2 is free, as a function of the driven stretches, its residual
+    ``make(l1)(l2, w)`` and the material order that reads)."""
+    L, mat = m.loading, m.material
+    if name == OUTPUT_VOLTAGE:  # below the runaway, where the voltage rises with the charge
+        c = bounds.output_voltage_V**2 * m.permittivity_F_per_m / m.L3_m**2
+        c = np.where(np.isnan(c), 0.0, c)
+        return (lambda l1: L.voltage_transverse(mat, l1, c * l1 * l1)), (lambda l1: lambda l2, w: c * l1 * l1 * l2 - w[2]), 1
+    make, order = _free_residual(m, name, bounds, force)
+    return (lambda l1: L.first_root(mat, l1, make(l1), order=order)), make, order
+
+
+#: a free curve asked at this many stretches or more of one film is tabulated (``Uniaxial.tabulated_first_root``)
+TABULATE_FROM = 4096
+
+
+def _one_film(m: Membrane, lam, bounds, force):
+    """(the film as one design, its bounds, its force control) when a batch's stretches ``lam`` (design axis
+    last) are many and every design has the same film and bounds: a limit's curve is then one function of
+    lambda1. None otherwise."""
+    if np.size(lam) < TABULATE_FROM:
+        return None
+    n = m.batch_size
+    if n > 1 and (np.ndim(lam) == 0 or np.shape(lam)[-1] != n):
+        return None
+    one = m.take(0) if n > 1 else m
+
+    def same(v, v0):
+        v, v0 = np.asarray(v), np.asarray(v0)
+        return v.shape == np.broadcast_shapes(v.shape, v0.shape) and bool(np.all(v == v0))
+
+    params = [(m.material.params[p], one.material.params[p]) for p in m.material.params]
+    params += [(m.permittivity_F_per_m, one.permittivity_F_per_m), (m.L3_m, one.L3_m),
+               (m.breakdown.coefficients_V_per_m, one.breakdown.coefficients_V_per_m)]
+    if not all(same(v, v0) for v, v0 in params):
+        return None
+    if bounds is not None:
+        values = {}
+        for f in ("min_stress_Pa", "breakdown_safety", "output_voltage_V"):
+            v = np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float)
+            if v.size == 0 or not np.all((v == v.flat[0]) | (np.isnan(v) & np.isnan(v.flat[0]))):
+                return None
+            values[f] = v.flat[0]
+        bounds = _Bounds(**values)
+    if force is not None:
+        f = np.asarray(force)
+        if f.size == 0 or not np.all(f == f.flat[0]):
+            return None
+        force = bool(f.flat[0])
+    return one, bounds, force
+
+
 def _free_curve(m: Membrane, name, lam, bounds, force=None):
     """(D^2 [C^2/m^4], lambda2 [-], the residual whose first root lambda2 is, as ``make(l1)(l2, w)``, and the
     material order it reads) of a limit where lambda2 is free: at the first lambda2 above the uncharged one where
@@ -253,14 +305,13 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     if name == OUTPUT_VOLTAGE and np.isnan(bounds.output_voltage_V).all():
         inf = np.full(np.broadcast_shapes(lam.shape, np.shape(bounds.output_voltage_V)), np.inf)
         return inf, inf, None, 1
-    if name == OUTPUT_VOLTAGE:  # below the runaway, where the voltage rises with the charge
-        c = bounds.output_voltage_V**2 * eps / m.L3_m**2
-        c = np.where(np.isnan(c), 0.0, c)
-        l2 = L.voltage_transverse(mat, lam, c * lam * lam)
-        make, order = (lambda l1: lambda l2, w: c * l1 * l1 * l2 - w[2]), 1
-    else:
-        make, order = _free_residual(m, name, bounds, force)
-        l2 = L.first_root(mat, lam, make(lam), order=order)
+    exact, make, order = _curve_root(m, name, bounds, force)
+    one = _one_film(m, lam, bounds, force)
+    if one is None:
+        l2 = exact(lam)
+    else:  # a sweep's many stretches of one film: its curve is a function of lambda1 alone, tabulated once
+        exact_one, make_one, _ = _curve_root(one[0], name, one[1], one[2])
+        l2 = L.tabulated_first_root(one[0].material, lam, make_one, order, exact_one)
     finite = np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
     w2 = mat.planar(lam, l2f, 1, False)[2]
