@@ -485,3 +485,65 @@ def test_a_remembered_width_is_not_the_callers_to_change():
     np.testing.assert_allclose(m.transverse_stretch(lam, D), expected, rtol=1e-13)
     np.testing.assert_allclose(m.transverse_stretch(lam, 2 * D), [_l2_brentq(m, l1, 2 * d) for l1, d in zip(lam, D)],
                                rtol=1e-13)
+
+
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+@pytest.mark.parametrize("bounds", [(0.0, 1.0, np.nan, False), (3e3, 1.3, 2500.0, True)])
+def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
+    """At a sweep's many stretches of one film, each limit curve comes from a table (interpolated and polished
+    by a Newton step, or solved exactly where the table is not regular): the same lambda2 and D^2 as the root
+    search at every stretch, across slack, locking and never-reached stretches alike, to 1e-12 (both are roots
+    to the rounding of their residual: the instability's determinant is the worst conditioned)."""
+    from degcli.core.legs import BoundaryLimits
+
+    n = 256
+    m = _membrane(model, n)
+    top = 4.0 if np.all(np.isfinite(m.material.max_stretch())) else 7.0
+    lam = np.random.default_rng(5).uniform(1.0, top, (32, n))
+    s_min, safety, phi_out, force = bounds
+    b = BoundaryLimits(np.full(n, s_min), np.full(n, safety), np.full(n, phi_out), np.full(n, force))
+    assert lam.size >= limits.TABULATE_FROM and limits._one_film(m, lam, b, b.force_control) is not None
+    names = [c.name for c in limits.CHARGE_LIMITS if c.applies(m)]
+    tabulated = {x: limits._free_curve(m, x, lam, b, b.force_control)[:2] for x in names}
+    monkeypatch.setattr(limits, "TABULATE_FROM", np.inf)
+    for x in names:
+        d2, l2 = limits._free_curve(m, x, lam, b, b.force_control)[:2]
+        t2, t_l2 = tabulated[x]
+        assert np.array_equal(np.isfinite(l2), np.isfinite(t_l2)), x
+        f = np.isfinite(l2)
+        if not f.any():  # (no output voltage, or a limit never reached)
+            continue
+        np.testing.assert_allclose(t_l2[f], l2[f], rtol=1e-12, atol=0, err_msg=x)
+        # (D^2 = eps l1^2 l2^3 W_2 is small, and its relative error large, where lambda2 is near the uncharged width)
+        np.testing.assert_allclose(t2[f], d2[f], rtol=1e-12, atol=1e-12 * np.abs(d2[f]).max(), err_msg=x)
+
+
+def test_designs_of_different_films_are_not_tabulated():
+    """A batch whose films differ (here the shear modulus) has no one curve: each design's is its own root search."""
+    n = 200
+    m = _membrane("neo_hookean", n)
+    mu = np.linspace(20e3, 60e3, n)
+    m = replace(m, material=replace(m.material, params={**m.material.params, "mu": mu}))
+    lam = np.random.default_rng(2).uniform(1.1, 5.0, (32, n))
+    b = limits._Bounds()
+    assert limits._one_film(m, lam, b, None) is None
+    d2 = limits._free_curve(m, limits.BREAKDOWN, lam, b)[0]
+    for j in (0, n // 2, n - 1):
+        alone = limits._free_curve(m.take([j]), limits.BREAKDOWN, lam[:, [j]], b)[0]
+        np.testing.assert_allclose(d2[:, [j]], alone, rtol=1e-15)
+
+
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+def test_a_root_search_at_the_open_points_alone_is_the_whole_grids(model):
+    """Where the designs share one material, the width's root search evaluates only the points still open; it finds
+    the same roots as the search on the whole grid."""
+    n = 64
+    m = _membrane(model, n)
+    rng = np.random.default_rng(9)
+    l1 = rng.uniform(1.05, 3.5, (8, n))
+    target = rng.uniform(0.0, 5e-4, (8, n)) ** 2 / m.permittivity_F_per_m
+    target[0, :5] = 0.0
+    r = (lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2])
+    found = [UNIAXIAL.first_root(m.material, l1, r, order=1, args=(target,), pointwise=p) for p in (True, False)]
+    assert m.material.one_design() is not None
+    np.testing.assert_array_equal(found[0], found[1])

@@ -336,9 +336,11 @@ class Uniaxial(Loading):
     GROW: ClassVar[float] = 2.0
     MARCH: ClassVar[int] = 10
     #: a first root asked at many driven stretches of one film comes from a table of exact roots this far apart in
-    #: lambda1 (:meth:`tabulated_first_root`), kept where interpolation and one Newton step agree to TABLE_RTOL
+    #: lambda1 (:meth:`tabulated_first_root`), kept where the interpolant is within TABLE_RTOL at the midpoints
+    #: and one Newton step moves it by less than TABLE_STEP_RTOL
     TABLE_STEP: ClassVar[float] = 0.01
     TABLE_RTOL: ClassVar[float] = 1e-8
+    TABLE_STEP_RTOL: ClassVar[float] = 1e-9
 
     def transverse(self, l1):
         raise NeedsCharge("a uniaxial strip's lambda2 depends on its charge: ask with the state's D")
@@ -364,11 +366,8 @@ class Uniaxial(Loading):
         """lambda2 solving s2 = W_2 - D^2 / (eps l1^2 l2^3) = 0 [-] (D^2 = eps l1^2 l2^3 W_2 rises with l2)."""
         l1, D = np.broadcast_arrays(_a(l1), _a(D))
         target = D * D / permittivity_F_per_m
-
-        def residual(l2, w):
-            return target - l1 * l1 * l2**3 * w[2]
-
-        l2 = self.first_root(material, l1, residual, order=1, sign_at_start=np.where(target > 0, 1.0, 0.0))
+        l2 = self.first_root(material, l1, lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
+                             sign_at_start=np.where(target > 0, 1.0, 0.0), args=(target,), pointwise=True)
         return np.where(np.isnan(D), np.nan, l2)  # no state (a voltage above what the strip holds): none
 
     def locking_transverse(self, material, l1):
@@ -390,75 +389,86 @@ class Uniaxial(Loading):
         """lambda2 where a strip held at l1 and a voltage runs away (its voltage peaks as the charge rises):
         the first root of W_22 - W_2 / l2, the Hessian of F - phi D / L3 over (l2, D) reduced over D [-]; inf
         where it never does (a neo-Hookean strip: 4 mu / (l1^2 l2^4) > 0)."""
-        return self.first_root(material, l1, lambda l2, w: w[5] - w[2] / l2, order=2)
+        return self.first_root(material, l1, lambda x1, x2, w: w[5] - w[2] / x2, order=2, pointwise=True)
 
     def voltage_transverse(self, material, l1, k):
         """lambda2 where the strip at l1 first reaches the voltage phi with k = eps phi^2 l1^2 / L3^2: the root
         of k l2 = W_2 (phi^2 = L3^2 W_2 / (eps l1^2 l2)) below the runaway, where phi rises with the charge [-];
         inf where phi is above the most the strip holds there."""
         top = self.runaway_transverse(material, l1)
-        return self.first_root(material, l1, lambda l2, w: k * l2 - w[2], order=1, upper=top)
+        return self.first_root(material, l1, lambda x1, x2, w, k: k * x2 - w[2], order=1, upper=top, args=(k,),
+                               pointwise=True)
 
-    def first_root(self, material, l1, residual, order=2, sign_at_start=None, upper=None):
-        """The smallest lambda2 >= l1^-1/2 where ``residual(l2, w)`` (w: ``material.planar(l1, l2, order)``)
-        falls from positive to not positive, per point of l1 [-]; l1^-1/2 where it is not positive there, inf
-        where it stays positive (up to ``upper``, per point, when given: a residual that may dip below zero
-        over a window narrower than the march only below it). A march by GROW brackets it, ``core.roots``
-        refines it to rounding."""
+    def first_root(self, material, l1, residual, order=2, sign_at_start=None, upper=None, args=(), pointwise=False):
+        """The smallest lambda2 >= l1^-1/2 where ``residual(l1, l2, w, *args)`` (w: ``material.planar(l1, l2,
+        order)``; args: arrays broadcast against l1) falls from positive to not positive, per point of l1 [-];
+        l1^-1/2 where it is not positive there, inf where it stays positive (up to ``upper``, per point, when
+        given: a residual that may dip below zero over a window narrower than the march only below it). A march
+        by GROW brackets it, ``core.roots`` refines it to rounding. ``pointwise``: the residual reads nothing
+        of the batch but its arguments, so where the designs share one material only the points still open
+        are evaluated (else the whole grid, the material's parameters broadcast over it)."""
         l1 = _a(l1)
+        one = material.one_design() if pointwise else None
+        if one is not None:
+            shape = np.broadcast_shapes(l1.shape, np.shape(upper), *(np.shape(a) for a in args))
+            x1 = np.broadcast_to(l1, shape).ravel()
+            flat = [np.broadcast_to(_a(a), shape).ravel() for a in args]
+
+            def at(x, j):
+                p = x1[j]
+                return np.broadcast_to(residual(p, x, one.planar(p, x, order, False), *(a[j] for a in flat)), x.shape)
+
+            l1, material = x1, one
+        else:
+            x0 = self.uncharged_transverse(l1)
+            shape = np.broadcast_shapes(l1.shape, np.shape(residual(l1, x0, material.planar(l1, x0, order, False),
+                                                                    *args)))
+            x1 = np.broadcast_to(l1, shape)
+
+            def at(x, j):
+                # the residual on the whole grid (its material parameters broadcast over it), the other
+                # points held at their bracket's top
+                grid = hi.reshape(shape).copy()
+                grid.ravel()[j] = x
+                return np.broadcast_to(residual(x1, grid, material.planar(x1, grid, order, False), *args),
+                                       shape).ravel()[j]
+
+            l1 = x1.ravel()
         lo = self.uncharged_transverse(l1)
-        shape = np.broadcast_shapes(l1.shape, np.shape(residual(lo, material.planar(l1, lo, order, False))))
-        l1 = np.broadcast_to(l1, shape)
-        lo = np.broadcast_to(lo, shape).copy()
-        cap = np.full(shape, np.inf) if upper is None else np.broadcast_to(_a(upper), shape)
-        cap = np.minimum(cap, self.locking_transverse(material, l1))  # the march stays where W is defined
-
-        def r(x):
-            return np.broadcast_to(residual(x, material.planar(l1, x, order, False)), shape)
-
-        f_lo = r(lo).copy()
+        cap = np.full(lo.shape, np.inf) if upper is None else np.broadcast_to(_a(upper), shape).ravel()
+        cap = np.minimum(cap, np.broadcast_to(self.locking_transverse(material, x1), x1.shape).ravel())
+        hi = lo.copy()  # (the whole-grid residual holds the points it does not ask at their bracket's top)
+        every = np.arange(lo.size)
+        f_lo = at(lo, every).copy()
         out = np.where(f_lo > 0, np.inf, lo)
-        hi, f_hi = lo.copy(), f_lo.copy()
-        open_ = f_lo > 0  # not yet bracketed
+        f_hi = f_lo.copy()
+        open_ = np.flatnonzero(f_lo > 0)  # not yet bracketed
         for _ in range(self.MARCH):
-            if not open_.any():
+            if not open_.size:
                 break
-            x = np.where(open_, np.minimum(hi * self.GROW, cap), hi)
-            fx = r(x)
-            lo = np.where(open_, hi, lo)
-            f_lo = np.where(open_, f_hi, f_lo)
-            hi, f_hi = np.where(open_, x, hi), np.where(open_, fx, f_hi)
-            open_ = open_ & (fx > 0) & (x < cap)
-        bracketed = np.flatnonzero(((f_lo > 0) & (f_hi <= 0)).ravel())
+            x = np.minimum(hi[open_] * self.GROW, cap[open_])
+            fx = at(x, open_)
+            lo[open_], f_lo[open_] = hi[open_], f_hi[open_]
+            hi[open_], f_hi[open_] = x, fx
+            open_ = open_[(fx > 0) & (x < cap[open_])]
+        bracketed = np.flatnonzero((f_lo > 0) & (f_hi <= 0))
         if bracketed.size:
-            # core.roots' Chandrupatla on the bracketed points; the residual is evaluated on the whole grid
-            # (its material parameters broadcast over it), the other points held at their bracket's top
-            grid = hi.copy()
-
-            def f(x, j):
-                at = grid.copy()
-                at.ravel()[bracketed[j]] = x
-                return r(at).ravel()[bracketed[j]]
-
-            roots = find_root(f, lo.ravel()[bracketed], hi.ravel()[bracketed], fa=f_lo.ravel()[bracketed],
-                              fb=f_hi.ravel()[bracketed], xtol=0.0)
-            out = out.copy()
-            out.ravel()[bracketed] = roots
+            out[bracketed] = find_root(lambda x, j: at(x, bracketed[j]), lo[bracketed], hi[bracketed],
+                                       fa=f_lo[bracketed], fb=f_hi[bracketed], xtol=0.0)
+        out = out.reshape(shape)
         if sign_at_start is not None:  # a residual that is 0 at the start and positive above it: the start
-            out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(l1))
+            out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(x1.reshape(shape)))
         return out
 
-    def tabulated_first_root(self, material, l1, make, order, exact):
-        """:meth:`first_root` of ``make(l1)`` at many driven stretches of one film (the material's parameters
-        and the residual's the same at every point, so the root is a function of l1 alone): ``exact`` (the
-        first roots at 1-D points) at a table of l1 TABLE_STEP apart and at its midpoints, a cubic Hermite
-        interpolant of them (slopes -r_1 / r_2 from the residual's partial derivatives), then one Newton step
-        per point. A point keeps it where its table interval is regular (a finite root above the uncharged
-        width at both ends, the midpoint interpolated to TABLE_RTOL) and the step, on a falling residual, is
-        below TABLE_RTOL: the root to rounding (the step's error is the interpolant's squared). Every other
-        point is found by ``exact`` [-]."""
-        from scipy.interpolate import CubicHermiteSpline
-
+    def tabulated_first_root(self, material, l1, residual, order, exact):
+        """:meth:`first_root` of ``residual(l1, l2, w)`` at many driven stretches of one film (the material's
+        parameters and the residual's the same at every point, so the root is a function of l1 alone):
+        ``exact`` (the first roots at 1-D points) at a table of l1 about TABLE_STEP apart and at its midpoints,
+        the cubic Hermite interpolant of them (slopes -r_1 / r_2 from the residual's partial derivatives), then
+        one Newton step per point (r_2 interpolated in the table). A point keeps it where its table interval
+        is regular (a finite root above the uncharged width at both ends, the midpoint interpolated to
+        TABLE_RTOL) and the step, on a falling residual, is below TABLE_STEP_RTOL: the root to rounding (the
+        step's error is the step times r_2's, about 1e-5). Every other point is found by ``exact`` [-]."""
         l1 = _a(l1)
         q = l1.ravel()
         out = np.full(q.shape, np.nan)
@@ -469,13 +479,14 @@ class Uniaxial(Loading):
         if not hi - lo > 1e-9 * hi:  # (one stretch: nothing to tabulate)
             return exact(l1)
         M = int(np.clip(np.ceil((hi - lo) / self.TABLE_STEP), 16, 4096)) + 1
-        x = np.linspace(lo, hi, M)
-        xm = 0.5 * (x[1:] + x[:-1])
+        dx = (hi - lo) / (M - 1)
+        x = lo + dx * np.arange(M)
+        xm = x[:-1] + 0.5 * dx
         y_all = exact(np.concatenate([x, xm]))
         y, ym = y_all[:M], y_all[M:]
 
         def r(x1, x2):
-            return make(x1)(x2, material.planar(x1, x2, order, False))
+            return residual(x1, x2, material.planar(x1, x2, order, False))
 
         start = self.uncharged_transverse(x)
         yf = np.where(np.isfinite(y), y, start)
@@ -484,25 +495,27 @@ class Uniaxial(Loading):
             r1 = (r(x + h1, yf) - r(x - h1, yf)) / (2.0 * h1)
             r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
             dy = -r1 / r2
-        regular = np.isfinite(y) & (y > start) & np.isfinite(dy)
-        y = np.where(regular, y, start)
-        dy = np.where(regular, dy, 0.0)
-        table = CubicHermiteSpline(x, y, dy)
+        regular = np.isfinite(y) & (y > start) & np.isfinite(dy) & (r2 < 0)
+        y, dy, r2 = np.where(regular, y, start), np.where(regular, dy, 0.0) * dx, np.where(regular, r2, -1.0)
+
+        def hermite(p):
+            # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s)
+            s = (p - lo) / dx
+            j = np.clip(np.floor(s).astype(np.intp), 0, M - 2)
+            t = s - j
+            y0, y1, d0, d1 = y[j], y[j + 1], dy[j], dy[j + 1]
+            return y0 + t * (d0 + t * (3.0 * (y1 - y0) - 2.0 * d0 - d1 + t * (2.0 * (y0 - y1) + d0 + d1))), j, t
+
         with np.errstate(invalid="ignore"):
-            good_interval = (regular[:-1] & regular[1:] & np.isfinite(ym)
-                             & (np.abs(table(xm) - ym) <= self.TABLE_RTOL * ym))
+            good = regular[:-1] & regular[1:] & np.isfinite(ym) & (np.abs(hermite(xm)[0] - ym) <= self.TABLE_RTOL * ym)
         at = np.flatnonzero(fin)
-        j = np.clip(np.searchsorted(x, q[at], side="right") - 1, 0, M - 2)
-        at = at[good_interval[j]]
+        z0, j, t = hermite(q[at])
+        keep = good[j]
+        at, z0, j, t = at[keep], z0[keep], j[keep], t[keep]
         if at.size:
-            p = q[at]
-            z0 = table(p)
-            hz = 1e-7 * z0
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                f0 = r(p, z0)
-                slope = (r(p, z0 + hz) - f0) / hz
-                step = f0 / slope
-            ok = (slope < 0) & (np.abs(step) <= self.TABLE_RTOL * z0)
+                step = r(q[at], z0) / (r2[j] + t * (r2[j + 1] - r2[j]))
+            ok = np.abs(step) <= self.TABLE_STEP_RTOL * z0
             out[at[ok]] = (z0 - step)[ok]
         rest = np.flatnonzero(np.isnan(out))
         if rest.size:

@@ -218,41 +218,47 @@ def breakdown_stress(membrane: Membrane, lam, safety=1.0):
 #                (W_11 - X / l1^2)(W_22 - X / l2^2) - (W_12 - 2 X / (l1 l2))^2 > 0 under force control
 
 
+def _output_k(m: Membrane, bounds):
+    """phi_out^2 eps / L3^2 [Pa] (0 where there is no output voltage)."""
+    c = bounds.output_voltage_V**2 * m.permittivity_F_per_m / m.L3_m**2
+    return np.where(np.isnan(c), 0.0, c)
+
+
 def _free_residual(m: Membrane, name, bounds, force):
+    """(the residual ``r(l1, l2, w)`` of a limit where lambda2 is free, positive within it, and the material
+    order it reads)."""
     eps = m.permittivity_F_per_m
     if name == TENSION:
         s_min = bounds.min_stress_Pa
-        return (lambda l1: lambda l2, w: w[1] - l2 * w[2] / l1 - s_min), 1
+        return (lambda l1, l2, w: w[1] - l2 * w[2] / l1 - s_min), 1
     if name == BREAKDOWN:
         S = bounds.breakdown_safety
-        return (lambda l1: lambda l2, w: (m.breakdown.field(np.sqrt(l1 * l2)) / S) ** 2 - l2 * w[2] / eps), 1
+        return (lambda l1, l2, w: (m.breakdown.field(np.sqrt(l1 * l2)) / S) ** 2 - l2 * w[2] / eps), 1
     if name == OUTPUT_VOLTAGE:
-        k = bounds.output_voltage_V**2 * eps / m.L3_m**2
-        return (lambda l1: lambda l2, w: k * l1 * l1 * l2 - w[2]), 1
+        c = _output_k(m, bounds)
+        return (lambda l1, l2, w: c * l1 * l1 * l2 - w[2]), 1
 
-    def emi(l1):
-        def r(l2, w):
-            X = l2 * w[2]
-            h22 = w[5] - X / (l2 * l2)
-            if force is None or not np.any(force):
-                return h22
-            det = (w[3] - X / (l1 * l1)) * h22 - (w[4] - 2.0 * X / (l1 * l2)) ** 2
-            return np.where(force, np.where(h22 > 0, det, -1.0), h22)
-        return r
+    def emi(l1, l2, w):
+        X = l2 * w[2]
+        h22 = w[5] - X / (l2 * l2)
+        if force is None or not np.any(force):
+            return h22
+        det = (w[3] - X / (l1 * l1)) * h22 - (w[4] - 2.0 * X / (l1 * l2)) ** 2
+        return np.where(force, np.where(h22 > 0, det, -1.0), h22)
 
     return emi, 2
 
 
-def _curve_root(m: Membrane, name, bounds, force):
-    """(lambda2 on a limit's curve where lambda2 is free, as a function of the driven stretches, its residual
-    ``make(l1)(l2, w)`` and the material order that reads)."""
+def _curve_root(m: Membrane, name, bounds, force, one=False):
+    """(lambda2 on a limit's curve where lambda2 is free, as a function of the driven stretches; its residual
+    ``r(l1, l2, w)``; the material order that reads). one: the film is one design, its bounds scalars (the
+    residual reads nothing of a batch, so the roots are found at the points still open alone)."""
     L, mat = m.loading, m.material
+    residual, order = _free_residual(m, name, bounds, force)
     if name == OUTPUT_VOLTAGE:  # below the runaway, where the voltage rises with the charge
-        c = bounds.output_voltage_V**2 * m.permittivity_F_per_m / m.L3_m**2
-        c = np.where(np.isnan(c), 0.0, c)
-        return (lambda l1: L.voltage_transverse(mat, l1, c * l1 * l1)), (lambda l1: lambda l2, w: c * l1 * l1 * l2 - w[2]), 1
-    make, order = _free_residual(m, name, bounds, force)
-    return (lambda l1: L.first_root(mat, l1, make(l1), order=order)), make, order
+        c = _output_k(m, bounds)
+        return (lambda l1: L.voltage_transverse(mat, l1, c * l1 * l1)), residual, order
+    return (lambda l1: L.first_root(mat, l1, residual, order=order, pointwise=one)), residual, order
 
 
 #: a free curve asked at this many stretches or more of one film is tabulated (``Uniaxial.tabulated_first_root``)
@@ -274,10 +280,9 @@ def _one_film(m: Membrane, lam, bounds, force):
         v, v0 = np.asarray(v), np.asarray(v0)
         return v.shape == np.broadcast_shapes(v.shape, v0.shape) and bool(np.all(v == v0))
 
-    params = [(m.material.params[p], one.material.params[p]) for p in m.material.params]
-    params += [(m.permittivity_F_per_m, one.permittivity_F_per_m), (m.L3_m, one.L3_m),
-               (m.breakdown.coefficients_V_per_m, one.breakdown.coefficients_V_per_m)]
-    if not all(same(v, v0) for v, v0 in params):
+    params = [(m.permittivity_F_per_m, one.permittivity_F_per_m), (m.L3_m, one.L3_m),
+              (m.breakdown.coefficients_V_per_m, one.breakdown.coefficients_V_per_m)]
+    if m.material.one_design() is None or not all(same(v, v0) for v, v0 in params):
         return None
     if bounds is not None:
         values = {}
@@ -296,7 +301,7 @@ def _one_film(m: Membrane, lam, bounds, force):
 
 
 def _free_curve(m: Membrane, name, lam, bounds, force=None):
-    """(D^2 [C^2/m^4], lambda2 [-], the residual whose first root lambda2 is, as ``make(l1)(l2, w)``, and the
+    """(D^2 [C^2/m^4], lambda2 [-], the residual whose first root lambda2 is, as ``r(l1, l2, w)``, and the
     material order it reads) of a limit where lambda2 is free: at the first lambda2 above the uncharged one where
     the limit's residual falls to 0 (D^2 inf: never; the tension curve continues below 0 as eps a^2 l1 (W_1 -
     s_min) at the uncharged lambda2, where even the uncharged strip is slack)."""
@@ -305,13 +310,13 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     if name == OUTPUT_VOLTAGE and np.isnan(bounds.output_voltage_V).all():
         inf = np.full(np.broadcast_shapes(lam.shape, np.shape(bounds.output_voltage_V)), np.inf)
         return inf, inf, None, 1
-    exact, make, order = _curve_root(m, name, bounds, force)
+    exact, residual, order = _curve_root(m, name, bounds, force)
     one = _one_film(m, lam, bounds, force)
     if one is None:
         l2 = exact(lam)
     else:  # a sweep's many stretches of one film: its curve is a function of lambda1 alone, tabulated once
-        exact_one, make_one, _ = _curve_root(one[0], name, one[1], one[2])
-        l2 = L.tabulated_first_root(one[0].material, lam, make_one, order, exact_one)
+        exact_one, residual_one, _ = _curve_root(one[0], name, one[1], one[2], one=True)
+        l2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one)
     finite = np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
     w2 = mat.planar(lam, l2f, 1, False)[2]
@@ -326,7 +331,7 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
     if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
         m.remember_transverse(lam, np.sqrt(np.maximum(d2, 0.0)), l2)
-    return d2, l2, make, order
+    return d2, l2, residual, order
 
 
 def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
@@ -342,8 +347,8 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
     0 where the curve is not finite (or folds: r_2 = 0)."""
     lam = np.asarray(lam, dtype=float)
     mat, eps = m.material, m.permittivity_F_per_m
-    d2, l2, make, order = _free_curve(m, name, lam, bounds, force)
-    if make is None:
+    d2, l2, residual, order = _free_curve(m, name, lam, bounds, force)
+    if residual is None:
         return np.zeros(np.shape(d2))
     finite = np.isfinite(d2) & np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
@@ -352,7 +357,7 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
     h1, h2 = step * l1, step * l2f
 
     def r(x1, x2):
-        return make(x1)(x2, mat.planar(x1, x2, order, False))
+        return residual(x1, x2, mat.planar(x1, x2, order, False))
 
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)

@@ -689,3 +689,13 @@ class Hyperelastic:
             v = np.asarray(self.params[p.name])
             out[p.name] = v[idx] if v.ndim > (1 if p.per_term else 0) else v
         return Hyperelastic(self.model, out)
+
+    def one_design(self) -> "Hyperelastic | None":
+        """The model with one design's parameters where every design of the batch has the same (None where
+        they differ): what it computes is then one function of the stretches."""
+        one = self.take(0)
+        for p in self.spec.parameters:
+            v, v0 = np.asarray(self.params[p.name]), np.asarray(one.params[p.name])
+            if v.shape != np.broadcast_shapes(v.shape, v0.shape) or not np.all(v == v0):
+                return None
+        return one

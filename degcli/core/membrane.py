@@ -238,7 +238,8 @@ class Membrane:
         if self.loading.free:
             lam, E = np.broadcast_arrays(_a(lam), _a(field_V_per_m))
             k = self.permittivity_F_per_m * E * E
-            l2 = self.loading.first_root(self.material, lam, lambda l2, w: k - l2 * w[2], order=1)
+            l2 = self.loading.first_root(self.material, lam, lambda x1, x2, w, c: c - x2 * w[2], order=1, args=(k,),
+                                         pointwise=True)
             return self._displacement_on_s2_zero(lam, l2, E)
         return self.permittivity_F_per_m * self.loading.areal_stretch(lam) * field_V_per_m
 
