@@ -547,3 +547,23 @@ def test_a_root_search_at_the_open_points_alone_is_the_whole_grids(model):
     found = [UNIAXIAL.first_root(m.material, l1, r, order=1, args=(target,), pointwise=p) for p in (True, False)]
     assert m.material.one_design() is not None
     np.testing.assert_array_equal(found[0], found[1])
+
+
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+def test_a_states_width_by_newton_is_the_root_the_march_brackets(model):
+    """A state's width (one material for the batch) comes from Newton's method, checked against the march: the same
+    lambda2 as the bracketing search, also where Newton's method gives up and the search takes over (a Gent film
+    charged close to its lock)."""
+    n = 2000
+    m = _membrane(model, 1)
+    rng = np.random.default_rng(4)
+    l1 = rng.uniform(1.0, 5.0, n)
+    D = 10.0 ** rng.uniform(-6.0, -2.0, n) * rng.choice([0.0, 1.0, 1.0, 1.0], n)
+    l2 = UNIAXIAL.transverse_at(m.material, m.permittivity_F_per_m, l1, D)
+    t = D * D / m.permittivity_F_per_m
+    ref = UNIAXIAL.first_root(m.material, l1, lambda x1, x2, w, c: c - x1 * x1 * x2**3 * w[2], order=1,
+                              sign_at_start=np.where(t > 0, 1.0, 0.0), args=(t,))
+    assert np.array_equal(np.isfinite(l2), np.isfinite(ref))
+    f = np.isfinite(ref)
+    np.testing.assert_allclose(l2[f], ref[f], rtol=4e-15, atol=0)
+    assert np.all(l2[D == 0] == l1[D == 0] ** -0.5)

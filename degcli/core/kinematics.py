@@ -364,11 +364,73 @@ class Uniaxial(Loading):
 
     def transverse_at(self, material, permittivity_F_per_m, l1, D):
         """lambda2 solving s2 = W_2 - D^2 / (eps l1^2 l2^3) = 0 [-] (D^2 = eps l1^2 l2^3 W_2 rises with l2)."""
-        l1, D = np.broadcast_arrays(_a(l1), _a(D))
+        shape = np.broadcast_shapes(np.shape(l1), np.shape(D), np.shape(permittivity_F_per_m), material.batch_shape)
+        l1, D = np.broadcast_to(_a(l1), shape), np.broadcast_to(_a(D), shape)
         target = D * D / permittivity_F_per_m
-        l2 = self.first_root(material, l1, lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
-                             sign_at_start=np.where(target > 0, 1.0, 0.0), args=(target,), pointwise=True)
+        one = material.one_design()
+        l2 = np.full(l1.shape, np.nan)
+        if one is not None:  # Newton's method first, at the points still open alone
+            l2 = self._width_by_newton(one, l1, target)
+        rest = np.isnan(l2) & ~np.isnan(D)
+        if rest.all():
+            l2 = self.first_root(material, l1, lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
+                                 sign_at_start=np.where(target > 0, 1.0, 0.0), args=(target,), pointwise=True)
+        elif rest.any():
+            l2[rest] = self.first_root(one, l1[rest], lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
+                                       sign_at_start=np.where(target[rest] > 0, 1.0, 0.0), args=(target[rest],),
+                                       pointwise=True)
         return np.where(np.isnan(D), np.nan, l2)  # no state (a voltage above what the strip holds): none
+
+    #: Newton's iterations for a state's width before the march and bracket take over
+    NEWTON_ITERATIONS: ClassVar[int] = 12
+
+    def _width_by_newton(self, material, l1, target):
+        """lambda2 with l1^2 l2^3 W_2(l1, l2) = target (= D^2 / eps) by Newton's method on its logarithm in
+        ln l2 (the product is near a power of l2), from the uncharged width (the first step on the product
+        itself, which is 0 there), for one design's material; each root is then checked to be the one
+        :meth:`first_root` brackets (the residual positive at every march node below it). nan where it did
+        not converge or is not that root (the caller searches there) [-]."""
+        x1, t = l1.ravel(), target.ravel()
+        out = np.full(x1.shape, np.nan)
+        start = self.uncharged_transverse(x1)
+        out[t == 0] = start[t == 0]
+        act = np.flatnonzero(t > 0)
+        if not act.size:
+            return out.reshape(l1.shape)
+        p, tt, x0 = x1[act], t[act], start[act]
+        w = material.planar(p, x0, 2, False)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            x = x0 + tt / (p * p * x0**3 * w[5])
+            lt = np.log(tt)
+            cap = np.broadcast_to(self.locking_transverse(material, p), p.shape)
+            for _ in range(self.NEWTON_ITERATIONS):
+                if not act.size:
+                    break
+                x = np.where(np.isfinite(x) & (x > x0) & (x < cap), x, np.nan)
+                w = material.planar(p, x, 2, False)
+                h = p * p * x**3 * w[2]
+                dh = p * p * (3.0 * x * x * w[2] + x**3 * w[5])
+                new = x * np.exp((lt - np.log(h)) * h / (x * dh))
+                done = np.abs(new - x) <= 4.0 * np.finfo(float).eps * x
+                out[act[done]] = new[done]
+                keep = ~done & np.isfinite(new)
+                act, p, tt, lt, x0, cap, x = act[keep], p[keep], tt[keep], lt[keep], x0[keep], cap[keep], new[keep]
+            # the root the march brackets: the residual positive at every march node below it, not positive at
+            # the first node at or above it (as first_root's march sees it, capped at the lock)
+            cap = np.broadcast_to(self.locking_transverse(material, x1), x1.shape)
+            found = np.flatnonzero(np.isfinite(out) & (t > 0))
+            node = start[found] * self.GROW
+            for _ in range(self.MARCH):
+                if not found.size:
+                    break
+                xq = np.minimum(node, cap[found])
+                positive = t[found] - x1[found] ** 2 * xq**3 * material.planar(x1[found], xq, 1, False)[2] > 0
+                above = xq >= out[found]
+                out[found[np.where(above, positive, ~positive)]] = np.nan
+                go_on = ~above & positive
+                found, node = found[go_on], node[go_on] * self.GROW
+            out[found] = np.nan  # (beyond the march: no root there for first_root)
+        return out.reshape(l1.shape)
 
     def locking_transverse(self, material, l1):
         """The largest lambda2 at l1 where the model is defined [-]: I1(l1, l2) below the equal-biaxial I1 at
@@ -410,7 +472,7 @@ class Uniaxial(Loading):
         l1 = _a(l1)
         one = material.one_design() if pointwise else None
         if one is not None:
-            shape = np.broadcast_shapes(l1.shape, np.shape(upper), *(np.shape(a) for a in args))
+            shape = np.broadcast_shapes(l1.shape, np.shape(upper), material.batch_shape, *(np.shape(a) for a in args))
             x1 = np.broadcast_to(l1, shape).ravel()
             flat = [np.broadcast_to(_a(a), shape).ravel() for a in args]
 

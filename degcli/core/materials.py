@@ -690,6 +690,12 @@ class Hyperelastic:
             out[p.name] = v[idx] if v.ndim > (1 if p.per_term else 0) else v
         return Hyperelastic(self.model, out)
 
+    @property
+    def batch_shape(self) -> tuple:
+        """The shape its parameters give what it computes beyond the stretches' own (the batch axis, or ())."""
+        return np.broadcast_shapes(*(np.shape(self.params[p.name])[:-1] if p.per_term else np.shape(self.params[p.name])
+                                     for p in self.spec.parameters))
+
     def one_design(self) -> "Hyperelastic | None":
         """The model with one design's parameters where every design of the batch has the same (None where
         they differ): what it computes is then one function of the stretches."""
