@@ -42,7 +42,10 @@ _MEMO_LOCK = threading.Lock()
 
 
 def _state_key(lam, D):
-    return lam.shape, D.shape, hashlib.blake2b(lam.tobytes() + b"|" + D.tobytes(), digest_size=20).digest()
+    h = hashlib.blake2b(digest_size=20)
+    for x in (lam, b"|", D):  # (the arrays' own buffers: no copy of them joined)
+        h.update(x if isinstance(x, bytes) else np.ascontiguousarray(x))
+    return lam.shape, D.shape, h.digest()
 
 
 @dataclass(frozen=True)
