@@ -490,7 +490,7 @@ def test_a_remembered_width_is_not_the_callers_to_change():
 @pytest.mark.parametrize("model", MODEL_PARAMS)
 @pytest.mark.parametrize("bounds", [(0.0, 1.0, np.nan, False), (3e3, 1.3, 2500.0, True)])
 def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
-    """At a sweep's many stretches of one film, each limit curve comes from a table (interpolated and polished
+    """At the stretches of one film, each limit curve comes from a table (interpolated and polished
     by a Newton step, or solved exactly where the table is not regular): the same lambda2 and D^2 as the root
     search at every stretch, across slack, locking and never-reached stretches alike, to 1e-12 (both are roots
     to the rounding of their residual: the instability's determinant is the worst conditioned)."""
@@ -502,10 +502,10 @@ def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
     lam = np.random.default_rng(5).uniform(1.0, top, (32, n))
     s_min, safety, phi_out, force = bounds
     b = BoundaryLimits(np.full(n, s_min), np.full(n, safety), np.full(n, phi_out), np.full(n, force))
-    assert lam.size >= limits.TABULATE_FROM and limits._one_film(m, lam, b, b.force_control) is not None
+    assert limits._one_film(m, lam, b, b.force_control) is not None
     names = [c.name for c in limits.CHARGE_LIMITS if c.applies(m)]
     tabulated = {x: limits._free_curve(m, x, lam, b, b.force_control)[:2] for x in names}
-    monkeypatch.setattr(limits, "TABULATE_FROM", np.inf)
+    monkeypatch.setattr(limits, "_one_film", lambda *a: None)
     for x in names:
         d2, l2 = limits._free_curve(m, x, lam, b, b.force_control)[:2]
         t2, t_l2 = tabulated[x]
@@ -518,7 +518,7 @@ def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
         np.testing.assert_allclose(t2[f], d2[f], rtol=1e-12, atol=1e-12 * np.abs(d2[f]).max(), err_msg=x)
 
 
-def test_designs_of_different_films_are_not_tabulated():
+def test_designs_of_different_films_are_not_tabulated(monkeypatch):
     """A batch whose films differ (here the shear modulus) has no one curve: each design's is its own root search."""
     n = 200
     m = _membrane("neo_hookean", n)
@@ -528,6 +528,7 @@ def test_designs_of_different_films_are_not_tabulated():
     b = limits._Bounds()
     assert limits._one_film(m, lam, b, None) is None
     d2 = limits._free_curve(m, limits.BREAKDOWN, lam, b)[0]
+    monkeypatch.setattr(limits, "_one_film", lambda *a: None)  # (one design alone would be tabulated)
     for j in (0, n // 2, n - 1):
         alone = limits._free_curve(m.take([j]), limits.BREAKDOWN, lam[:, [j]], b)[0]
         np.testing.assert_allclose(d2[:, [j]], alone, rtol=1e-15)
@@ -567,3 +568,20 @@ def test_a_states_width_by_newton_is_the_root_the_march_brackets(model):
     f = np.isfinite(ref)
     np.testing.assert_allclose(l2[f], ref[f], rtol=4e-15, atol=0)
     assert np.all(l2[D == 0] == l1[D == 0] ** -0.5)
+
+
+def test_a_tabulated_root_does_not_depend_on_the_calls_before():
+    """A film's table is kept and extended from call to call (an optimiser's generations), on nodes fixed in
+    lambda1: a stretch's root is the same to the bit whichever stretches were asked for before."""
+    from degcli.core import kinematics
+
+    m = _membrane("ogden", 8)
+    b = limits._Bounds()
+    lam = np.linspace(2.0, 3.0, 40)[:, None] * np.ones(8)
+    kinematics._TABLES.clear()
+    alone = limits._free_curve(m, limits.BREAKDOWN, lam, b)[:2]
+    kinematics._TABLES.clear()
+    limits._free_curve(m, limits.BREAKDOWN, np.linspace(1.0, 6.0, 7)[:, None] * np.ones(8), b)
+    after = limits._free_curve(m, limits.BREAKDOWN, lam, b)[:2]
+    for x, y in zip(alone, after):
+        np.testing.assert_array_equal(x, y)

@@ -341,6 +341,8 @@ class Uniaxial(Loading):
     TABLE_STEP: ClassVar[float] = 0.01
     TABLE_RTOL: ClassVar[float] = 1e-8
     TABLE_STEP_RTOL: ClassVar[float] = 1e-9
+    #: the most intervals of one table (stretches up to about 40 in one)
+    TABLE_NODES: ClassVar[int] = 4096
 
     def transverse(self, l1):
         raise NeedsCharge("a uniaxial strip's lambda2 depends on its charge: ask with the state's D")
@@ -522,67 +524,30 @@ class Uniaxial(Loading):
             out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(x1.reshape(shape)))
         return out
 
-    def tabulated_first_root(self, material, l1, residual, order, exact):
-        """:meth:`first_root` of ``residual(l1, l2, w)`` at many driven stretches of one film (the material's
-        parameters and the residual's the same at every point, so the root is a function of l1 alone):
-        ``exact`` (the first roots at 1-D points) at a table of l1 about TABLE_STEP apart and at its midpoints,
-        the cubic Hermite interpolant of them (slopes -r_1 / r_2 from the residual's partial derivatives), then
-        one Newton step per point (r_2 interpolated in the table). A point keeps it where its table interval
-        is regular (a finite root above the uncharged width at both ends, the midpoint interpolated to
-        TABLE_RTOL) and the step, on a falling residual, is below TABLE_STEP_RTOL: the root to rounding (the
-        step's error is the step times r_2's, about 1e-5). Every other point is found by ``exact`` [-]."""
+    def tabulated_first_root(self, material, l1, residual, order, exact, key):
+        """:meth:`first_root` of ``residual(l1, l2, w)`` at driven stretches of one film (the material's
+        parameters and the residual's the same at every point, so the root is a function of l1 alone), from a
+        :class:`RootTable` of it (``exact``: the first roots at 1-D points). ``key``: what the residual reads
+        (its film, its bounds, its limit), under which this process keeps the table for the next call (an
+        optimiser's every generation, a sweep's every chunk), extended where a call reaches beyond it. The
+        table's nodes are the multiples of TABLE_STEP, so a stretch's root does not depend on which calls came
+        before [-]."""
         l1 = _a(l1)
         q = l1.ravel()
-        out = np.full(q.shape, np.nan)
-        fin = np.isfinite(q)
+        fin = np.isfinite(q) & (q > 0)
         if not fin.any():
-            return out.reshape(l1.shape)
-        lo, hi = q[fin].min(), q[fin].max()
-        if not hi - lo > 1e-9 * hi:  # (one stretch: nothing to tabulate)
             return exact(l1)
-        M = int(np.clip(np.ceil((hi - lo) / self.TABLE_STEP), 16, 4096)) + 1
-        dx = (hi - lo) / (M - 1)
-        x = lo + dx * np.arange(M)
-        xm = x[:-1] + 0.5 * dx
-        y_all = exact(np.concatenate([x, xm]))
-        y, ym = y_all[:M], y_all[M:]
-
-        def r(x1, x2):
-            return residual(x1, x2, material.planar(x1, x2, order, False))
-
-        start = self.uncharged_transverse(x)
-        yf = np.where(np.isfinite(y), y, start)
-        h1, h2 = 1e-6 * x, 1e-6 * yf
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            r1 = (r(x + h1, yf) - r(x - h1, yf)) / (2.0 * h1)
-            r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
-            dy = -r1 / r2
-        regular = np.isfinite(y) & (y > start) & np.isfinite(dy) & (r2 < 0)
-        y, dy, r2 = np.where(regular, y, start), np.where(regular, dy, 0.0) * dx, np.where(regular, r2, -1.0)
-
-        def hermite(p):
-            # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s)
-            s = (p - lo) / dx
-            j = np.clip(np.floor(s).astype(np.intp), 0, M - 2)
-            t = s - j
-            y0, y1, d0, d1 = y[j], y[j + 1], dy[j], dy[j + 1]
-            return y0 + t * (d0 + t * (3.0 * (y1 - y0) - 2.0 * d0 - d1 + t * (2.0 * (y0 - y1) + d0 + d1))), j, t
-
-        with np.errstate(invalid="ignore"):
-            good = regular[:-1] & regular[1:] & np.isfinite(ym) & (np.abs(hermite(xm)[0] - ym) <= self.TABLE_RTOL * ym)
-        at = np.flatnonzero(fin)
-        z0, j, t = hermite(q[at])
-        keep = good[j]
-        at, z0, j, t = at[keep], z0[keep], j[keep], t[keep]
-        if at.size:
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                step = r(q[at], z0) / (r2[j] + t * (r2[j + 1] - r2[j]))
-            ok = np.abs(step) <= self.TABLE_STEP_RTOL * z0
-            out[at[ok]] = (z0 - step)[ok]
-        rest = np.flatnonzero(np.isnan(out))
-        if rest.size:
-            out[rest] = exact(q[rest])
-        return out.reshape(l1.shape)
+        k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)), 1)
+        k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP))
+        table = _TABLES.get(key)
+        if table is None or not (table.k0 <= k0 and k1 <= table.k1):
+            if table is not None:
+                k0, k1 = min(k0, table.k0), max(k1, table.k1)
+            if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table)
+                return exact(l1)
+            table = RootTable.build(self, material, residual, order, exact, k0, max(k1, k0 + 1))
+            _TABLES.put(key, table)
+        return table.roots(material, l1, residual, order, exact)
 
     def max_stretch(self, material):
         top = material.max_stretch()
@@ -596,6 +561,111 @@ class Uniaxial(Loading):
             past = mid**2 + 2.0 / mid >= lock_eb
             lo, hi = np.where(past, lo, mid), np.where(past, mid, hi)
         return np.where(np.isinf(top), np.inf, lo)
+
+
+@dataclass(frozen=True)
+class RootTable:
+    """A free width's limit curve, lambda2(lambda1), for one film (:meth:`Uniaxial.tabulated_first_root`):
+    exact first roots at the stretches k TABLE_STEP for k = k0 .. k1, their slopes -r_1 / r_2 (times the
+    step) and r_2 from the residual's partial derivatives, and which intervals are regular (a finite root
+    above the uncharged width at both ends, the midpoint's exact root met by the cubic Hermite interpolant
+    to TABLE_RTOL). A point of a regular interval gets the interpolant polished by one Newton step (r_2
+    interpolated), kept where the step is below TABLE_STEP_RTOL: the root to rounding (the step's error is
+    the step times r_2's, about 1e-5). Every other point: the exact root."""
+
+    k0: int
+    k1: int
+    step: float
+    step_rtol: float
+    y: np.ndarray
+    dy: np.ndarray
+    r2: np.ndarray
+    good: np.ndarray
+
+    @classmethod
+    def build(cls, mode: "Uniaxial", material, residual, order, exact, k0: int, k1: int) -> "RootTable":
+        step = mode.TABLE_STEP
+        k = np.arange(k0, k1 + 1)
+        x = step * k
+        y_all = exact(np.concatenate([x, step * (k[:-1] + 0.5)]))
+        y, ym = y_all[: k.size], y_all[k.size:]
+
+        def r(x1, x2):
+            return residual(x1, x2, material.planar(x1, x2, order, False))
+
+        start = mode.uncharged_transverse(x)
+        yf = np.where(np.isfinite(y), y, start)
+        h1, h2 = 1e-6 * x, 1e-6 * yf
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            r1 = (r(x + h1, yf) - r(x - h1, yf)) / (2.0 * h1)
+            r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
+            dy = -r1 / r2
+        regular = np.isfinite(y) & (y > start) & np.isfinite(dy) & (r2 < 0)
+        table = cls(k0, k1, step, mode.TABLE_STEP_RTOL, np.where(regular, y, start), np.where(regular, dy, 0.0) * step,
+                    np.where(regular, r2, -1.0), np.zeros(k.size - 1, bool))
+        with np.errstate(invalid="ignore"):
+            near = np.abs(table._hermite(x[:-1] + 0.5 * step)[0] - ym) <= mode.TABLE_RTOL * ym
+        table.good[:] = regular[:-1] & regular[1:] & np.isfinite(ym) & near
+        return table
+
+    def _hermite(self, p):
+        # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s); the
+        # interval and the fraction of it from p alone, the same in every table holding it
+        u = p / self.step
+        node = np.clip(np.floor(u), self.k0, self.k1 - 1)
+        t = u - node
+        j = node.astype(np.intp) - self.k0
+        y0, y1, d0, d1 = self.y[j], self.y[j + 1], self.dy[j], self.dy[j + 1]
+        return y0 + t * (d0 + t * (3.0 * (y1 - y0) - 2.0 * d0 - d1 + t * (2.0 * (y0 - y1) + d0 + d1))), j, t
+
+    def roots(self, material, l1, residual, order, exact):
+        """The first roots at driven stretches l1 [-]."""
+        q = l1.ravel()
+        out = np.full(q.shape, np.nan)
+        with np.errstate(invalid="ignore"):
+            at = np.flatnonzero((q >= self.k0 * self.step) & (q <= self.k1 * self.step))
+        z0, j, t = self._hermite(q[at])
+        keep = self.good[j]
+        at, z0, j, t = at[keep], z0[keep], j[keep], t[keep]
+        if at.size:
+            p = q[at]
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                step = (residual(p, z0, material.planar(p, z0, order, False))
+                        / (self.r2[j] + t * (self.r2[j + 1] - self.r2[j])))
+            ok = np.abs(step) <= self.step_rtol * z0
+            out[at[ok]] = (z0 - step)[ok]
+        rest = np.flatnonzero(np.isnan(out))
+        if rest.size:
+            out[rest] = exact(q[rest])
+        return out.reshape(l1.shape)
+
+
+class _Kept:
+    """The last few tables a process made, by key (shared by a batch's threads)."""
+
+    def __init__(self, size: int):
+        import threading
+
+        self.size, self.items, self.lock = size, {}, threading.Lock()
+
+    def get(self, key):
+        with self.lock:
+            return self.items.get(key)
+
+    def put(self, key, value):
+        with self.lock:
+            self.items.pop(key, None)
+            while len(self.items) >= self.size:
+                self.items.pop(next(iter(self.items)))
+            self.items[key] = value
+
+    def clear(self):
+        with self.lock:
+            self.items.clear()
+
+
+#: the limit curves' tables this process keeps (:meth:`Uniaxial.tabulated_first_root`)
+_TABLES = _Kept(64)
 
 
 #: Registered loading modes by name.

@@ -261,28 +261,15 @@ def _curve_root(m: Membrane, name, bounds, force, one=False):
     return (lambda l1: L.first_root(mat, l1, residual, order=order, pointwise=one)), residual, order
 
 
-#: a free curve asked at this many stretches or more of one film is tabulated (``Uniaxial.tabulated_first_root``)
-TABULATE_FROM = 4096
-
-
 def _one_film(m: Membrane, lam, bounds, force):
-    """(the film as one design, its bounds, its force control) when a batch's stretches ``lam`` (design axis
-    last) are many and every design has the same film and bounds: a limit's curve is then one function of
-    lambda1. None otherwise."""
-    if np.size(lam) < TABULATE_FROM:
-        return None
+    """(the film as one design, its bounds, its force control) when every design of a batch (stretches ``lam``,
+    design axis last) has the same film and bounds: a limit's curve is then one function of lambda1. None
+    otherwise."""
     n = m.batch_size
-    if n > 1 and (np.ndim(lam) == 0 or np.shape(lam)[-1] != n):
+    if np.ndim(lam) == 0 or (n > 1 and np.shape(lam)[-1] != n):
         return None
-    one = m.take(0) if n > 1 else m
-
-    def same(v, v0):
-        v, v0 = np.asarray(v), np.asarray(v0)
-        return v.shape == np.broadcast_shapes(v.shape, v0.shape) and bool(np.all(v == v0))
-
-    params = [(m.permittivity_F_per_m, one.permittivity_F_per_m), (m.L3_m, one.L3_m),
-              (m.breakdown.coefficients_V_per_m, one.breakdown.coefficients_V_per_m)]
-    if m.material.one_design() is None or not all(same(v, v0) for v, v0 in params):
+    one = m.one_film()
+    if one is None:
         return None
     if bounds is not None:
         values = {}
@@ -300,6 +287,17 @@ def _one_film(m: Membrane, lam, bounds, force):
     return one, bounds, force
 
 
+def _curve_key(name, one: Membrane, bounds, force):
+    """What a free curve of one film reads: the limit, the film (its material, permittivity, thickness,
+    breakdown law) and the bounds, as a key of bytes."""
+    b = lambda x: np.asarray(x, float).tobytes()  # noqa: E731
+    mat = one.material
+    film = (mat.model, tuple((k, b(v)) for k, v in sorted(mat.params.items())), b(one.permittivity_F_per_m),
+            b(one.L3_m), b(one.breakdown.coefficients_V_per_m), b(one.breakdown.stretch_range))
+    values = None if bounds is None else (b(bounds.min_stress_Pa), b(bounds.breakdown_safety), b(bounds.output_voltage_V))
+    return name, film, values, force
+
+
 def _free_curve(m: Membrane, name, lam, bounds, force=None):
     """(D^2 [C^2/m^4], lambda2 [-], the residual whose first root lambda2 is, as ``r(l1, l2, w)``, and the
     material order it reads) of a limit where lambda2 is free: at the first lambda2 above the uncharged one where
@@ -312,11 +310,12 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
         return inf, inf, None, 1
     exact, residual, order = _curve_root(m, name, bounds, force)
     one = _one_film(m, lam, bounds, force)
-    if one is None:
-        l2 = exact(lam)
-    else:  # a sweep's many stretches of one film: its curve is a function of lambda1 alone, tabulated once
+    l2 = None
+    if one is not None:  # one film: its curve is a function of lambda1 alone, tabulated (once per process)
         exact_one, residual_one, _ = _curve_root(one[0], name, one[1], one[2], one=True)
-        l2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one)
+        l2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one))
+    if l2 is None:
+        l2 = exact(lam)
     finite = np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
     w2 = mat.planar(lam, l2f, 1, False)[2]

@@ -284,10 +284,16 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
     return out + (w11, _sum_terms(_scaled(mu * alpha, p3, l1 * l2)), w22)  # (p3's last use: into its memory)
 
 
+def _fits(a, shape) -> bool:
+    """Whether a broadcasts into ``shape`` (the common cases first: a scalar, or the same shape)."""
+    s = np.shape(a)
+    return not s or s == shape or np.broadcast_shapes(s, shape) == shape
+
+
 def _scaled(scale, x, over):
     """scale * x / over, rounded as written, into x's memory where the shapes allow."""
-    t = np.multiply(scale, x, out=x if np.broadcast_shapes(np.shape(scale), x.shape) == x.shape else None)
-    return np.divide(t, over, out=t if np.broadcast_shapes(np.shape(over), t.shape) == t.shape else None)
+    t = np.multiply(scale, x, out=x if _fits(scale, x.shape) else None)
+    return np.divide(t, over, out=t if _fits(over, t.shape) else None)
 
 
 def ogden_shear_modulus(mu, alpha):

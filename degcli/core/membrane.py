@@ -124,6 +124,22 @@ class Membrane:
             memo[_state_key(_a(lam), _a(D)) if key is None else key] = l2
         return l2
 
+    def one_film(self) -> "Membrane | None":
+        """The batch's film as one design where every design has the same material, permittivity, thickness
+        and breakdown law (what its limit curves read), else None; found once per film."""
+        if "_one_film" not in self.__dict__:
+            one = self.take(0) if self.batch_size > 1 else self
+
+            def same(v, v0):
+                v, v0 = np.asarray(v), np.asarray(v0)
+                return v.shape == np.broadcast_shapes(v.shape, v0.shape) and bool(np.all(v == v0))
+
+            pairs = [(self.permittivity_F_per_m, one.permittivity_F_per_m), (self.L3_m, one.L3_m),
+                     (self.breakdown.coefficients_V_per_m, one.breakdown.coefficients_V_per_m)]
+            uniform = self.material.one_design() is not None and all(same(v, v0) for v, v0 in pairs)
+            self.__dict__["_one_film"] = one if uniform else None
+        return self.__dict__["_one_film"]
+
     def _areal(self, lam, D):
         return self.loading.areal_stretch(lam) if not self.loading.free else _a(lam) * self._l2(lam, D)
 
