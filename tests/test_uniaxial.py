@@ -498,8 +498,10 @@ def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
 
     n = 256
     m = _membrane(model, n)
-    top = 4.0 if np.all(np.isfinite(m.material.max_stretch())) else 7.0
-    lam = np.random.default_rng(5).uniform(1.0, top, (32, n))
+    top = float(np.ravel(m.loading.max_stretch(m.material))[0])
+    lam = np.random.default_rng(5).uniform(1.0, min(top, 7.0), (32, n))
+    if np.isfinite(top):  # up to the lock, where r_2 changes fast across a table's interval
+        lam[-3:] = top * (1.0 - np.array([3e-2, 1e-2, 1e-3]))[:, None] * np.linspace(0.99, 1.0, n)
     s_min, safety, phi_out, force = bounds
     b = BoundaryLimits(np.full(n, s_min), np.full(n, safety), np.full(n, phi_out), np.full(n, force))
     assert limits._one_film(m, lam, b, b.force_control) is not None
@@ -585,3 +587,29 @@ def test_a_tabulated_root_does_not_depend_on_the_calls_before():
     after = limits._free_curve(m, limits.BREAKDOWN, lam, b)[:2]
     for x, y in zip(alone, after):
         np.testing.assert_array_equal(x, y)
+
+
+def test_designs_of_different_films_with_states_of_no_charge_state():
+    """A batch of different materials whose states include ones that do not exist (nan D): each width its own."""
+    m = _membrane("neo_hookean", 3)
+    m = replace(m, material=replace(m.material, params={"mu": np.array([2e4, 2.1e4, 2.2e4])}))
+    l2 = m.transverse_stretch(np.full(3, 2.0), np.array([1e-5, np.nan, 1e-5]))
+    assert np.isnan(l2[1])
+    for j in (0, 2):
+        np.testing.assert_allclose(l2[j], _l2_brentq(m.take([j]), 2.0, 1e-5), rtol=1e-13)
+
+
+def test_a_batched_material_on_a_film_of_one_size_keeps_its_curves_shape():
+    """A batch whose material is given per design (all the same) while the film's sizes are scalars: its curves
+    have the stretches' shape and the root search's values."""
+    n = 16
+    m = _membrane("ogden", n)
+    m = replace(m, permittivity_F_per_m=m.permittivity_F_per_m[0], L1_m=m.L1_m[0], L2_m=m.L2_m[0], L3_m=m.L3_m[0],
+                density_kg_per_m3=np.nan, rupture_stretch=np.inf)
+    lam = np.random.default_rng(1).uniform(1.1, 5.0, (40, n))
+    b = limits._Bounds()
+    for name in (limits.TENSION, limits.BREAKDOWN, limits.INSTABILITY):
+        d2 = limits._free_curve(m, name, lam, b)[0]
+        assert d2.shape == lam.shape
+        alone = limits._free_curve(m.take([3]), name, lam[:, [3]], b)[0]
+        np.testing.assert_allclose(d2[:, [3]], alone, rtol=1e-12)

@@ -374,7 +374,7 @@ class Uniaxial(Loading):
         if one is not None:  # Newton's method first, at the points still open alone
             l2 = self._width_by_newton(one, l1, target)
         rest = np.isnan(l2) & ~np.isnan(D)
-        if rest.all():
+        if one is None or rest.all():
             l2 = self.first_root(material, l1, lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
                                  sign_at_start=np.where(target > 0, 1.0, 0.0), args=(target,), pointwise=True)
         elif rest.any():
@@ -569,9 +569,10 @@ class RootTable:
     exact first roots at the stretches k TABLE_STEP for k = k0 .. k1, their slopes -r_1 / r_2 (times the
     step) and r_2 from the residual's partial derivatives, and which intervals are regular (a finite root
     above the uncharged width at both ends, the midpoint's exact root met by the cubic Hermite interpolant
-    to TABLE_RTOL). A point of a regular interval gets the interpolant polished by one Newton step (r_2
-    interpolated), kept where the step is below TABLE_STEP_RTOL: the root to rounding (the step's error is
-    the step times r_2's, about 1e-5). Every other point: the exact root."""
+    to TABLE_RTOL). A point of a regular interval gets the interpolant polished by Newton's method (r_2
+    interpolated), kept where the first step is below TABLE_STEP_RTOL and a step's error (its size times
+    r_2's relative error, measured at the interval's midpoint: about 1e-5, more near a lock) is below
+    rounding, after one step or two. Every other point: the exact root."""
 
     k0: int
     k1: int
@@ -581,6 +582,8 @@ class RootTable:
     dy: np.ndarray
     r2: np.ndarray
     good: np.ndarray
+    #: per interval, the relative error of r_2 interpolated at its midpoint (a bound of the Newton step's)
+    r2_error: np.ndarray
 
     @classmethod
     def build(cls, mode: "Uniaxial", material, residual, order, exact, k0: int, k1: int) -> "RootTable":
@@ -601,10 +604,17 @@ class RootTable:
             r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
             dy = -r1 / r2
         regular = np.isfinite(y) & (y > start) & np.isfinite(dy) & (r2 < 0)
+        xm = x[:-1] + 0.5 * step
+        ymf = np.where(np.isfinite(ym), ym, 1.0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            r2m = (r(xm, ymf * (1.0 + 1e-6)) - r(xm, ymf * (1.0 - 1e-6))) / (2e-6 * ymf)
+        r2 = np.where(regular, r2, -1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r2_error = np.abs(0.5 * (r2[:-1] + r2[1:]) - r2m) / np.abs(r2m) + 1e-8  # (and r_2's own difference)
         table = cls(k0, k1, step, mode.TABLE_STEP_RTOL, np.where(regular, y, start), np.where(regular, dy, 0.0) * step,
-                    np.where(regular, r2, -1.0), np.zeros(k.size - 1, bool))
+                    r2, np.zeros(k.size - 1, bool), np.where(np.isfinite(r2_error), r2_error, np.inf))
         with np.errstate(invalid="ignore"):
-            near = np.abs(table._hermite(x[:-1] + 0.5 * step)[0] - ym) <= mode.TABLE_RTOL * ym
+            near = np.abs(table._hermite(xm)[0] - ym) <= mode.TABLE_RTOL * ym
         table.good[:] = regular[:-1] & regular[1:] & np.isfinite(ym) & near
         return table
 
@@ -627,13 +637,20 @@ class RootTable:
         z0, j, t = self._hermite(q[at])
         keep = self.good[j]
         at, z0, j, t = at[keep], z0[keep], j[keep], t[keep]
-        if at.size:
+        slope = self.r2[j] + t * (self.r2[j + 1] - self.r2[j])
+        first = True
+        for _ in range(2):  # (a second step where the first one's error, its size times r_2's, is above rounding)
+            if not at.size:
+                break
             p = q[at]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                step = (residual(p, z0, material.planar(p, z0, order, False))
-                        / (self.r2[j] + t * (self.r2[j + 1] - self.r2[j])))
-            ok = np.abs(step) <= self.step_rtol * z0
-            out[at[ok]] = (z0 - step)[ok]
+                step = residual(p, z0, material.planar(p, z0, order, False)) / slope
+            z0 = z0 - step
+            small = np.abs(step) <= self.step_rtol * z0 if first else np.isfinite(step)
+            done = small & (np.abs(step) * self.r2_error[j] <= 4e-16 * z0)
+            out[at[done]] = z0[done]
+            again = small & ~done
+            at, z0, j, slope, first = at[again], z0[again], j[again], slope[again], False
         rest = np.flatnonzero(np.isnan(out))
         if rest.size:
             out[rest] = exact(q[rest])

@@ -264,17 +264,23 @@ def _curve_root(m: Membrane, name, bounds, force, one=False):
 def _one_film(m: Membrane, lam, bounds, force):
     """(the film as one design, its bounds, its force control) when every design of a batch (stretches ``lam``,
     design axis last) has the same film and bounds: a limit's curve is then one function of lambda1. None
-    otherwise."""
-    n = m.batch_size
-    if np.ndim(lam) == 0 or (n > 1 and np.shape(lam)[-1] != n):
-        return None
+    otherwise (also where the batch's arrays would give the curve a shape of more than the stretches')."""
     one = m.one_film()
-    if one is None:
+    if one is None or np.ndim(lam) == 0:
+        return None
+    names = ("min_stress_Pa", "breakdown_safety", "output_voltage_V")
+    given = [] if bounds is None else [np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float) for f in names]
+    try:
+        shape = np.broadcast_shapes(np.shape(lam), m.material.batch_shape, np.shape(m.permittivity_F_per_m),
+                                    np.shape(m.L3_m), np.shape(m.breakdown.coefficients_V_per_m)[:-1], np.shape(force),
+                                    *(np.shape(v) for v in given))
+    except ValueError:  # (the root search says what does not fit)
+        return None
+    if shape != np.shape(lam):
         return None
     if bounds is not None:
         values = {}
-        for f in ("min_stress_Pa", "breakdown_safety", "output_voltage_V"):
-            v = np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float)
+        for f, v in zip(names, given):
             if v.size == 0 or not np.all((v == v.flat[0]) | (np.isnan(v) & np.isnan(v.flat[0]))):
                 return None
             values[f] = v.flat[0]

@@ -128,7 +128,7 @@ class Membrane:
         """The batch's film as one design where every design has the same material, permittivity, thickness
         and breakdown law (what its limit curves read), else None; found once per film."""
         if "_one_film" not in self.__dict__:
-            one = self.take(0) if self.batch_size > 1 else self
+            one = self.take(0)  # (the material or breakdown law may be a batch where the film's sizes are not)
 
             def same(v, v0):
                 v, v0 = np.asarray(v), np.asarray(v0)
