@@ -613,3 +613,16 @@ def test_a_batched_material_on_a_film_of_one_size_keeps_its_curves_shape():
         assert d2.shape == lam.shape
         alone = limits._free_curve(m.take([3]), name, lam[:, [3]], b)[0]
         np.testing.assert_allclose(d2[:, [3]], alone, rtol=1e-12)
+
+
+def test_the_states_table_prints_a_width_free_of_stress_as_zero():
+    """s2 = 0 to rounding at every state of a uniaxial strip: the table prints 0.000, never -0.000."""
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    cfg = Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml"
+    r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
+    assert r.exit_code == 0 and "-0.000" not in r.output and " 0.000 " in r.output

@@ -49,15 +49,22 @@ def states_table(result, doc: dict, i: int = 0) -> Table:
     notes = result.state_notes(i)
     notes.update({key: ("violates", v) for key, v in reference_violations(result, i).items() if v})
     for key, row in doc["states"].items():
-        cells = [result.label(key), f"{row['stretch']:.4f}", f"{row['nominal_stress_Pa'] / 1e3:.3f}"]
+        cells = [result.label(key), _fixed(row['stretch'], 4), _fixed(row['nominal_stress_Pa'] / 1e3, 3)]
         if planar:
-            cells += [f"{row['transverse_stretch']:.4f}", f"{row['transverse_stress_Pa'] / 1e3:.3f}"]
+            cells += [_fixed(row['transverse_stretch'], 4), _fixed(row['transverse_stress_Pa'] / 1e3, 3)]
         if ported:
             cells += [f"{row['pressure_Pa'] / 1e3:.4g}", f"{row['volume_m3'] * 1e6:.4g}"]
-        t.add_row(*cells, f"{row['charge_C'] * 1e6:.3f}", f"{row['voltage_V'] / 1e3:.3f}",
-                  f"{row['true_field_V_per_m'] / 1e6:.3f}", f"{row['breakdown_field_V_per_m'] / 1e6:.3f}",
+        t.add_row(*cells, _fixed(row['charge_C'] * 1e6, 3), _fixed(row['voltage_V'] / 1e3, 3),
+                  _fixed(row['true_field_V_per_m'] / 1e6, 3), _fixed(row['breakdown_field_V_per_m'] / 1e6, 3),
                   _note(notes[key]) if key in notes else "")
     return t
+
+
+def _fixed(x, places: int) -> str:
+    """x with ``places`` decimals, without the sign of a value that rounds to zero (s2 = 0 to rounding is 0.000,
+    not -0.000)."""
+    text = f"{x:.{places}f}"
+    return text[1:] if text.startswith("-") and not text.strip("-0.") else text
 
 
 def _num(x, fmt=".6g"):
