@@ -626,3 +626,29 @@ def test_the_states_table_prints_a_width_free_of_stress_as_zero():
     cfg = Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml"
     r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
     assert r.exit_code == 0 and "-0.000" not in r.output and " 0.000 " in r.output
+
+
+def test_a_model_registered_again_under_its_name_gets_its_own_curves():
+    """The tables a process keeps are by the material model itself: a model registered again under the same name
+    and parameters (another energy) does not read the first one's curves."""
+    from degcli.core.materials import Hyperelastic, Parameter, invariant_model, register_model, unregister_model
+
+    def model(scale):
+        def w(I1, I2, k):
+            zero = 0.0 * I1
+            return scale * k * (I1 - 3.0), scale * k + zero, zero, zero, zero, zero
+        return invariant_model("twice", w, (Parameter("k", "pressure", fit_starts=(0.5,)),),
+                               lambda k: 2.0 * scale * np.asarray(k, float), "a neo-Hookean film")
+
+    lam = np.linspace(1.2, 4.0, 50)[:, None] * np.ones(4)
+    curves = []
+    for scale in (1.0, 2.0):
+        register_model(model(scale))
+        try:
+            m = replace(_membrane("neo_hookean", 4), material=Hyperelastic("twice", {"k": np.full(4, 1e4)}))
+            curves.append(limits._free_curve(m, limits.BREAKDOWN, lam, limits._Bounds())[0])
+        finally:
+            unregister_model("twice")
+    m = replace(_membrane("neo_hookean", 4), material=Hyperelastic("neo_hookean", {"mu": np.full(4, 4e4)}))
+    np.testing.assert_allclose(curves[1], limits._free_curve(m, limits.BREAKDOWN, lam, limits._Bounds())[0], rtol=1e-12)
+    assert not np.allclose(curves[0], curves[1])

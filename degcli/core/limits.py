@@ -294,11 +294,11 @@ def _one_film(m: Membrane, lam, bounds, force):
 
 
 def _curve_key(name, one: Membrane, bounds, force):
-    """What a free curve of one film reads: the limit, the film (its material, permittivity, thickness,
-    breakdown law) and the bounds, as a key of bytes."""
+    """What a free curve of one film reads: the limit, the film (its material model itself, not its name: a
+    model registered again is another; its parameters, permittivity, thickness, breakdown law) and the bounds."""
     b = lambda x: np.asarray(x, float).tobytes()  # noqa: E731
     mat = one.material
-    film = (mat.model, tuple((k, b(v)) for k, v in sorted(mat.params.items())), b(one.permittivity_F_per_m),
+    film = (mat.spec, tuple((k, b(v)) for k, v in sorted(mat.params.items())), b(one.permittivity_F_per_m),
             b(one.L3_m), b(one.breakdown.coefficients_V_per_m), b(one.breakdown.stretch_range))
     values = None if bounds is None else (b(bounds.min_stress_Pa), b(bounds.breakdown_safety), b(bounds.output_voltage_V))
     return name, film, values, force
