@@ -577,16 +577,24 @@ def test_a_tabulated_root_does_not_depend_on_the_calls_before():
     lambda1: a stretch's root is the same to the bit whichever stretches were asked for before."""
     from degcli.core import kinematics
 
+    from degcli.core.legs import BoundaryLimits
+
     m = _membrane("ogden", 8)
-    b = limits._Bounds()
-    lam = np.linspace(2.0, 3.0, 40)[:, None] * np.ones(8)
-    kinematics._TABLES.clear()
-    alone = limits._free_curve(m, limits.BREAKDOWN, lam, b)[:2]
-    kinematics._TABLES.clear()
-    limits._free_curve(m, limits.BREAKDOWN, np.linspace(1.0, 6.0, 7)[:, None] * np.ones(8), b)
-    after = limits._free_curve(m, limits.BREAKDOWN, lam, b)[:2]
-    for x, y in zip(alone, after):
-        np.testing.assert_array_equal(x, y)
+    b = BoundaryLimits(np.full(8, -500.0), np.full(8, 1.3), np.full(8, 3000.0), np.full(8, True))
+    for lam, before in [(np.linspace(2.0, 3.0, 40), np.linspace(1.0, 6.0, 7)),
+                        # stretches at a multiple of the table's step, where q / step rounds up to it
+                        (np.array([1.38, 1.4, 1.63, 1.9, 2.76, 2.8]), np.array([1.0, 4.0])),
+                        # a table as long as one may be: these alone, or after stretches too far away to join them
+                        (np.array([35.0, 38.0, 41.0, 45.0]), np.array([1.0, 30.0]))]:
+        lam = lam[:, None] * np.ones(8)
+        for name in (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE, limits.INSTABILITY):
+            kinematics._TABLES.clear()
+            alone = limits._free_curve(m, name, lam, b, b.force_control)[:2]
+            kinematics._TABLES.clear()
+            limits._free_curve(m, name, before[:, None] * np.ones(8), b, b.force_control)
+            after = limits._free_curve(m, name, lam, b, b.force_control)[:2]
+            for x, y in zip(alone, after):
+                np.testing.assert_array_equal(x, y, err_msg=f"{name} at {lam[:, 0]}")
 
 
 def test_designs_of_different_films_with_states_of_no_charge_state():

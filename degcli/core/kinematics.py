@@ -537,15 +537,17 @@ class Uniaxial(Loading):
         fin = np.isfinite(q) & (q > 0)
         if not fin.any():
             return exact(l1)
-        k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)), 1)
-        k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP))
+        # a node beyond each end: every stretch lies inside its own call's table, whatever the rounding of
+        # q / TABLE_STEP (so a stretch gets the same root from every table that holds it)
+        k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)) - 1, 1)
+        k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP)) + 1
+        if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table: the same every time)
+            return exact(l1)
         table = _TABLES.get(key)
         if table is None or not (table.k0 <= k0 and k1 <= table.k1):
-            if table is not None:
-                k0, k1 = min(k0, table.k0), max(k1, table.k1)
-            if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table)
-                return exact(l1)
-            table = RootTable.build(self, material, residual, order, exact, k0, max(k1, k0 + 1))
+            if table is not None and max(k1, table.k1) - min(k0, table.k0) <= self.TABLE_NODES:
+                k0, k1 = min(k0, table.k0), max(k1, table.k1)  # the one kept, extended
+            table = RootTable.build(self, material, residual, order, exact, k0, k1)
             _TABLES.put(key, table)
         return table.roots(material, l1, residual, order, exact)
 
