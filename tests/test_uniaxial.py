@@ -660,3 +660,27 @@ def test_a_model_registered_again_under_its_name_gets_its_own_curves():
     m = replace(_membrane("neo_hookean", 4), material=Hyperelastic("neo_hookean", {"mu": np.full(4, 4e4)}))
     np.testing.assert_allclose(curves[1], limits._free_curve(m, limits.BREAKDOWN, lam, limits._Bounds())[0], rtol=1e-12)
     assert not np.allclose(curves[0], curves[1])
+
+
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+def test_a_limit_residuals_partial_derivatives_are_its_differences(model):
+    """The closed-form r_1, r_2 of the tension, breakdown and output-voltage residuals (their curves' slopes) are the
+    central differences of the residuals themselves."""
+    n = 50
+    m = _membrane(model, n)
+    rng = np.random.default_rng(8)
+    l1 = rng.uniform(1.1, 3.5, n)
+    l2 = l1**-0.5 * rng.uniform(1.01, 1.6, n)
+    b = limits._Bounds(min_stress_Pa=np.full(n, 1e3), breakdown_safety=np.full(n, 1.3),
+                       output_voltage_V=np.full(n, 4000.0))
+    mat = m.material
+    for name in (limits.TENSION, limits.BREAKDOWN, limits.OUTPUT_VOLTAGE):
+        r, order = limits._free_residual(m, name, b, None)
+        r1, r2 = limits._free_residual_partials(m, name, b)(l1, l2, mat.planar(l1, l2, 2, False))
+        h1, h2 = 1e-6 * l1, 1e-6 * l2
+        f1 = (r(l1 + h1, l2, mat.planar(l1 + h1, l2, order, False)) - r(l1 - h1, l2, mat.planar(l1 - h1, l2, order, False))) / (2 * h1)
+        f2 = (r(l1, l2 + h2, mat.planar(l1, l2 + h2, order, False)) - r(l1, l2 - h2, mat.planar(l1, l2 - h2, order, False))) / (2 * h2)
+        scale = np.abs(f1) + np.abs(f2)
+        assert np.all(np.abs(r1 - f1) <= 1e-6 * scale), name
+        assert np.all(np.abs(r2 - f2) <= 1e-6 * scale), name
+    assert limits._free_residual_partials(m, limits.INSTABILITY, b) is None

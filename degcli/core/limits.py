@@ -249,6 +249,28 @@ def _free_residual(m: Membrane, name, bounds, force):
     return emi, 2
 
 
+def _free_residual_partials(m: Membrane, name, bounds):
+    """(r_1, r_2) of :func:`_free_residual`'s residual as ``f(l1, l2, w)`` from W's derivatives to order 2
+    (w: ``material.planar(l1, l2, 2)``), for every limit but the instability (whose residual is second order
+    already): None there."""
+    eps = m.permittivity_F_per_m
+    if name == TENSION:  # r = W_1 - l2 W_2 / l1 - s_min
+        return lambda l1, l2, w: (w[3] - l2 * w[4] / l1 + l2 * w[2] / (l1 * l1), w[4] - w[2] / l1 - l2 * w[5] / l1)
+    if name == BREAKDOWN:  # r = (E_B(s) / S)^2 - l2 W_2 / eps, s = sqrt(l1 l2)
+        S2 = bounds.breakdown_safety**2
+
+        def breakdown(l1, l2, w):
+            s = np.sqrt(l1 * l2)
+            g = m.breakdown.field(s) * m.breakdown.derivative(s) / (S2 * s)  # d(E_B^2 / S^2)/ds / (2 s)
+            return g * l2 - l2 * w[4] / eps, g * l1 - (w[2] + l2 * w[5]) / eps
+
+        return breakdown
+    if name == OUTPUT_VOLTAGE:  # r = c l1^2 l2 - W_2
+        c = _output_k(m, bounds)
+        return lambda l1, l2, w: (2.0 * c * l1 * l2 - w[4], c * l1 * l1 - w[5])
+    return None
+
+
 def _curve_root(m: Membrane, name, bounds, force, one=False):
     """(lambda2 on a limit's curve where lambda2 is free, as a function of the driven stretches; its residual
     ``r(l1, l2, w)``; the material order that reads). one: the film is one design, its bounds scalars (the
@@ -347,7 +369,8 @@ def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
 def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1e-6):
     """d/dlam of :func:`_free_curve_sq` [C^2/m^4] along the curve, from its lambda2 alone (no second root search):
     d(D^2)/dl1 = eps (2 l1 l2^3 W_2 + l1^2 l2^3 W_12 + (3 l1^2 l2^2 W_2 + l1^2 l2^3 W_22) l2'), with
-    l2' = -r_1 / r_2 (r: the limit's residual, its partial derivatives by central differences of relative
+    l2' = -r_1 / r_2 (r: the limit's residual, its partial derivatives in closed form from W's second
+    derivatives, or for the instability, whose residual holds them already, by central differences of relative
     ``step``); where the uncharged strip is slack, the derivative of eps l1^2 (W_1(l1, l1^-1/2) - s_min).
     0 where the curve is not finite (or folds: r_2 = 0)."""
     lam = np.asarray(lam, dtype=float)
@@ -365,11 +388,15 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
         return residual(x1, x2, mat.planar(x1, x2, order, False))
 
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)
-        r2 = (r(l1, l2f + h2) - r(l1, l2f - h2)) / (2.0 * h2)
+        w = mat.planar(l1, l2f, 2, False)
+        partials = _free_residual_partials(m, name, bounds)
+        if partials is not None:
+            r1, r2 = partials(l1, l2f, w)
+        else:
+            r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)
+            r2 = (r(l1, l2f + h2) - r(l1, l2f - h2)) / (2.0 * h2)
         l20 = m.loading.uncharged_transverse(l1)
         dl2 = np.where(l2f == l20, -0.5 * l1**-1.5, -r1 / r2)  # a root pinned at the start follows the uncharged width
-        w = mat.planar(l1, l2f, 2, False)
         d = eps * (2.0 * l1 * l2f**3 * w[2] + l1 * l1 * l2f**3 * w[4]
                    + (3.0 * l1 * l1 * l2f * l2f * w[2] + l1 * l1 * l2f**3 * w[5]) * dl2)
         if name == TENSION:
