@@ -285,9 +285,9 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
 
 
 def _fits(a, shape) -> bool:
-    """Whether a broadcasts into ``shape`` (the common cases first: a scalar, or the same shape)."""
+    """Whether a broadcasts into ``shape`` without enlarging it (each of its axes, from the last, 1 or shape's)."""
     s = np.shape(a)
-    return not s or s == shape or np.broadcast_shapes(s, shape) == shape
+    return len(s) <= len(shape) and all(x == 1 or x == y for x, y in zip(reversed(s), reversed(shape)))
 
 
 def _scaled(scale, x, over):
