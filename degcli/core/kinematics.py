@@ -34,6 +34,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .kept import Kept
 from .roots import find_root
 
 
@@ -335,9 +336,9 @@ class Uniaxial(Loading):
     #: rounding decides the residuals)
     GROW: ClassVar[float] = 2.0
     MARCH: ClassVar[int] = 10
-    #: a first root asked at many driven stretches of one film comes from a table of exact roots this far apart in
-    #: lambda1 (:meth:`tabulated_first_root`), kept where the interpolant is within TABLE_RTOL at the midpoints
-    #: and one Newton step moves it by less than TABLE_STEP_RTOL
+    #: a first root at driven stretches of one film comes from a table of exact roots this far apart in lambda1
+    #: (:meth:`tabulated_first_root`, :class:`RootTable`), kept where the interpolant is within TABLE_RTOL at the
+    #: midpoints and the first Newton step moves it by less than TABLE_STEP_RTOL
     TABLE_STEP: ClassVar[float] = 0.01
     TABLE_RTOL: ClassVar[float] = 1e-8
     TABLE_STEP_RTOL: ClassVar[float] = 1e-9
@@ -369,18 +370,18 @@ class Uniaxial(Loading):
         shape = np.broadcast_shapes(np.shape(l1), np.shape(D), np.shape(permittivity_F_per_m), material.batch_shape)
         l1, D = np.broadcast_to(_a(l1), shape), np.broadcast_to(_a(D), shape)
         target = D * D / permittivity_F_per_m
+        def search(mat, x1, t):
+            return self.first_root(mat, x1, lambda p, x2, w, c: c - p * p * x2**3 * w[2], order=1,
+                                   sign_at_start=np.where(t > 0, 1.0, 0.0), args=(t,), pointwise=True)
+
         one = material.one_design()
-        l2 = np.full(l1.shape, np.nan)
-        if one is not None:  # Newton's method first, at the points still open alone
+        if one is None:
+            l2 = search(material, l1, target)
+        else:  # Newton's method first, the search where it gives up (at those points alone)
             l2 = self._width_by_newton(one, l1, target)
-        rest = np.isnan(l2) & ~np.isnan(D)
-        if one is None or rest.all():
-            l2 = self.first_root(material, l1, lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
-                                 sign_at_start=np.where(target > 0, 1.0, 0.0), args=(target,), pointwise=True)
-        elif rest.any():
-            l2[rest] = self.first_root(one, l1[rest], lambda x1, x2, w, t: t - x1 * x1 * x2**3 * w[2], order=1,
-                                       sign_at_start=np.where(target[rest] > 0, 1.0, 0.0), args=(target[rest],),
-                                       pointwise=True)
+            rest = np.isnan(l2) & ~np.isnan(D)
+            if rest.any():
+                l2[rest] = search(one, l1[rest], target[rest])
         return np.where(np.isnan(D), np.nan, l2)  # no state (a voltage above what the strip holds): none
 
     #: Newton's iterations for a state's width before the march and bracket take over
@@ -399,12 +400,12 @@ class Uniaxial(Loading):
         act = np.flatnonzero(t > 0)
         if not act.size:
             return out.reshape(l1.shape)
-        p, tt, x0 = x1[act], t[act], start[act]
+        lock = np.broadcast_to(self.locking_transverse(material, x1), x1.shape)
+        p, tt, x0, cap = x1[act], t[act], start[act], lock[act]
         w = material.planar(p, x0, 2, False)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             x = x0 + tt / (p * p * x0**3 * w[5])
             lt = np.log(tt)
-            cap = np.broadcast_to(self.locking_transverse(material, p), p.shape)
             for _ in range(self.NEWTON_ITERATIONS):
                 if not act.size:
                     break
@@ -419,13 +420,12 @@ class Uniaxial(Loading):
                 act, p, tt, lt, x0, cap, x = act[keep], p[keep], tt[keep], lt[keep], x0[keep], cap[keep], new[keep]
             # the root the march brackets: the residual positive at every march node below it, not positive at
             # the first node at or above it (as first_root's march sees it, capped at the lock)
-            cap = np.broadcast_to(self.locking_transverse(material, x1), x1.shape)
             found = np.flatnonzero(np.isfinite(out) & (t > 0))
             node = start[found] * self.GROW
             for _ in range(self.MARCH):
                 if not found.size:
                     break
-                xq = np.minimum(node, cap[found])
+                xq = np.minimum(node, lock[found])
                 positive = t[found] - x1[found] ** 2 * xq**3 * material.planar(x1[found], xq, 1, False)[2] > 0
                 above = xq >= out[found]
                 out[found[np.where(above, positive, ~positive)]] = np.nan
@@ -659,32 +659,8 @@ class RootTable:
         return out.reshape(l1.shape)
 
 
-class _Kept:
-    """The last few tables a process made, by key (shared by a batch's threads)."""
-
-    def __init__(self, size: int):
-        import threading
-
-        self.size, self.items, self.lock = size, {}, threading.Lock()
-
-    def get(self, key):
-        with self.lock:
-            return self.items.get(key)
-
-    def put(self, key, value):
-        with self.lock:
-            self.items.pop(key, None)
-            while len(self.items) >= self.size:
-                self.items.pop(next(iter(self.items)))
-            self.items[key] = value
-
-    def clear(self):
-        with self.lock:
-            self.items.clear()
-
-
 #: the limit curves' tables this process keeps (:meth:`Uniaxial.tabulated_first_root`)
-_TABLES = _Kept(64)
+_TABLES = Kept(64)
 
 
 #: Registered loading modes by name.

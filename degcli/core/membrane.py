@@ -20,12 +20,12 @@ C = eps lam**4 A0 / L3. Arrays broadcast; the design axis of a batch is the last
 from __future__ import annotations
 
 import hashlib
-import threading
 from dataclasses import dataclass
 
 import numpy as np
 
 from .breakdown import BreakdownFit
+from .kept import Kept
 from .kinematics import EQUIBIAXIAL, Loading
 from .materials import Hyperelastic
 from .ports import SHEET, Port
@@ -38,7 +38,6 @@ def _a(x):
 
 #: the states' lambda2 a film with a free width remembers (``Membrane._l2``)
 _TRANSVERSE_MEMO = 8
-_MEMO_LOCK = threading.Lock()
 
 
 def _state_key(lam, D):
@@ -106,7 +105,7 @@ class Membrane:
         # it several times, so this film remembers the last few (by the states' values)
         lam, D = _a(lam), _a(D)
         key = _state_key(lam, D)
-        l2 = self.__dict__.get("_transverse_memo", {}).get(key)
+        l2 = self._memo().get(key)
         if l2 is None:
             l2 = self.remember_transverse(lam, D, L.transverse_at(self.material, self.permittivity_F_per_m, lam, D),
                                           key)
@@ -117,12 +116,11 @@ class Membrane:
         lambda2 of the states on it): the states' functions then need no root search (returns l2)."""
         l2 = np.array(l2, dtype=float)
         l2.flags.writeable = False
-        memo = self.__dict__.setdefault("_transverse_memo", {})
-        with _MEMO_LOCK:  # (a batch's threads may share a film)
-            while len(memo) >= _TRANSVERSE_MEMO:
-                memo.pop(next(iter(memo)))
-            memo[_state_key(_a(lam), _a(D)) if key is None else key] = l2
-        return l2
+        return self._memo().put(_state_key(_a(lam), _a(D)) if key is None else key, l2)
+
+    def _memo(self) -> Kept:
+        memo = self.__dict__.get("_transverse_memo")  # (a batch's threads share it)
+        return memo if memo is not None else self.__dict__.setdefault("_transverse_memo", Kept(_TRANSVERSE_MEMO))
 
     def one_film(self) -> "Membrane | None":
         """The batch's film as one design where every design has the same material, permittivity, thickness
