@@ -409,8 +409,7 @@ def _slack(membrane, branches, bounds, lam, e, D):
     s_br, s2_br = branch_stresses(branches, lam, e)
     c = limits.curves_sq(membrane, bounds, lam, tension_offset_Pa=s_br,  # the events of an open circuit
                          transverse_offset_Pa=s2_br)
-    k = np.argmin(c, axis=0)
-    low = np.take_along_axis(c, k[None], axis=0)[0]
+    k, low = np.argmin(c, axis=0), np.min(c, axis=0)  # (the lowest value itself: no gather of it)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a charge near zero: no limit near
         return np.where(D > 0, low / np.where(D > 0, D, 1.0) ** 2 - 1.0, np.inf), k
 
@@ -467,8 +466,9 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
             DD = D_at[J] if one.D_ends is None else one.D_ends[-1]
             return _slack(m, b, bd, r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
 
+        # the march's slack at the bracket's ends: the ends of the partial step at theta = 0 and 1
         theta = find_root(lambda x, j: partial_step(x, idx[j])[0], np.zeros(idx.size), np.ones(idx.size),
-                          xtol=1e-12)
+                          fa=g[first[idx], idx], fb=g[first[idx] + 1, idx], xtol=1e-12)
         t_end[idx] = t_at[idx] + theta * dt[idx]
         event[idx] = partial_step(theta, idx)[1]
     return OpenCircuitEnd(t_end, event, started)
@@ -566,7 +566,10 @@ class _Edge:
             frac = np.ones(n)
             if turn.any():
                 sel = np.flatnonzero(turn)
-                frac[sel] = find_root(lambda x, j: gap(x, sel[j]), np.zeros(sel.size), np.ones(sel.size), xtol=1e-10)
+                sub = self if sel.size == n else self.take(sel)
+                g0 = self._leave(sub.mode(start[sel], e[sel], cap[sel])[1], mode[sel])  # the piece's start: no step
+                frac[sel] = find_root(lambda x, j: gap(x, sel[j]), np.zeros(sel.size), np.ones(sel.size), fa=g0,
+                                      fb=g1[sel], xtol=1e-10)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
             at = start + frac * rest
