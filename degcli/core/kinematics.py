@@ -659,6 +659,92 @@ class RootTable:
         return out.reshape(l1.shape)
 
 
+def _node_slopes(y):
+    """dy/du at uniform nodes u = 0, 1, .., K (axis 0), to fourth order (central inside, one-sided at the ends)."""
+    d = np.empty_like(y)
+    d[2:-2] = (y[:-4] - 8.0 * y[1:-3] + 8.0 * y[3:-1] - y[4:]) / 12.0
+    d[0] = (-25.0 * y[0] + 48.0 * y[1] - 36.0 * y[2] + 16.0 * y[3] - 3.0 * y[4]) / 12.0
+    d[1] = (-3.0 * y[0] - 10.0 * y[1] + 18.0 * y[2] - 6.0 * y[3] + y[4]) / 12.0
+    d[-2] = (3.0 * y[-1] + 10.0 * y[-2] - 18.0 * y[-3] + 6.0 * y[-4] - y[-5]) / 12.0
+    d[-1] = (25.0 * y[-1] - 48.0 * y[-2] + 36.0 * y[-3] - 16.0 * y[-4] + 3.0 * y[-5]) / 12.0
+    return d
+
+
+@dataclass(frozen=True)
+class Traced(Loading):
+    """lambda2 given as a function of lambda1, per design: the width a free strip traces along the legs of a
+    cycle in time (``cycles.in_time`` relaxes it until s2 = 0 at every step). A piece k holds lambda2 at
+    ``nodes + 1`` stretches spread evenly from ``lo[k]`` to ``hi[k]`` (arrays (nodes + 1, n), (n,), (n,));
+    between them a cubic Hermite interpolant with fourth-order slopes, beyond the pieces a straight line.
+    A stretch reads the piece whose range holds it (the last whose ``lo`` it reaches): pieces meet at their
+    ends, where the slope may jump (an event of the cycle)."""
+
+    lo: tuple = ()
+    hi: tuple = ()
+    values: tuple = ()
+
+    name: ClassVar[str] = "traced"
+    label: ClassVar[str] = "uniaxial"
+
+    def _piece(self, k, l1):
+        """(l2, dl2/dl1, d2l2/dl1^2) of piece k at l1 (..., n)."""
+        y = self.values[k]
+        K = y.shape[0] - 1
+        lo, hi = self.lo[k], self.hi[k]
+        span = np.where(hi > lo, hi - lo, 1.0)
+        u = (l1 - lo) / span * K
+        i = np.clip(np.floor(u), 0, K - 1).astype(int)
+        s = u - i
+        dy = self.__dict__.get(("_slopes", k))
+        if dy is None:
+            dy = self.__dict__.setdefault(("_slopes", k), _node_slopes(y))
+        flat = i.reshape(-1, y.shape[1]) if i.ndim > 1 else i[None]
+        shape = i.shape
+
+        def at(a, j):
+            return np.take_along_axis(a, j, axis=0).reshape(shape)
+
+        y0, y1, d0, d1 = at(y, flat), at(y, flat + 1), at(dy, flat), at(dy, flat + 1)
+        inside = (s >= 0.0) & (s <= 1.0)
+        sc = np.clip(s, 0.0, 1.0)
+        h00, h10, h01, h11 = (2 * sc**3 - 3 * sc**2 + 1, sc**3 - 2 * sc**2 + sc, -2 * sc**3 + 3 * sc**2,
+                              sc**3 - sc**2)
+        v = h00 * y0 + h10 * d0 + h01 * y1 + h11 * d1
+        dv = (6 * sc**2 - 6 * sc) * (y0 - y1) + (3 * sc**2 - 4 * sc + 1) * d0 + (3 * sc**2 - 2 * sc) * d1
+        ddv = (12 * sc - 6) * (y0 - y1) + (6 * sc - 4) * d0 + (6 * sc - 2) * d1
+        # beyond the nodes: the line of the end's slope
+        end = np.where(s < 0.0, 0.0, 1.0)
+        v = np.where(inside, v, v + dv * (s - end))
+        ddv = np.where(inside, ddv, 0.0)
+        per = K / span
+        return v, dv * per, ddv * per * per
+
+    def transverse(self, l1):
+        l1 = _a(l1)
+        out = self._piece(0, l1)
+        for k in range(1, len(self.values)):
+            use = l1 >= np.minimum(self.lo[k], self.hi[k])
+            out = tuple(np.where(use, b, a) for a, b in zip(out, self._piece(k, l1)))
+        return out
+
+    def take(self, idx) -> "Traced":
+        return Traced(tuple(x[idx] for x in self.lo), tuple(x[idx] for x in self.hi),
+                      tuple(y[:, idx] for y in self.values))
+
+    @classmethod
+    def of(cls, pieces) -> "Traced":
+        """From pieces (stretches (nodes + 1, n) evenly spread, lambda2 there (nodes + 1, n)), the pieces in
+        ascending order of stretch (each piece's stretches ascending or descending)."""
+        lo, hi, values = [], [], []
+        for x, y in pieces:
+            x, y = _a(x), _a(y)
+            if np.all(x[-1] >= x[0]):
+                lo.append(x[0]), hi.append(x[-1]), values.append(y)
+            else:
+                lo.append(x[-1]), hi.append(x[0]), values.append(y[::-1])
+        return cls(tuple(lo), tuple(hi), tuple(values))
+
+
 #: the limit curves' tables this process keeps (:meth:`Uniaxial.tabulated_first_root`)
 _TABLES = Kept(64)
 

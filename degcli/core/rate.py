@@ -118,14 +118,21 @@ def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
 # --- the one-cycle map of the branches and its fixed point ------------------------------------
 
 
+def per_ramp_branches(branches, ramps) -> tuple:
+    """The branches of each ramp: one for all, or a sequence of one per ramp (a free width traces its own lambda2
+    along each)."""
+    return tuple(branches) if isinstance(branches, (tuple, list)) else (branches,) * len(ramps)
+
+
 def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensitivity: bool = True):
     """The viscous stretches after one cycle from ``e0`` (n, branches), and their derivative in e0
     (each branch depends on its own start alone)."""
     e = np.array(e0, float)
     de = np.ones_like(e)
-    sensitivity = sensitivity and not branches.paired  # coupled pairs: their derivative by differences
-    for ramp in ramps:
-        tr = step_leg(branches, ramp, ramp.start_s, ramp.duration_s / steps, steps, e, sensitivity=sensitivity,
+    per_ramp = per_ramp_branches(branches, ramps)
+    sensitivity = sensitivity and not per_ramp[0].paired  # coupled pairs: their derivative by differences
+    for b, ramp in zip(per_ramp, ramps):
+        tr = step_leg(b, ramp, ramp.start_s, ramp.duration_s / steps, steps, e, sensitivity=sensitivity,
                       stages=False)
         e = tr.e_ends[-1]
         if sensitivity:
@@ -152,6 +159,7 @@ def linear_guess(branches: Branches, ramps):
     d ln xi / dt = (ln lam - ln xi) / tau, ln lam taken linear in time on each leg): a start for Newton's
     method, close for slow and fast branches alike (n, branches)."""
     up, down = ramps
+    branches = per_ramp_branches(branches, ramps)[0]  # (the stretch's: its stretches are the guess's)
     tau = branches.relaxation_times_s
     t1, t2 = up.duration_s[:, None], down.duration_s[:, None]
 
@@ -176,7 +184,8 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
     """Solve P(e) = e for the one-cycle map P of the viscous stretches: Newton's method (P's exact
     derivative) from the linear branches' steady state (:func:`linear_guess`; from ``e_start`` without
     ``guess`` or where it has none), then plain repetition of the cycle for any branch Newton leaves
-    unsettled."""
+    unsettled. branches: one for every ramp, or one per ramp (:func:`per_ramp_branches`)."""
+    paired = per_ramp_branches(branches, ramps)[0].paired
     e = np.array(e_start, float)
     n = e.shape[0]
     if e.shape[1] == 0:
@@ -186,18 +195,18 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         e = np.where(np.isfinite(start), start, e)
     it = 0
     for it in range(1, newton_iterations + 1):
-        P, dP = (cycle_map(branches, ramps, e, steps) if not branches.paired
+        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
                  else _paired_map(branches, ramps, e, steps))
         F = P - e
         change = np.max(np.abs(F), axis=1)
         if np.all(change < tol):
             return SteadyState(P, np.ones(n, bool), change, _contraction(dP), it, "newton")
-        step = F / (dP - 1.0) if not branches.paired else _paired_newton(F, dP)
+        step = F / (dP - 1.0) if not paired else _paired_newton(F, dP)
         bad = ~np.isfinite(step)
         e = np.where(bad, P, e - np.clip(step, -1.0, 1.0))  # a wild step is held to a factor e in xi
     method = "newton, then repetition"
     for r in range(repetitions):
-        P, dP = (cycle_map(branches, ramps, e, steps) if not branches.paired
+        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
                  else _paired_map(branches, ramps, e, steps))
         change = np.max(np.abs(P - e), axis=1)
         e = P
@@ -214,13 +223,15 @@ def _paired_map(branches, ramps, e, steps):
     """The one-cycle map of branches with two coupled viscous stretches and its derivative by forward
     differences: one batch of three (e, e plus a step in every first stretch, in every second; each branch
     depends on its own pair alone), blocks (A11, A12, A21, A22) (n, N)."""
-    n, N = e.shape[0], branches.count
+    per_ramp = per_ramp_branches(branches, ramps)
+    n, N = e.shape[0], per_ramp[0].count
     h = PAIRED_STEP
     bump1 = np.concatenate([np.full((n, N), h), np.zeros((n, N))], axis=1)
     bump2 = bump1[:, ::-1].copy()
     three = np.concatenate([e, e + bump1, e + bump2])
     idx = np.concatenate([np.arange(n)] * 3)
-    P3, _ = cycle_map(branches.take(idx), tuple(r.take(idx) for r in ramps), three, steps, sensitivity=False)
+    P3, _ = cycle_map(tuple(b.take(idx) for b in per_ramp), tuple(r.take(idx) for r in ramps), three, steps,
+                      sensitivity=False)
     P, P1, P2 = P3[:n], P3[n:2 * n], P3[2 * n:]
     A11, A21 = (P1[:, :N] - P[:, :N]) / h, (P1[:, N:] - P[:, N:]) / h
     A12, A22 = (P2[:, :N] - P[:, :N]) / h, (P2[:, N:] - P[:, N:]) / h
@@ -276,6 +287,8 @@ class Series:
     e_end: np.ndarray
     #: the branches' stress along 2 (the same as along 1 equal-biaxially) [Pa]
     transverse_branch_stress: np.ndarray = None
+    #: the viscous stretches at the step ends, ln xi (steps + 1, n, branches components)
+    e_ends: np.ndarray = None
 
 
 def _resample(series: np.ndarray, points: int, idx):
@@ -388,7 +401,7 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     mech, visc, leak = (_per_step(g.dt, q).sum(axis=0) for q in
                         _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages, tr.values)[:3])
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
-    series = Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br)
+    series = Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br, tr.e_ends)
     return series, LegEnergies(mech, np.zeros(n), visc, leak)
 
 
@@ -662,7 +675,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         for a, value in zip(q, entry[3]):
             a[k, j] = value
     mech, visc, leak, flow = (x.sum(axis=0) for x in q)
-    series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, tr.e_ends[-1], s2_end)
+    series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, tr.e_ends[-1], s2_end, tr.e_ends)
     # phi dQ = d(D^2 / (2 eps lam^4)) + 2 D^2 / (eps lam^5) dlam per volume; what is left is discharged
     a0 = membrane.areal_stretch(g.end_lam[0])
     elec = -D_start**2 / (2.0 * eps * a0 * a0) + flow + leak
@@ -686,7 +699,7 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     D0, D1 = D_ends[0], displacement(lam1)
     a0, a1 = membrane.areal_stretch(lam0), membrane.areal_stretch(lam1)
     elec = D1**2 / (2.0 * eps * a1 * a1) - D0**2 / (2.0 * eps * a0 * a0) + flow + leak
-    return Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br), LegEnergies(mech, elec, visc, leak)
+    return Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br, tr.e_ends), LegEnergies(mech, elec, visc, leak)
 
 
 def run_stretch(membrane: Membrane, branches: Branches, ramp: Ramp, e0, steps: int):

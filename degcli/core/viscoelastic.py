@@ -236,6 +236,12 @@ class PlanarBranches(Branches):
         return np.sum(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
                       * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
 
+    def transverse_stiffness(self, lam, e):
+        """d(the branches' stress along 2)/dlambda2 at fixed lambda1 and viscous stretches [Pa]:
+        sum G_i (x_i2^2 + 3 x_i3^2) / lambda2^2 > 0."""
+        _, x2, x3 = self._squares(lam, e)
+        return np.sum(self.shear_moduli_Pa * (x2 + 3.0 * x3), axis=-1) / self.loading.transverse_stretch(lam) ** 2
+
     def work_stress(self, lam, e):
         """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
         return self.work_of(lam, *self.stresses(lam, e))

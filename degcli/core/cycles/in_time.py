@@ -15,6 +15,7 @@ from functools import cache, cached_property
 import numpy as np
 
 from .. import limits
+from ..kinematics import Traced
 from ..legs import ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch, no_charge
 from ..membrane import Membrane
 from ..rate import (
@@ -35,6 +36,56 @@ from ..rate import (
 )
 from . import vocabulary as V
 from .base import CycleResult, CycleSpec, batch_size
+
+#: a free width in time: sweeps of Newton's method on its traced lambda2 at most, and the largest |s2| (over the
+#: film's small-strain shear modulus) that ends them
+WIDTH_SWEEPS = 40
+WIDTH_RTOL = 1e-10
+
+#: the sweeps Anderson's acceleration of the traced widths remembers
+WIDTH_MEMORY = 6
+
+
+class _Anderson:
+    """Anderson's acceleration of a fixed-point iteration x <- x + f(x) over the traced widths, per design: the
+    next x from the last ``memory`` sweeps, the combination whose residual f is least (least squares per design).
+    x and f are the widths and their changes at the legs' steps (stacked); an event moves a leg's steps from one
+    sweep to the next, so the sweeps remembered are read at this sweep's stretches (each leg's widths and changes
+    interpolated as functions of lambda1)."""
+
+    def __init__(self, memory: int):
+        self.memory, self.kept = memory, []
+
+    def next(self, x, f, stretches):
+        self.kept = (self.kept + [(x, f, stretches)])[-(self.memory + 1):]
+        if len(self.kept) < 2:
+            return x + f
+        xs, fs = zip(*(self._at(x0, f0, s0, stretches) for x0, f0, s0 in self.kept))
+        dX = np.stack([b - a for a, b in zip(xs[:-1], xs[1:])], axis=-1)  # (M, n, m)
+        dF = np.stack([b - a for a, b in zip(fs[:-1], fs[1:])], axis=-1)
+        A = np.einsum("knm,knp->nmp", dF, dF)
+        rhs = np.einsum("knm,kn->nm", dF, f)
+        scale = np.einsum("nmm->n", A)[:, None, None]
+        A = A + 1e-12 * scale * np.eye(A.shape[-1])  # (rank-deficient histories: a least-norm combination)
+        with np.errstate(all="ignore"):
+            gamma = np.linalg.solve(A, rhs[..., None])[..., 0]
+        gamma = np.where(np.isfinite(gamma), gamma, 0.0)
+        return x + f - np.einsum("knm,nm->kn", dX + dF, gamma)
+
+    @staticmethod
+    def _at(x, f, stretches, now):
+        """A remembered sweep's (x, f) at this sweep's stretches."""
+        if all(a is b for a, b in zip(stretches, now)):
+            return x, f
+        out_x, out_f, at = [], [], 0
+        for lam, lam_now in zip(stretches, now):
+            rows = slice(at, at + lam.shape[0])
+            at += lam.shape[0]
+            same = np.array_equal(lam, lam_now)
+            for values, out in ((x[rows], out_x), (f[rows], out_f)):
+                out.append(values if same else Traced.of([(lam, values)]).transverse(lam_now)[0])
+        return np.concatenate(out_x), np.concatenate(out_f)
+
 
 #: batches up to this size compute the first cycle from a relaxed film with the steady one (in one batch,
 #: almost free where the per-step overhead dominates); larger ones when it is first asked for
@@ -184,6 +235,116 @@ def _t_discharge(w: _WalkInTime, name):
     return leg
 
 
+#: the kinds at fixed stretch (instantaneous in time)
+_AT_FIXED_STRETCH = frozenset({V.PRIME, V.DISCHARGE})
+#: the kinds whose charge follows the edge of the allowable region
+_ON_EDGE = frozenset({V.ALONG_EDGE, V.RELAX_ON_EDGE})
+#: the relative step in lambda2 of the edge's sensitivity to the traced width (central differences)
+_EDGE_STEP = 1e-6
+
+
+def _edge_sq(m, b, bounds, lam, e, force):
+    """The lowest limit curve D^2 at stretches lam (steps + 1, n) on a traced film, its branches' stress at e."""
+    s1, s2 = branch_stresses(b, lam, e)
+    f = None if force is None else np.broadcast_to(np.asarray(force, bool), lam.shape[-1:])
+    return np.min(curves_sq(m, bounds, lam, s1, f, s2), axis=0)
+
+
+def _edge_sensitivity(m, b, bounds, lam, l2, e, force):
+    """d(the lowest limit curve's D^2)/dlambda2 at fixed lambda1 and viscous stretches, by central differences
+    of the traced width."""
+    out = []
+    for sign in (1.0, -1.0):
+        L = m.loading
+        shifted = Traced(L.lo, L.hi, tuple(v * (1.0 + sign * _EDGE_STEP) for v in L.values))
+        mm = replace(m, loading=shifted)
+        out.append(_edge_sq(mm, replace(b, loading=shifted), bounds, lam, e, force))
+    return (out[0] - out[1]) / (2.0 * _EDGE_STEP * l2)
+
+
+def _on(w: _WalkInTime, film):
+    """Put the walk on a traced film ((film, branches): lambda2 traced along its leg), with the branches' stress
+    of the state where it is."""
+    w.membrane, w.branches = film
+    w.branch_stress, w.transverse_stress = branch_stresses(w.branches, w.lam * np.ones(np.size(w.lam)), w.e)
+
+
+#: Newton's iterations at most of a step's own width (:func:`_width_root`), and the largest change in ln lambda2 of one
+_ROOT_ITERATIONS = 12
+_ROOT_STEP = 0.3
+
+
+def _width_root(result, kind, m, b, s, l2):
+    """s2 at a leg's steps (series s, run on the traced film (m, b) with widths l2), and the root of s2 = 0 at each
+    step with its stretch and viscous stretches held: Newton's method in ln lambda2 with the charge as its leg
+    sets it (held; at a battery D ~ a^2; at a true field D ~ a; on the edge, where the charge is on the lowest
+    limit curve, that curve's D, by central differences in lambda2)."""
+    lam, D2, e = s.lam, s.D**2, s.e_ends
+    eps = m.permittivity_F_per_m
+    material = result.membrane.material
+    force = (result.spec.force_control if kind == V.RELAX_ON_EDGE else None)
+    on_edge = None
+    if kind in _ON_EDGE:
+        on_edge = D2 >= _edge_sq(m, b, result.spec.bounds, lam, e, force) * (1.0 - 1e-9)
+    power = {V.RELAX_AT_VOLTAGE: 4.0, V.RELAX_AT_FIELD: 2.0}.get(kind, 0.0)  # D^2 ~ l2^power at fixed lambda1
+    x, s2_start = np.array(l2, float), None
+    for _ in range(_ROOT_ITERATIONS):
+        film = _at_width(m, b, lam, x)
+        d2 = D2 * (x / l2) ** power
+        dd2 = power * d2 / x
+        if on_edge is not None:
+            curve = _edge_sq(*film, result.spec.bounds, lam, e, force)
+            slope = _edge_sensitivity(*film, result.spec.bounds, lam, x, e, force)
+            d2, dd2 = np.where(on_edge, curve, d2), np.where(on_edge, slope, dd2)
+        w = material.planar(lam, x, 2, False)
+        s_br = film[1].transverse_stress(lam, e) if b.count else 0.0
+        k_br = film[1].transverse_stiffness(lam, e) if b.count else 0.0
+        q = d2 / (eps * lam**2 * x**3)
+        r = w[2] + s_br - q
+        if s2_start is None:
+            s2_start = r
+        dr = w[5] + k_br + 3.0 * q / x - dd2 / (eps * lam**2 * x**3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.clip(r / (dr * x), -_ROOT_STEP, _ROOT_STEP)  # in ln lambda2
+        step = np.where(np.isfinite(step), step, 0.0)
+        x = x * np.exp(-step)
+        if np.all(np.abs(step) < 1e-14):
+            break
+    return s2_start, x
+
+
+def _at_width(m, b, lam, l2):
+    """The traced film (m, b) with its widths at the steps lam set to l2."""
+    traced = Traced.of([(lam, l2)])
+    return replace(m, loading=traced), replace(b, loading=traced)
+
+
+def _springs(film, lam, e):
+    """W_eq and the branches' springs [J/m^3] at the film's traced lambda2 (viscous stretches e)."""
+    m, b = film
+    return m.strain_energy(lam) + (b.strain_energy(lam, e) if b.count else 0.0)
+
+
+def _traced_leg(w: _WalkInTime, k: int, kind, name, films):
+    """Leg k of a free width, run on its film (``films[k]``: its lambda2 traced along it; a leg at fixed stretch
+    runs on the next leg's film when it primes, on the last one's when it discharges). Charge put on or drawn off
+    at fixed lambda1 moves lambda2 from one film's to the next one's with the branches frozen and s2 = 0 on the
+    way (the width does no work): its electrical work is the change of F, the springs included, not of the
+    Maxwell term alone."""
+    lam, e = w.lam * np.ones(np.size(w.lam)), w.e
+    before = _springs(films[k - 1], lam, e) if kind == V.PRIME else None
+    _on(w, films[k])
+    leg = LEGS[kind](w, name)
+    if kind == V.PRIME:
+        jump = _springs(films[k], lam, e) - before
+    elif kind == V.DISCHARGE or leg.ends_with_discharge:  # on to the next leg's film, uncharged
+        lam = w.lam * np.ones(np.size(w.lam))
+        jump = _springs(films[(k + 1) % len(films)], lam, w.e) - _springs(films[k], lam, w.e)
+    else:
+        return leg
+    return replace(leg, electrical_work_J=leg.electrical_work_J + w.membrane.volume_m3 * jump)
+
+
 #: the form in time of every kind of the vocabulary
 LEGS = {V.STRETCH: _t_stretch, V.PRIME: _t_prime, V.OPEN_UNTIL_LIMIT: _t_open_until_limit,
         V.ALONG_EDGE: _t_along_edge, V.RELAX_OPEN: _t_relax_open, V.RELAX_AT_VOLTAGE: _t_relax_at_voltage,
@@ -220,11 +381,17 @@ class InTime(CycleResult):
     steady_iterations: np.ndarray = None
     cycles_to_steady: np.ndarray = None
     steps: int = DEFAULT_STEPS
+    #: a free width (uniaxial): lambda2 at each state as the cycle traced it (None: it follows from the state)
+    traced_widths: dict = None
+    #: a free width: the largest |s2| left at the steps of the legs, over the film's shear modulus [-]
+    width_residual: np.ndarray = None
 
     @classmethod
     def run(cls, membrane: Membrane, spec: CycleSpec, steps: int = DEFAULT_STEPS) -> "InTime":
         n = batch_size(membrane, spec)
         spec = spec.broadcast(n)
+        if membrane.loading.free:
+            return cls._run_free(membrane, spec, steps)
         branches, leakage = branches_of(membrane, n), leakage_of(membrane, n)
         ramps = cycle_ramps(spec, n)
         relaxed = branches.relaxed(spec.lambda_min)
@@ -248,28 +415,139 @@ class InTime(CycleResult):
         return main
 
     @classmethod
-    def _one_cycle(cls, membrane, spec, branches, leakage, ramps, e0, steps) -> "InTime":
-        """One cycle from the viscous stretches e0 at a: the shape's declared legs walked in time."""
+    def _run_free(cls, membrane: Membrane, spec: CycleSpec, steps: int) -> "InTime":
+        """A free width (uniaxial) in time: its steady cycle, and its first from a relaxed film."""
+        n = spec.lambda_m.size
+        main, steady = cls._free_cycle(membrane, spec, steps)
+        relaxed = main._relaxed_start()
+        main = replace(main, steady_found=steady.found & (main.width_residual <= WIDTH_RTOL),
+                       steady_change=steady.change, steady_iterations=np.full(n, steady.iterations),
+                       cycles_to_steady=cycles_to_steady_state(relaxed, steady), steps=steps)
+        return main._exact_where_elastic()
+
+    def _relaxed_start(self):
+        """ln of the viscous stretches of a relaxed film at a: xi = (lambda_min, its uncharged width)."""
+        lam = self.spec.lambda_min * np.ones(self.size)
+        N = self.start_log_xi.shape[1] // 2
+        l2 = self.membrane.loading.uncharged_transverse(lam)
+        return np.concatenate([np.log(lam)[:, None] * np.ones(N), np.log(l2)[:, None] * np.ones(N)], axis=1)
+
+    @classmethod
+    def _free_cycle(cls, membrane: Membrane, spec: CycleSpec, steps: int, e_start=None):
+        """One cycle of a free width: lambda2 traced along each leg in time (a function of lambda1 there: the
+        stretch is monotone on a leg), the leg run on that film, and the traces put right by Newton's method on
+        s2 = 0 at every step (accelerated by Anderson's method over the sweeps), until the largest |s2| is
+        WIDTH_RTOL of the shear modulus. Each sweep runs the cycle from its periodic steady state (the
+        relaxation's legs joined into one film for it) or from ``e_start`` (ln xi at a). Returns (the cycle, the
+        steady state of the last sweep)."""
+        n = spec.lambda_m.size
+        ramps = cycle_ramps(spec, n)
+        leakage = leakage_of(membrane, n)
+        timed = [k for k, kind in enumerate(cls.leg_kinds) if kind not in _AT_FIXED_STRETCH]
+        # to begin with: the relaxed film's width, each relaxing leg over the whole relaxation
+        nodes = [r.at(r.start_s + r.duration_s * np.linspace(0.0, 1.0, steps + 1)[:, None])[0] for r in ramps]
+        stretches = [nodes[0 if cls.leg_kinds[k] == V.STRETCH else 1] for k in timed]
+        x = np.concatenate([membrane.loading.uncharged_transverse(lam) for lam in stretches])
+        G = membrane.material.shear_modulus() * np.ones(n)
+        history = _Anderson(WIDTH_MEMORY)
+        steady = None
+        for sweep in range(WIDTH_SWEEPS):
+            films, joined = cls._films(membrane, n, x, stretches, timed)
+            if e_start is None:  # (from the last sweep's steady state: Newton's method there needs a step or two)
+                start = films[timed[0]][1].relaxed(spec.lambda_min) if steady is None else steady.e
+                steady = periodic_steady_state((films[timed[0]][1], joined[1]), ramps, start, steps,
+                                               guess=steady is None)
+                e0 = steady.e
+            else:
+                e0 = e_start
+            result = cls._one_cycle(membrane, spec, None, leakage, ramps, e0, steps, (membrane, films))
+            residual, x, step, stretches = cls._retrace(result, films, G)
+            if np.all(~(residual > WIDTH_RTOL)):
+                break
+            x = history.next(x, step, stretches)
+        return replace(result, width_residual=residual), steady
+
+    @classmethod
+    def _films(cls, membrane, n, x, stretches, timed):
+        """The film of every leg from the widths x at its steps (stacked over the timed legs), and the
+        relaxation's legs joined into one (the steady state's map runs the whole ramp at once)."""
+        films, pieces, at = [None] * len(cls.leg_kinds), [], 0
+        for k, lam in zip(timed, stretches):
+            y = x[at:at + lam.shape[0]]
+            at += lam.shape[0]
+            m = replace(membrane, loading=Traced.of([(lam, y)]))
+            films[k] = (m, branches_of(m, n))
+            if cls.leg_kinds[k] != V.STRETCH:
+                pieces.append((lam, y))
+        for k, kind in enumerate(cls.leg_kinds):  # at fixed stretch: on the next leg's film, or the last one's
+            if kind == V.PRIME:
+                films[k] = films[(k + 1) % len(films)]
+            elif kind == V.DISCHARGE:
+                films[k] = films[k - 1]
+        m = replace(membrane, loading=Traced.of(pieces[::-1]))
+        return films, (m, branches_of(m, n))
+
+    @classmethod
+    def _retrace(cls, result: "InTime", films, G):
+        """s2 at every step of the legs run on the traced films, and the width each step would have on its own: the
+        root of s2 = 0 at the step's stretch and viscous stretches, its charge as its leg sets it (held; a
+        battery's, D ~ a^2; a true field's, D ~ a; on the edge, the lowest limit curve where the charge is on it).
+        Returns (the largest |s2| / G per design, the widths at the timed legs' steps stacked, the changes to those
+        roots, the legs' stretches there)."""
+        widths, changes, stretches = [], [], []
+        worst = np.zeros(result.size)
+        series = iter(result.series)
+        for k, kind in enumerate(cls.leg_kinds):
+            if kind in _AT_FIXED_STRETCH:
+                continue
+            s = next(series)
+            m, b = films[k]
+            l2 = m.loading.transverse_stretch(s.lam)
+            s2, root = _width_root(result, kind, m, b, s, l2)
+            worst = np.fmax(worst, np.max(np.abs(s2), axis=0) / G)
+            widths.append(l2)
+            changes.append(root - l2)
+            stretches.append(s.lam)
+        return worst, np.concatenate(widths), np.concatenate(changes), stretches
+
+    @classmethod
+    def _one_cycle(cls, membrane, spec, branches, leakage, ramps, e0, steps, traced=None) -> "InTime":
+        """One cycle from the viscous stretches e0 at a: the shape's declared legs walked in time. traced: a free
+        width's films ((film, branches) of the stretch, of the relaxation: lambda2 traced along each,
+        :class:`~degcli.core.kinematics.Traced`), the legs run on them (see :meth:`_run_free`)."""
         n = spec.lambda_m.size
         zero = np.zeros(n)
+        if traced is not None:
+            membrane, branches = traced[1][0]
         s1, s2 = branch_stresses(branches, spec.lambda_min * np.ones(n), e0)
         w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, spec.lambda_min * np.ones(n),
                         zero, np.array(e0, float), np.zeros(n), s1 * np.ones(n), s2 * np.ones(n), [], [], {})
         stretch, displacement, offsets, offsets2, legs = {}, {}, {}, {}, []
+        widths = {}
         for k, kind in enumerate(cls.leg_kinds):
             a, b = cls.states[k], cls.states[(k + 1) % len(cls.states)]
+            if traced is not None:  # a state is on the film of the leg that leaves it in time, or that reached it
+                if kind not in _AT_FIXED_STRETCH:
+                    _on(w, traced[1][k])
+                widths[a.key] = w.membrane.loading.transverse_stretch(w.lam * np.ones(n))
             # a state's branch stress: where the walk is (an instantaneous leg does not change it)
             stretch[a.key], displacement[a.key] = w.lam * np.ones(n), w.D * np.ones(n)
             offsets[a.key] = np.array(w.branch_stress * np.ones(n))
             offsets2[a.key] = np.array(w.transverse_stress * np.ones(n))
             name = f"{a.label}->{b.label}"
-            legs.append(LEGS[kind](w, name))
+            if traced is None:
+                legs.append(LEGS[kind](w, name))
+            else:
+                legs.append(_traced_leg(w, k, kind, name, traced[1]))
             if w.started_at is not None:
                 displacement[a.key], w.started_at = w.started_at, None
         extra = w.extra
         for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
             stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
             offsets2[key] = zero
+        if traced is not None:  # the result: of the free strip itself, its states' widths as traced
+            membrane, branches = traced[0], traced[1][0][1]
+            w.extra["traced_widths"] = widths
         V0 = membrane.volume_m3 * np.ones(n)
         stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
         return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
@@ -334,6 +612,9 @@ class InTime(CycleResult):
     def first_cycle(self) -> "InTime":
         """The first cycle from a relaxed, uncharged film (computed when first asked for)."""
         n = self.size
+        if self.membrane.loading.free:
+            return self._as_first_cycle(self._free_cycle(self.membrane, self.spec, self.steps,
+                                                         self._relaxed_start())[0])
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
         first = self._one_cycle(self.membrane, self.spec, branches, leakage, cycle_ramps(self.spec, n), relaxed,
