@@ -15,7 +15,7 @@ import pytest
 import degcli as deg
 from degcli.core import engines, stepping
 from degcli.core.cycles import rate_shapes
-from degcli.core.kinematics import PureShear
+from degcli.core.kinematics import PureShear, Uniaxial
 from degcli.core.rate import Ramp, branches_of, cycle_map, cycle_ramps, periodic_steady_state
 from degcli.core.viscoelastic import Branches, Leakage
 
@@ -26,8 +26,8 @@ EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
 RTOL = 1e-10
 
 
-def _close(a, b, what, scale=None):
-    """Equal to RTOL of the quantity's scale (its largest magnitude over the batch, or ``scale`` for a
+def _close(a, b, what, scale=None, rtol=RTOL):
+    """Equal to rtol of the quantity's scale (its largest magnitude over the batch, or ``scale`` for a
     residual: what it is the residual of), exactly where not finite."""
     a, b = np.asarray(a), np.asarray(b)
     assert a.shape == b.shape, what
@@ -37,7 +37,7 @@ def _close(a, b, what, scale=None):
     finite = np.isfinite(a)
     assert np.array_equal(finite, np.isfinite(b)) and np.array_equal(a[~finite], b[~finite], equal_nan=True), what
     scale = np.max(np.abs(a[finite]), initial=0.0) if scale is None else scale
-    assert np.all(np.abs(a[finite] - b[finite]) <= RTOL * scale + 1e-300), (what, np.max(np.abs(a - b)), scale)
+    assert np.all(np.abs(a[finite] - b[finite]) <= rtol * scale + 1e-300), (what, np.max(np.abs(a - b)), scale)
 
 
 def _random_batch(mode, n, seed):
@@ -47,6 +47,8 @@ def _random_batch(mode, n, seed):
     membrane, spec = deg.load(EXAMPLE).batch(n)
     if mode == "pure_shear":
         membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    elif mode == "uniaxial":
+        membrane = replace(membrane, loading=Uniaxial())
     leaking = rng.random(n) < 0.5
     lk = membrane.leakage
     membrane = replace(membrane, leakage=Leakage(np.where(leaking, lk.sigma_0_S_per_m, 0.0) * np.ones(n),
@@ -90,6 +92,27 @@ def test_the_engines_agree_on_every_output(shape, mode):
     for key in a:
         _close(a[key], b[key], key, residual.get(key))
     assert np.all(np.abs(runs["compiled"].balance_residual) < 1e-6)
+
+
+@pytest.mark.parametrize("shape", ["constant_charge", "seed"])
+def test_the_engines_agree_on_a_free_width(shape):
+    """Uniaxial: each engine traces the strip's width to s2 = 1e-10 of the shear modulus on its own (the traces'
+    sweeps amplify the engines' last-bit differences up to that), so they agree to that, not to rounding."""
+    membrane, spec = _random_batch("uniaxial", 3, seed=zlib.crc32(f"{shape} uniaxial".encode()))
+    spec = replace(spec, lambda_min=np.full(3, 2.5), lambda_m=np.array([3.5, 4.0, 4.5]))  # (taut throughout)
+    cls = rate_shapes()[shape]
+    runs = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            runs[name] = cls.run(membrane, spec, steps=40)
+    a, b = (_outputs(runs[name]) for name in engines.ENGINES)
+    assert a.keys() == b.keys()
+    residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+    residual.update({k: 1e7 for k in ("cycles_to_steady", "col cycles_to_steady_state")})  # a count: to one cycle
+    for key in a:
+        _close(a[key], b[key], key, residual.get(key), rtol=1e-7)
+    for r in runs.values():
+        assert np.all(r.width_residual <= 1e-10) and np.all(np.abs(r.balance_residual) < 1e-8)
 
 
 @pytest.mark.parametrize("paired", [False, True])
@@ -259,6 +282,8 @@ def test_the_engines_agree_where_the_edge_turns_corners_near_its_limits(mode):
     membrane, spec = deg.load(EXAMPLE).batch(n)
     if mode == "pure_shear":
         membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    elif mode == "uniaxial":
+        membrane = replace(membrane, loading=Uniaxial())
     lk = membrane.leakage
     leaking = rng.random(n) < 0.5
     sigma_0 = np.where(leaking, lk.sigma_0_S_per_m * rng.choice([1, 30, 1000], n), 0.0)

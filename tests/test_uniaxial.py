@@ -284,20 +284,6 @@ def test_bad_uniaxial_input_is_one_line_naming_the_key(tmp_path, edits, message)
     assert message in r.output and len(r.output.strip().splitlines()) == 1
 
 
-def test_a_uniaxial_strip_in_time_is_refused_with_one_line(tmp_path):
-    from pathlib import Path
-
-    from typer.testing import CliRunner
-
-    from degcli.cli.main import app
-
-    src = Path(__file__).resolve().parents[1] / "configs" / "vhb4910_viscoelastic.toml"
-    cfg = tmp_path / "uni_ve.toml"
-    cfg.write_text(src.read_text().replace("[cycle]", '[cycle]\nloading = "uniaxial"', 1))
-    r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
-    assert r.exit_code == 1 and "cycle.loading: a uniaxial strip does not run in time yet" in r.output
-
-
 # --- against an independent implementation of section 9 (tests/uniaxial_reference.py: scipy only, scalar
 # brute force: quad along every leg with lambda2 re-solved at each point) ------------------------------------
 

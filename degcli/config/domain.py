@@ -78,9 +78,9 @@ def check_timing(cfg) -> None:
                          "([cycle.timing] frequency = \"0.5 Hz\" or period = \"2 s\")")
     from ..core.kinematics import LOADINGS
 
-    if LOADINGS[c.loading].free:
-        raise ValueError(f"cycle.loading: a {LOADINGS[c.loading].label} strip does not run in time yet; "
-                         f"[material.{blocks[0]}] needs loading = \"equibiaxial\" or \"pure_shear\"")
+    if LOADINGS[c.loading].free and c.timing.profile != "linear":
+        raise ValueError(f"cycle.timing.profile: a {LOADINGS[c.loading].label} strip runs in time with "
+                         f"profile = \"linear\" only, got \"{c.timing.profile}\"")
     from ..core.cycles import rate_shapes
 
     shapes = rate_shapes()

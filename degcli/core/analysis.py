@@ -72,7 +72,8 @@ def analyse_limits(result: CycleResult, i: int = 0, dead_stress_Pa: float = 0.0,
     instability = bool(limits.instability_counts(m, force))
     states = {}
     for k, s in enumerate(result.states):
-        mg = margins.state_margins(m, result.stretch[s.key][one], result.displacement[s.key][one],
+        mg = margins.state_margins(result.state_film(s.key).take(one), result.stretch[s.key][one],
+                                   result.displacement[s.key][one],
                                    spec.breakdown_safety, spec.min_stress_Pa, result.stress_offset_Pa(s.key, one),
                                    result.transverse_offset_Pa(s.key, one), force, state_charge_held(result, k))
         states[s.key] = StateMargins(mg, str(mg.binding(instability)[0]), float(np.ravel(result.stretch[s.key])[i]))

@@ -59,6 +59,9 @@ class Loading:
     fit_case: ClassVar[str] = ""
     #: nothing holds lambda2: it follows from s2 = 0 and moves with the charge (:meth:`transverse_at`)
     free: ClassVar[bool] = False
+    #: nothing holds lambda2 in the stability test, under either mechanical control (a free width; a free width
+    #: traced along a leg in time, whose lambda2 is prescribed for the rest)
+    free_in_stability: ClassVar[bool] = False
 
     # --- what a mode gives ---------------------------------------------------------------
     def transverse(self, l1):
@@ -330,6 +333,7 @@ class Uniaxial(Loading):
     label: ClassVar[str] = "uniaxial"
     fit_case: ClassVar[str] = "uniaxial"
     free: ClassVar[bool] = True
+    free_in_stability: ClassVar[bool] = True
 
     #: growth of lambda2 per step of the march that brackets a curve's first root, and its largest number of
     #: steps (lambda2 up to 2^10 times the uncharged one: a width a thousand times its own is never reached, and beyond it
@@ -685,6 +689,8 @@ class Traced(Loading):
 
     name: ClassVar[str] = "traced"
     label: ClassVar[str] = "uniaxial"
+    fit_case: ClassVar[str] = "uniaxial"
+    free_in_stability: ClassVar[bool] = True
 
     def _piece(self, k, l1):
         """(l2, dl2/dl1, d2l2/dl1^2) of piece k at l1 (..., n)."""

@@ -177,6 +177,8 @@ def emi_boundary_sq(membrane: Membrane, lam, force=None):
     V0 F - p V - phi Q, which is negative with no charge past the pressure's limit point (snap-through)."""
     if membrane.loading.free:
         return _free_curve_sq(membrane, INSTABILITY, lam, None, force)
+    if membrane.loading.free_in_stability:
+        return _traced_emi_sq(membrane, lam, force)
     lam = np.asarray(lam, dtype=float)
     a, da, dda = _areal(membrane, lam)
     L, mat = membrane.loading, membrane.material
@@ -191,6 +193,26 @@ def emi_boundary_sq(membrane: Membrane, lam, force=None):
     # a flat diaphragm (kappa -> -inf): the limit eps a^3 W' / a', which is the tension boundary with s_min = 0
     flat = membrane.permittivity_F_per_m * a**3 * w1 / da
     return np.where(np.isfinite(k), d2, flat)
+
+
+def _traced_emi_sq(membrane: Membrane, lam, force=None):
+    """D_EMI^2 of a free width traced along a leg (its lambda2 known at lam) [C^2/m^4]: the Hessian of F - phi D / L3
+    over (lambda2, D), lambda1 too under force control, positive below X = D^2 / (eps l1^2 l2^2) = l2^2 W_22 and,
+    under force control, below the least positive root of (W_11 - X/l1^2)(W_22 - X/l2^2) - (W_12 - 2X/(l1 l2))^2."""
+    l1 = np.asarray(lam, dtype=float)
+    l2 = membrane.loading.transverse_stretch(l1)
+    _, _, _, w11, w12, w22 = membrane.material.planar(l1, l2, 2, False)
+    X = l2 * l2 * w22
+    if force is not None and np.any(force):
+        # -3 X^2 / (l1 l2)^2 + X (4 W_12 / (l1 l2) - W_11 / l2^2 - W_22 / l1^2) + W_11 W_22 - W_12^2 = 0
+        a = -3.0 / (l1 * l2) ** 2
+        b = 4.0 * w12 / (l1 * l2) - w11 / l2**2 - w22 / l1**2
+        c = w11 * w22 - w12 * w12
+        with np.errstate(invalid="ignore"):
+            root = (-b - np.sqrt(b * b - 4.0 * a * c)) / (2.0 * a)  # a < 0: the positive root where c > 0
+        both = np.where(c > 0, np.minimum(X, root), np.minimum(X, 0.0))
+        X = np.where(np.broadcast_to(np.asarray(force, bool), np.shape(X)), both, X)
+    return membrane.permittivity_F_per_m * (l1 * l2) ** 2 * X
 
 
 def emi_boundary_sq_derivative(membrane: Membrane, lam, step=1e-6, force=None):
@@ -465,6 +487,8 @@ def _output_d(m, lam, b, cache=None):
 
 
 def _emi(m, lam, b, cache=None):
+    if m.loading.free_in_stability and not m.loading.free:  # a traced width: the control from the bounds
+        return emi_boundary_sq(m, lam, getattr(b, "force_control", None))
     return emi_boundary_sq(m, lam)
 
 
@@ -510,7 +534,7 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
         bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
     transverse_bounds = bounds if transverse_bounds is None else transverse_bounds
     cache = {} if membrane.loading.clamped else None  # both tension rows from one evaluation of the material
-    free = membrane.loading.free
+    free = membrane.loading.free_in_stability
     if free and force is not None:  # the instability of a free lambda2 reads the control from its bounds
         from dataclasses import replace
 
@@ -574,7 +598,7 @@ def transverse_tension_margin(membrane: Membrane, lam, D, min_stress_Pa=0.0):
 def instability_counts(membrane: Membrane, force):
     """Where the instability fails a design: under force control, and always where lambda2 is free."""
     force = np.asarray(force, bool)
-    return force | membrane.loading.free
+    return force | membrane.loading.free_in_stability
 
 
 def emi_ratio(membrane: Membrane, lam, D, force=None):

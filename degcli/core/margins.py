@@ -182,7 +182,7 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     instability (default: the design's own control). A cycle in time counts the stress its viscoelastic
     branches carry at c in the tension limits (the film is stiffer there than the infinitely slow one)."""
     one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
+    m, spec = (result.state_film("c") if "c" in result.stretch else result.membrane).take(one), result.spec.take(one)
     if force_control is None:
         force_control = bool(np.ravel(spec.force_control)[0])
     lam = spec.lambda_m
@@ -196,7 +196,7 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     if m.loading.clamped:
         candidates[limits.TRANSVERSE_TENSION] = np.sqrt(np.maximum(
             limits.transverse_tension_boundary_sq(m, lam, spec.min_stress_Pa - offset2), 0.0))
-    if force_control or m.loading.free:
+    if force_control or m.loading.free_in_stability:
         candidates[limits.INSTABILITY] = D_E
     binding = min(candidates, key=lambda k: float(candidates[k][0]))
     D_max = candidates[binding]
@@ -209,7 +209,7 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     charge = float(m.charge(m.displacement_at_voltage(lam, phi_in))[0])
     transverse = candidates.get(limits.TRANSVERSE_TENSION)
     past = ()
-    if m.loading.free and np.isfinite(D_E[0]):
+    if m.loading.free_in_stability and np.isfinite(D_E[0]):
         past = tuple(k for k, v in candidates.items() if k != limits.INSTABILITY and float(v[0]) > float(D_E[0]))
     return Window(phi_max, float(m.charge(D_max)[0]), binding, volts(D_B), volts(D_T), volts(D_E),
                   phi_in / phi_max if phi_max > 0 else np.inf, phi_in, charge,

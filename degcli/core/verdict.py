@@ -130,7 +130,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
     names_counted = [x for x in names_all if x != limits.INSTABILITY or unstable_any]
     for k, state in enumerate(result.states):
         lam, D = result.stretch[state.key], result.displacement[state.key]
-        sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names_counted,
+        sl = slacks(result.state_film(state.key), lam, D, spec.breakdown_safety, spec.min_stress_Pa, names_counted,
                     result.stress_offset_Pa(state.key), result.transverse_offset_Pa(state.key), force,
                     state_charge_held(result, k))
         q = m.charge(D) * np.ones(n)
@@ -143,7 +143,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
                  and (x != limits.INSTABILITY or unstable_any) and x != limits.RUPTURE]
         if names:
             lam, D = leg_samples(result, k, points)
-            sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, names,
+            sl = slacks(result.leg_film(k), lam, D, spec.breakdown_safety, spec.min_stress_Pa, names,
                         leg_offset_samples(result, k, points), leg_offset_samples(result, k, points, transverse=True),
                         force, leg.charge_held)
             shape = np.broadcast_shapes(lam.shape, D.shape)
@@ -195,7 +195,7 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
                                                 0.0 if along2 is None else along2)
         lam, D, off = lam[:, 0], D[:, 0], off[:, 0]
         off2 = None if along2 is None else off2[:, 0]
-        mg = state_margins(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa, off, off2, force, leg.charge_held)
+        mg = state_margins(result.leg_film(k).take(one), lam, D, spec.breakdown_safety, spec.min_stress_Pa, off, off2, force, leg.charge_held)
         slack_min = {n: float(np.min(mg.slack[n])) for n in limit_names(m)}
         binding = min(counted_limits(bool(limits.instability_counts(m, force)), limit_names(m)),
                       key=lambda n: slack_min[n])
@@ -218,7 +218,7 @@ def leg_worst(result: CycleResult, i: int = 0, points: int = VERDICT_POINTS) -> 
 def state_violations(result: CycleResult, key: str, i: int = 0) -> list[str]:
     """The limits a state (e.g. the seed's ideal d) violates, output voltage included."""
     one = np.array([i])
-    m, spec = result.membrane.take(one), result.spec.take(one)
+    m, spec = result.state_film(key).take(one), result.spec.take(one)
     lam, D = result.stretch[key][one], result.displacement[key][one]
     sl = slacks(m, lam, D, spec.breakdown_safety, spec.min_stress_Pa,
                 stress_offset_Pa=result.stress_offset_Pa(key, one),
@@ -242,14 +242,14 @@ def limits_along_cycle(result: CycleResult, i: int = 0, points: int = VERDICT_PO
         return {}
     one = np.array([i])
     m, spec = result.membrane.take(one), result.spec.take(one)
-    lam_all, off_all = [], []
+    parts = []
     for k in range(len(result.legs)):
         lam, _ = leg_samples(result, k, points, one)
         off = np.broadcast_to(np.asarray(leg_offset_samples(result, k, points, one), float), lam.shape)
-        lam_all.append(np.ravel(lam))
-        off_all.append(np.ravel(off))
-    lam, off = np.concatenate(lam_all), np.concatenate(off_all)
-    D_B = np.sqrt(np.maximum(limits.breakdown_boundary_sq(m, lam, spec.breakdown_safety), 0.0))
-    s_B = m.nominal_stress(lam, D_B) + off
-    D_T = np.sqrt(np.maximum(limits.tension_boundary_sq(m, lam, spec.min_stress_Pa - off), 0.0))
-    return {"breakdown_stress": (lam, s_B), "tension_charge": (m.charge(D_T), m.voltage(lam, D_T))}
+        f = result.leg_film(k).take(one)  # (a free width in time: on the leg's traced lambda2)
+        lam, off = np.ravel(lam), np.ravel(off)
+        D_B = np.sqrt(np.maximum(limits.breakdown_boundary_sq(f, lam, spec.breakdown_safety), 0.0))
+        D_T = np.sqrt(np.maximum(limits.tension_boundary_sq(f, lam, spec.min_stress_Pa - off), 0.0))
+        parts.append((lam, f.nominal_stress(lam, D_B) + off, m.charge(D_T), f.voltage(lam, D_T)))
+    lam, s_B, q_T, phi_T = (np.concatenate(x) for x in zip(*parts))
+    return {"breakdown_stress": (lam, s_B), "tension_charge": (q_T, phi_T)}

@@ -122,13 +122,12 @@ def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=Fals
 
 def _cycle_curves(result: CycleResult, i, points=400):
     """The legs of design i in both planes, with the stress a rate-dependent state carries besides s(lam, D)."""
-    m, _ = _one(result, i)
     one = np.array([i])
     out = {}
-    for leg in result.legs:
+    for k, leg in enumerate(result.legs):
         lam, D = np.broadcast_arrays(*leg.sample(points, one))
         off = np.broadcast_to(leg.sample_stress_offset(points, one), lam.shape)
-        c = planes.curve(m, lam[:, 0].copy(), D[:, 0].copy())
+        c = planes.curve(result.leg_film(k).take(one), lam[:, 0].copy(), D[:, 0].copy())
         out[leg.name] = planes.Curve(c.stretch, c.displacement, c.nominal_stress_Pa + off[:, 0], c.charge_C,
                                      c.voltage_V)
     return out

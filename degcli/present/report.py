@@ -141,7 +141,8 @@ def fit_range_warnings(result: CycleResult, i: int = 0) -> list[str]:
     evaluated at, sqrt(lambda1 lambda2): lambda itself equal-biaxially)."""
     m = result.membrane
     lo, hi = m.breakdown.stretch_range
-    visited = [_f(m.breakdown_stretch(result.stretch[s.key], result.displacement[s.key]), i) for s in result.states]
+    visited = [_f(result.state_film(s.key).breakdown_stretch(result.stretch[s.key], result.displacement[s.key]), i)
+               for s in result.states]
     visited_lo, visited_hi = min(visited), max(visited)
     what = "stretches" if m.loading.symmetric else "breakdown stretches sqrt(lambda1 lambda2)"
     out = []

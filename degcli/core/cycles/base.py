@@ -234,14 +234,23 @@ class CycleResult:
         return {}
 
     # --- states -------------------------------------------------------------------------
+    def state_film(self, state) -> Membrane:
+        """The film a state is evaluated on: the batch's own (a free width in time traces its lambda2 along each
+        leg, ``cycles.in_time``, and a state is on the film of the leg it is on)."""
+        return self.membrane
+
+    def leg_film(self, k: int) -> Membrane:
+        """The film leg k is evaluated on (as :meth:`state_film`)."""
+        return self.membrane
+
     def charge_C(self, state):
         return self.membrane.charge(self.displacement[state])
 
     def voltage_V(self, state):
-        return self.membrane.voltage(self.stretch[state], self.displacement[state])
+        return self.state_film(state).voltage(self.stretch[state], self.displacement[state])
 
     def nominal_stress_Pa(self, state):
-        return self.membrane.nominal_stress(self.stretch[state], self.displacement[state]) + self.stress_offset_Pa(state)
+        return self.state_film(state).nominal_stress(self.stretch[state], self.displacement[state]) + self.stress_offset_Pa(state)
 
     def stress_offset_Pa(self, state, idx=None):
         """The stress a state carries besides s(lam, D) [Pa], of the designs ``idx`` (None: all): 0 for an
@@ -249,22 +258,22 @@ class CycleResult:
         return 0.0
 
     def true_field_V_per_m(self, state):
-        return self.membrane.true_field(self.stretch[state], self.displacement[state])
+        return self.state_film(state).true_field(self.stretch[state], self.displacement[state])
 
     def breakdown_field_V_per_m(self, state):
-        return self.membrane.breakdown_field(self.stretch[state], self.displacement[state])
+        return self.state_film(state).breakdown_field(self.stretch[state], self.displacement[state])
 
     def transverse_stretch(self, state):
         """lambda2 at a state [-]."""
-        return self.membrane.transverse_stretch(self.stretch[state], self.displacement[state])
+        return self.state_film(state).transverse_stretch(self.stretch[state], self.displacement[state])
 
     def thickness_stretch(self, state):
         """lambda3 = 1 / (lambda1 lambda2) at a state [-]."""
-        return self.membrane.thickness_stretch(self.stretch[state], self.displacement[state])
+        return self.state_film(state).thickness_stretch(self.stretch[state], self.displacement[state])
 
     def transverse_stress_Pa(self, state):
         """s2 at a state [Pa] (the branches' stress along 2 added)."""
-        return self.membrane.transverse_stress(self.stretch[state], self.displacement[state]) + \
+        return self.state_film(state).transverse_stress(self.stretch[state], self.displacement[state]) + \
             self.transverse_offset_Pa(state)
 
     def transverse_offset_Pa(self, state, idx=None):
@@ -295,6 +304,8 @@ class CycleResult:
         idx = np.atleast_1d(idx)
 
         def pick(v):
+            if v is None:
+                return None
             if isinstance(v, (Membrane, CycleSpec, Leg)):
                 return v.take(idx)
             if isinstance(v, dict):
@@ -319,8 +330,8 @@ class CycleResult:
             lam, D = np.broadcast_arrays(*np.atleast_2d(*leg.sample(points)))
             lam = np.broadcast_to(lam, (lam.shape[0], n))
             D = np.broadcast_to(D, lam.shape)
-            for key, values in (("voltage_V", self.membrane.voltage(lam, D)),
-                                ("true_field_V_per_m", self.membrane.true_field(lam, D))):
+            film = self.leg_film(k)
+            for key, values in (("voltage_V", film.voltage(lam, D)), ("true_field_V_per_m", film.true_field(lam, D))):
                 values = np.abs(np.broadcast_to(values, lam.shape))
                 j = np.argmax(values, axis=0)
                 top = values[j, cols]

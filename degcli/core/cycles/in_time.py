@@ -385,6 +385,8 @@ class InTime(CycleResult):
     traced_widths: dict = None
     #: a free width: the largest |s2| left at the steps of the legs, over the film's shear modulus [-]
     width_residual: np.ndarray = None
+    #: a free width: the film of each leg, its lambda2 traced along it (:class:`~degcli.core.kinematics.Traced`)
+    leg_films: tuple = None
 
     @classmethod
     def run(cls, membrane: Membrane, spec: CycleSpec, steps: int = DEFAULT_STEPS) -> "InTime":
@@ -418,6 +420,8 @@ class InTime(CycleResult):
     def _run_free(cls, membrane: Membrane, spec: CycleSpec, steps: int) -> "InTime":
         """A free width (uniaxial) in time: its steady cycle, and its first from a relaxed film."""
         n = spec.lambda_m.size
+        if np.any(spec.cosine_profile):  # (lambda2 is traced as a function of lambda1, which must move throughout)
+            raise ValueError("a free width runs in time with linear ramps only (cosine_profile: False)")
         main, steady = cls._free_cycle(membrane, spec, steps)
         relaxed = main._relaxed_start()
         main = replace(main, steady_found=steady.found & (main.width_residual <= WIDTH_RTOL),
@@ -547,7 +551,7 @@ class InTime(CycleResult):
             offsets2[key] = zero
         if traced is not None:  # the result: of the free strip itself, its states' widths as traced
             membrane, branches = traced[0], traced[1][0][1]
-            w.extra["traced_widths"] = widths
+            w.extra.update(traced_widths=widths, leg_films=tuple(film for film, _ in traced[1]))
         V0 = membrane.volume_m3 * np.ones(n)
         stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
         return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
@@ -584,6 +588,8 @@ class InTime(CycleResult):
         displacement = {k: put(v, el.displacement[k]) for k, v in self.displacement.items()}
         if rows.size == self.size:  # the whole batch: the elastic legs themselves, exact paths included
             legs = el.legs
+            if self.leg_films is not None:  # (on the strip's own film: its width follows from each state)
+                self = replace(self, leg_films=None, traced_widths=None)
         else:
             legs = tuple(replace(leg, mechanical_work_J=put(leg.mechanical_work_J, e.mechanical_work_J),
                                  electrical_work_J=put(leg.electrical_work_J, e.electrical_work_J))
@@ -626,6 +632,24 @@ class InTime(CycleResult):
         """The same design cycled infinitely slowly (W_eq alone, no leakage): the elastic engine's cycle."""
         return self.elastic_form.run(self.membrane.elastic(), self.spec)
 
+    def leg_film(self, k: int) -> Membrane:
+        return self.membrane if self.leg_films is None else self.leg_films[k]
+
+    def _timed_legs(self) -> list[int]:
+        """The legs run in time (those of ``series``, in order)."""
+        return [k for k, kind in enumerate(self.leg_kinds) if kind not in _AT_FIXED_STRETCH]
+
+    def state_film(self, state) -> Membrane:
+        """A free width's state is on the film of the leg that leaves it in time, or of the one that reached it
+        (a leg at fixed stretch runs on the next film); a reference state, on the strip's own."""
+        if self.leg_films is None:
+            return self.membrane
+        keys = [s.key for s in self.states]
+        if state not in keys:
+            return self.membrane
+        k = keys.index(state)
+        return self.leg_films[k - 1 if self.leg_kinds[k] in _AT_FIXED_STRETCH else k]
+
     def transverse_offset_Pa(self, state, idx=None):
         if self.state_transverse_offset_Pa is None:
             return self.stress_offset_Pa(state, idx)
@@ -650,13 +674,14 @@ class InTime(CycleResult):
         """Per design: the film goes slack at some time with no charge on it (s_eq + branches < s_min at
         D = 0), at state a or during the relaxation: the branches lag behind a fast return."""
         s_min = self.spec.min_stress_Pa
-        m = self.membrane
+        m = self.state_film("a")
         out = m.loading.stress(m.material, self.stretch["a"]) + self.state_stress_offset_Pa["a"] < s_min * (
             1.0 - limits.BOUNDARY_RTOL) - 1e-12
         if m.loading.clamped:
             out = out | (m.loading.transverse_stress(m.material, self.stretch["a"]) + self.transverse_offset_Pa("a")
                          < s_min * (1.0 - limits.BOUNDARY_RTOL) - 1e-12)
-        for series in self.series[1:]:
+        for k, series in list(zip(self._timed_legs(), self.series))[1:]:
+            m = self.leg_film(k)
             if m.loading.clamped:
                 s2 = m.loading.transverse_stress(m.material, series.lam) + series.transverse_branch_stress
                 out = out | np.any(s2 < s_min - 1e-9 * np.abs(s_min) - 1e-12, axis=0)
@@ -692,10 +717,16 @@ class InTime(CycleResult):
     def take(self, idx) -> "InTime":
         idx = np.atleast_1d(idx)
         base = CycleResult.take(replace(self, series=None, state_stress_offset_Pa=None, state_transverse_offset_Pa=None,
-                                        start_log_xi=None), idx)
+                                        start_log_xi=None, leg_films=None, traced_widths=None, width_residual=None),
+                                idx)
         series = tuple(replace(s, t=s.t[:, idx], lam=s.lam[:, idx], D=s.D[:, idx],
                                branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx],
-                               transverse_branch_stress=s.transverse_branch_stress[:, idx]) for s in self.series)
+                               transverse_branch_stress=s.transverse_branch_stress[:, idx],
+                               e_ends=None if s.e_ends is None else s.e_ends[:, idx]) for s in self.series)
+        if self.leg_films is not None:
+            base = replace(base, leg_films=tuple(m.take(idx) for m in self.leg_films),
+                           traced_widths={k: np.asarray(v)[idx] for k, v in self.traced_widths.items()},
+                           width_residual=self.width_residual[idx])
         return replace(base, series=series,
                        state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
                        state_transverse_offset_Pa=None if self.state_transverse_offset_Pa is None else {
@@ -705,20 +736,26 @@ class InTime(CycleResult):
     def time_series(self, i: int = 0) -> dict[str, np.ndarray]:
         """Design i over one cycle against time from a [s]: stretch, charge [C], voltage [V], nominal stress
         [Pa] (the instantaneous charging at b and the discharge at a are steps)."""
-        m = self.membrane.take(np.array([i]))
+        one = np.array([i])
+        m = self.membrane.take(one)
         parts = []
+        timed = self._timed_legs()
         for k, s in enumerate(self.series):
+            f = self.leg_film(timed[k]).take(one)
             t, lam, D, sb = s.t[:, i], s.lam[:, i], s.D[:, i], s.branch_stress[:, i]
-            parts.append((t, lam, D, sb))
+            parts.append((t, lam, D, sb, f.nominal_stress(lam, D), f.voltage(lam, D)))
             if k == 0:  # the charging at b
                 D_c = self.displacement["c"][i]
-                parts.append((t[-1:], lam[-1:], np.array([D_c]), sb[-1:]))
-        t, lam, D, sb = parts[-1]
-        parts.append((t[-1:], lam[-1:], np.zeros(1), sb[-1:]))  # the discharge at a
-        t, lam, D, sb = (np.concatenate(x) for x in zip(*parts))
-        stress = m.nominal_stress(lam, D) + sb
+                fc = self.state_film("c").take(one)
+                parts.append((t[-1:], lam[-1:], np.array([D_c]), sb[-1:], fc.nominal_stress(lam[-1:], D_c),
+                              fc.voltage(lam[-1:], D_c)))
+        t, lam, D, sb, _, _ = parts[-1]
+        fa = self.state_film("a").take(one)
+        parts.append((t[-1:], lam[-1:], np.zeros(1), sb[-1:], fa.nominal_stress(lam[-1:], 0.0),
+                      fa.voltage(lam[-1:], 0.0)))  # the discharge at a
+        t, lam, D, sb, s_el, phi = (np.concatenate([np.atleast_1d(v) for v in x]) for x in zip(*parts))
         return {"time_s": t, "stretch": lam, "charge_C": m.charge(D) * np.ones_like(t),
-                "voltage_V": m.voltage(lam, D) * np.ones_like(t), "nominal_stress_Pa": stress}
+                "voltage_V": phi * np.ones_like(t), "nominal_stress_Pa": s_el + sb}
 
 
 def runs_in_time_declared(cls) -> bool:
