@@ -186,3 +186,30 @@ def test_a_cosine_profile_is_refused_with_one_line(tmp_path):
 
 def test_the_free_width_loading_is_the_uniaxial_one():
     assert Uniaxial.free_in_stability and Traced.free_in_stability and not Traced.free and not Traced.clamped
+
+
+def test_an_edge_that_runs_out_of_charge_keeps_s2_at_zero():
+    """The envelope from lambda_min = 1: the branches push the returning strip slack, the edge's charge reaches
+    zero (its lowest curve falls below it), and the width there is the uncharged one of the state it returns to."""
+    from degcli.core.verdict import verdict
+
+    membrane, spec = _batch([4.0], [1000.0], [1.0], lambda_min=[1.0])
+    r = rate_shapes()["envelope"].run(membrane, spec, steps=80)
+    assert r.width_residual[0] <= 1e-10
+    assert r.transverse_stretch("d")[0] == pytest.approx(r.transverse_stretch("a")[0], rel=1e-9)
+    G = np.max(membrane.material.shear_modulus())
+    assert all(abs(r.transverse_stress_Pa(s.key)[0]) < 1e-8 * G for s in r.states)
+    assert [c.limit for c in verdict(r).violations(0)][:1] == ["tension"]
+
+
+def test_a_charge_no_width_holds_fails_the_design():
+    """A thin strip primed past the most its free width holds: the trace cannot settle, the design has no states
+    (nan) and fails its stability, never "within all limits"."""
+    from degcli.core.verdict import verdict
+
+    membrane, spec = _batch([5.7], [1350.0], [1.0], lambda_min=[1.5])
+    membrane = replace(membrane, L3_m=np.array([7e-5]))
+    r = rate_shapes()["seed"].run(membrane, spec, steps=80)
+    assert not r.steady_found[0] and np.isnan(r.displacement["c"][0])
+    assert not verdict(r).within_limits[0]
+    assert "instability" in [c.limit for c in verdict(r).violations(0)]

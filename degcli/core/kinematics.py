@@ -701,16 +701,14 @@ class Traced(Loading):
         u = (l1 - lo) / span * K
         i = np.clip(np.floor(u), 0, K - 1).astype(int)
         s = u - i
-        dy = self.__dict__.get(("_slopes", k))
-        if dy is None:
-            dy = self.__dict__.setdefault(("_slopes", k), _node_slopes(y))
-        flat = i.reshape(-1, y.shape[1]) if i.ndim > 1 else i[None]
-        shape = i.shape
-
-        def at(a, j):
-            return np.take_along_axis(a, j, axis=0).reshape(shape)
-
-        y0, y1, d0, d1 = at(y, flat), at(y, flat + 1), at(dy, flat), at(dy, flat + 1)
+        ends = self.__dict__.get(("_ends", k))  # each interval's (y0, y1, y0', y1') (K, n, 4), made once
+        if ends is None:
+            dy = _node_slopes(y)
+            ends = self.__dict__.setdefault(("_ends", k), np.stack([y[:-1], y[1:], dy[:-1], dy[1:]], axis=-1))
+        n = y.shape[1]
+        flat = i.reshape(-1, n) if i.ndim > 1 else i[None]
+        got = ends[flat, np.arange(n)]  # (one gather of all four)
+        y0, y1, d0, d1 = (got[..., j].reshape(i.shape) for j in range(4))
         inside = (s >= 0.0) & (s <= 1.0)
         sc = np.clip(s, 0.0, 1.0)
         h00, h10, h01, h11 = (2 * sc**3 - 3 * sc**2 + 1, sc**3 - 2 * sc**2 + sc, -2 * sc**3 + 3 * sc**2,

@@ -116,7 +116,7 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
                 out[name] = uncharged + 0.0 * D
         if limits.INSTABILITY in names:
             out[limits.INSTABILITY] = limits.instability_ratio(membrane, lam, D, force, charge_held) - 1.0
-            if L.free:  # no state at all (a voltage above the most the free width holds there): beyond it
+            if L.free_in_stability:  # no state at all (a voltage above the most the free width holds): beyond it
                 out[limits.INSTABILITY] = np.where(np.isnan(D), -np.inf, out[limits.INSTABILITY])
         if limits.RUPTURE in names:
             out[limits.RUPTURE] = limits.rupture_ratio(membrane, lam, D) - 1.0 + 0.0 * D

@@ -12,9 +12,10 @@ leg reports, per design, the work done ON the film [J]
 
 so that over any leg ``mechanical + electrical = V0 (W(end) - W(start)) + dissipated``.
 
-The branches' flow depends on the stretch history alone, not on the charge, so the state a cycle
-maps onto itself (its periodic steady state) is a fixed point of the one-cycle map of the viscous
-stretches, solved by Newton's method with the exact derivative of the discrete map
+Where lambda2 follows from lambda1 (equal-biaxial, pure shear, a uniaxial strip's width traced along a
+leg: ``cycles.in_time``), the branches' flow depends on the stretch history alone, not on the charge, so
+the state a cycle maps onto itself (its periodic steady state) is a fixed point of the one-cycle map of
+the viscous stretches, solved by Newton's method with the exact derivative of the discrete map
 (:func:`periodic_steady_state`), with repetition as the fallback.
 """
 

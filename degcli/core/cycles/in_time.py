@@ -41,6 +41,12 @@ from .base import CycleResult, CycleSpec, batch_size
 #: film's small-strain shear modulus) that ends them
 WIDTH_SWEEPS = 40
 WIDTH_RTOL = 1e-10
+#: above this |s2| / G after the sweeps, the width has not settled: no width holds the charge
+WIDTH_UNSETTLED = 1e-6
+#: sweeps without the largest |s2| halving after which a design's width is no longer settling, and the |s2| / G
+#: still left after as many sweeps that shows it is not settling (settling widths are below 1e-6 by then)
+WIDTH_STALL = 8
+WIDTH_ASTRAY = 1e-3
 
 #: the sweeps Anderson's acceleration of the traced widths remembers
 WIDTH_MEMORY = 6
@@ -292,10 +298,10 @@ def _width_root(result, kind, m, b, s, l2):
         film = _at_width(m, b, lam, x)
         d2 = D2 * (x / l2) ** power
         dd2 = power * d2 / x
-        if on_edge is not None:
+        if on_edge is not None:  # (D^2 = max(0, the lowest curve): no charge left where it falls below zero)
             curve = _edge_sq(*film, result.spec.bounds, lam, e, force)
-            slope = _edge_sensitivity(*film, result.spec.bounds, lam, x, e, force)
-            d2, dd2 = np.where(on_edge, curve, d2), np.where(on_edge, slope, dd2)
+            slope = np.where(curve > 0, _edge_sensitivity(*film, result.spec.bounds, lam, x, e, force), 0.0)
+            d2, dd2 = np.where(on_edge, np.maximum(curve, 0.0), d2), np.where(on_edge, slope, dd2)
         w = material.planar(lam, x, 2, False)
         s_br = film[1].transverse_stress(lam, e) if b.count else 0.0
         k_br = film[1].transverse_stiffness(lam, e) if b.count else 0.0
@@ -423,11 +429,29 @@ class InTime(CycleResult):
         if np.any(spec.cosine_profile):  # (lambda2 is traced as a function of lambda1, which must move throughout)
             raise ValueError("a free width runs in time with linear ramps only (cosine_profile: False)")
         main, steady = cls._free_cycle(membrane, spec, steps)
+        main = main._without_unsettled()
         relaxed = main._relaxed_start()
         main = replace(main, steady_found=steady.found & (main.width_residual <= WIDTH_RTOL),
                        steady_change=steady.change, steady_iterations=np.full(n, steady.iterations),
                        cycles_to_steady=cycles_to_steady_state(relaxed, steady), steps=steps)
         return main._exact_where_elastic()
+
+    def _without_unsettled(self) -> "InTime":
+        """The cycle with the designs whose traced width did not settle (|s2| above WIDTH_UNSETTLED of the shear
+        modulus somewhere: no width holds s2 = 0 at the charge, the strip runs away) given no states: their charge
+        nan (the stability test fails a state that does not exist, as a free width's elastic cycle has it) and
+        their energies nan."""
+        bad = ~(self.width_residual <= WIDTH_UNSETTLED)
+        if not bad.any():
+            return self
+
+        def none(values):
+            return np.where(bad, np.nan, values)
+
+        legs = tuple(replace(leg, mechanical_work_J=none(leg.mechanical_work_J),
+                             electrical_work_J=none(leg.electrical_work_J)) for leg in self.legs)
+        return replace(self, displacement={k: none(v) for k, v in self.displacement.items()}, legs=legs,
+                       viscous_J=none(self.viscous_J), leakage_J=none(self.leakage_J))
 
     def _relaxed_start(self):
         """ln of the viscous stretches of a relaxed film at a: xi = (lambda_min, its uncharged width)."""
@@ -455,6 +479,7 @@ class InTime(CycleResult):
         G = membrane.material.shear_modulus() * np.ones(n)
         history = _Anderson(WIDTH_MEMORY)
         steady = None
+        best, improved = np.full(n, np.inf), np.zeros(n, int)  # a design's least |s2| yet, and its sweep
         for sweep in range(WIDTH_SWEEPS):
             films, joined = cls._films(membrane, n, x, stretches, timed)
             if e_start is None:  # (from the last sweep's steady state: Newton's method there needs a step or two)
@@ -466,9 +491,15 @@ class InTime(CycleResult):
                 e0 = e_start
             result = cls._one_cycle(membrane, spec, None, leakage, ramps, e0, steps, (membrane, films))
             residual, x, step, stretches = cls._retrace(result, films, G)
-            if np.all(~(residual > WIDTH_RTOL)):
+            gained = residual < 0.5 * best
+            best, improved = np.where(gained, residual, best), np.where(gained, sweep, improved)
+            # done: every design settled, or no longer settling (nan, or no halving over WIDTH_STALL sweeps)
+            stalled = (~np.isfinite(residual) | (sweep - improved >= WIDTH_STALL)
+                       | ((sweep >= WIDTH_STALL) & (residual > WIDTH_ASTRAY)))
+            if np.all(~(residual > WIDTH_RTOL) | stalled):
                 break
-            x = history.next(x, step, stretches)
+            root = x + step
+            x = np.clip(history.next(x, step, stretches), 0.5 * root, 2.0 * root)  # (a combination stays near)
         return replace(result, width_residual=residual), steady
 
     @classmethod
