@@ -74,10 +74,9 @@ def _outputs(r):
     return out
 
 
-@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
-@pytest.mark.parametrize("shape", sorted(rate_shapes()))
-def test_the_engines_agree_on_every_output(shape, mode):
-    membrane, spec = _random_batch(mode, 5, seed=zlib.crc32(f"{shape} {mode}".encode()))
+def _by_both_engines(shape, membrane, spec):
+    """The shape's cycle in time by each engine (40 steps a leg), and every output of each; with the residuals'
+    scales (what they are residuals of: ln xi, about 1; the energy dissipated)."""
     cls = rate_shapes()[shape]
     runs = {}
     for name in engines.ENGINES:
@@ -85,8 +84,14 @@ def test_the_engines_agree_on_every_output(shape, mode):
             runs[name] = cls.run(membrane, spec, steps=40)
     a, b = (_outputs(runs[name]) for name in engines.ENGINES)
     assert a.keys() == b.keys()
-    # rounding-level residuals, on the scale of what they are residuals of: ln xi (~1), the energy dissipated
-    residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+    return runs, a, b, {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+@pytest.mark.parametrize("shape", sorted(rate_shapes()))
+def test_the_engines_agree_on_every_output(shape, mode):
+    membrane, spec = _random_batch(mode, 5, seed=zlib.crc32(f"{shape} {mode}".encode()))
+    runs, a, b, residual = _by_both_engines(shape, membrane, spec)  # (agreeing to rounding)
     stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))
     residual.update({k: stress_scale for k in a if k.endswith("margin_Pa")})  # a margin: on the stress's scale
     for key in a:
@@ -100,14 +105,7 @@ def test_the_engines_agree_on_a_free_width(shape):
     sweeps amplify the engines' last-bit differences up to that), so they agree to that, not to rounding."""
     membrane, spec = _random_batch("uniaxial", 3, seed=zlib.crc32(f"{shape} uniaxial".encode()))
     spec = replace(spec, lambda_min=np.full(3, 2.5), lambda_m=np.array([3.5, 4.0, 4.5]))  # (taut throughout)
-    cls = rate_shapes()[shape]
-    runs = {}
-    for name in engines.ENGINES:
-        with engines.using(name):
-            runs[name] = cls.run(membrane, spec, steps=40)
-    a, b = (_outputs(runs[name]) for name in engines.ENGINES)
-    assert a.keys() == b.keys()
-    residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+    runs, a, b, residual = _by_both_engines(shape, membrane, spec)
     residual.update({k: 1e7 for k in ("cycles_to_steady", "col cycles_to_steady_state")})  # a count: to one cycle
     for key in a:
         _close(a[key], b[key], key, residual.get(key), rtol=1e-7)
