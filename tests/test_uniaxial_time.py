@@ -213,3 +213,10 @@ def test_a_charge_no_width_holds_fails_the_design():
     assert not r.steady_found[0] and np.isnan(r.displacement["c"][0])
     assert not verdict(r).within_limits[0]
     assert "instability" in [c.limit for c in verdict(r).violations(0)]
+
+
+def test_a_first_cycle_no_width_holds_has_no_states_either():
+    membrane, spec = _batch([5.7], [1350.0], [1.0], lambda_min=[1.5])
+    membrane = replace(membrane, L3_m=np.array([7e-5]))
+    first = rate_shapes()["seed"].run(membrane, spec, steps=80).first_cycle
+    assert not first.width_residual[0] <= 1e-6 and np.isnan(first.displacement["c"][0])

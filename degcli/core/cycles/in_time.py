@@ -651,7 +651,7 @@ class InTime(CycleResult):
         n = self.size
         if self.membrane.loading.free:
             return self._as_first_cycle(self._free_cycle(self.membrane, self.spec, self.steps,
-                                                         self._relaxed_start())[0])
+                                                         self._relaxed_start())[0]._without_unsettled())
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
         first = self._one_cycle(self.membrane, self.spec, branches, leakage, cycle_ramps(self.spec, n), relaxed,
