@@ -39,6 +39,10 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+#: keys that give one quantity either way (a config gives exactly one of each pair)
+_EITHER = (("permittivity", "relative_permittivity"),)
+
+
 def apply_preset(data: dict, source: str) -> dict:
     """Replace ``material.preset`` by the preset's table, with the config's own keys over it."""
     material = data.get("material")
@@ -52,6 +56,9 @@ def apply_preset(data: dict, source: str) -> dict:
     except ConfigError as exc:
         raise ConfigError(f"{source}: material.preset: {exc}") from None
     own = {k: v for k, v in material.items() if k != "preset"}
+    for pair in _EITHER:  # one quantity given the other way beside the preset replaces the preset's
+        if any(k in own for k in pair):
+            base = {k: v for k, v in base.items() if k not in pair}
     if "model" in own and own["model"] != base.get("model"):
         # another model: the preset's hyperelastic parameters do not apply
         from .core.materials import MODELS

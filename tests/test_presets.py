@@ -59,6 +59,16 @@ def test_keys_beside_a_preset_override_it(tmp_path):
     assert cfg.material.permittivity == pytest.approx(4.832e-11)
 
 
+def test_the_permittivity_given_the_other_way_beside_a_preset_replaces_it(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text(PRESET_CONFIG.format(extra="relative_permittivity = 4.7"))
+    cfg, _ = load_config(p)
+    assert cfg.material.permittivity is None and cfg.material.relative_permittivity == 4.7
+    p.write_text(PRESET_CONFIG.format(extra='relative_permittivity = 4.7\npermittivity = "4e-11 F/m"'))
+    with pytest.raises(ConfigError, match="give exactly one of permittivity or relative_permittivity"):
+        load_config(p)
+
+
 def test_unknown_preset(tmp_path):
     p = tmp_path / "p.toml"
     p.write_text(PRESET_CONFIG.format(extra="").replace("vhb4910", "vhb491"))
