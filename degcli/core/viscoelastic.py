@@ -191,9 +191,10 @@ class PlanarBranches(Branches):
         return PlanarBranches(pick(self.shear_moduli_Pa), pick(self.relaxation_times_s), self.loading.take(idx))
 
     def relaxed(self, lam):
-        """ln xi of a branch relaxed at driven stretch lam: xi_k = lambda_k (n, 2 N)."""
+        """ln xi of a branch relaxed at driven stretch lam: xi_k = lambda_k (n, 2 N), lambda2 the uncharged film's
+        (a free width's too: relaxed branches carry no stress)."""
         lam = _a(lam)
-        l2 = self.loading.transverse_stretch(lam)
+        l2 = self.loading.uncharged_transverse(lam)
         N = self.count
         return np.concatenate([np.log(lam)[..., None] * np.ones(N), np.log(l2)[..., None] * np.ones(N)], axis=-1)
 

@@ -259,9 +259,8 @@ def _edge_sq(m, b, bounds, lam, e, force):
 def _edge_sensitivity(m, b, bounds, lam, l2, e, force):
     """d(the lowest limit curve's D^2)/dlambda2 at fixed lambda1 and viscous stretches, by central differences
     of the traced width."""
-    out = []
+    out, L = [], m.loading
     for sign in (1.0, -1.0):
-        L = m.loading
         shifted = Traced(L.lo, L.hi, tuple(v * (1.0 + sign * _EDGE_STEP) for v in L.values))
         mm = replace(m, loading=shifted)
         out.append(_edge_sq(mm, replace(b, loading=shifted), bounds, lam, e, force))
@@ -289,17 +288,17 @@ def _width_root(result, kind, m, b, s, l2):
     eps = m.permittivity_F_per_m
     material = result.membrane.material
     force = (result.spec.force_control if kind == V.RELAX_ON_EDGE else None)
-    on_edge = None
-    if kind in _ON_EDGE:
-        on_edge = D2 >= _edge_sq(m, b, result.spec.bounds, lam, e, force) * (1.0 - 1e-9)
+    on_edge = None  # (on the edge: where the leg's charge is at the lowest curve, read at the first iteration)
     power = {V.RELAX_AT_VOLTAGE: 4.0, V.RELAX_AT_FIELD: 2.0}.get(kind, 0.0)  # D^2 ~ l2^power at fixed lambda1
     x, s2_start = np.array(l2, float), None
     for _ in range(_ROOT_ITERATIONS):
         film = _at_width(m, b, lam, x)
         d2 = D2 * (x / l2) ** power
         dd2 = power * d2 / x
-        if on_edge is not None:  # (D^2 = max(0, the lowest curve): no charge left where it falls below zero)
+        if kind in _ON_EDGE:  # (D^2 = max(0, the lowest curve): no charge left where it falls below zero)
             curve = _edge_sq(*film, result.spec.bounds, lam, e, force)
+            if on_edge is None:
+                on_edge = D2 >= curve * (1.0 - 1e-9)
             slope = np.where(curve > 0, _edge_sensitivity(*film, result.spec.bounds, lam, x, e, force), 0.0)
             d2, dd2 = np.where(on_edge, np.maximum(curve, 0.0), d2), np.where(on_edge, slope, dd2)
         w = material.planar(lam, x, 2, False)
@@ -387,8 +386,6 @@ class InTime(CycleResult):
     steady_iterations: np.ndarray = None
     cycles_to_steady: np.ndarray = None
     steps: int = DEFAULT_STEPS
-    #: a free width (uniaxial): lambda2 at each state as the cycle traced it (None: it follows from the state)
-    traced_widths: dict = None
     #: a free width: the largest |s2| left at the steps of the legs, over the film's shear modulus [-]
     width_residual: np.ndarray = None
     #: a free width: the film of each leg, its lambda2 traced along it (:class:`~degcli.core.kinematics.Traced`)
@@ -430,7 +427,7 @@ class InTime(CycleResult):
             raise ValueError("a free width runs in time with linear ramps only (cosine_profile: False)")
         main, steady = cls._free_cycle(membrane, spec, steps)
         main = main._without_unsettled()
-        relaxed = main._relaxed_start()
+        relaxed = branches_of(membrane, n).relaxed(spec.lambda_min)
         main = replace(main, steady_found=steady.found & (main.width_residual <= WIDTH_RTOL),
                        steady_change=steady.change, steady_iterations=np.full(n, steady.iterations),
                        cycles_to_steady=cycles_to_steady_state(relaxed, steady), steps=steps)
@@ -453,13 +450,6 @@ class InTime(CycleResult):
         return replace(self, displacement={k: none(v) for k, v in self.displacement.items()}, legs=legs,
                        viscous_J=none(self.viscous_J), leakage_J=none(self.leakage_J))
 
-    def _relaxed_start(self):
-        """ln of the viscous stretches of a relaxed film at a: xi = (lambda_min, its uncharged width)."""
-        lam = self.spec.lambda_min * np.ones(self.size)
-        N = self.start_log_xi.shape[1] // 2
-        l2 = self.membrane.loading.uncharged_transverse(lam)
-        return np.concatenate([np.log(lam)[:, None] * np.ones(N), np.log(l2)[:, None] * np.ones(N)], axis=1)
-
     @classmethod
     def _free_cycle(cls, membrane: Membrane, spec: CycleSpec, steps: int, e_start=None):
         """One cycle of a free width: lambda2 traced along each leg in time (a function of lambda1 there: the
@@ -471,7 +461,7 @@ class InTime(CycleResult):
         n = spec.lambda_m.size
         ramps = cycle_ramps(spec, n)
         leakage = leakage_of(membrane, n)
-        timed = [k for k, kind in enumerate(cls.leg_kinds) if kind not in _AT_FIXED_STRETCH]
+        timed = cls._timed_legs()
         # to begin with: the relaxed film's width, each relaxing leg over the whole relaxation
         nodes = [r.at(r.start_s + r.duration_s * np.linspace(0.0, 1.0, steps + 1)[:, None])[0] for r in ramps]
         stretches = [nodes[0 if cls.leg_kinds[k] == V.STRETCH else 1] for k in timed]
@@ -531,14 +521,10 @@ class InTime(CycleResult):
         roots, the legs' stretches there)."""
         widths, changes, stretches = [], [], []
         worst = np.zeros(result.size)
-        series = iter(result.series)
-        for k, kind in enumerate(cls.leg_kinds):
-            if kind in _AT_FIXED_STRETCH:
-                continue
-            s = next(series)
+        for k, s in zip(cls._timed_legs(), result.series):
             m, b = films[k]
             l2 = m.loading.transverse_stretch(s.lam)
-            s2, root = _width_root(result, kind, m, b, s, l2)
+            s2, root = _width_root(result, cls.leg_kinds[k], m, b, s, l2)
             worst = np.fmax(worst, np.max(np.abs(s2), axis=0) / G)
             widths.append(l2)
             changes.append(root - l2)
@@ -558,13 +544,10 @@ class InTime(CycleResult):
         w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, spec.lambda_min * np.ones(n),
                         zero, np.array(e0, float), np.zeros(n), s1 * np.ones(n), s2 * np.ones(n), [], [], {})
         stretch, displacement, offsets, offsets2, legs = {}, {}, {}, {}, []
-        widths = {}
         for k, kind in enumerate(cls.leg_kinds):
             a, b = cls.states[k], cls.states[(k + 1) % len(cls.states)]
-            if traced is not None:  # a state is on the film of the leg that leaves it in time, or that reached it
-                if kind not in _AT_FIXED_STRETCH:
-                    _on(w, traced[1][k])
-                widths[a.key] = w.membrane.loading.transverse_stretch(w.lam * np.ones(n))
+            if traced is not None and kind not in _AT_FIXED_STRETCH:  # on the film of the leg (state_film)
+                _on(w, traced[1][k])
             # a state's branch stress: where the walk is (an instantaneous leg does not change it)
             stretch[a.key], displacement[a.key] = w.lam * np.ones(n), w.D * np.ones(n)
             offsets[a.key] = np.array(w.branch_stress * np.ones(n))
@@ -580,9 +563,9 @@ class InTime(CycleResult):
         for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
             stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
             offsets2[key] = zero
-        if traced is not None:  # the result: of the free strip itself, its states' widths as traced
+        if traced is not None:  # the result: of the free strip itself, with the films its legs ran on
             membrane, branches = traced[0], traced[1][0][1]
-            w.extra.update(traced_widths=widths, leg_films=tuple(film for film, _ in traced[1]))
+            w.extra["leg_films"] = tuple(film for film, _ in traced[1])
         V0 = membrane.volume_m3 * np.ones(n)
         stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
         return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
@@ -620,7 +603,7 @@ class InTime(CycleResult):
         if rows.size == self.size:  # the whole batch: the elastic legs themselves, exact paths included
             legs = el.legs
             if self.leg_films is not None:  # (on the strip's own film: its width follows from each state)
-                self = replace(self, leg_films=None, traced_widths=None)
+                self = replace(self, leg_films=None)
         else:
             legs = tuple(replace(leg, mechanical_work_J=put(leg.mechanical_work_J, e.mechanical_work_J),
                                  electrical_work_J=put(leg.electrical_work_J, e.electrical_work_J))
@@ -649,11 +632,11 @@ class InTime(CycleResult):
     def first_cycle(self) -> "InTime":
         """The first cycle from a relaxed, uncharged film (computed when first asked for)."""
         n = self.size
-        if self.membrane.loading.free:
-            return self._as_first_cycle(self._free_cycle(self.membrane, self.spec, self.steps,
-                                                         self._relaxed_start())[0]._without_unsettled())
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
+        if self.membrane.loading.free:
+            return self._as_first_cycle(self._free_cycle(self.membrane, self.spec, self.steps, relaxed)[0]
+                                        ._without_unsettled())
         first = self._one_cycle(self.membrane, self.spec, branches, leakage, cycle_ramps(self.spec, n), relaxed,
                                 self.steps)
         return self._as_first_cycle(first)
@@ -666,9 +649,10 @@ class InTime(CycleResult):
     def leg_film(self, k: int) -> Membrane:
         return self.membrane if self.leg_films is None else self.leg_films[k]
 
-    def _timed_legs(self) -> list[int]:
+    @classmethod
+    def _timed_legs(cls) -> list[int]:
         """The legs run in time (those of ``series``, in order)."""
-        return [k for k, kind in enumerate(self.leg_kinds) if kind not in _AT_FIXED_STRETCH]
+        return [k for k, kind in enumerate(cls.leg_kinds) if kind not in _AT_FIXED_STRETCH]
 
     def state_film(self, state) -> Membrane:
         """A free width's state is on the film of the leg that leaves it in time, or of the one that reached it
@@ -748,7 +732,7 @@ class InTime(CycleResult):
     def take(self, idx) -> "InTime":
         idx = np.atleast_1d(idx)
         base = CycleResult.take(replace(self, series=None, state_stress_offset_Pa=None, state_transverse_offset_Pa=None,
-                                        start_log_xi=None, leg_films=None, traced_widths=None, width_residual=None),
+                                        start_log_xi=None, leg_films=None, width_residual=None),
                                 idx)
         series = tuple(replace(s, t=s.t[:, idx], lam=s.lam[:, idx], D=s.D[:, idx],
                                branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx],
@@ -756,7 +740,6 @@ class InTime(CycleResult):
                                e_ends=None if s.e_ends is None else s.e_ends[:, idx]) for s in self.series)
         if self.leg_films is not None:
             base = replace(base, leg_films=tuple(m.take(idx) for m in self.leg_films),
-                           traced_widths={k: np.asarray(v)[idx] for k, v in self.traced_widths.items()},
                            width_residual=self.width_residual[idx])
         return replace(base, series=series,
                        state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
