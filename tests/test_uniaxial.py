@@ -555,7 +555,7 @@ def test_a_states_width_by_newton_is_the_root_the_march_brackets(model):
     assert np.array_equal(np.isfinite(l2), np.isfinite(ref))
     f = np.isfinite(ref)
     np.testing.assert_allclose(l2[f], ref[f], rtol=4e-15, atol=0)
-    assert np.all(l2[D == 0] == l1[D == 0] ** -0.5)
+    assert np.all(l2[D == 0] == UNIAXIAL.uncharged_transverse(l1[D == 0]))
 
 
 def test_a_tabulated_root_does_not_depend_on_the_calls_before():

@@ -357,7 +357,7 @@ class Uniaxial(Loading):
 
     def uncharged_transverse(self, l1):
         """lambda2 of the uncharged strip, l1^-1/2 (an isotropic film: s2 = 0 where lambda2 = lambda3)."""
-        return _a(l1) ** -0.5
+        return 1.0 / np.sqrt(_a(l1))  # (not l1**-0.5: a power costs three times as much)
 
     def _uncharged(self, l1):
         l1 = _a(l1)
@@ -574,7 +574,7 @@ class RootTable:
     """A free width's limit curve, lambda2(lambda1), for one film (:meth:`Uniaxial.tabulated_first_root`):
     exact first roots at the stretches k TABLE_STEP for k = k0 .. k1, their slopes -r_1 / r_2 (times the
     step) and r_2 from the residual's partial derivatives, and which intervals are regular (a finite root
-    above the uncharged width at both ends, the midpoint's exact root met by the cubic Hermite interpolant
+    above the uncharged width at both ends, or at it where the residual vanishes there, the midpoint's exact root met by the cubic Hermite interpolant
     to TABLE_RTOL). A point of a regular interval gets the interpolant polished by Newton's method (r_2
     interpolated), kept where the first step is below TABLE_STEP_RTOL and a step's error (its size times
     r_2's relative error, measured at the interval's midpoint: about 1e-5, more near a lock) is below
@@ -590,6 +590,8 @@ class RootTable:
     good: np.ndarray
     #: per interval, the relative error of r_2 interpolated at its midpoint (a bound of the Newton step's)
     r2_error: np.ndarray
+    #: the mode whose width this is (its uncharged width: the lowest root)
+    mode: "Uniaxial"
 
     @classmethod
     def build(cls, mode: "Uniaxial", material, residual, order, exact, k0: int, k1: int) -> "RootTable":
@@ -609,7 +611,11 @@ class RootTable:
             r1 = (r(x + h1, yf) - r(x - h1, yf)) / (2.0 * h1)
             r2 = (r(x, yf + h2) - r(x, yf - h2)) / (2.0 * h2)
             dy = -r1 / r2
-        regular = np.isfinite(y) & (y > start) & np.isfinite(dy) & (r2 < 0)
+        # a root at the uncharged width itself is regular where the residual vanishes there (the curve starts at
+        # that width: an unstretched film's tension), not where it is negative (a slack film, pinned to it)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            starts_there = (y == start) & (r(x, start) == 0.0)
+        regular = np.isfinite(y) & ((y > start) | starts_there) & np.isfinite(dy) & (r2 < 0)
         xm = x[:-1] + 0.5 * step
         ymf = np.where(np.isfinite(ym), ym, 1.0)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -618,7 +624,7 @@ class RootTable:
         with np.errstate(divide="ignore", invalid="ignore"):
             r2_error = np.abs(0.5 * (r2[:-1] + r2[1:]) - r2m) / np.abs(r2m) + 1e-8  # (and r_2's own difference)
         table = cls(k0, k1, step, mode.TABLE_STEP_RTOL, np.where(regular, y, start), np.where(regular, dy, 0.0) * step,
-                    r2, np.zeros(k.size - 1, bool), np.where(np.isfinite(r2_error), r2_error, np.inf))
+                    r2, np.zeros(k.size - 1, bool), np.where(np.isfinite(r2_error), r2_error, np.inf), mode)
         with np.errstate(invalid="ignore"):
             near = np.abs(table._hermite(xm)[0] - ym) <= mode.TABLE_RTOL * ym
         table.good[:] = regular[:-1] & regular[1:] & np.isfinite(ym) & near
@@ -653,6 +659,7 @@ class RootTable:
                 step = residual(p, z0, material.planar(p, z0, order, False)) / slope
             z0 = z0 - step
             small = np.abs(step) <= self.step_rtol * z0 if first else np.isfinite(step)
+            small &= z0 >= self.mode.uncharged_transverse(p)  # (the root search never answers below the uncharged width)
             done = small & (np.abs(step) * self.r2_error[j] <= 4e-16 * z0)
             out[at[done]] = z0[done]
             again = small & ~done

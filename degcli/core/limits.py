@@ -369,18 +369,36 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     finite = np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
     w2 = mat.planar(lam, l2f, 1, False)[2]
-    d2 = np.where(finite, eps * lam * lam * l2f**3 * np.maximum(w2, 0.0), np.inf)
-    if name == TENSION:
-        l20 = L.uncharged_transverse(lam)
-        w1 = mat.planar(lam, l20, 1, False)[1]
-        slack = w1 - bounds.min_stress_Pa
-        d2 = np.where(slack <= 0, eps * lam * lam * l20 * l20 * lam * slack, d2)
-        l2 = np.where(slack <= 0, l20, l2)
+    d2 = np.where(finite, eps * lam * lam * (l2f * l2f * l2f) * np.maximum(w2, 0.0), np.inf)
+    if name == TENSION:  # the residual at the uncharged width is its slack: not positive there, the root is that width
+        d2, l2 = _slack_tension(m, lam, bounds, l2, d2, one)
     if name == OUTPUT_VOLTAGE:
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
     if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
         m.remember_transverse(lam, np.sqrt(np.maximum(d2, 0.0)), l2)
     return d2, l2, residual, order
+
+
+def _slack_tension(m: Membrane, lam, bounds, l2, d2, one=None):
+    """The tension curve (D^2, lambda2) continued where the uncharged strip is slack (W_1 - s_min <= 0 at l1^-1/2,
+    where the root search pins lambda2): eps a^2 l1 (W_1 - s_min) there, below 0 [C^2/m^4, -]. A slack strip's
+    tension residual is not positive at its uncharged width, so only the pinned points can be slack: where the
+    designs are ``one`` film (:func:`_one_film`), only they are evaluated."""
+    l20 = m.loading.uncharged_transverse(lam)
+    if one is None:
+        slack = m.material.planar(lam, l20, 1, False)[1] - bounds.min_stress_Pa
+        on = slack <= 0
+        return np.where(on, m.permittivity_F_per_m * lam * lam * l20 * l20 * lam * slack, d2), np.where(on, l20, l2)
+    film, b = one[0], one[1]
+    pinned = np.flatnonzero(l2 == l20)
+    if not pinned.size:
+        return d2, l2
+    p, p2 = lam.ravel()[pinned], l20.ravel()[pinned]
+    slack = film.material.planar(p, p2, 1, False)[1] - b.min_stress_Pa
+    on = slack <= 0
+    d2 = np.array(d2)
+    d2.ravel()[pinned[on]] = (film.permittivity_F_per_m * p * p * p2 * p2 * p * slack)[on]
+    return d2, l2  # (lambda2 is that width already)
 
 
 def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
@@ -418,13 +436,15 @@ def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1
             r1 = (r(l1 + h1, l2f) - r(l1 - h1, l2f)) / (2.0 * h1)
             r2 = (r(l1, l2f + h2) - r(l1, l2f - h2)) / (2.0 * h2)
         l20 = m.loading.uncharged_transverse(l1)
-        dl2 = np.where(l2f == l20, -0.5 * l1**-1.5, -r1 / r2)  # a root pinned at the start follows the uncharged width
-        d = eps * (2.0 * l1 * l2f**3 * w[2] + l1 * l1 * l2f**3 * w[4]
-                   + (3.0 * l1 * l1 * l2f * l2f * w[2] + l1 * l1 * l2f**3 * w[5]) * dl2)
-        if name == TENSION:
-            w0 = mat.planar(l1, l20, 2, False)
-            slack = w0[1] - bounds.min_stress_Pa
-            d_slack = eps * (2.0 * l1 * slack + l1 * l1 * (w0[3] - 0.5 * l1**-1.5 * w0[4]))
+        pinned = l2f == l20
+        d_l20 = -0.5 * l20 * l20 * l20  # (d l1^-1/2 / d l1)
+        dl2 = np.where(pinned, d_l20, -r1 / r2)  # a root pinned at the start follows the uncharged width
+        cube = l2f * l2f * l2f
+        d = eps * (2.0 * l1 * cube * w[2] + l1 * l1 * cube * w[4]
+                   + (3.0 * l1 * l1 * l2f * l2f * w[2] + l1 * l1 * cube * w[5]) * dl2)
+        if name == TENSION:  # slack only where pinned at the uncharged width (:func:`_slack_tension`): w is there
+            slack = np.where(pinned, w[1] - bounds.min_stress_Pa, 1.0)
+            d_slack = eps * (2.0 * l1 * slack + l1 * l1 * (w[3] + d_l20 * w[4]))
             d = np.where(slack <= 0, d_slack, d)
             finite = finite | (slack <= 0)
     d = np.where(finite, d, 0.0)

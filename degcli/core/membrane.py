@@ -19,7 +19,6 @@ C = eps lam**4 A0 / L3. Arrays broadcast; the design axis of a batch is the last
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,10 +40,19 @@ _TRANSVERSE_MEMO = 8
 
 
 def _state_key(lam, D):
-    h = hashlib.blake2b(digest_size=20)
-    for x in (lam, b"|", D):  # (the arrays' own buffers: no copy of them joined)
-        h.update(x if isinstance(x, bytes) else np.ascontiguousarray(x))
-    return lam.shape, D.shape, h.digest()
+    """A cheap key of states (lam, D): their shapes and a few of their values (a hash of whole sweep-sized grids
+    costs more than the root search it saves); what is kept under it holds the arrays themselves, compared in full
+    (:func:`_same_states`)."""
+    picks = []
+    for x in (lam, D):
+        flat = x.reshape(-1)
+        picks.append(flat[np.linspace(0, flat.size - 1, min(flat.size, 16)).astype(np.intp)].tobytes())
+    return lam.shape, D.shape, b"|".join(picks)
+
+
+def _same_states(kept, lam, D):
+    return kept is not None and np.array_equal(kept[0], lam, equal_nan=True) and \
+        np.array_equal(kept[1], D, equal_nan=True)
 
 
 @dataclass(frozen=True)
@@ -105,18 +113,19 @@ class Membrane:
         # it several times, so this film remembers the last few (by the states' values)
         lam, D = _a(lam), _a(D)
         key = _state_key(lam, D)
-        l2 = self._memo().get(key)
-        if l2 is None:
-            l2 = self.remember_transverse(lam, D, L.transverse_at(self.material, self.permittivity_F_per_m, lam, D),
-                                          key)
-        return l2
+        kept = self._memo().get(key)
+        if _same_states(kept, lam, D):
+            return kept[2]
+        return self.remember_transverse(lam, D, L.transverse_at(self.material, self.permittivity_F_per_m, lam, D), key)
 
     def remember_transverse(self, lam, D, l2, key=None):
         """Keep lambda2 of states (lam, D) where it is free, found by a caller (a limit curve's root is the
         lambda2 of the states on it): the states' functions then need no root search (returns l2)."""
-        l2 = np.array(l2, dtype=float)
-        l2.flags.writeable = False
-        return self._memo().put(_state_key(_a(lam), _a(D)) if key is None else key, l2)
+        lam, D = _a(lam), _a(D)
+        kept = tuple(np.array(x, dtype=float) for x in (lam, D, l2))  # (copies: the caller may reuse its arrays)
+        for x in kept:
+            x.flags.writeable = False
+        return self._memo().put(_state_key(lam, D) if key is None else key, kept)[2]
 
     def _memo(self) -> Kept:
         memo = self.__dict__.get("_transverse_memo")  # (a batch's threads share it)
