@@ -408,20 +408,23 @@ class Uniaxial(Loading):
         p, tt, x0, cap = x1[act], t[act], start[act], lock[act]
         w = material.planar(p, x0, 2, False)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            x = x0 + tt / (p * p * x0**3 * w[5])
+            pp = p * p
+            x = x0 + tt / (pp * (x0 * x0 * x0) * w[5])
             lt = np.log(tt)
             for _ in range(self.NEWTON_ITERATIONS):
                 if not act.size:
                     break
                 x = np.where(np.isfinite(x) & (x > x0) & (x < cap), x, np.nan)
                 w = material.planar(p, x, 2, False)
-                h = p * p * x**3 * w[2]
-                dh = p * p * (3.0 * x * x * w[2] + x**3 * w[5])
+                xx = x * x
+                h = pp * (xx * x) * w[2]
+                dh = pp * xx * (3.0 * w[2] + x * w[5])
                 new = x * np.exp((lt - np.log(h)) * h / (x * dh))
                 done = np.abs(new - x) <= 4.0 * np.finfo(float).eps * x
                 out[act[done]] = new[done]
                 keep = ~done & np.isfinite(new)
-                act, p, tt, lt, x0, cap, x = act[keep], p[keep], tt[keep], lt[keep], x0[keep], cap[keep], new[keep]
+                act, p, pp, tt, lt, x0, cap, x = (act[keep], p[keep], pp[keep], tt[keep], lt[keep], x0[keep], cap[keep],
+                                                  new[keep])
             # the root the march brackets: the residual positive at every march node below it, not positive at
             # the first node at or above it (as first_root's march sees it, capped at the lock)
             found = np.flatnonzero(np.isfinite(out) & (t > 0))
@@ -430,7 +433,8 @@ class Uniaxial(Loading):
                 if not found.size:
                     break
                 xq = np.minimum(node, lock[found])
-                positive = t[found] - x1[found] ** 2 * xq**3 * material.planar(x1[found], xq, 1, False)[2] > 0
+                xf = x1[found]
+                positive = t[found] - xf * xf * (xq * xq * xq) * material.planar(xf, xq, 1, False)[2] > 0
                 above = xq >= out[found]
                 out[found[np.where(above, positive, ~positive)]] = np.nan
                 go_on = ~above & positive

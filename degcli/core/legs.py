@@ -272,10 +272,10 @@ class BoundaryLimits:
         return self
 
 
-def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None):
+def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, widths=None):
     """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``);
-    only: the rows to evaluate (the others inf)."""
-    return limits.curves_sq(membrane, bounds, lam, only=only)
+    only: the rows to evaluate (the others inf); widths: a dict for the rows' lambda2 where it is free."""
+    return limits.curves_sq(membrane, bounds, lam, only=only, widths=widths)
 
 
 def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None):
@@ -343,7 +343,8 @@ def relax_along_boundary(
     G = scan_points
     frac = np.linspace(0.0, 1.0, G)[:, None]
     nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
-    raw = _curves_sq(membrane, bounds, nodes)  # (curves, G, n)
+    widths = {}  # (lambda2 on each curve where it is free: its slope below reads it)
+    raw = _curves_sq(membrane, bounds, nodes, widths=widths)  # (curves, G, n)
     curve = np.maximum(raw, 0.0)
     fmin = curve.min(axis=0)
 
@@ -452,7 +453,8 @@ def relax_along_boundary(
                     d = raw[curve_row][:, sel] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
                         m_sel.loading.stress_derivative(m_sel.material, lam_n)
                 else:
-                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None)
+                    known = (raw[curve_row][:, sel], widths[curve_row][:, sel]) if curve_row in widths else None
+                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None, known)
                 falling[on] &= np.all(~uses | (d >= 0.0), axis=0)
         simple[cand] = ok & falling
         crossing_row[cand], crossing_at[cand] = j2, at

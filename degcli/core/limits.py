@@ -65,16 +65,22 @@ class ChargeLimit:
     def applies(self, membrane: Membrane) -> bool:
         return membrane.loading.clamped or not self.clamped_only
 
-    def curve(self, membrane: Membrane, lam, bounds, cache=None):
-        """The row's D^2 [C^2/m^4] at stretches lam (its curve on s2 = 0 where lambda2 is free)."""
+    def curve(self, membrane: Membrane, lam, bounds, cache=None, widths=None):
+        """The row's D^2 [C^2/m^4] at stretches lam (its curve on s2 = 0 where lambda2 is free; there
+        ``widths``, a dict, gets its lambda2 under the row's name)."""
         if membrane.loading.free:
-            return _free_curve_sq(membrane, self.name, lam, bounds, getattr(bounds, "force_control", None))
+            d2, l2 = _free_curve(membrane, self.name, lam, bounds, getattr(bounds, "force_control", None))[:2]
+            if widths is not None:
+                widths[self.name] = l2
+            return d2
         return self.curve_sq(membrane, lam, bounds, cache)
 
-    def slope(self, membrane: Membrane, lam, bounds, cache=None):
-        """d/dlam of :meth:`curve` [C^2/m^4]."""
+    def slope(self, membrane: Membrane, lam, bounds, cache=None, known=None):
+        """d/dlam of :meth:`curve` [C^2/m^4] (known: the curve's (D^2, lambda2) at lam where lambda2 is free,
+        from :meth:`curve`, which spares its root search)."""
         if membrane.loading.free:
-            return _free_curve_sq_derivative(membrane, self.name, lam, bounds, getattr(bounds, "force_control", None))
+            return _free_curve_sq_derivative(membrane, self.name, lam, bounds, getattr(bounds, "force_control", None),
+                                             known=known)
         return self.derivative(membrane, lam, bounds, cache)
 
 
@@ -406,16 +412,19 @@ def _free_curve_sq(m: Membrane, name, lam, bounds, force=None):
     return _free_curve(m, name, lam, bounds, force)[0]
 
 
-def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1e-6):
+def _free_curve_sq_derivative(m: Membrane, name, lam, bounds, force=None, step=1e-6, known=None):
     """d/dlam of :func:`_free_curve_sq` [C^2/m^4] along the curve, from its lambda2 alone (no second root search):
     d(D^2)/dl1 = eps (2 l1 l2^3 W_2 + l1^2 l2^3 W_12 + (3 l1^2 l2^2 W_2 + l1^2 l2^3 W_22) l2'), with
     l2' = -r_1 / r_2 (r: the limit's residual, its partial derivatives in closed form from W's second
     derivatives, or for the instability, whose residual holds them already, by central differences of relative
     ``step``); where the uncharged strip is slack, the derivative of eps l1^2 (W_1(l1, l1^-1/2) - s_min).
-    0 where the curve is not finite (or folds: r_2 = 0)."""
+    0 where the curve is not finite (or folds: r_2 = 0). known: the curve's (D^2, lambda2) at lam, when found."""
     lam = np.asarray(lam, dtype=float)
     mat, eps = m.material, m.permittivity_F_per_m
-    d2, l2, residual, order = _free_curve(m, name, lam, bounds, force)
+    if known is None or (name == OUTPUT_VOLTAGE and np.isnan(bounds.output_voltage_V).all()):
+        d2, l2, residual, order = _free_curve(m, name, lam, bounds, force)
+    else:
+        (d2, l2), (residual, order) = known, _free_residual(m, name, bounds, force)
     if residual is None:
         return np.zeros(np.shape(d2))
     finite = np.isfinite(d2) & np.isfinite(l2)
@@ -532,14 +541,15 @@ ROW = {c.name: k for k, c in enumerate(CHARGE_LIMITS)}
 
 
 def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRCUIT_EVENTS,
-              tension_offset_Pa=0.0, only=None, transverse_offset_Pa=None):
+              tension_offset_Pa=0.0, only=None, transverse_offset_Pa=None, widths=None):
     """The first ``rows`` charge limits' D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
     first axis in the order of :data:`CHARGE_LIMITS`; inf for a limit that does not count (no phi_out, a
     free lambda2, the instability outside force control). ``bounds``: ``legs.BoundaryLimits``; force:
     per design, under force control; tension_offset_Pa: a stress the film carries besides its own
     (viscoelastic branches) along 1, which lowers s_min by as much in the tension limit, and
     transverse_offset_Pa along 2 for the transverse one (default: the same); only: the rows to evaluate
-    (the others inf), when a caller needs a few."""
+    (the others inf), when a caller needs a few; widths: a dict that gets each row's lambda2 where it is free
+    (by its row's index; what a slope along the curve reads, :meth:`ChargeLimit.slope`)."""
     lam = np.asarray(lam, dtype=float)
     shape = np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa), np.shape(tension_offset_Pa))
     out = np.empty((rows,) + shape)
@@ -567,7 +577,11 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
         elif by_force:
             out[k] = np.where(force, c.curve_sq(membrane, lam, bounds, cache), np.inf)
         else:
-            out[k] = c.curve(membrane, lam, transverse_bounds if c.name == TRANSVERSE_TENSION else bounds, cache)
+            row_widths = {} if widths is not None else None
+            out[k] = c.curve(membrane, lam, transverse_bounds if c.name == TRANSVERSE_TENSION else bounds, cache,
+                             row_widths)
+            if row_widths and np.shape(row_widths[c.name]) == shape:
+                widths[k] = row_widths[c.name]
     return out
 
 
