@@ -202,12 +202,18 @@ def emi_boundary_sq(membrane: Membrane, lam, force=None):
 
 
 def _traced_emi_sq(membrane: Membrane, lam, force=None):
-    """D_EMI^2 of a free width traced along a leg (its lambda2 known at lam) [C^2/m^4]: the Hessian of F - phi D / L3
-    over (lambda2, D), lambda1 too under force control, positive below X = D^2 / (eps l1^2 l2^2) = l2^2 W_22 and,
-    under force control, below the least positive root of (W_11 - X/l1^2)(W_22 - X/l2^2) - (W_12 - 2X/(l1 l2))^2."""
+    """D_EMI^2 of a free width traced along a leg (its lambda2 known at lam) [C^2/m^4] (:func:`_emi_sq_at`)."""
     l1 = np.asarray(lam, dtype=float)
-    l2 = membrane.loading.transverse_stretch(l1)
-    _, _, _, w11, w12, w22 = membrane.material.planar(l1, l2, 2, False)
+    return _emi_sq_at(membrane.material, membrane.permittivity_F_per_m, l1, membrane.loading.transverse_stretch(l1),
+                      force)
+
+
+def _emi_sq_at(material, permittivity_F_per_m, l1, l2, force=None):
+    """D_EMI^2 of a free width at (l1, l2), the springs alone at that width [C^2/m^4]: the Hessian of F - phi D / L3
+    over (lambda2, D), lambda1 too under force control, positive below X = D^2 / (eps l1^2 l2^2) = l2^2 W_22 and,
+    under force control, below the least positive root of (W_11 - X/l1^2)(W_22 - X/l2^2) - (W_12 - 2X/(l1 l2))^2;
+    negative where no charge is stable there (W_22 <= 0: nothing holds the width)."""
+    _, _, _, w11, w12, w22 = material.planar(l1, l2, 2, False)
     X = l2 * l2 * w22
     if force is not None and np.any(force):
         # -3 X^2 / (l1 l2)^2 + X (4 W_12 / (l1 l2) - W_11 / l2^2 - W_22 / l1^2) + W_11 W_22 - W_12^2 = 0
@@ -218,7 +224,18 @@ def _traced_emi_sq(membrane: Membrane, lam, force=None):
             root = (-b - np.sqrt(b * b - 4.0 * a * c)) / (2.0 * a)  # a < 0: the positive root where c > 0
         both = np.where(c > 0, np.minimum(X, root), np.minimum(X, 0.0))
         X = np.where(np.broadcast_to(np.asarray(force, bool), np.shape(X)), both, X)
-    return membrane.permittivity_F_per_m * (l1 * l2) ** 2 * X
+    return permittivity_F_per_m * (l1 * l2) ** 2 * X
+
+
+def uncharged_emi_sq(membrane: Membrane, lam, force=None):
+    """The sign that matters of D_EMI^2 for states with no charge [C^2/m^4]: where lambda2 is free, the springs'
+    Hessian at the uncharged width (negative: the uncharged strip is unstable, its width held by nothing; no
+    root search, as :func:`emi_boundary_sq` would make); otherwise :func:`emi_boundary_sq` itself."""
+    if membrane.loading.free:
+        lam = np.asarray(lam, dtype=float)
+        return _emi_sq_at(membrane.material, membrane.permittivity_F_per_m, lam,
+                          membrane.loading.uncharged_transverse(lam), force)
+    return emi_boundary_sq(membrane, lam, force)
 
 
 def emi_boundary_sq_derivative(membrane: Membrane, lam, step=1e-6, force=None):
@@ -378,11 +395,35 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     d2 = np.where(finite, eps * lam * lam * (l2f * l2f * l2f) * np.maximum(w2, 0.0), np.inf)
     if name == TENSION:  # the residual at the uncharged width is its slack: not positive there, the root is that width
         d2, l2 = _slack_tension(m, lam, bounds, l2, d2, one)
+    if name == INSTABILITY:  # likewise an uncharged strip already unstable: the curve continues below 0
+        d2 = _unstable_uncharged(m, lam, force, l2, d2, one)
     if name == OUTPUT_VOLTAGE:
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
     if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
-        m.remember_transverse(lam, np.sqrt(np.maximum(d2, 0.0)), l2)
+        D = np.sqrt(np.maximum(d2, 0.0))
+        # (where the curve allows no charge the state there is the uncharged one, whatever width the root has: a
+        # film whose charged states narrow it, W_2 < 0 above the uncharged width)
+        m.remember_transverse(lam, D, np.where(D == 0, L.uncharged_transverse(lam), l2))
     return d2, l2, residual, order
+
+
+def _unstable_uncharged(m: Membrane, lam, force, l2, d2, one=None):
+    """The instability's D^2 continued below 0 where even the uncharged strip is unstable (its residual not
+    positive at the uncharged width, where the root search pins lambda2): :func:`_emi_sq_at` there
+    [C^2/m^4]. Only the pinned points are evaluated where the designs are ``one`` film."""
+    l20 = m.loading.uncharged_transverse(lam)
+    if one is None:
+        below = _emi_sq_at(m.material, m.permittivity_F_per_m, lam, l20, force)
+        return np.where((l2 == l20) & (below < 0), below, d2)
+    film, force_one = one[0], one[2]
+    pinned = np.flatnonzero(l2 == l20)
+    if not pinned.size:
+        return d2
+    p, p2 = lam.ravel()[pinned], l20.ravel()[pinned]
+    below = _emi_sq_at(film.material, film.permittivity_F_per_m, p, p2, force_one)
+    d2 = np.array(d2)
+    d2.ravel()[pinned[below < 0]] = below[below < 0]
+    return d2
 
 
 def _slack_tension(m: Membrane, lam, bounds, l2, d2, one=None):

@@ -79,10 +79,13 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
     safeD = np.where(charged, D, 1.0)
     out = {}
     if not charged.any():  # no charge: the charge limits are infinitely far (skip evaluating them), but a
-        # pressure past its limit point snaps the uncharged film through
+        # pressure past its limit point snaps the uncharged film through, and a free width may be unstable uncharged
         far = (limits.BREAKDOWN,) if membrane.port.pressure_driven else (limits.BREAKDOWN, limits.INSTABILITY)
         inf = np.full(np.broadcast_shapes(lam.shape, D.shape), np.inf)
-        names = [x for x in names if x not in far]
+        if limits.INSTABILITY in names and membrane.loading.free_in_stability and not membrane.port.pressure_driven:
+            out[limits.INSTABILITY] = np.where(limits.uncharged_emi_sq(membrane, lam, force) < 0, -1.0, inf)
+            far = (limits.BREAKDOWN,)
+        names = [x for x in names if x not in far and x not in out]
         out.update({x: inf for x in far})
     with np.errstate(divide="ignore", invalid="ignore"):
         if limits.BREAKDOWN in names:
@@ -189,16 +192,17 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     # in time, the film at c carries its branches' stress too: the window is that of the stress it has there
     offset = np.asarray(result.stress_offset_Pa("c", one) if "c" in result.stretch else 0.0, float)
     offset2 = np.asarray(result.transverse_offset_Pa("c", one) if "c" in result.stretch else 0.0, float)
-    D_B = np.sqrt(limits.breakdown_boundary_sq(m, lam, spec.breakdown_safety))
-    D_T = np.sqrt(np.maximum(limits.tension_boundary_sq(m, lam, spec.min_stress_Pa - offset), 0.0))
-    D_E = np.sqrt(np.maximum(limits.emi_boundary_sq(m, lam, force_control), 0.0))
-    candidates = {limits.BREAKDOWN: D_B, limits.TENSION: D_T}
+    # each limit's D^2 as its curve has it (below 0 where even no charge is within it: that one binds)
+    squares = {limits.BREAKDOWN: limits.breakdown_boundary_sq(m, lam, spec.breakdown_safety),
+               limits.TENSION: limits.tension_boundary_sq(m, lam, spec.min_stress_Pa - offset)}
     if m.loading.clamped:
-        candidates[limits.TRANSVERSE_TENSION] = np.sqrt(np.maximum(
-            limits.transverse_tension_boundary_sq(m, lam, spec.min_stress_Pa - offset2), 0.0))
+        squares[limits.TRANSVERSE_TENSION] = limits.transverse_tension_boundary_sq(m, lam, spec.min_stress_Pa - offset2)
+    emi_sq = limits.emi_boundary_sq(m, lam, force_control)
     if force_control or m.loading.free_in_stability:
-        candidates[limits.INSTABILITY] = D_E
-    binding = min(candidates, key=lambda k: float(candidates[k][0]))
+        squares[limits.INSTABILITY] = emi_sq
+    candidates = {k: np.sqrt(np.maximum(v, 0.0)) for k, v in squares.items()}
+    D_E = np.sqrt(np.maximum(emi_sq, 0.0))
+    binding = min(squares, key=lambda k: float(np.ravel(squares[k])[0]))
     D_max = candidates[binding]
 
     def volts(D):
@@ -211,7 +215,8 @@ def operating_window(result: CycleResult, i: int = 0, force_control: bool | None
     past = ()
     if m.loading.free_in_stability and np.isfinite(D_E[0]):
         past = tuple(k for k, v in candidates.items() if k != limits.INSTABILITY and float(v[0]) > float(D_E[0]))
-    return Window(phi_max, float(m.charge(D_max)[0]), binding, volts(D_B), volts(D_T), volts(D_E),
+    return Window(phi_max, float(m.charge(D_max)[0]), binding, volts(candidates[limits.BREAKDOWN]),
+                  volts(candidates[limits.TENSION]), volts(D_E),
                   phi_in / phi_max if phi_max > 0 else np.inf, phi_in, charge,
                   np.nan if transverse is None else volts(transverse), past)
 

@@ -281,6 +281,8 @@ def violation_text(v) -> str:
                 "width runs away below it)")
     if v.limit in ("tension", "transverse_tension") and v.charge_C and ratio <= 0.0:
         by = "; slack there even with no charge"
+    elif v.limit == "instability" and ratio <= 0.0:
+        by = "; unstable there even with no charge"
     else:
         by = f"; worst ratio {ratio:.4g}" if v.limit not in ("tension", "transverse_tension") or v.charge_C else ""
     if v.kind == "state":
