@@ -670,3 +670,65 @@ def test_a_limit_residuals_partial_derivatives_are_its_differences(model):
         assert np.all(np.abs(r1 - f1) <= 1e-6 * scale), name
         assert np.all(np.abs(r2 - f2) <= 1e-6 * scale), name
     assert limits._free_residual_partials(m, limits.INSTABILITY, b) is None
+
+
+MR_UNSTABLE = [('model = "ogden"', 'model = "mooney_rivlin"'),
+               ('mu = ["29.54 kPa"]', 'C10 = "460 kPa"'), ("alpha = [1.615]", 'C01 = "-265 kPa"')]
+
+
+@pytest.mark.parametrize("shape", ["envelope", "seed", "constant_charge"])
+def test_a_strip_unstable_with_no_charge_fails_its_stability(tmp_path, shape):
+    """A Mooney-Rivlin film with C01 < 0: W_22 = 8 (C10 + C01 l1^2) at the uncharged width, negative past
+    l1 = sqrt(C10 / -C01) = 1.32, where nothing holds the width even with no charge (the Hessian of F over
+    (lambda2, D) at D = 0 is W_22). Every state of a cycle from 1.5 to 4 is unstable: the design fails, the verdict
+    says so, and the uncharged states' tension margins are W_1 at their uncharged width (the curves' roots,
+    which find only states with W_2 < 0, lend them no width). deg limits names the instability as binding."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    src = Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml"
+    cfg = write_seed_config(tmp_path, "mr", MR_UNSTABLE + [("[cycle]", f'[cycle]\nshape = "{shape}"')], source=src)
+    r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["within_limits"] is False
+    assert any(v.startswith("instability") for v in doc["violations"]), doc["violations"]
+    r = CliRunner().invoke(app, ["limits", str(cfg), "--json"])
+    assert r.exit_code == 3, r.output
+    doc = json.loads(r.stdout)
+    C10, C01 = 460e3, -265e3
+    for key, l1 in (("a", 1.5), ("b", 4.0)):
+        row = doc["states"][key]
+        l2 = l1**-0.5
+        w1 = 2 * C10 * (l1 - 1 / (l1**3 * l2**2)) + 2 * C01 * (-1 / l1**3 + l1 * l2**2)
+        assert row["stretch"] == l1 and row["tension_margin_Pa"] == pytest.approx(w1, rel=1e-12)
+        assert row["emi_ratio"] == 0.0 and row["binding"] == "instability"
+    assert doc["window"]["binding"] == "instability"
+    r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--no-plot"])
+    assert "unstable there even with no charge" in r.output
+
+
+def test_a_stable_strip_with_no_charge_passes_its_stability():
+    """The same film below l1 = 1.32 (W_22 > 0 uncharged): uncharged states are stable; and the neo-Hookean strip
+    is stable uncharged at every stretch."""
+    from degcli.core import margins
+
+    m = _membrane("neo_hookean", 4)
+    lam = np.linspace(1.0, 6.0, 4)
+    s = margins.slacks(m, lam, np.zeros(4))
+    assert np.all(np.isinf(s[limits.INSTABILITY]))
+    mr = replace(m, material=replace(m.material, model="mooney_rivlin",
+                                     params={"C10": np.full(4, 460e3), "C01": np.full(4, -265e3)}))
+    lam = np.array([1.1, 1.3, 1.34, 2.0])
+    s = margins.slacks(mr, lam, np.zeros(4))
+    assert list(np.isinf(s[limits.INSTABILITY])) == [True, True, False, False]
+    assert np.all(s[limits.INSTABILITY][2:] == -1.0)
+    # the curve continues below 0 where the uncharged strip is unstable, as the springs' Hessian there has it
+    d2 = limits.emi_boundary_sq(mr, lam[:, None] * np.ones(4))
+    assert np.all(d2[:2] > 0) and np.all(d2[2:] < 0)
+    l20 = lam**-0.5
+    expected = mr.permittivity_F_per_m[0] * lam**2 * l20**4 * 8 * (460e3 - 265e3 * lam**2)
+    np.testing.assert_allclose(d2[2:, 0], expected[2:], rtol=1e-12)
