@@ -218,8 +218,9 @@ def open_sweep(path):
 
 def sweep_axes(design: Design, param, start=None, stop=None, steps: int = 100, log: bool = False) -> list:
     """The axes of a sweep: ``param`` one parameter (a dotted path or alias, with ``start``/``stop``, or a
-    spec ``"NAME=LOW..HIGH[:STEPS[:log]]"``) or a list of specs or (name, start, stop[, steps[, log]])
-    tuples. Every axis is validated, and a parameter given twice is refused."""
+    spec ``"NAME=LOW..HIGH[:STEPS[:log]]"``) or a list of specs or (name, start, stop[, steps[, log[, spec]]])
+    tuples (spec: the text the axis was given as, which a message about it names). Every axis is validated, and
+    a parameter given twice is refused."""
     from .sweeps import make_axis, parse_axis_spec
 
     if isinstance(param, str):
@@ -230,9 +231,23 @@ def sweep_axes(design: Design, param, start=None, stop=None, steps: int = 100, l
         specs = [(name, start, stop, steps, log)] if lo is None else [(name, lo, hi, n, lg)]
     else:
         specs = [parse_axis_spec(design, s, steps) if isinstance(s, str) else tuple(s) for s in param]
+    # what each axis was given as, where a spec gave its range (a caller's tuple may end with it)
+    given = [param] if isinstance(param, str) else [s if isinstance(s, str) else (s[5] if len(s) > 5 else None)
+                                                    for s in param]
+    specs = [spec[:5] for spec in specs]
     if not specs:
         raise ParameterError(lambda p: f"{p('param')}: name a parameter to sweep (e.g. lambda_m=1.5..5:50)")
-    axes = [make_axis(design, *spec, axis=k + 1) for k, spec in enumerate(specs)]
+    axes = []
+    for k, spec in enumerate(specs):
+        try:
+            axes.append(make_axis(design, *spec, axis=k + 1))
+        except ParameterError as exc:
+            source = given[k] if k < len(given) else None
+            if not isinstance(source, str) or "=" not in source:
+                raise
+            # (a range given in the spec itself: its message names the spec, not the options of a classic axis)
+            raise ParameterError(lambda p, w=exc.words, s=source: w.worded(lambda _name: f"{p('param')} {s!r}")) \
+                from None
     paths = [a.path for a in axes]
     for k, path in enumerate(paths):
         if path in paths[:k]:

@@ -111,6 +111,15 @@ def test_library_errors_name_the_calls_parameters_and_the_command_line_its_optio
         err.value.worded(option).startswith("--steps2: need at least 2")
     res = CliRunner().invoke(app, ["sweep", "lambda_m", "--and", "phi_in", "--steps2", "1"])
     assert res.exit_code == 1 and res.stderr.startswith("deg: error: --steps2: need at least 2")
+    # an axis given as a spec, NAME=LOW..HIGH[:STEPS[:log]]: the message names that spec, not an option not given
+    with pytest.raises(ParameterError) as err:
+        deg.sweep(design, ["lambda_m=2..4:3", "phi_in=1 kV..2 kV:1"])
+    assert str(err.value) == "param 'phi_in=1 kV..2 kV:1': need at least 2 points per axis, got 1"
+    for spec, says in [("phi_in=1 kV..2 kV:1", "need at least 2 points per axis, got 1"),
+                       ("phi_in=1 kV..x:3", "'x' is not one number and one unit"),
+                       ("phi_in=-1 kV..2 kV:3:log", "a logarithmic range needs positive ends")]:
+        res = CliRunner().invoke(app, ["sweep", "lambda_m=2..4:3", spec, "--no-plot"])
+        assert res.exit_code == 1 and res.stderr.startswith(f"deg: error: PARAM {spec!r}: {says}"), res.stderr
 
 
 def _timeless(doc):

@@ -158,7 +158,7 @@ def _axes(design, params, start, stop, steps, log, param2, start2, stop2, steps2
             lo, hi, lg = start, stop, log and not log_paths
         elif lo is None and k > 0:
             raise ConfigError(f"PARAM: {spec!r}: a second parameter needs its range, NAME=LOW..HIGH[:STEPS]")
-        axes.append((name, lo, hi, n_steps, lg))
+        axes.append((name, lo, hi, n_steps, lg, spec if "=" in spec else None))
     if len(params) > 1 and (start is not None or stop is not None) and "=" in params[0]:
         raise ConfigError("--from/--to: give the ranges in NAME=LOW..HIGH form when sweeping several parameters")
     if param2 is not None:
