@@ -732,3 +732,60 @@ def test_a_stable_strip_with_no_charge_passes_its_stability():
     l20 = lam**-0.5
     expected = mr.permittivity_F_per_m[0] * lam**2 * l20**4 * 8 * (460e3 - 265e3 * lam**2)
     np.testing.assert_allclose(d2[2:, 0], expected[2:], rtol=1e-12)
+
+
+@pytest.mark.parametrize("shape", ["seed", "constant_voltage"])
+def test_a_cycle_without_a_state_at_c_says_so_in_every_output(tmp_path, shape):
+    """Past the runaway (7 kV: the strip holds at most 5.84 kV at lambda_m) no state holds phi_in: the tables print
+    n/a, never nan; d' is "none", not "relaxed"; the peak voltage is not known (null), not the 0 kV of the legs
+    that have states; the balance n/a; the figures are titled "no cycle" and frame the limits."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    src = Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml"
+    cfg = write_seed_config(tmp_path, "u7", [('phi_in = "1.5 kV"', 'phi_in = "7 kV"'),
+                                             ("[cycle]", f'[cycle]\nshape = "{shape}"')], source=src)
+    r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--out", str(tmp_path / "figs")])
+    assert r.exit_code == 0, r.output
+    assert "nan" not in r.output and "n/a" in r.output
+    assert "peak voltage and true field: n/a (a leg of the cycle has no state)" in r.output
+    assert "energy balance residual (mechanical net + electrical net, relative): n/a" in r.output
+    if shape == "seed":
+        assert "no state:" in r.output  # (the note, wrapped in its column)
+    doc = json.loads(CliRunner().invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"]).stdout)
+    assert all(v is None for v in doc["peak"].values())
+    assert doc["within_limits"] is False and doc["energy_J"]["harvested"] is None
+    if shape == "seed":
+        assert doc["d_prime_event"] == "none"
+    from PIL import Image  # (matplotlib's own dependency)
+
+    for name in ("stress_stretch.png", "voltage_charge.png"):
+        assert Image.open(tmp_path / "figs" / name).size[0] > 500
+    from degcli.design import Design
+    from degcli.core.cycles import run_cycle as run
+    from degcli.present.figures import stress_stretch, voltage_charge
+
+    design = Design.load(cfg)
+    membrane, spec = design.batch()
+    result = run(membrane, spec, shape)
+    ax = voltage_charge(result, title="t")
+    assert ax.get_xlim()[1] > 1.0 and ax.get_ylim()[1] > 7.0  # the limits' frame (uC, kV), and phi_in within it
+    texts = [t.get_text() for t in stress_stretch(result, title="t").texts]
+    assert not any("nan" in t for t in texts)
+
+
+def test_a_sweep_names_a_design_without_a_state_at_c():
+    """In a sweep's columns d' of a design past the runaway is "none"; the others keep their events."""
+    from degcli.design import Design
+    from degcli.sweeps import make_axis, run_sweep
+
+    design = Design.load(Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml")
+    cols = run_sweep(design, [make_axis(design, "phi_in", "1 kV", "7 kV", steps=4)])
+    events = list(cols["d_prime_event"])
+    assert events[-1] == "none" and "none" not in events[:2] and all(isinstance(e, str) for e in events)

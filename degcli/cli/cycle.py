@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
@@ -62,14 +64,20 @@ def run(
     con.print(states_table(run.result, doc))
     con.print(energy_table(run.result, doc))
     p = doc["peak"]
-    con.print(f"peak voltage {p['voltage_V'] / 1e3:.4g} kV on {esc(p['voltage_leg'])} (stretch "
-              f"{p['voltage_stretch']:.4g}); peak true field {p['true_field_V_per_m'] / 1e6:.4g} MV/m on "
-              f"{esc(p['true_field_leg'])} (stretch {p['true_field_stretch']:.4g})")
+    if p["voltage_V"] is None:  # a leg without states: no peak to size the insulation from
+        con.print("peak voltage and true field: n/a (a leg of the cycle has no state)")
+    else:
+        con.print(f"peak voltage {p['voltage_V'] / 1e3:.4g} kV on {esc(p['voltage_leg'])} (stretch "
+                  f"{p['voltage_stretch']:.4g}); peak true field {p['true_field_V_per_m'] / 1e6:.4g} MV/m on "
+                  f"{esc(p['true_field_leg'])} (stretch {p['true_field_stretch']:.4g})")
     resid = doc["balance_residual"]
     timed = "steady_state" in doc
-    colour = "green" if abs(resid) < (1e-6 if timed else 1e-9) else "red"
     terms = "mechanical + electrical - dissipated - stored" if timed else "mechanical net + electrical net"
-    con.print(f"energy balance residual ({terms}, relative): [{colour}]{resid:.2e}[/{colour}]")
+    if resid is None or not math.isfinite(resid):
+        con.print(f"energy balance residual ({terms}, relative): n/a (no cycle to close)")
+    else:
+        colour = "green" if abs(resid) < (1e-6 if timed else 1e-9) else "red"
+        con.print(f"energy balance residual ({terms}, relative): [{colour}]{resid:.2e}[/{colour}]")
     if timed and not doc["steady_state"]["found"]:
         con.print(f"[red]the periodic steady state was not found (change over a cycle "
                   f"{doc['steady_state']['change']:.2e} after {doc['steady_state']['iterations']} iterations): the "

@@ -39,14 +39,20 @@ CURVE_NAMES = limits.CHARGE_LIMIT_NAMES[:limits.OPEN_CIRCUIT_EVENTS]
 #: curves that reach zero charge where even the uncharged film is slack
 TENSION_CURVES = (CURVE_TENSION, CURVE_TRANSVERSE)
 EVENT_RELAXED = "relaxed"
+#: no relaxation at all: the leg has no state to start from (a free width at a voltage it cannot hold)
+EVENT_NONE = "none"
 #: what can end an open-circuit relaxation; event code k names EVENT_NAMES[k], -1 is "relaxed"
 EVENT_NAMES = CURVE_NAMES + (EVENT_RELAXED,)
 
 
-def event_names(codes) -> np.ndarray:
-    """Names of event codes (index into CURVE_NAMES, -1: relaxed), as an object array."""
+def event_names(codes, started=None) -> np.ndarray:
+    """Names of event codes (index into CURVE_NAMES, -1: relaxed), as an object array; "none" where
+    ``started`` (per design, the relaxation had a state to start from) is False."""
     codes = np.asarray(codes)
-    return np.array(EVENT_NAMES, dtype=object)[np.where(codes < 0, len(CURVE_NAMES), codes)]
+    names = np.array(EVENT_NAMES, dtype=object)[np.where(codes < 0, len(CURVE_NAMES), codes)]
+    if started is not None:
+        names = np.where(np.asarray(started, bool), names, EVENT_NONE)
+    return names
 
 #: Points of the scan that brackets events below the top of a relaxation [-].
 DEFAULT_SCAN_POINTS = 32

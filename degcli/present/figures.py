@@ -339,7 +339,10 @@ def _label_states(ax, pts: dict[str, tuple[float, float]], offsets: dict[str, tu
 
 
 def _mark_off_axes(ax, x, y, text, ha="left"):
-    """Mark a point outside the axes by an arrow at the edge pointing towards it (the seed's ideal d)."""
+    """Mark a point outside the axes by an arrow at the edge pointing towards it (the seed's ideal d); nothing for
+    a point that is not there (no state)."""
+    if not (np.isfinite(x) and np.isfinite(y)):
+        return
     ylo, yhi = ax.get_ylim()
     if ylo <= y <= yhi:  # in view: the label beside the point, inside the frame (not over the title)
         ax.plot([x], [y], "o", color="black", markersize=4)
@@ -474,9 +477,13 @@ def voltage_charge(result: CycleResult, ax=None, i: int = 0, title: str | None =
     qmax, vmax = float(np.max(_finite(*q_all))), float(np.max(_finite(*v_all)))
     if not np.isnan(spec.phi_out_V).all():
         vmax = max(vmax, float(np.ravel(spec.phi_out_V)[0]) / 1e3)
-    qmax, vmax = max(qmax, 1e-9), max(vmax, 1e-9)
     lam_lo, lam_hi = _stretch_span(result, i)
     draw_limits_voltage(ax, m, spec, np.linspace(lam_lo, lam_hi, 600))
+    if qmax <= 0.0:  # a cycle with no charge on it (no state holds phi_in): the frame of its limits and phi_in
+        qmax = float(ax.dataLim.x1) if np.isfinite(ax.dataLim.x1) else 0.0
+        vmax = max(vmax, float(ax.dataLim.y1) if np.isfinite(ax.dataLim.y1) else 0.0,
+                   float(np.ravel(spec.phi_in_V)[0]) / 1e3)
+    qmax, vmax = max(qmax, 1e-9), max(vmax, 1e-9)
     refs = [float(result.voltage_V(st.key)[i] / 1e3) for st in result.reference_states]
     top = 1.35 * vmax
     near = [v for v in refs if top <= v <= 1.6 * vmax]  # just above the frame: raised so that it is drawn, with room
@@ -574,7 +581,8 @@ def save_figure(fig, path: Path) -> Path:
 def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt: str = "png", i: int = 0) -> list[Path]:
     """Save both cycle figures of design i into out_dir; returns their paths."""
     e = float(result.harvested_J[i])
-    title = f"{config_name}: harvested {e * 1e3:.4g} mJ per cycle"
+    title = (f"{config_name}: harvested {e * 1e3:.4g} mJ per cycle" if np.isfinite(e) else
+             f"{config_name}: no cycle (a leg has no state)")
     paths = [
         save_figure(stress_stretch(result, i=i, title=title).figure, Path(out_dir) / f"stress_stretch.{fmt}"),
         save_figure(voltage_charge(result, i=i, title=title).figure, Path(out_dir) / f"voltage_charge.{fmt}"),

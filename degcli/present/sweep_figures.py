@@ -10,7 +10,7 @@ from .figures import new_figure, save_figure, stacked_figure
 from .report import event_label
 
 EVENT_COLOURS = {"tension": "tab:blue", "breakdown": "tab:red", "output_voltage": "tab:purple",
-                 "relaxed": "tab:green"}
+                 "relaxed": "tab:green", "none": "0.4"}
 
 
 def _label(axis) -> str:

@@ -13,6 +13,7 @@ EVENT_WORDS = {
     "breakdown": "breakdown (E = E_B/S)",
     "output_voltage": "phi_out reached",
     "relaxed": "relaxed to lambda_min, no limit met (charge held)",
+    "none": "no state: none at c to relax from",
 }
 
 
@@ -63,12 +64,14 @@ def states_table(result, doc: dict, i: int = 0) -> Table:
 def _fixed(x, places: int) -> str:
     """x with ``places`` decimals, without the sign of a value that rounds to zero (s2 = 0 to rounding is 0.000,
     not -0.000)."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):  # (no state there)
+        return "n/a"
     text = f"{x:.{places}f}"
     return text[1:] if text.startswith("-") and not text.strip("-0.") else text
 
 
 def _num(x, fmt=".6g"):
-    return "n/a" if x is None else format(x, fmt)
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
 
 
 def energy_table(result, doc: dict) -> Table:
@@ -118,10 +121,13 @@ def energy_table(result, doc: dict) -> Table:
     if "harvested_ideal" in e:
         t.add_section()
         t.add_row(escape(items["harvested_ideal"][0]), _num(e["harvested_ideal"]), "J")
-        viol = ", ".join(doc.get("ideal_violations", [])) or "none"
+        viol = ", ".join(doc.get("ideal_violations", [])) or ("none" if e["harvested_ideal"] is not None and
+                                                              math.isfinite(e["harvested_ideal"]) else "n/a")
         t.add_row("  limits the ideal d violates", viol, "")
+    lost = None
     if e.get("charging_stored") is not None and e.get("charging_from_source") is not None:
         lost = e["charging_from_source"] - e["charging_stored"]
+    if lost is not None and math.isfinite(lost):
         t.caption = (f"harvested: the energy converted (mechanical in = electrical out, net). Charging from a "
                      f"source at a fixed voltage draws Q phi and stores Q phi / 2: the other {_num(lost, '.4g')} J "
                      "is lost in the charging circuit, and not counted in it.")

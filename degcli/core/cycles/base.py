@@ -321,8 +321,10 @@ class CycleResult:
         """The highest voltage [V] and true field [V/m] of every design along its cycle (insulation and
         electronics are sized from them), with the leg (its index) and the stretch where each is reached:
         ``{"voltage_V": (values, legs, stretches), "true_field_V_per_m": (...)}``, arrays (n,). Legs are
-        sampled at ``points`` (an instantaneous charging or discharge at its ends)."""
+        sampled at ``points`` (an instantaneous charging or discharge at its ends). nan, on leg -1, where a leg
+        has no state (a free width at a voltage it cannot hold): its peak is not known."""
         n = self.size
+        missing = np.zeros(n, bool)
         best = {"voltage_V": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)],
                 "true_field_V_per_m": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)]}
         cols = np.arange(n)
@@ -331,6 +333,7 @@ class CycleResult:
             lam = np.broadcast_to(lam, (lam.shape[0], n))
             D = np.broadcast_to(D, lam.shape)
             film = self.leg_film(k)
+            missing |= np.isnan(D).any(axis=0)
             for key, values in (("voltage_V", film.voltage(lam, D)), ("true_field_V_per_m", film.true_field(lam, D))):
                 values = np.abs(np.broadcast_to(values, lam.shape))
                 j = np.argmax(values, axis=0)
@@ -339,6 +342,8 @@ class CycleResult:
                 best[key][0] = np.where(higher, top, best[key][0])
                 best[key][1] = np.where(higher, k, best[key][1])
                 best[key][2] = np.where(higher, lam[j, cols], best[key][2])
+        for v in best.values():
+            v[0], v[1], v[2] = np.where(missing, np.nan, v[0]), np.where(missing, -1, v[1]), np.where(missing, np.nan, v[2])
         return {key: tuple(v) for key, v in best.items()}
 
     def paths(self, i: int = 0, points: int = 400) -> dict[str, tuple[np.ndarray, np.ndarray]]:

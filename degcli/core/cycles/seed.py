@@ -114,7 +114,7 @@ class SeedCycle(Composed):
 
     # --- what the tables, the JSON and the sweeps add -------------------------------------
     def event_names(self):
-        return event_names(self.event)
+        return event_names(self.event, ~np.isnan(self.displacement["c"]))  # (no state at c: no relaxation)
 
     def summary_columns(self):
         return {
