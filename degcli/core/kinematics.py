@@ -532,32 +532,34 @@ class Uniaxial(Loading):
             out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(x1.reshape(shape)))
         return out
 
-    def tabulated_first_root(self, material, l1, residual, order, exact, key):
+    def tabulated_first_root(self, material, l1, residual, order, exact, key, with_stress=False):
         """:meth:`first_root` of ``residual(l1, l2, w)`` at driven stretches of one film (the material's
         parameters and the residual's the same at every point, so the root is a function of l1 alone), from a
         :class:`RootTable` of it (``exact``: the first roots at 1-D points). ``key``: what the residual reads
         (its film, its bounds, its limit), under which this process keeps the table for the next call (an
         optimiser's every generation, a sweep's every chunk), extended where a call reaches beyond it. The
         table's nodes are the multiples of TABLE_STEP, so a stretch's root does not depend on which calls came
-        before [-]."""
+        before [-]. with_stress: (the roots, W_2 at them where the table gave them, else nan: :meth:`RootTable.roots`;
+        None where the table gave none)."""
         l1 = _a(l1)
         q = l1.ravel()
         fin = np.isfinite(q) & (q > 0)
         if not fin.any():
-            return exact(l1)
+            return (exact(l1), None) if with_stress else exact(l1)
         # a node beyond each end: every stretch lies inside its own call's table, whatever the rounding of
         # q / TABLE_STEP (so a stretch gets the same root from every table that holds it)
         k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)) - 1, 1)
         k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP)) + 1
         if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table: the same every time)
-            return exact(l1)
+            return (exact(l1), None) if with_stress else exact(l1)
         table = _TABLES.get(key)
         if table is None or not (table.k0 <= k0 and k1 <= table.k1):
             if table is not None and max(k1, table.k1) - min(k0, table.k0) <= self.TABLE_NODES:
                 k0, k1 = min(k0, table.k0), max(k1, table.k1)  # the one kept, extended
             table = RootTable.build(self, material, residual, order, exact, k0, k1)
             _TABLES.put(key, table)
-        return table.roots(material, l1, residual, order, exact)
+        roots, w2 = table.roots(material, l1, residual, order, exact)
+        return (roots, w2) if with_stress else roots
 
     def max_stretch(self, material):
         top = material.max_stretch()
@@ -645,9 +647,13 @@ class RootTable:
         return y0 + t * (d0 + t * (3.0 * (y1 - y0) - 2.0 * d0 - d1 + t * (2.0 * (y0 - y1) + d0 + d1))), j, t
 
     def roots(self, material, l1, residual, order, exact):
-        """The first roots at driven stretches l1 [-]."""
+        """The first roots at driven stretches l1, and W_2 at them where the table gave them (nan where the exact
+        search did) [-, Pa]: the polish evaluates the material to second order, so W_2 at the polished root is its
+        value at the point polished plus W_22 times the step (the step's square, below 1e-18 of the width,
+        is beyond rounding)."""
         q = l1.ravel()
         out = np.full(q.shape, np.nan)
+        w2_out = np.full(q.shape, np.nan)
         with np.errstate(invalid="ignore"):
             at = np.flatnonzero((q >= self.k0 * self.step) & (q <= self.k1 * self.step))
         z0, j, t = self._hermite(q[at])
@@ -660,18 +666,20 @@ class RootTable:
                 break
             p = q[at]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                step = residual(p, z0, material.planar(p, z0, order, False)) / slope
+                w = material.planar(p, z0, max(order, 2), False)
+                step = residual(p, z0, w) / slope
+                w2 = w[2] - w[5] * step
             z0 = z0 - step
             small = np.abs(step) <= self.step_rtol * z0 if first else np.isfinite(step)
             small &= z0 >= self.mode.uncharged_transverse(p)  # (the root search never answers below the uncharged width)
             done = small & (np.abs(step) * self.r2_error[j] <= 4e-16 * z0)
-            out[at[done]] = z0[done]
+            out[at[done]], w2_out[at[done]] = z0[done], w2[done]
             again = small & ~done
             at, z0, j, slope, first = at[again], z0[again], j[again], slope[again], False
         rest = np.flatnonzero(np.isnan(out))
         if rest.size:
             out[rest] = exact(q[rest])
-        return out.reshape(l1.shape)
+        return out.reshape(l1.shape), w2_out.reshape(l1.shape)
 
 
 def _node_slopes(y):

@@ -383,15 +383,22 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
         return inf, inf, None, 1
     exact, residual, order = _curve_root(m, name, bounds, force)
     one = _one_film(m, lam, bounds, force)
-    l2 = None
+    l2 = w2 = None
     if one is not None:  # one film: its curve is a function of lambda1 alone, tabulated (once per process)
         exact_one, residual_one, _ = _curve_root(one[0], name, one[1], one[2], one=True)
-        l2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one))
+        l2, w2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one),
+                                        with_stress=True)
     if l2 is None:
         l2 = exact(lam)
     finite = np.isfinite(l2)
     l2f = np.where(finite, l2, 1.0)
-    w2 = mat.planar(lam, l2f, 1, False)[2]
+    if w2 is None:
+        w2 = mat.planar(lam, l2f, 1, False)[2]
+    else:  # W_2 from the table's polish; evaluated where the exact search gave the root (one film: at those alone)
+        rest = np.flatnonzero(np.isnan(w2) & finite)
+        if rest.size:
+            w2 = np.array(w2)
+            w2.ravel()[rest] = one[0].material.planar(lam.ravel()[rest], l2f.ravel()[rest], 1, False)[2]
     d2 = np.where(finite, eps * lam * lam * (l2f * l2f * l2f) * np.maximum(w2, 0.0), np.inf)
     if name == TENSION:  # the residual at the uncharged width is its slack: not positive there, the root is that width
         d2, l2 = _slack_tension(m, lam, bounds, l2, d2, one)
