@@ -176,3 +176,34 @@ def test_a_part_cut_short_by_a_lost_machine_is_computed_again(tmp_path, referenc
     res = deg(*sweep_args("big.parquet", "--resume"), cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "big.parquet").read_bytes() == reference
+
+
+@pytest.mark.parametrize("name, scheduler", [("k.csv", []), ("k.parquet", []), ("f.parquet", ["--scheduler", "dask"])])
+def test_a_resume_with_nothing_to_resume_does_not_replace_a_file(tmp_path, name, scheduler):
+    """--resume where no sweep to the file was interrupted (a file of the user's, or a sweep that finished) keeps the
+    file and exits 1, naming --resume; with --force it is replaced; with no file there a resume just runs."""
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    if scheduler:
+        pytest.importorskip("distributed")
+    pytest.importorskip("pyarrow")
+    target = tmp_path / name
+    target.write_text("precious\n")
+    args = ["sweep", str(ROOT / "configs" / "vhb4910.toml"), "lambda_m=2..5:5", "--no-plot", "--out-data", str(target),
+            "--resume", *scheduler]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 1 and "exists" in res.stderr and res.stderr.count("\n") == 1, res.stderr
+    assert target.read_text() == "precious\n"
+    from degcli.design import Design
+    from degcli.errors import OutputExists
+    from degcli.sweeping import sweep
+
+    with pytest.raises(OutputExists, match="no interrupted sweep"):
+        sweep(Design.load(ROOT / "configs" / "vhb4910.toml"), "lambda_m=2..5:5", out_data=target, resume=True)
+    assert target.read_text() == "precious\n"
+    assert CliRunner().invoke(app, args + ["--force"]).exit_code == 0 and target.exists()
+    assert "precious" not in (target.read_text(errors="replace") if target.is_file() else "")
+    fresh = tmp_path / ("new_" + name)
+    assert CliRunner().invoke(app, [*args[:5], str(fresh), *args[6:]]).exit_code == 0 and fresh.exists()

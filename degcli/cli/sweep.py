@@ -63,9 +63,9 @@ def sweep(
     call = dict(sample=sample, method=method, seed=seed, out_data=out_data, scheduler=scheduler, resume=resume,
                 envelope=envelope, max_designs=min(JSON_LIMIT, MEMORY_LIMIT) if as_json else None, csv=csv_path,
                 summary_beyond_memory=not as_json, progress=progress)
-    try:  # a resume replaces what its run would have: only a new output is asked about
+    try:  # (a resume replaces what its run would have: the library asks only where there is nothing to resume)
         result = asking_to_replace(lambda f: run_sweep(design, axes, force=f, **call), force,
-                                   [(None if resume else out_data, "--out-data", True), (csv_path, "--csv", False)])
+                                   [(out_data, "--out-data", True), (csv_path, "--csv", False)])
     except TooManyDesigns as exc:
         if exc.parameter == "max_designs":
             fail(f"--json: {exc.designs} designs are too many for one JSON document (at most "

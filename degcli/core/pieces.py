@@ -214,7 +214,11 @@ rows to evaluate, the others inf); membrane and
 
     def close(sel, t, new_mode):
         m, s = membrane.take(sel), spec.take(sel)
-        w_mech, w_elec = _work(m, s, mode[sel], seg_start[sel], t)
+        # a piece between two corners found at one place (to the corners' tolerance) has no extent to follow its
+        # curve over: taken without charge (its curve may not even be defined across it, a free width's first root
+        # jumping from near the uncharged width to none where W_22 changes sign there)
+        tiny = np.abs(t - seg_start[sel]) <= 4.0 * (xtol + 2.0 * np.finfo(float).eps * np.abs(t))
+        w_mech, w_elec = _work(m, s, np.where(tiny, ZERO, mode[sel]), seg_start[sel], t)
         mech[sel] += w_mech
         elec[sel] += w_elec
         seg_start[sel] = t
