@@ -789,3 +789,24 @@ def test_a_sweep_names_a_design_without_a_state_at_c():
     cols = run_sweep(design, [make_axis(design, "phi_in", "1 kV", "7 kV", steps=4)])
     events = list(cols["d_prime_event"])
     assert events[-1] == "none" and "none" not in events[:2] and all(isinstance(e, str) for e in events)
+
+
+def test_the_envelope_of_a_strip_that_turns_unstable_with_no_charge_is_finite(tmp_path):
+    """Mooney-Rivlin 20 / -2 kPa: the uncharged strip is unstable past lambda1 = sqrt(10), where the instability's
+    first root jumps from the uncharged width to none; two corners of the lowest curve meet there, and the piece
+    between them (1e-13 long) carries no charge. The envelope from 4 to 1.5 is then finite: 0.267106 J, as a
+    quadrature of V0 integral [s1(D = 0) - s1(D_up)] dlambda1 by scipy found it independently."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from degcli.cli.main import app
+
+    src = Path(__file__).resolve().parents[1] / "configs" / "uniaxial.toml"
+    edits = [('model = "ogden"', 'model = "mooney_rivlin"'), ('mu = ["29.54 kPa"]', 'C10 = "20 kPa"'),
+             ("alpha = [1.615]", 'C01 = "-2 kPa"'), ("[cycle]", '[cycle]\nshape = "envelope"')]
+    cfg = write_seed_config(tmp_path, "mr2", edits, source=src)
+    doc = json.loads(CliRunner().invoke(app, ["cycle", "run", str(cfg), "--json", "--no-plot"]).stdout)
+    assert doc["envelope_J"] == pytest.approx(0.267106, rel=2e-6)
+    assert doc["energy_J"]["harvested"] == pytest.approx(doc["envelope_J"], rel=1e-12)
+    assert abs(doc["balance_residual"]) < 1e-9 and doc["within_limits"] is False
