@@ -267,7 +267,7 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
 
 def _optimisation_inputs(design, vary, margins, shape, seed):
     from .errors import ParameterError, worded
-    from .optimization import check_seed, parse_margin, parse_variables
+    from .optimization import check_seed, parse_margins, parse_variables
 
     check_seed(seed)
     design = _as_design(design)
@@ -278,7 +278,7 @@ def _optimisation_inputs(design, vary, margins, shape, seed):
             raise ParameterError(lambda p, exc=exc: f"{p('shape')}: {worded(exc.detail, p)}") from None
     if not vary:
         raise ParameterError(lambda p: f"{p('vary')}: give at least one parameter to vary (e.g. phi_in)")
-    return design, parse_variables(design, vary), [parse_margin(m) for m in margins]
+    return design, parse_variables(design, vary), parse_margins(margins)
 
 
 def optimize(design, vary, objective: str = "harvested", margins=(), shape: str | None = None, seed: int = 0,

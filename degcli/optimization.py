@@ -176,6 +176,19 @@ def parse_margin(spec, parameter: str = "margins") -> Margin:
     return Margin(limit, float(v))
 
 
+def parse_margins(specs, parameter: str = "margins") -> list[Margin]:
+    """Margins from specs (:func:`parse_margin`), each limit once (two margins on one limit would build into it
+    twice: breakdown=1.2 and breakdown=1.3 would require 1.56)."""
+    margins = [parse_margin(m, parameter) for m in specs]
+    seen = set()
+    for m in margins:
+        if m.limit in seen:
+            raise ParameterError(lambda p, limit=m.limit: f"{p(parameter)}: {limit} is given twice; give one margin "
+                                 "per limit")
+        seen.add(m.limit)
+    return margins
+
+
 def with_margins(design: Design, margins: list[Margin], parameter: str = "margins") -> Design:
     """The design with each margin built into its limits (see the module's docstring)."""
     cyc, mat = design.config.cycle, design.config.material
@@ -243,6 +256,9 @@ class Problem:
             raise ParameterError(lambda p: f"{p('objective')} per_mass: the config gives no material.density")
         if self.objective == "power" and self.design.config.cycle.timing is None:
             raise ParameterError(lambda p: f"{p('objective')} power: the config gives no [cycle.timing] (a frequency)")
+        if self.objective == "efficiency" and self.design.config.cycle.timing is None:
+            raise ParameterError(lambda p: f"{p('objective')} efficiency: the config gives no [cycle.timing] (a "
+                                 "frequency; an elastic cycle loses nothing, so every design's efficiency is 1)")
         axes = [Axis(v.path, np.array([v.lower, v.upper])) for v in self.variables]
         check_axes(self.design, axes, what=lambda p: f"the {p('vary')} bounds")
         self.lower = np.array([v.lower for v in self.variables])

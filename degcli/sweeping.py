@@ -268,6 +268,9 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     (what was done, and where it is kept)."""
     from .sweeps import MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
 
+    from .optimization import check_seed
+
+    check_seed(seed)
     axes = sweep_axes(design, param, start, stop, steps, log)
     check_axes(design, axes)  # before any output is touched
     plan = Sample(axes, sample, method, seed) if sample is not None else None

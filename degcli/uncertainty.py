@@ -448,8 +448,11 @@ def run_uq(design: Design, samples: int = 1000, method: str = "lhs", seed: int =
     inputs = uncertain_inputs(design)
     if not inputs:
         raise ConfigError(f"{design.source}: no [[uncertainty]] entries; give at least one (see docs/uq.md)")
-    if not 1 <= samples <= 10**7:
-        raise ParameterError(lambda p: f"{p('samples')}: need 1 to 10000000, got {samples}")
+    from .optimization import check_seed
+
+    check_seed(seed)
+    if not 2 <= samples <= 10**7:  # (one sample has no spread: its statistics would claim a certainty)
+        raise ParameterError(lambda p: f"{p('samples')}: need 2 to 10000000, got {samples}")
     drawn = draw(inputs, samples, method, seed)
     valid = _valid(design, drawn)
     cols = _run(design, {k: v[valid] for k, v in drawn.items()}) if valid.any() else {}
@@ -468,8 +471,8 @@ def run_uq(design: Design, samples: int = 1000, method: str = "lhs", seed: int =
                       float(np.sqrt(p * (1 - p) / m)) if m else float("nan"),
                       {str(k): int(c) for k, c in zip(names, counts)})
     if sensitivity:
-        result.sensitivity, result.sensitivity_samples = sobol(design, inputs, sensitivity_samples or
-                                                               max(256, 1 << max(0, round(np.log2(samples)))), seed)
+        base = max(256, 1 << max(0, round(np.log2(samples)))) if sensitivity_samples is None else sensitivity_samples
+        result.sensitivity, result.sensitivity_samples = sobol(design, inputs, base, seed)
     result.seconds = time.perf_counter() - t0
     return result
 

@@ -115,6 +115,13 @@ def test_library_errors_name_the_calls_parameters_and_the_command_line_its_optio
     with pytest.raises(ParameterError) as err:
         deg.sweep(design, ["lambda_m=2..4:3", "phi_in=1 kV..2 kV:1"])
     assert str(err.value) == "param 'phi_in=1 kV..2 kV:1': need at least 2 points per axis, got 1"
+    for args, says in [(["--sample", "10", "--seed", "-1"], "--seed: must be a whole number from 0 to"),
+                       (["--seed", "3"], "--seed: sets how --sample draws its designs"),
+                       (["--method", "sobol"], "--method: sets how --sample draws its designs"),
+                       (["--log2"], "--from2/--to2/--steps2/--log2 need a second parameter"),
+                       (["--and", "phi_in", "--steps2", "0"], "--steps2: need at least 2 points per axis, got 0")]:
+        res = CliRunner().invoke(app, ["sweep", "lambda_m=2..4:3", "--no-plot", *args])
+        assert res.exit_code == 1 and res.stderr.startswith(f"deg: error: {says}"), (args, res.stderr)
     for spec, says in [("phi_in=1 kV..2 kV:1", "need at least 2 points per axis, got 1"),
                        ("phi_in=1 kV..x:3", "'x' is not one number and one unit"),
                        ("phi_in=-1 kV..2 kV:3:log", "a logarithmic range needs positive ends")]:

@@ -252,6 +252,9 @@ def test_pareto_figure_content():
     (["--vary", "phi_in", "--min-margin", "tension= "], "--min-margin: 'tension= ': give LIMIT=VALUE"),
     (["--vary", "phi_in", "--pareto", "breakdown"], "--pareto: 'breakdown': give LIMIT=LOW..HIGH"),
     (["--vary", "phi_in", "--objective", "power"], "--objective power: the config gives no [cycle.timing]"),
+    (["--vary", "phi_in", "--objective", "efficiency"], "--objective efficiency: the config gives no [cycle.timing]"),
+    (["--vary", "phi_in", "--min-margin", "breakdown=1.2", "--min-margin", "breakdown=1.3"],
+     "--min-margin: breakdown is given twice"),
 ])
 def test_bad_input_is_one_line_exit_1_nothing_written(tmp_path, monkeypatch, args, message):
     monkeypatch.chdir(tmp_path)

@@ -298,7 +298,12 @@ def test_lognormal_and_triangular_inputs_have_their_stated_moments(tmp_path):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda d: deg.uq(d, samples=0), "samples: need 1 to 10000000, got 0"),
+    (lambda d: deg.uq(d, samples=0), "samples: need 2 to 10000000, got 0"),
+    (lambda d: deg.uq(d, samples=1), "samples: need 2 to 10000000, got 1"),  # (one sample has no spread)
+    (lambda d: deg.uq(d, samples=8, seed=-1), "seed: must be a whole number from 0 to 4294967295, got -1"),
+    (lambda d: deg.uq(d, samples=8, sensitivity=True, sensitivity_samples=0),
+     "sensitivity_samples: the base sample must be a power of 2, got 0"),
+    (lambda d: deg.sweep(d, "lambda_m=2..5:3", sample=4, seed=-1), "seed: must be a whole number from 0 to"),
     (lambda d: deg.uq(d, samples=100, sensitivity=True, sensitivity_samples=300),
      "sensitivity_samples: the base sample must be a power of 2, got 300"),
     (lambda d: deg.optimize(d, "phi_in", reliability=0.9, reliability_samples=5),

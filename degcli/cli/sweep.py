@@ -36,8 +36,8 @@ def sweep(
     fmt: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
     no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the figure.")] = False,
     sample: Annotated[Optional[int], typer.Option("--sample", help="Instead of the grid, this many designs sampled in its box (sensitivity studies).")] = None,
-    method: Annotated[str, typer.Option("--method", help="Sampling of --sample: lhs (Latin hypercube), sobol or random.")] = "lhs",
-    seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
+    method: Annotated[Optional[str], typer.Option("--method", help="Sampling of --sample: lhs (Latin hypercube, the default), sobol or random.")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of --sample (default 0).")] = None,
     envelope: Annotated[bool, typer.Option("--envelope", help="Also each design's envelope (the most a cycle within its limits converts) and the fraction of it harvested: a second run of every design.")] = False,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Run the chunks on dask: \"dask\" (threads on this machine) or a dask.distributed scheduler address, tcp://HOST:8786 (the [scale] extra).")] = None,
 ):
@@ -56,8 +56,12 @@ def sweep(
 
     try:
         axes = _axes(design, params, start, stop, steps, log, param2, start2, stop2, steps2, log2)
+        if sample is None and (method is not None or seed is not None):
+            raise ConfigError(f"{'--method' if method is not None else '--seed'}: sets how --sample draws its designs; "
+                              "give --sample N (a grid has neither)")
     except ConfigError as exc:
         fail(exc)
+    method, seed = "lhs" if method is None else method, 0 if seed is None else seed
     progress, stop_bar = progress_bar(0, "designs", enabled=not as_json)
     # a --json document holds every row; a table or a figure alone can do with the summary of a huge sweep
     call = dict(sample=sample, method=method, seed=seed, out_data=out_data, scheduler=scheduler, resume=resume,
@@ -164,9 +168,9 @@ def _axes(design, params, start, stop, steps, log, param2, start2, stop2, steps2
     if param2 is not None:
         if design.resolve(param2) in [design.resolve(a[0]) for a in axes]:
             raise ConfigError(f"--and: {design.resolve(param2)} is already swept")
-        axes.append((param2, start2, stop2, steps2 or steps, log2))
-    elif any(v is not None for v in (start2, stop2, steps2)):
-        raise ConfigError("--from2/--to2/--steps2 need a second parameter (--and)")
+        axes.append((param2, start2, stop2, steps if steps2 is None else steps2, log2))
+    elif any(v is not None for v in (start2, stop2, steps2)) or log2:
+        raise ConfigError("--from2/--to2/--steps2/--log2 need a second parameter (--and)")
     return axes
 
 
