@@ -202,6 +202,24 @@ def test_a_neo_hookean_pure_shear_strip_never_pulls_in():
     assert pull_in(make_membrane("neo_hookean", {"mu": 2e4})).stretch == pytest.approx(2 ** (1 / 3), rel=1e-9)
 
 
+@pytest.mark.parametrize("load_Pa", [0.0, 1e3, 2e4])
+def test_a_pure_shear_strip_under_a_dead_load_smaller_than_its_clamped_pull_rests_below_1(load_Pa):
+    """A strip clamped at lambda2 = 3 carries s1 = mu (1 - 1/9) = 17.8 kPa along 1 at lambda1 = 1 (neo-Hookean): a
+    smaller dead load lets it contract, to s1 = mu (l1 - 1/(l1^3 c^2)) = s_P below 1 (not "the load alone is more
+    than the film holds"); a larger one stretches it above 1."""
+    from degcli.core.margins import pull_in
+
+    from conftest import make_membrane
+
+    mu, c = 2e4, 3.0
+    m = replace(make_membrane("neo_hookean", {"mu": mu}), loading=PureShear(c))
+    p = pull_in(m, dead_stress_Pa=load_Pa)
+    l1 = p.start_stretch
+    assert mu * (l1 - 1.0 / (l1**3 * c**2)) == pytest.approx(load_Pa, abs=1e-9 * mu)
+    assert (l1 < 1.0) == (load_Pa < mu * (1 - 1 / c**2))
+    assert np.isnan(p.stretch)  # (a neo-Hookean strip in pure shear never pulls in)
+
+
 def test_pure_shear_instability_is_the_hessian_over_the_free_variables():
     # force control: D^2 < eps lambda1^4 lambda2^2 W_11 (MODEL.md section 9)
     m = _membrane(PureShear(2.0))

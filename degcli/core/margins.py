@@ -279,12 +279,25 @@ def pull_in(membrane: Membrane, lam_max: float | None = None, scan_points: int =
         return L.stress(m.material, np.asarray(x, float)) - s_P
 
     start = 1.0
-    if s_P > 0:
+    at_one = float(np.ravel(excess(1.0))[0])
+    if at_one < 0.0:  # the load stretches the film: it rests above 1
         grid = np.linspace(1.0, hi, scan_points)
         up = np.flatnonzero((excess(grid)[:-1] < 0) & (excess(grid)[1:] >= 0))
         if not up.size:
             return PullIn(np.nan, np.nan, np.nan, np.nan, s_P, np.nan)
         start = float(find_root(excess, [grid[up[0]]], [grid[up[0] + 1]])[0])
+    elif at_one > 1e-12 * abs(float(np.ravel(m.material.shear_modulus())[0])):
+        # the film carries more than the load at 1 already (a pure-shear strip's clamped width pulls on it): it
+        # rests below 1, where its stress falls to the load
+        hi_b = 1.0
+        for _ in range(60):
+            lo_b = 0.9 * hi_b
+            if float(np.ravel(excess(lo_b))[0]) < 0.0:
+                start = float(find_root(excess, [lo_b], [hi_b])[0])
+                break
+            hi_b = lo_b
+        else:
+            return PullIn(np.nan, np.nan, np.nan, np.nan, s_P, np.nan)
     lam = np.linspace(start * (1.0 + 1e-6), hi, scan_points)
 
     def h(x, idx=None):
