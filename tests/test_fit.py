@@ -178,6 +178,7 @@ def test_write_never_touches_a_file_that_does_not_parse(tmp_path):
     ("stretch,stress\n1.1,2\n1.2,nan\n1.3,4\n1.4,5\n", "line 3, column 'stress': 'nan' is not a finite number"),
     ("stretch,stress_furlong\n1.1,2\n1.2,3\n1.3,4\n", "'furlong' is not a unit of pressure"),
     ("stretch,stress\n", "a header but no data rows"),
+    ("stretch,stress\n1.5,5\n1.9,5,7\n2.5,9\n3,12\n", "line 3 has 3 cells, the header 2"),
 ])
 def test_bad_tensile_data(tmp_path, content, expected):
     p = tmp_path / "d.csv"
@@ -510,3 +511,10 @@ def test_a_breakdown_fit_suggests_the_degree_its_data_support():
     quiet = json.loads(runner.invoke(app, ["fit", "breakdown", str(DATA / "synthetic_vhb4910_breakdown.csv"),
                                            "--degree", "2", "--json"]).stdout)
     assert not any("--degree" in w for w in quiet["warnings"])
+
+
+def test_a_breakdown_field_that_is_not_positive_is_refused(tmp_path):
+    p = tmp_path / "b.csv"
+    p.write_text("stretch,field_MV_per_m\n1,20\n2,30\n3,-5\n4,40\n5,45\n")
+    res = runner.invoke(app, ["fit", "breakdown", str(p)])
+    assert res.exit_code == 1 and res.stderr.strip() == f"deg: error: {p}: line 4: breakdown field -5e+06 is not positive"

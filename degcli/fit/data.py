@@ -73,6 +73,9 @@ def _parse(path, text: str, wanted: dict, wanted_all: dict):
             if base in found:
                 raise DataError(f"{path}: two columns for {base!r} ({header[found[base][0]]!r} and {cell!r})")
             found[base] = (j, unit)
+    for k, row in enumerate(body):  # (a row with more cells than the header: its values belong to no column)
+        if len(row) > len(header) and any(cell.strip() for cell in row[len(header):]):
+            raise DataError(f"{path}: line {line_no[k]} has {len(row)} cells, the header {len(header)}")
     missing = [w for w in wanted if w not in found]
     if missing:
         raise DataError(f"{path}: no column {missing[0]!r} (the header has: {', '.join(h.strip() for h in header)})")
