@@ -134,6 +134,11 @@ def uncertain_inputs(design: Design) -> list[UncertainInput]:
             hi = _value(design, path, entry.high, "high", where, None)
             if not lo < hi:
                 raise ConfigError(f"{where}.high: must exceed low ({lo:g}), got {hi:g}")
+            for key, end in (("low", lo), ("high", hi)):  # (a bounded band wholly of valid designs: a thickness
+                try:  # below 0 is a typo, not a tail to drop)
+                    design.replace(**{path: float(end)})
+                except ConfigError as exc:
+                    raise ConfigError(f"{where}.{key}: {path} = {end:g} is not a valid design: {exc.detail}") from None
             if d == "uniform":
                 frozen, text = stats.uniform(loc=lo, scale=hi - lo), f"uniform {lo:.4g} to {hi:.4g}"
 
