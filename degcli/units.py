@@ -245,5 +245,7 @@ def _pint_scale(unit: str, dimension: str, value) -> float:
     try:
         return float(factor.to(SI_UNITS[dimension]).magnitude)
     except Exception:
+        if dimension == "dimensionless":
+            raise UnitError(f"{_show(value)} is not a pure number (a stretch or a ratio has no unit)") from None
         article = "an" if dimension[0] in "aeiou" else "a"
         raise UnitError(f"{_show(value)} is not {article} {dimension}") from None

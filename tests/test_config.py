@@ -92,6 +92,8 @@ BAD = [
     ("misspelt key", ("lambda_m = 4.0", "lamda_m = 4.0"), "cycle.lamda_m: unknown key (did you mean lambda_m?)"),
     ("misspelt table", ("[geometry]", "[geometri]"), "geometri: unknown key (did you mean geometry?)"),
     ("wrong dimension", ('L1 = "40 mm"', 'L1 = "40 kPa"'), "geometry.L1: '40 kPa' is not a length"),
+    ("a stretch with a unit", ("lambda_m = 4.0", 'lambda_m = "4 mm"'),
+     "cycle.lambda_m: '4 mm' is not a pure number (a stretch or a ratio has no unit)"),
     ("unknown unit", ('L1 = "40 mm"', 'L1 = "40 furlongz"'), "geometry.L1: '40 furlongz' is not a number with a known unit"),
     ("wrong type", ("lambda_m = 4.0", "lambda_m = true"), "cycle.lambda_m:"),
     ("missing key", ('L3 = "1 mm"', ""), "geometry.L3: missing"),
