@@ -266,7 +266,7 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     :data:`MEMORY_LIMIT` need ``out_data``, or ``summary_beyond_memory`` (keep the summary alone: the best
     designs and a subsample of rows). Interrupted by a signal or Ctrl-C, it raises :class:`SweepInterrupted`
     (what was done, and where it is kept)."""
-    from .sweeps import MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
+    from .sweeps import MOST_DESIGNS, MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
 
     from .optimization import check_seed
 
@@ -276,6 +276,10 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     plan = Sample(axes, sample, method, seed) if sample is not None else None
     target = plan if plan is not None else axes
     n = plan.size if plan is not None else grid_size(axes)
+    if plan is None and n > MOST_DESIGNS:
+        raise TooManyDesigns(lambda p: f"{p('param')}: the grid has {n} designs, more than one sweep runs "
+                             f"({MOST_DESIGNS}); give fewer points per axis, or --sample a box", n, MOST_DESIGNS,
+                             "param")
     if max_designs is not None and n > max_designs:
         raise TooManyDesigns(lambda p: f"{p('max_designs')}: {n} designs are more than {max_designs}", n, max_designs)
     in_memory = n <= MEMORY_LIMIT

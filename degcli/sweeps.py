@@ -111,6 +111,9 @@ def make_axis(design: Design, name: str, start=None, stop=None, steps: int = 100
         hi = parse_value(design, path, stop, f"stop{n}")
     if steps < 2:
         raise ParameterError(lambda p: f"{p('steps' + n)}: need at least 2 points per axis, got {steps}")
+    if steps > MOST_DESIGNS:  # (before the axis is built: a billion points are 8 GB)
+        raise ParameterError(lambda p: f"{p('steps' + n)}: {steps} points are more than one sweep runs "
+                             f"({MOST_DESIGNS})")
     if log:
         if lo <= 0 or hi <= 0:
             raise ParameterError(lambda p: f"{p('log' + n)}: a logarithmic range needs positive ends, got {lo:g} to "
@@ -149,6 +152,10 @@ def grid_chunk(axes: list[Axis], start: int, stop: int) -> dict[str, np.ndarray]
     return {a.path: a.values[k] for a, k in zip(axes, sub)}
 
 
+#: the most designs one sweep runs, grid or sample (about a day of the elastic engine on two cores: beyond it a
+#: count is a typo, STEPS for LOW)
+MOST_DESIGNS = 10**8
+
 #: sampling methods of a box: scipy.stats.qmc's Latin hypercube and Sobol sequence, or plain random
 SAMPLE_METHODS = ("lhs", "sobol", "random")
 
@@ -169,8 +176,8 @@ class Sample:
 
         if self.method not in SAMPLE_METHODS:
             raise ParameterError(lambda p: f"{p('method')}: {self.method!r} is not one of {', '.join(SAMPLE_METHODS)}")
-        if not 1 <= self.size <= 10**8:
-            raise ParameterError(lambda p: f"{p('sample')}: need 1 to 100000000 designs, got {self.size}")
+        if not 1 <= self.size <= MOST_DESIGNS:
+            raise ParameterError(lambda p: f"{p('sample')}: need 1 to {MOST_DESIGNS} designs, got {self.size}")
         d = len(self.axes)
         if self.method == "lhs":
             u = qmc.LatinHypercube(d=d, seed=self.seed).random(self.size)

@@ -119,7 +119,10 @@ def test_library_errors_name_the_calls_parameters_and_the_command_line_its_optio
                        (["--seed", "3"], "--seed: sets how --sample draws its designs"),
                        (["--method", "sobol"], "--method: sets how --sample draws its designs"),
                        (["--log2"], "--from2/--to2/--steps2/--log2 need a second parameter"),
-                       (["--and", "phi_in", "--steps2", "0"], "--steps2: need at least 2 points per axis, got 0")]:
+                       (["--and", "phi_in", "--steps2", "0"], "--steps2: need at least 2 points per axis, got 0"),
+                       (["--and", "phi_in", "--steps2", "200000000"], "--steps2: 200000000 points are more than one"),
+                       (["phi_in=1 kV..3 kV:100000", "L3=1 mm..2 mm:100000"],
+                        "PARAM: the grid has 30000000000 designs, more than one sweep runs (100000000)")]:
         res = CliRunner().invoke(app, ["sweep", "lambda_m=2..4:3", "--no-plot", *args])
         assert res.exit_code == 1 and res.stderr.startswith(f"deg: error: {says}"), (args, res.stderr)
     for spec, says in [("phi_in=1 kV..2 kV:1", "need at least 2 points per axis, got 1"),
