@@ -175,11 +175,20 @@ class LimitsReport:
 
 def dead_load_stress(design: Design, dead_load) -> float:
     """The nominal stress [Pa] of a dead load (equal-biaxial, or along 1 of a strip): a force per edge
-    ("2 N", F = s_P L2 L3) or a nominal stress ("10 kPa"); numbers are newtons. Raises ConfigError."""
+    ("2 N", F = s_P L2 L3) or a nominal stress ("10 kPa"); numbers are newtons, but text needs its unit (a bare
+    "2" could be either). Raises ConfigError."""
     from .errors import ParameterError
     from .units import UnitError, parse_quantity
 
     g = design.config.geometry
+    if isinstance(dead_load, str):
+        try:
+            bare = np.isfinite(float(dead_load))
+        except ValueError:
+            bare = False
+        if bare:
+            raise ParameterError(lambda p: f"{p('dead_load')}: {dead_load!r} has no unit; give a force per edge "
+                                 f"(\"{dead_load.strip()} N\") or a nominal stress (\"{dead_load.strip()} kPa\")")
     if g.kind != "sheet":
         raise ParameterError(lambda p: f"{p('dead_load')}: a {g.kind} is loaded by a pressure; give "
                              f"{p('pressure')} instead")

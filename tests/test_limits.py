@@ -214,7 +214,7 @@ def test_limits_cli_dead_load(tmp_path):
     assert "under a dead load of 0.5 N per edge" in res.stdout
 
 
-@pytest.mark.parametrize("value", ["2 kV", "-1 N", "nan", "inf kPa", "abc"])
+@pytest.mark.parametrize("value", ["2 kV", "-1 N", "nan", "inf kPa", "abc", "2"])
 def test_limits_cli_bad_dead_load(value):
     res = runner.invoke(app, ["limits", "--dead-load", value])
     assert res.exit_code == 1
