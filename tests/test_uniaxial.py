@@ -810,3 +810,21 @@ def test_the_envelope_of_a_strip_that_turns_unstable_with_no_charge_is_finite(tm
     assert doc["envelope_J"] == pytest.approx(0.267106, rel=2e-6)
     assert doc["energy_J"]["harvested"] == pytest.approx(doc["envelope_J"], rel=1e-12)
     assert abs(doc["balance_residual"]) < 1e-9 and doc["within_limits"] is False
+
+
+def test_an_uncharged_strip_whose_force_falls_with_its_stretch_is_unstable_under_force_control():
+    """Ogden alpha = 0.5: along the uncharged strip dW_1/dl1 < 0 past about 3.5 (W_11 W_22 - W_12^2 < 0 with W_22 > 0),
+    where a dead load cannot hold the stretch even with no charge: under force control the instability's curve is
+    below 0 there, and uncharged states fail; under stretch control they are stable."""
+    from degcli.core import margins
+
+    m = replace(make_membrane("ogden", {"mu": [30e3], "alpha": [0.5]}, n=1), loading=UNIAXIAL)
+    lam = np.array([2.0, 3.0, 4.0, 6.0])[:, None]
+    w = m.material.planar(lam, lam**-0.5, 2, False)
+    falls = (w[3] * w[5] - w[4] ** 2 < 0).ravel()
+    assert list(falls) == [False, False, True, True] and np.all(w[5] > 0)
+    force = np.array([True])
+    assert list((limits.emi_boundary_sq(m, lam, force) < 0).ravel()) == list(falls)
+    s = margins.slacks(m, lam, np.zeros((4, 1)), force=force)[limits.INSTABILITY].ravel()
+    assert list(s == -1.0) == list(falls) and np.all(np.isinf(s[~falls]))
+    assert np.all(np.isinf(margins.slacks(m, lam, np.zeros((4, 1)), force=np.array([False]))[limits.INSTABILITY]))

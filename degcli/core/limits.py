@@ -222,7 +222,11 @@ def _emi_sq_at(material, permittivity_F_per_m, l1, l2, force=None):
         c = w11 * w22 - w12 * w12
         with np.errstate(invalid="ignore"):
             root = (-b - np.sqrt(b * b - 4.0 * a * c)) / (2.0 * a)  # a < 0: the positive root where c > 0
-        both = np.where(c > 0, np.minimum(X, root), np.minimum(X, 0.0))
+        # (c <= 0: unstable with no charge under force control, its force falling with the stretch: below 0, in Pa
+        # as X is, through 0 where c is)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            below = c / (np.abs(w11) + np.abs(w22))
+        both = np.where(c > 0, np.minimum(X, root), np.minimum(X, np.where(np.isfinite(below), below, 0.0)))
         X = np.where(np.broadcast_to(np.asarray(force, bool), np.shape(X)), both, X)
     return permittivity_F_per_m * (l1 * l2) ** 2 * X
 
