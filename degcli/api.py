@@ -276,7 +276,8 @@ def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = Fa
 
 def _optimisation_inputs(design, vary, margins, shape, seed):
     from .errors import ParameterError, worded
-    from .optimization import check_seed, parse_margins, parse_variables
+    from .optimization import parse_margins, parse_variables
+    from .sweeps import check_seed
 
     check_seed(seed)
     design = _as_design(design)

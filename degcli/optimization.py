@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import ConfigError, ParameterError, worded
 from .design import Design
-from .sweeps import Axis, check_axes, default_range, parse_value
+from .sweeps import Axis, check_axes, check_seed, default_range, parse_value
 from .units import UnitError, parse_quantity
 
 #: objective name -> (description, unit, CycleResult attribute)
@@ -209,12 +209,6 @@ def with_margins(design: Design, margins: list[Margin], parameter: str = "margin
         return design.replace(**changes)
     except ConfigError as exc:
         raise ParameterError(lambda p, exc=exc: f"{p(parameter)}: {worded(exc.detail, p)}") from None
-
-
-def check_seed(seed) -> None:
-    """ConfigError unless seed is a valid seed of the search."""
-    if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**32):
-        raise ParameterError(lambda p: f"{p('seed')}: must be a whole number from 0 to {2**32 - 1}, got {seed!r}")
 
 
 @dataclass

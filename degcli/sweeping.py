@@ -268,7 +268,7 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     (what was done, and where it is kept)."""
     from .sweeps import MOST_DESIGNS, MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
 
-    from .optimization import check_seed
+    from .sweeps import check_seed
 
     check_seed(seed)
     axes = sweep_axes(design, param, start, stop, steps, log)
@@ -278,7 +278,7 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     n = plan.size if plan is not None else grid_size(axes)
     if plan is None and n > MOST_DESIGNS:
         raise TooManyDesigns(lambda p: f"{p('param')}: the grid has {n} designs, more than one sweep runs "
-                             f"({MOST_DESIGNS}); give fewer points per axis, or --sample a box", n, MOST_DESIGNS,
+                             f"({MOST_DESIGNS}); give fewer points per axis, or {p('sample')} a box", n, MOST_DESIGNS,
                              "param")
     if max_designs is not None and n > max_designs:
         raise TooManyDesigns(lambda p: f"{p('max_designs')}: {n} designs are more than {max_designs}", n, max_designs)

@@ -156,6 +156,12 @@ def grid_chunk(axes: list[Axis], start: int, stop: int) -> dict[str, np.ndarray]
 #: count is a typo, STEPS for LOW)
 MOST_DESIGNS = 10**8
 
+def check_seed(seed) -> None:
+    """ParameterError unless seed is a valid seed (of a sample, a search, a draw of uncertain inputs)."""
+    if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**32):
+        raise ParameterError(lambda p: f"{p('seed')}: must be a whole number from 0 to {2**32 - 1}, got {seed!r}")
+
+
 #: sampling methods of a box: scipy.stats.qmc's Latin hypercube and Sobol sequence, or plain random
 SAMPLE_METHODS = ("lhs", "sobol", "random")
 

@@ -453,7 +453,7 @@ def run_uq(design: Design, samples: int = 1000, method: str = "lhs", seed: int =
     inputs = uncertain_inputs(design)
     if not inputs:
         raise ConfigError(f"{design.source}: no [[uncertainty]] entries; give at least one (see docs/uq.md)")
-    from .optimization import check_seed
+    from .sweeps import check_seed
 
     check_seed(seed)
     if not 2 <= samples <= 10**7:  # (one sample has no spread: its statistics would claim a certainty)
