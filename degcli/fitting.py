@@ -333,11 +333,11 @@ def fit_breakdown(data, degree: int = 3, write=None) -> FitReport:
     if degree > 0:
         require_spread(_name(data), cols["stretch"].values, "stretch")
     lam, E = cols["stretch"].values, cols["field"].values
-    for what, arr in (("stretch", lam), ("breakdown field", E)):  # (a field that breaks a film is a magnitude)
+    for what, arr, unit in (("stretch", lam, ""), ("breakdown field", E, " V/m")):  # (a field is a magnitude)
         bad = arr <= 0
         if bad.any():
             k = int(bad.argmax())
-            raise ConfigError(f"{_name(data)}: line {line_no[k]}: {what} {arr[k]:.6g} is not positive")
+            raise ConfigError(f"{_name(data)}: line {line_no[k]}: {what} {arr[k]:.6g}{unit} is not positive")
     fit = fit_polynomial(lam, E, degree)
     doc = {"model": "breakdown_polynomial",
            "parameters": {"coefficients": fit.coefficients_V_per_m, "stretch_range": list(fit.stretch_range)},

@@ -517,4 +517,4 @@ def test_a_breakdown_field_that_is_not_positive_is_refused(tmp_path):
     p = tmp_path / "b.csv"
     p.write_text("stretch,field_MV_per_m\n1,20\n2,30\n3,-5\n4,40\n5,45\n")
     res = runner.invoke(app, ["fit", "breakdown", str(p)])
-    assert res.exit_code == 1 and res.stderr.strip() == f"deg: error: {p}: line 4: breakdown field -5e+06 is not positive"
+    assert res.exit_code == 1 and res.stderr.strip() == f"deg: error: {p}: line 4: breakdown field -5e+06 V/m is not positive"

@@ -207,3 +207,16 @@ def test_a_resume_with_nothing_to_resume_does_not_replace_a_file(tmp_path, name,
     assert "precious" not in (target.read_text(errors="replace") if target.is_file() else "")
     fresh = tmp_path / ("new_" + name)
     assert CliRunner().invoke(app, [*args[:5], str(fresh), *args[6:]]).exit_code == 0 and fresh.exists()
+
+
+def test_a_resume_asks_about_the_csv_in_its_way_not_its_own_data_file(tmp_path):
+    """A real resume (an interrupted sweep waits) with an existing --csv: the refusal names --csv, not the --out-data
+    file the resume rewrites; what was done is kept."""
+    code, _ = interrupt(tmp_path, "big.parquet", signal.SIGKILL, 0.0, until="part-*.arrow", slow=True)
+    assert code == -signal.SIGKILL
+    work = tmp_path / ".big.parquet.partial"
+    before = sorted(p.name for p in work.iterdir())
+    (tmp_path / "x.csv").write_text("precious\n")
+    res = deg(*sweep_args("big.parquet", "--resume", "--csv", "x.csv"), cwd=tmp_path)
+    assert res.returncode == 1 and res.stderr.startswith("deg: error: --csv: ") and "--out-data" not in res.stderr
+    assert (tmp_path / "x.csv").read_text() == "precious\n" and sorted(p.name for p in work.iterdir()) == before

@@ -192,10 +192,9 @@ class CycleResult:
 
     @property
     def efficiency(self):
-        """Electrical energy out (net) / mechanical work in (net) per cycle [-]: nan when no work goes in, or when
-        electrical energy goes in too (a cycle that converts nothing and loses both: no ratio of a generator's)."""
+        """Electrical energy out (net) / mechanical work in (net) per cycle [-] (nan when no work goes in)."""
         w = self.mechanical_net_J
-        return np.where(self.harvested_J >= 0, self.harvested_J, np.nan) / np.where(w > 0, w, np.nan)
+        return self.harvested_J / np.where(w > 0, w, np.nan)
 
     @property
     def harvested_J_per_m3(self):
