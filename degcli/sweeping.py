@@ -360,10 +360,11 @@ def _file_sink(design, target, out_data, scheduler, resume: bool, force: bool, e
         raise ParameterError(lambda p: f"{p('out_data')}: an interrupted sweep to {out_data} is in "
                              f"{work_folder(out_data)} ({left['done']} designs done); add {p('resume')} to go on, "
                              f"or {p('force')} to start over")
-    if resume and left is None and out_data.exists() and not force:  # (nothing to go on with: the file is another's)
-        raise OutputExists(lambda p: f"{p('resume')}: there is no interrupted sweep to {out_data} to go on with (no "
-                           f"{work_folder(out_data)}), and {out_data} exists; pass {p('force')} to replace it",
-                           out_data)
+    if resume and left is None and out_data.exists() and not force:
+        # nothing to go on with: the file is another's, or a finished sweep's (refused, not asked about: a resume
+        # was asked for, not a replacement)
+        raise ParameterError(lambda p: f"{p('resume')}: there is no interrupted sweep to {out_data} to go on with "
+                             f"(no {work_folder(out_data)}), and {out_data} exists; pass {p('force')} to replace it")
     if not (resume and left is not None):  # a resume replaces what its run would have
         refuse_existing(out_data, force, "out_data", folder_ok=sink.parts)
     return sink

@@ -194,13 +194,13 @@ def test_a_resume_with_nothing_to_resume_does_not_replace_a_file(tmp_path, name,
     args = ["sweep", str(ROOT / "configs" / "vhb4910.toml"), "lambda_m=2..5:5", "--no-plot", "--out-data", str(target),
             "--resume", *scheduler]
     res = CliRunner().invoke(app, args)
-    assert res.exit_code == 1 and "exists" in res.stderr and res.stderr.count("\n") == 1, res.stderr
-    assert target.read_text() == "precious\n"
+    assert res.exit_code == 1 and res.stderr.startswith("deg: error: --resume: there is no interrupted sweep to")
+    assert res.stderr.count("\n") == 1 and target.read_text() == "precious\n"
     from degcli.design import Design
-    from degcli.errors import OutputExists
+    from degcli.errors import ParameterError
     from degcli.sweeping import sweep
 
-    with pytest.raises(OutputExists, match="no interrupted sweep"):
+    with pytest.raises(ParameterError, match="resume: there is no interrupted sweep"):
         sweep(Design.load(ROOT / "configs" / "vhb4910.toml"), "lambda_m=2..5:5", out_data=target, resume=True)
     assert target.read_text() == "precious\n"
     assert CliRunner().invoke(app, args + ["--force"]).exit_code == 0 and target.exists()

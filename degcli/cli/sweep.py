@@ -67,11 +67,9 @@ def sweep(
     call = dict(sample=sample, method=method, seed=seed, out_data=out_data, scheduler=scheduler, resume=resume,
                 envelope=envelope, max_designs=min(JSON_LIMIT, MEMORY_LIMIT) if as_json else None, csv=csv_path,
                 summary_beyond_memory=not as_json, progress=progress)
-    # a resume replaces what its run would have: --out-data is asked about only where there is nothing to resume
-    resuming = resume and out_data is not None and _interrupted(out_data)
-    try:
+    try:  # a resume replaces what its run would have (and refuses a file with nothing to resume): not asked about
         result = asking_to_replace(lambda f: run_sweep(design, axes, force=f, **call), force,
-                                   [(None if resuming else out_data, "--out-data", True), (csv_path, "--csv", False)])
+                                   [(None if resume else out_data, "--out-data", True), (csv_path, "--csv", False)])
     except TooManyDesigns as exc:
         if exc.parameter == "max_designs":
             fail(f"--json: {exc.designs} designs are too many for one JSON document (at most "
@@ -148,13 +146,6 @@ def sweep(
         warn(w)
     for f in figures:
         con.print(f"saved {esc(f)}")
-
-
-def _interrupted(out_data: Path) -> bool:
-    """Whether an interrupted sweep to out_data waits to be resumed."""
-    from ..sinks import interrupted_sweep
-
-    return interrupted_sweep(Path(out_data)) is not None
 
 
 def _axes(design, params, start, stop, steps, log, param2, start2, stop2, steps2, log2) -> list:
