@@ -242,10 +242,16 @@ def dead_load(design, load):
     """The film's voltage-controlled pull-in under a dead load (as ``deg limits --dead-load``): ``load`` a
     force per edge ("2 N") or a nominal stress ("10 kPa"); a balloon or a diaphragm under a held pressure
     instead ("500 Pa", as ``deg limits --pressure``). Returns the :class:`~degcli.core.margins.PullIn`."""
+    from .errors import ParameterError
+
     design = _as_design(design)
-    if design.config.geometry.kind != "sheet":
-        return check_limits(design, pressure=load).pull_in
-    return check_limits(design, dead_load=load).pull_in
+    try:
+        if design.config.geometry.kind != "sheet":
+            return check_limits(design, pressure=load).pull_in
+        return check_limits(design, dead_load=load).pull_in
+    except ParameterError as exc:  # (the load is this function's ``load``, whichever way check_limits takes it)
+        raise ParameterError(lambda p, w=exc.words: w.worded(
+            lambda name: p("load") if name in ("dead_load", "pressure") else p(name))) from None
 
 
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,

@@ -221,3 +221,9 @@ def test_dead_load_is_the_pull_in_of_deg_limits():
     assert p.stretch == doc["stretch"] and p.voltage_V == doc["voltage_V"] and p.dead_stress_Pa == doc["dead_load_Pa"]
     held = deg.dead_load(Path(__file__).resolve().parents[1] / "configs" / "diaphragm.toml", "500 Pa")
     assert held.pressure_Pa == 500.0 and held.stretch > held.start_stretch
+    # a bad load is named as this function's own keyword, whichever way deg limits takes it
+    for design, load in ((deg.load(), "2"), (deg.load(), "-1 N"),
+                         (Path(__file__).resolve().parents[1] / "configs" / "diaphragm.toml", "2 N")):
+        with pytest.raises(deg.ParameterError) as err:
+            deg.dead_load(design, load)
+        assert str(err.value).startswith("load: "), str(err.value)
