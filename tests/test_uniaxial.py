@@ -754,7 +754,7 @@ def test_a_cycle_without_a_state_at_c_says_so_in_every_output(tmp_path, shape):
     r = CliRunner().invoke(app, ["cycle", "run", str(cfg), "--out", str(tmp_path / "figs")])
     assert r.exit_code == 0, r.output
     assert "nan" not in r.output and "n/a" in r.output
-    assert "peak voltage and true field: n/a (a leg of the cycle has no state)" in r.output
+    assert "peak voltage and true field: n/a (not every state of the cycle exists)" in r.output
     assert "energy balance residual (mechanical net + electrical net, relative): n/a" in r.output
     if shape == "seed":
         assert "no state:" in r.output  # (the note, wrapped in its column)

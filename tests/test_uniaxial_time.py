@@ -213,6 +213,9 @@ def test_a_charge_no_width_holds_fails_the_design():
     assert not r.steady_found[0] and np.isnan(r.displacement["c"][0])
     assert not verdict(r).within_limits[0]
     assert "instability" in [c.limit for c in verdict(r).violations(0)]
+    # its peak voltage is not known (the last trace, which did not settle, is not the cycle's)
+    values, legs, stretches = r.peaks()["voltage_V"]
+    assert np.isnan(values[0]) and legs[0] == -1 and np.isnan(stretches[0])
 
 
 def test_a_first_cycle_no_width_holds_has_no_states_either():

@@ -65,7 +65,7 @@ def run(
     con.print(energy_table(run.result, doc))
     p = doc["peak"]
     if p["voltage_V"] is None:  # a leg without states: no peak to size the insulation from
-        con.print("peak voltage and true field: n/a (a leg of the cycle has no state)")
+        con.print("peak voltage and true field: n/a (not every state of the cycle exists)")
     else:
         con.print(f"peak voltage {p['voltage_V'] / 1e3:.4g} kV on {esc(p['voltage_leg'])} (stretch "
                   f"{p['voltage_stretch']:.4g}); peak true field {p['true_field_V_per_m'] / 1e6:.4g} MV/m on "

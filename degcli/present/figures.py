@@ -582,7 +582,7 @@ def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt
     """Save both cycle figures of design i into out_dir; returns their paths."""
     e = float(result.harvested_J[i])
     title = (f"{config_name}: harvested {e * 1e3:.4g} mJ per cycle" if np.isfinite(e) else
-             f"{config_name}: no cycle (a leg has no state)")
+             f"{config_name}: no cycle (not every state of it exists; see the verdict)")
     paths = [
         save_figure(stress_stretch(result, i=i, title=title).figure, Path(out_dir) / f"stress_stretch.{fmt}"),
         save_figure(voltage_charge(result, i=i, title=title).figure, Path(out_dir) / f"voltage_charge.{fmt}"),
@@ -591,8 +591,9 @@ def save_cycle_figures(result: CycleResult, config_name: str, out_dir: Path, fmt
         paths.append(save_figure(pressure_volume(result, i=i, title=title).figure,
                                  Path(out_dir) / f"pressure_volume.{fmt}"))
     if hasattr(result, "time_series"):
-        f = float(result.frequency_Hz[i])
-        title_t = f"{config_name}: the periodic steady state at {f:.4g} Hz, {float(result.power_W[i]) * 1e3:.4g} mW"
+        f, power = float(result.frequency_Hz[i]), float(result.power_W[i])
+        title_t = (f"{config_name}: the periodic steady state at {f:.4g} Hz, {power * 1e3:.4g} mW" if np.isfinite(power)
+                   else f"{config_name}: at {f:.4g} Hz, no cycle (not every state of it exists; see the verdict)")
         paths.append(save_figure(time_series(result, i=i, title=title_t)[0].figure, Path(out_dir) / f"time_series.{fmt}"))
     return paths
 

@@ -177,7 +177,7 @@ def peak_rows(result: CycleResult, i: int = 0) -> dict:
     for key, (values, legs, stretches) in result.peaks().items():
         name = key.removesuffix("_V").removesuffix("_V_per_m")
         out[key] = json_value(values[i])
-        out[f"{name}_leg"] = result.legs[int(legs[i])].name if legs[i] >= 0 else None  # (not known: a leg has no state)
+        out[f"{name}_leg"] = result.legs[int(legs[i])].name if legs[i] >= 0 else None  # (not known: a state is not there)
         out[f"{name}_stretch"] = json_value(stretches[i])
     return out
 

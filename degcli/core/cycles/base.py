@@ -325,6 +325,8 @@ class CycleResult:
         has no state (a free width at a voltage it cannot hold): its peak is not known."""
         n = self.size
         missing = np.zeros(n, bool)
+        for key in self.displacement:  # (a state that is not there: the legs about it are not the cycle's either)
+            missing |= np.broadcast_to(np.isnan(self.displacement[key]), (n,))
         best = {"voltage_V": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)],
                 "true_field_V_per_m": [np.full(n, -np.inf), np.zeros(n, int), np.full(n, np.nan)]}
         cols = np.arange(n)
