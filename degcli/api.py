@@ -250,8 +250,7 @@ def dead_load(design, load):
             return check_limits(design, pressure=load).pull_in
         return check_limits(design, dead_load=load).pull_in
     except ParameterError as exc:  # (the load is this function's ``load``, whichever way check_limits takes it)
-        raise ParameterError(lambda p, w=exc.words: w.worded(
-            lambda name: p("load") if name in ("dead_load", "pressure") else p(name))) from None
+        raise exc.renamed(lambda p, name: p("load") if name in ("dead_load", "pressure") else p(name)) from None
 
 
 def sweep(design, param, start=None, stop=None, steps: int = 100, log: bool = False, progress=None,

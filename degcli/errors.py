@@ -80,6 +80,11 @@ class ParameterError(ConfigError):
     def worded(self, name=keyword) -> str:
         return self.words.worded(name)
 
+    def renamed(self, rename) -> "ParameterError":
+        """The same message about other parameters: ``rename(p, name)`` words each parameter it names, ``p``
+        the caller's naming (a function that takes a value in for another, as ``dead_load``'s ``load``)."""
+        return ParameterError(lambda p, w=self.words: w.worded(lambda name: rename(p, name)))
+
     def __reduce__(self):  # a subclass's attributes too (``path``, ...)
         return (_rebuilt, (type(self), self.words, self.__dict__))
 

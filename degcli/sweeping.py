@@ -246,8 +246,7 @@ def sweep_axes(design: Design, param, start=None, stop=None, steps: int = 100, l
             if not isinstance(source, str) or "=" not in source:
                 raise
             # (a range given in the spec itself: its message names the spec, not the options of a classic axis)
-            raise ParameterError(lambda p, w=exc.words, s=source: w.worded(lambda _name: f"{p('param')} {s!r}")) \
-                from None
+            raise exc.renamed(lambda p, _name: f"{p('param')} {source!r}") from None
     paths = [a.path for a in axes]
     for k, path in enumerate(paths):
         if path in paths[:k]:
@@ -266,9 +265,8 @@ def sweep(design: Design, param, start=None, stop=None, steps: int = 100, log: b
     :data:`MEMORY_LIMIT` need ``out_data``, or ``summary_beyond_memory`` (keep the summary alone: the best
     designs and a subsample of rows). Interrupted by a signal or Ctrl-C, it raises :class:`SweepInterrupted`
     (what was done, and where it is kept)."""
-    from .sweeps import MOST_DESIGNS, MemorySink, Sample, best_index, check_axes, grid_size, spread_indices, stream_sweep
-
-    from .sweeps import check_seed
+    from .sweeps import (MOST_DESIGNS, MemorySink, Sample, best_index, check_axes, check_seed, grid_size,
+                         spread_indices, stream_sweep)
 
     check_seed(seed)
     axes = sweep_axes(design, param, start, stop, steps, log)
