@@ -404,55 +404,58 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
             w2 = np.array(w2)
             w2.ravel()[rest] = one[0].material.planar(lam.ravel()[rest], l2f.ravel()[rest], 1, False)[2]
     d2 = np.where(finite, eps * lam * lam * (l2f * l2f * l2f) * np.maximum(w2, 0.0), np.inf)
+    l20 = L.uncharged_transverse(lam)  # (where a root is pinned, and the width of the uncharged states)
     if name == TENSION:  # the residual at the uncharged width is its slack: not positive there, the root is that width
-        d2, l2 = _slack_tension(m, lam, bounds, l2, d2, one)
+        d2, l2 = _slack_tension(m, lam, l20, bounds, l2, d2, one)
     if name == INSTABILITY:  # likewise an uncharged strip already unstable: the curve continues below 0
-        d2 = _unstable_uncharged(m, lam, force, l2, d2, one)
+        d2 = _unstable_uncharged(m, lam, l20, force, l2, d2, one)
     if name == OUTPUT_VOLTAGE:
         d2 = np.where(np.isnan(bounds.output_voltage_V), np.inf, d2)
     if np.all(np.isfinite(d2)) and np.shape(l2) == np.shape(d2):  # the states on the curve: lambda2 is known
         D = np.sqrt(np.maximum(d2, 0.0))
         # (where the curve allows no charge the state there is the uncharged one, whatever width the root has: a
         # film whose charged states narrow it, W_2 < 0 above the uncharged width)
-        m.remember_transverse(lam, D, np.where(D == 0, L.uncharged_transverse(lam), l2))
+        m.remember_transverse(lam, D, np.where(D == 0, l20, l2))
     return d2, l2, residual, order
 
 
-def _unstable_uncharged(m: Membrane, lam, force, l2, d2, one=None):
+def _pinned(lam, l20, l2):
+    """The points of a one-film grid whose root is pinned at the uncharged width l20 (flat indices), with their
+    stretches and that width (the only points where a curve can continue below 0)."""
+    pinned = np.flatnonzero(l2 == l20)
+    return pinned, lam.ravel()[pinned], l20.ravel()[pinned]
+
+
+def _unstable_uncharged(m: Membrane, lam, l20, force, l2, d2, one=None):
     """The instability's D^2 continued below 0 where even the uncharged strip is unstable (its residual not
-    positive at the uncharged width, where the root search pins lambda2): :func:`_emi_sq_at` there
+    positive at the uncharged width l20, where the root search pins lambda2): :func:`_emi_sq_at` there
     [C^2/m^4]. Only the pinned points are evaluated where the designs are ``one`` film."""
-    l20 = m.loading.uncharged_transverse(lam)
     if one is None:
         below = _emi_sq_at(m.material, m.permittivity_F_per_m, lam, l20, force)
         return np.where((l2 == l20) & (below < 0), below, d2)
-    film, force_one = one[0], one[2]
-    pinned = np.flatnonzero(l2 == l20)
+    pinned, p, p2 = _pinned(lam, l20, l2)
     if not pinned.size:
         return d2
-    p, p2 = lam.ravel()[pinned], l20.ravel()[pinned]
-    below = _emi_sq_at(film.material, film.permittivity_F_per_m, p, p2, force_one)
+    below = _emi_sq_at(one[0].material, one[0].permittivity_F_per_m, p, p2, one[2])
     d2 = np.array(d2)
     d2.ravel()[pinned[below < 0]] = below[below < 0]
     return d2
 
 
-def _slack_tension(m: Membrane, lam, bounds, l2, d2, one=None):
-    """The tension curve (D^2, lambda2) continued where the uncharged strip is slack (W_1 - s_min <= 0 at l1^-1/2,
-    where the root search pins lambda2): eps a^2 l1 (W_1 - s_min) there, below 0 [C^2/m^4, -]. A slack strip's
-    tension residual is not positive at its uncharged width, so only the pinned points can be slack: where the
-    designs are ``one`` film (:func:`_one_film`), only they are evaluated."""
-    l20 = m.loading.uncharged_transverse(lam)
+def _slack_tension(m: Membrane, lam, l20, bounds, l2, d2, one=None):
+    """The tension curve (D^2, lambda2) continued where the uncharged strip is slack (W_1 - s_min <= 0 at its
+    uncharged width l20, where the root search pins lambda2): eps a^2 l1 (W_1 - s_min) there, below 0 [C^2/m^4, -].
+    A slack strip's tension residual is not positive at its uncharged width, so only the pinned points can be
+    slack: where the designs are ``one`` film (:func:`_one_film`), only they are evaluated."""
     if one is None:
         slack = m.material.planar(lam, l20, 1, False)[1] - bounds.min_stress_Pa
         on = slack <= 0
         return np.where(on, m.permittivity_F_per_m * lam * lam * l20 * l20 * lam * slack, d2), np.where(on, l20, l2)
-    film, b = one[0], one[1]
-    pinned = np.flatnonzero(l2 == l20)
+    pinned, p, p2 = _pinned(lam, l20, l2)
     if not pinned.size:
         return d2, l2
-    p, p2 = lam.ravel()[pinned], l20.ravel()[pinned]
-    slack = film.material.planar(p, p2, 1, False)[1] - b.min_stress_Pa
+    film = one[0]
+    slack = film.material.planar(p, p2, 1, False)[1] - one[1].min_stress_Pa
     on = slack <= 0
     d2 = np.array(d2)
     d2.ravel()[pinned[on]] = (film.permittivity_F_per_m * p * p * p2 * p2 * p * slack)[on]
