@@ -532,34 +532,33 @@ class Uniaxial(Loading):
             out = np.where(np.asarray(sign_at_start) > 0, out, self.uncharged_transverse(x1.reshape(shape)))
         return out
 
-    def tabulated_first_root(self, material, l1, residual, order, exact, key, with_stress=False):
+    def tabulated_first_root(self, material, l1, residual, order, exact, key):
         """:meth:`first_root` of ``residual(l1, l2, w)`` at driven stretches of one film (the material's
         parameters and the residual's the same at every point, so the root is a function of l1 alone), from a
         :class:`RootTable` of it (``exact``: the first roots at 1-D points). ``key``: what the residual reads
         (its film, its bounds, its limit), under which this process keeps the table for the next call (an
         optimiser's every generation, a sweep's every chunk), extended where a call reaches beyond it. The
         table's nodes are the multiples of TABLE_STEP, so a stretch's root does not depend on which calls came
-        before [-]. with_stress: (the roots, W_2 at them where the table gave them, else nan: :meth:`RootTable.roots`;
+        before. Returns (the roots [-], W_2 at them where the table gave them, else nan [Pa]: :meth:`RootTable.roots`;
         None where the table gave none)."""
         l1 = _a(l1)
         q = l1.ravel()
         fin = np.isfinite(q) & (q > 0)
         if not fin.any():
-            return (exact(l1), None) if with_stress else exact(l1)
+            return exact(l1), None
         # a node beyond each end: every stretch lies inside its own call's table, whatever the rounding of
         # q / TABLE_STEP (so a stretch gets the same root from every table that holds it)
         k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)) - 1, 1)
         k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP)) + 1
         if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table: the same every time)
-            return (exact(l1), None) if with_stress else exact(l1)
+            return exact(l1), None
         table = _TABLES.get(key)
         if table is None or not (table.k0 <= k0 and k1 <= table.k1):
             if table is not None and max(k1, table.k1) - min(k0, table.k0) <= self.TABLE_NODES:
                 k0, k1 = min(k0, table.k0), max(k1, table.k1)  # the one kept, extended
             table = RootTable.build(self, material, residual, order, exact, k0, k1)
             _TABLES.put(key, table)
-        roots, w2 = table.roots(material, l1, residual, order, exact)
-        return (roots, w2) if with_stress else roots
+        return table.roots(material, l1, residual, order, exact)
 
     def max_stretch(self, material):
         top = material.max_stretch()
@@ -580,11 +579,12 @@ class RootTable:
     """A free width's limit curve, lambda2(lambda1), for one film (:meth:`Uniaxial.tabulated_first_root`):
     exact first roots at the stretches k TABLE_STEP for k = k0 .. k1, their slopes -r_1 / r_2 (times the
     step) and r_2 from the residual's partial derivatives, and which intervals are regular (a finite root
-    above the uncharged width at both ends, or at it where the residual vanishes there, the midpoint's exact root met by the cubic Hermite interpolant
-    to TABLE_RTOL). A point of a regular interval gets the interpolant polished by Newton's method (r_2
-    interpolated), kept where the first step is below TABLE_STEP_RTOL and a step's error (its size times
-    r_2's relative error, measured at the interval's midpoint: about 1e-5, more near a lock) is below
-    rounding, after one step or two. Every other point: the exact root."""
+    above the uncharged width at both ends, or at it where the residual vanishes there, the midpoint's exact
+    root met by the cubic Hermite interpolant to TABLE_RTOL). A point of a regular interval gets the
+    interpolant polished by Newton's method (r_2 interpolated), kept where the first step is below
+    TABLE_STEP_RTOL and a step's error (its size times r_2's relative error, measured at the interval's
+    midpoint: about 1e-5, more near a lock) is below rounding, after one step or two. Every other point: the
+    exact root."""
 
     k0: int
     k1: int

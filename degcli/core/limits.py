@@ -390,8 +390,7 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     l2 = w2 = None
     if one is not None:  # one film: its curve is a function of lambda1 alone, tabulated (once per process)
         exact_one, residual_one, _ = _curve_root(one[0], name, one[1], one[2], one=True)
-        l2, w2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one),
-                                        with_stress=True)
+        l2, w2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one))
     if l2 is None:
         l2 = exact(lam)
     finite = np.isfinite(l2)
