@@ -100,6 +100,11 @@ class Loading:
         """lambda2 [-] of a state (l1, D): the prescribed one here (a free mode solves s2 = 0)."""
         return self.transverse_stretch(l1)
 
+    def charging_displacements(self, material, permittivity_F_per_m, l1, l2):
+        """D [C/m^2] of the states at fixed l1 with widths l2 where lambda2 is free (None here: the charge does
+        not move a prescribed lambda2, so a charging leg is sampled in D itself)."""
+        return None
+
     def transverse_stretch(self, l1):
         """lambda2 [-], in the shape of l1 (and of the mode's design values)."""
         l1 = _a(l1)
@@ -387,6 +392,13 @@ class Uniaxial(Loading):
             if rest.any():
                 l2[rest] = search(one, l1[rest], target[rest])
         return np.where(np.isnan(D), np.nan, l2)  # no state (a voltage above what the strip holds): none
+
+    def charging_displacements(self, material, permittivity_F_per_m, l1, l2):
+        """D = sqrt(eps l1^2 l2^3 W_2(l1, l2)) [C/m^2]: the charge that holds the width l2 at l1 (s2 = 0), with no
+        root search (a leg at fixed l1 is sampled in l2 instead of D, ``Membrane.charging_path``)."""
+        l1, l2 = _a(l1), _a(l2)
+        w2 = material.planar(l1, l2, 1, False)[2]
+        return np.sqrt(np.maximum(permittivity_F_per_m * (l1 * l1) * (l2 * l2 * l2) * w2, 0.0))
 
     #: Newton's iterations for a state's width before the march and bracket take over
     NEWTON_ITERATIONS: ClassVar[int] = 12

@@ -179,7 +179,11 @@ def charge_at_fixed_stretch(name, membrane: Membrane, lam, D_start, D_end) -> Le
     elec = membrane.volume_m3 * membrane.charging_work(lam, D_start, D_end)
 
     def path(points, idx):
-        return _linear(lam, lam, points, idx), _linear(D_start, D_end, points, idx)
+        if np.array_equal(D_start, D_end) or not membrane.loading.free:
+            return _linear(lam, lam, points, idx), _linear(D_start, D_end, points, idx)
+        m = membrane if idx is None else membrane.take(idx)  # (the batch's film remembers the widths)
+        return _linear(lam, lam, points, idx), m.charging_path(_pick(lam, idx), _pick(D_start, idx),
+                                                               _pick(D_end, idx), points)
 
     return Leg(name, lam, D_start, lam, D_end, np.zeros_like(elec), elec, path, charge_held=not np.any(D_end))
 

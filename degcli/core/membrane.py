@@ -127,6 +127,30 @@ class Membrane:
             x.flags.writeable = False
         return self._memo().put(_state_key(lam, D) if key is None else key, kept)[2]
 
+    def charging_path(self, lam, D_start, D_end, points):
+        """D [C/m^2] at ``points`` states along a charge (or discharge) at fixed stretches lam from D_start to
+        D_end, (points, n): evenly spaced in D; where lambda2 is free, evenly spaced in lambda2 between the ends'
+        widths instead, each D the one that holds its width (no root search), and the widths remembered for the
+        states' functions. A design whose D would not rise (fall) monotonically so (a width that jumps on the
+        way: the charge passes a peak of D(lambda2)) is sampled evenly in D."""
+        lam, D_start, D_end = np.broadcast_arrays(_a(lam), _a(D_start), _a(D_end))
+        t = np.linspace(0.0, 1.0, points)[:, None]
+        even = D_start + (D_end - D_start) * t
+        if not self.loading.free or points < 3:
+            return even
+        x0, x1 = self._l2(lam, D_start), self._l2(lam, D_end)
+        l2 = x0 + (x1 - x0) * t
+        with np.errstate(invalid="ignore"):
+            D = self.loading.charging_displacements(self.material, self.permittivity_F_per_m, lam, l2)
+            D[0], D[-1], l2[0], l2[-1] = D_start, D_end, x0, x1  # (the ends exactly: their own widths)
+            step = np.diff(D, axis=0) * np.sign(D_end - D_start)
+            bad = ~np.all(step >= 0.0, axis=0) & np.isfinite(D_end) & np.isfinite(D_start)
+        if bad.any():
+            D[:, bad] = even[:, bad]
+            l2[:, bad] = self.take(np.flatnonzero(bad))._l2(lam[bad], D[:, bad])
+        self.remember_transverse(lam[None], D, l2)
+        return D
+
     def _memo(self) -> Kept:
         memo = self.__dict__.get("_transverse_memo")  # (a batch's threads share it)
         return memo if memo is not None else self.__dict__.setdefault("_transverse_memo", Kept(_TRANSVERSE_MEMO))
