@@ -365,8 +365,9 @@ class Uniaxial(Loading):
         return 1.0 / np.sqrt(_a(l1))  # (not l1**-0.5: a power costs three times as much)
 
     def _uncharged(self, l1):
-        l1 = _a(l1)
-        return l1**-0.5, -0.5 * l1**-1.5, 0.75 * l1**-2.5
+        r = 1.0 / np.sqrt(_a(l1))  # l1^-1/2, l1^-3/2 = r^3, l1^-5/2 = r^5 (products: a power costs three times as much)
+        r3 = r * r * r
+        return r, -0.5 * r3, 0.75 * (r3 * r * r)
 
     def work_stress(self, material, l1):
         return self.stress(material, l1)  # W_2 = 0 uncharged: W' = W_1
