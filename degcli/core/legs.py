@@ -292,6 +292,22 @@ def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=
     return limits.curves_sq_derivative(membrane, bounds, lam, only=only)
 
 
+def _where_used(uses, designs, evaluate, lam):
+    """``evaluate(designs, lam, where)`` (a slope of one of the scan's curves) at the scan's nodes ``uses`` (nodes,
+    len(designs)) alone, +inf at the others (what a test of d >= 0 passes), each on its own design's film;
+    ``where``: the points' (node, design) positions in the scan's grid (None: the whole grid), to pick what the
+    scan found there. (Where lambda2 is free a node costs a Newton step of the material's second derivatives,
+    and a path along the edge uses few of the scan's nodes.)"""
+    if uses.all():
+        return evaluate(designs, lam, None)
+    g, k = np.nonzero(uses)
+    if not g.size:
+        return np.full(uses.shape, np.inf)
+    out = np.full(uses.shape, np.inf)
+    out[g, k] = evaluate(designs[k], lam[g, k], (g, k))
+    return out
+
+
 @dataclass(frozen=True)
 class Relaxation:
     """Result of :func:`relax_along_boundary` for a batch.
@@ -463,8 +479,13 @@ def relax_along_boundary(
                     d = raw[curve_row][:, sel] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
                         m_sel.loading.stress_derivative(m_sel.material, lam_n)
                 else:
-                    known = (raw[curve_row][:, sel], widths[curve_row][:, sel]) if curve_row in widths else None
-                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None, known)
+                    def slope(J, x, where, row=curve_row, sel=sel):
+                        known = None
+                        if row in widths:  # the curve's D^2 and lambda2 at the nodes, from the scan
+                            known = tuple(v[:, sel] if where is None else v[:, sel][where] for v in (raw[row], widths[row]))
+                        return limits.CHARGE_LIMITS[row].slope(membrane.take(J), x, bounds.take(J), None, known)
+
+                    d = _where_used(uses, sel, slope, lam_n)
                 falling[on] &= np.all(~uses | (d >= 0.0), axis=0)
         simple[cand] = ok & falling
         crossing_row[cand], crossing_at[cand] = j2, at
