@@ -282,22 +282,22 @@ class BoundaryLimits:
         return self
 
 
-def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, widths=None):
+def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, widths=None, cache=None):
     """The open circuit's boundary curves D^2 [C^2/m^4], stacked on a new first axis (``CURVE_NAMES``);
-    only: the rows to evaluate (the others inf); widths: a dict for the rows' lambda2 where it is free."""
-    return limits.curves_sq(membrane, bounds, lam, only=only, widths=widths)
+    only: the rows to evaluate (the others inf); widths: a dict for the rows' lambda2 where it is free; cache:
+    the material at lam where it is clamped (``limits.material_at``)."""
+    return limits.curves_sq(membrane, bounds, lam, only=only, widths=widths, cache=cache)
 
 
-def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None):
-    return limits.curves_sq_derivative(membrane, bounds, lam, only=only)
+def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, cache=None):
+    return limits.curves_sq_derivative(membrane, bounds, lam, only=only, cache=cache)
 
 
 def _where_used(uses, designs, evaluate, lam):
     """``evaluate(designs, lam, where)`` (a slope of one of the scan's curves) at the scan's nodes ``uses`` (nodes,
     len(designs)) alone, +inf at the others (what a test of d >= 0 passes), each on its own design's film;
     ``where``: the points' (node, design) positions in the scan's grid (None: the whole grid), to pick what the
-    scan found there. (Where lambda2 is free a node costs a Newton step of the material's second derivatives,
-    and a path along the edge uses few of the scan's nodes.)"""
+    scan found there."""
     if uses.all():
         return evaluate(designs, lam, None)
     g, k = np.nonzero(uses)
@@ -370,7 +370,9 @@ def relax_along_boundary(
     frac = np.linspace(0.0, 1.0, G)[:, None]
     nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
     widths = {}  # (lambda2 on each curve where it is free: its slope below reads it)
-    raw = _curves_sq(membrane, bounds, nodes, widths=widths)  # (curves, G, n)
+    # a clamped strip's two tensions and their slopes below, at the scan's nodes, from one evaluation of the material
+    at_nodes = limits.material_at(membrane, nodes, True) if membrane.loading.clamped and not membrane.loading.free else None
+    raw = _curves_sq(membrane, bounds, nodes, widths=widths, cache=at_nodes)  # (curves, G, n)
     curve = np.maximum(raw, 0.0)
     fmin = curve.min(axis=0)
 
@@ -452,12 +454,13 @@ def relax_along_boundary(
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
         done = ()
         if membrane.loading.clamped and not membrane.loading.free:
-            # a clamped strip's two tensions: both slopes from one evaluation of the material (limits' table shares
-            # it between the two rows), for the designs that follow either
+            # a clamped strip's two tensions: both slopes, for the designs that follow either, from the scan's
+            # evaluation of the material
             both = np.flatnonzero(ok & (np.isin(j, TENSION_CURVES) | np.isin(j2, TENSION_CURVES)))
             if both.size:
                 sel, lam_n = cand[both], nodes[:, cand[both]]
-                d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), lam_n, only=set(TENSION_CURVES))
+                d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), lam_n, only=set(TENSION_CURVES),
+                                          cache=limits.cache_take(at_nodes, sel))
                 row = np.where(lam_n < at[both][None, :], j2[both][None, :], j[both][None, :])
                 for curve_row in TENSION_CURVES:
                     falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d[curve_row] >= 0.0), axis=0)
@@ -485,7 +488,8 @@ def relax_along_boundary(
                             known = tuple(v[:, sel] if where is None else v[:, sel][where] for v in (raw[row], widths[row]))
                         return limits.CHARGE_LIMITS[row].slope(membrane.take(J), x, bounds.take(J), None, known)
 
-                    d = _where_used(uses, sel, slope, lam_n)
+                    # (where lambda2 is free a node costs a polish of its root; elsewhere a closed form on the grid)
+                    d = _where_used(uses, sel, slope, lam_n) if m_sel.loading.free else slope(sel, lam_n, None)
                 falling[on] &= np.all(~uses | (d >= 0.0), axis=0)
         simple[cand] = ok & falling
         crossing_row[cand], crossing_at[cand] = j2, at

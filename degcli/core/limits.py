@@ -527,6 +527,21 @@ def _once(cache, key, compute):
     return cache[key]
 
 
+def material_at(m: Membrane, lam, derivatives=False) -> dict:
+    """The material's evaluations the tension rows read at stretches lam where lambda2 is clamped: a cache for
+    :func:`curves_sq` and, with ``derivatives`` (from the same one evaluation), :func:`curves_sq_derivative` at
+    the same stretches. :func:`cache_take` gives the part of a subset of the designs."""
+    if not derivatives:
+        return {"w": m.loading.stresses(m.material, lam)}
+    dw = m.loading.stresses_and_derivatives(m.material, lam)
+    return {"w": dw[:2], "dw": dw}
+
+
+def cache_take(cache: dict, idx) -> dict:
+    """A :func:`material_at` cache of the designs idx (the design axis last)."""
+    return {k: tuple(np.take(x, idx, axis=-1) for x in v) for k, v in cache.items()}  # (take: 4x a fancy index)
+
+
 def _stresses(m, lam, cache):
     return _once(cache, "w", lambda: m.loading.stresses(m.material, lam))
 
@@ -595,7 +610,7 @@ ROW = {c.name: k for k, c in enumerate(CHARGE_LIMITS)}
 
 
 def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRCUIT_EVENTS,
-              tension_offset_Pa=0.0, only=None, transverse_offset_Pa=None, widths=None):
+              tension_offset_Pa=0.0, only=None, transverse_offset_Pa=None, widths=None, cache=None):
     """The first ``rows`` charge limits' D^2 [C^2/m^4] at stretches lam (design axis last), stacked on a new
     first axis in the order of :data:`CHARGE_LIMITS`; inf for a limit that does not count (no phi_out, a
     free lambda2, the instability outside force control). ``bounds``: ``legs.BoundaryLimits``; force:
@@ -603,7 +618,8 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     (viscoelastic branches) along 1, which lowers s_min by as much in the tension limit, and
     transverse_offset_Pa along 2 for the transverse one (default: the same); only: the rows to evaluate
     (the others inf), when a caller needs a few; widths: a dict that gets each row's lambda2 where it is free
-    (by its row's index; what a slope along the curve reads, :meth:`ChargeLimit.slope`)."""
+    (by its row's index; what a slope along the curve reads, :meth:`ChargeLimit.slope`); cache: the
+    material's evaluations at lam where lambda2 is clamped (:func:`material_at`), when the caller has them."""
     lam = np.asarray(lam, dtype=float)
     shape = np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa), np.shape(tension_offset_Pa))
     out = np.empty((rows,) + shape)
@@ -617,7 +633,8 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
 
         bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
     transverse_bounds = bounds if transverse_bounds is None else transverse_bounds
-    cache = {} if membrane.loading.clamped else None  # both tension rows from one evaluation of the material
+    # both tension rows from one evaluation of the material
+    cache = ({} if cache is None else cache) if membrane.loading.clamped else None
     free = membrane.loading.free_in_stability
     if free and force is not None:  # the instability of a free lambda2 reads the control from its bounds
         from dataclasses import replace
@@ -639,12 +656,12 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     return out
 
 
-def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None):
+def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None):
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
-    evaluate, the others 0)."""
+    evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
     lam = np.asarray(lam, dtype=float)
     out = np.zeros((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
-    cache = {} if membrane.loading.clamped else None
+    cache = ({} if cache is None else cache) if membrane.loading.clamped else None
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
         if c.applies(membrane) and (only is None or k in only):
             out[k] = c.slope(membrane, lam, bounds, cache)
