@@ -539,7 +539,10 @@ def material_at(m: Membrane, lam, derivatives=False) -> dict:
 
 def cache_take(cache: dict, idx) -> dict:
     """A :func:`material_at` cache of the designs idx (the design axis last)."""
-    return {k: tuple(np.take(x, idx, axis=-1) for x in v) for k, v in cache.items()}  # (take: 4x a fancy index)
+    out = {k: tuple(np.take(x, idx, axis=-1) for x in v) for k, v in cache.items() if k != "w" or "dw" not in cache}
+    if "dw" in out:  # (take: four times as fast as a fancy index; W_1, W_2 once)
+        out["w"] = out["dw"][:2]
+    return out
 
 
 def _stresses(m, lam, cache):
@@ -660,11 +663,10 @@ def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCU
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
     evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
     lam = np.asarray(lam, dtype=float)
-    out = np.zeros((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
+    out = np.empty((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
     cache = ({} if cache is None else cache) if membrane.loading.clamped else None
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
-        if c.applies(membrane) and (only is None or k in only):
-            out[k] = c.slope(membrane, lam, bounds, cache)
+        out[k] = c.slope(membrane, lam, bounds, cache) if c.applies(membrane) and (only is None or k in only) else 0.0
     return out
 
 
