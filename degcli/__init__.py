@@ -15,6 +15,7 @@ The public API (docs/api.md)::
     deg.figures.stress_stretch(deg.run_cycle(design).result, ax=ax)
     deg.engine()                         # what steps cycles in time: "compiled" (numba) or "numpy"
     with deg.using_engine("numpy"): ...  # the reference engine inside the block (or DEG_ENGINE=numpy)
+    deg.reuse_freed_memory()             # this process keeps the large blocks it frees (as `deg` does)
 
 Names are imported on first use, so ``import degcli`` (and ``deg --help``) stays fast.
 """
@@ -51,6 +52,7 @@ _API = {
     "figures": ("degcli.present.plots", None),
     "engine": ("degcli.core.engines", "engine"),
     "using_engine": ("degcli.core.engines", "using"),
+    "reuse_freed_memory": ("degcli.memory", "reuse_freed_memory"),
 }
 
 __all__ = list(_API)

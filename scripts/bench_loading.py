@@ -13,7 +13,11 @@ Ends with one line:
 
 (targets: ratio >= 0.8; uniaxial_ratio >= 0.3; eb_over_baseline >= 1 within the noise).
 
+Each child process keeps the memory it frees for its next arrays, as the ``deg`` command does
+(``degcli.reuse_freed_memory``; ``--no-reuse-memory``: glibc's default, as a library user's process has it).
+
 Usage: python scripts/bench_loading.py [--steps N] [--runs R] [--transverse-stretch C] [--baseline REV]
+       [--no-reuse-memory]
 """
 
 from __future__ import annotations
@@ -29,6 +33,12 @@ from benchlib import REPO, remove_worktree, worktree
 
 CHILD = """
 import sys, time
+import degcli
+if sys.argv[4] == "1":
+    try:
+        degcli.reuse_freed_memory()  # as the deg command does
+    except AttributeError:  # (a baseline from before it)
+        pass
 from degcli.design import Design
 from degcli.sweeps import make_axis, run_sweep
 steps, mode, c = int(sys.argv[1]), sys.argv[2], float(sys.argv[3])
@@ -45,8 +55,8 @@ print(time.perf_counter() - t0, float(cols["energy_J.harvested"].sum()))
 """
 
 
-def seconds(cwd: Path, steps: int, mode: str, c: float) -> float:
-    res = subprocess.run([sys.executable, "-c", CHILD, str(steps), mode, str(c)], cwd=cwd, capture_output=True,
+def seconds(cwd: Path, steps: int, mode: str, c: float, reuse: bool = True) -> float:
+    res = subprocess.run([sys.executable, "-c", CHILD, str(steps), mode, str(c), str(int(reuse))], cwd=cwd, capture_output=True,
                          text=True, check=True)
     return float(res.stdout.split()[0])
 
@@ -57,6 +67,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--transverse-stretch", type=float, default=2.0)
     ap.add_argument("--baseline", metavar="REV", help="also time the equal-biaxial sweep of commit REV, interleaved")
+    ap.add_argument("--no-reuse-memory", action="store_true",
+                    help="leave glibc's allocator as it is (the deg command keeps freed blocks: degcli.memory)")
     args = ap.parse_args(argv)
     runs = {"equibiaxial": (REPO, "equibiaxial"), "pure_shear": (REPO, "pure_shear"), "uniaxial": (REPO, "uniaxial")}
     base = None
@@ -67,7 +79,7 @@ def main(argv=None):
     try:
         for _ in range(args.runs):
             for key, (cwd, mode) in runs.items():
-                times[key].append(seconds(cwd, args.steps, mode, args.transverse_stretch))
+                times[key].append(seconds(cwd, args.steps, mode, args.transverse_stretch, not args.no_reuse_memory))
     finally:
         if base is not None:
             remove_worktree(base)

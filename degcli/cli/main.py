@@ -60,6 +60,9 @@ def main(argv: list[str] | None = None):
     debug = "--debug" in args or os.environ.get("DEG_DEBUG", "") not in ("", "0")
     # numpy's overflow and invalid-value warnings are not for the user: results are checked instead
     warnings.simplefilter("ignore", RuntimeWarning)
+    import degcli
+
+    degcli.reuse_freed_memory()  # a batch's arrays reuse what the last one freed (degcli.memory)
     # numpy's RankWarning (ill-conditioned fits are reported in words), without importing numpy for --help
     warnings.filterwarnings("ignore", message=".*poorly conditioned.*")
     try:  # typer vendors click from 0.16 on
