@@ -564,6 +564,16 @@ def relax_along_boundary(
             mech[k, again] = leg.mechanical_work_J / V0[again]
             elec[k, again] = leg.electrical_work_J / V0[again]
 
+    # the curves each design's path along the edge reads: the one it follows (and the one it turns onto at a
+    # crossing) where it was settled so, else all of them (their running minimum)
+    reads = np.ones((raw.shape[0], n), bool)
+    one_curve = fast[(event[fast] >= 0) & ~dips[fast]]
+    if one_curve.size:
+        reads[:, one_curve] = False
+        reads[event[one_curve], one_curve] = True
+        turned = one_curve[crossing_at[one_curve] > lam_bottom[one_curve]]
+        reads[crossing_row[turned], turned] = True
+
     D_d = D_top.copy()  # d' holds the top's charge (open circuit), also when it is the top itself
     if membrane.loading.free:  # each leg's electrical work from F at its ends (see pieces.lowest_curve_work)
         F = membrane.free_energy_density
@@ -577,7 +587,7 @@ def relax_along_boundary(
     def boundary_leg_path(points, idx):
         sel = np.arange(n) if idx is None else np.atleast_1d(idx)
         lam, D = boundary_path(membrane.take(sel), bounds.take(sel), d_lam[sel], D_d[sel], lam_bottom[sel],
-                               points=points - 1)
+                               points=points - 1, reads=reads[:, sel])
         # what is left at the bottom is discharged there
         return np.vstack([lam, lam_bottom[sel]]), np.vstack([D, np.zeros(sel.size)])
 
@@ -796,19 +806,29 @@ def _relax_corner_by_corner(membrane: Membrane, bounds: BoundaryLimits, lam_top,
     return d_lam, event, started_outside, mech, elec, bottom_sq
 
 
-def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points=2001):
+def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points=2001, reads=None):
     """The relaxation path sampled, for figures and checks.
 
     Returns (stretch, displacement) from lam_top down to lam_bottom, by the running minimum of
     the boundary curves on a grid of ``points`` stretches (the exact corners are in
     :func:`relax_along_boundary`): arrays of shape (points,) for scalar ends, (points, n) for a
-    batch of n designs.
+    batch of n designs. reads: (curves, n), the curves each design's path is the running minimum of (the
+    relaxation knows the one a path follows; default all).
     """
     lam_top, D_top, lam_bottom = _arrays(lam_top, D_top, lam_bottom)
     scalar = lam_top.ndim == 0 and D_top.ndim == 0 and lam_bottom.ndim == 0
     t = np.linspace(0.0, 1.0, points).reshape((points,) + (1,) * np.ndim(lam_top + lam_bottom))
     lam = lam_top + (lam_bottom - lam_top) * t
-    f = np.maximum(_curves_sq(membrane, bounds, lam), 0.0).min(axis=0)
+    if reads is None or reads.all():
+        f = np.maximum(_curves_sq(membrane, bounds, lam), 0.0).min(axis=0)
+    else:
+        f = np.full(lam.shape, np.inf)
+        for row in np.flatnonzero(reads.any(axis=1)):
+            J = np.flatnonzero(reads[row])
+            every = J.size == reads.shape[1]
+            c = _curves_sq(membrane if every else membrane.take(J), bounds if every else bounds.take(J),
+                           lam if every else np.take(lam, J, axis=-1), only={int(row)})[row]
+            f[:, J] = np.minimum(f[:, J], np.maximum(c, 0.0))
     path_sq = np.minimum.accumulate(np.minimum(f, D_top**2), axis=0)
     D = np.sqrt(path_sq)
     if scalar and lam.ndim > 1:
