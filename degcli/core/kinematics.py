@@ -372,6 +372,9 @@ class Uniaxial(Loading):
     def work_stress(self, material, l1):
         return self.stress(material, l1)  # W_2 = 0 uncharged: W' = W_1
 
+    def tension_work(self, material, l1, min_stress_Pa):
+        return min_stress_Pa * _a(l1)  # s1 dl1 alone (s2 = 0), s1 = s_min along the curve
+
     def breakdown_stretch(self, l1):
         raise NeedsCharge("a uniaxial strip's breakdown stretch depends on its charge: ask with the state's D")
 

@@ -125,12 +125,21 @@ def piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to)
 def _free_piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to):
     """:func:`piece_work` where lambda2 is free (s2 = 0: no work along 2): a held charge's mechanical work is
     the change of F at that charge; along a curve it is s1 integrated by Gauss-Legendre quadrature (on the
-    curve's charge), and the electrical work is the change of F less it."""
+    curve's charge), except along the loss of tension, where s1 = s_min (the mode's ``tension_work``: a piece
+    is on its curve throughout, the corners where it leaves it are the pieces' ends); the electrical work is
+    the change of F less it."""
     D_to = np.sqrt(np.maximum(curve_sq_of_mode(membrane, bounds, mode, level_sq, l_to), 0.0))
     D_from = np.sqrt(np.maximum(curve_sq_of_mode(membrane, bounds, mode, level_sq, l_from), 0.0))
     dF = membrane.free_energy_density(l_to, D_to) - membrane.free_energy_density(l_from, D_from)
     mech = dF.copy()
-    on = np.flatnonzero(mode != FLAT)
+    L, s_min = membrane.loading, bounds.min_stress_Pa
+    tension = mode == limits.ROW[limits.TENSION]
+    if tension.any() and L.tension_work(membrane.material, l_to, s_min) is not None:
+        work = L.tension_work(membrane.material, l_to, s_min) - L.tension_work(membrane.material, l_from, s_min)
+        mech = np.where(tension, work, mech)
+    else:
+        tension = np.zeros(np.shape(mode), bool)
+    on = np.flatnonzero((mode != FLAT) & ~tension)
     if on.size:
         whole = on.size == l_from.size
         sub = membrane if whole else membrane.take(on)
