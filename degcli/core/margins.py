@@ -93,9 +93,12 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
         tensions = [x for x in (limits.TENSION, limits.TRANSVERSE_TENSION) if x in names]
         L = membrane.loading
         if L.free and tensions:  # lambda2 free: the tension curve on s2 = 0
-            uncharged = (L.stress(membrane.material, lam) + stress_offset_Pa - min_stress_Pa) / \
-                membrane.material.shear_modulus()
-            if charged.any():  # (the curve is a root search per stretch: not asked for uncharged states)
+            # each form only where it is asked for (the curve is a root search per stretch)
+            uncharged = 0.0
+            if not charged.all():
+                uncharged = (L.stress(membrane.material, lam) + stress_offset_Pa - min_stress_Pa) / \
+                    membrane.material.shear_modulus()
+            if charged.any():
                 t2 = limits.tension_boundary_sq(membrane, lam, min_stress_Pa - stress_offset_Pa)
                 out[limits.TENSION] = np.where(charged, np.sqrt(np.maximum(t2, 0.0)) / safeD - 1.0, uncharged) + 0.0 * D
             else:
