@@ -506,6 +506,21 @@ def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
         np.testing.assert_allclose(t2[f], d2[f], rtol=1e-12, atol=1e-12 * np.abs(d2[f]).max(), err_msg=x)
 
 
+@pytest.mark.parametrize("model", MODEL_PARAMS)
+def test_the_tabulated_runaway_width_is_the_exact_one(model):
+    """Where a strip held at a voltage runs away (the first root of W_22 - W_2 / l2, what a voltage's state is
+    found below) comes from a table at one material's stretches: the root search's, to 1e-12, where it is
+    finite and where it is not (a strip that never runs away)."""
+    m = _membrane(model, 1)
+    top = float(np.ravel(m.loading.max_stretch(m.material))[0])
+    lam = np.concatenate([[1.0, 1.0 + 1e-12], np.random.default_rng(7).uniform(1.0, min(top, 7.0), 500)])
+    tabulated = UNIAXIAL.runaway_transverse(m.material, lam)
+    exact = UNIAXIAL.first_root(m.material, lam, lambda x1, x2, w: w[5] - w[2] / x2, order=2, pointwise=True)
+    assert np.array_equal(np.isfinite(tabulated), np.isfinite(exact))
+    f = np.isfinite(exact)
+    np.testing.assert_allclose(tabulated[f], exact[f], rtol=1e-12, atol=0)
+
+
 def test_designs_of_different_films_are_not_tabulated(monkeypatch):
     """A batch whose films differ (here the shear modulus) has no one curve: each design's is its own root search."""
     n = 200

@@ -477,7 +477,16 @@ class Uniaxial(Loading):
         """lambda2 where a strip held at l1 and a voltage runs away (its voltage peaks as the charge rises):
         the first root of W_22 - W_2 / l2, the Hessian of F - phi D / L3 over (l2, D) reduced over D [-]; inf
         where it never does (a neo-Hookean strip: 4 mu / (l1^2 l2^4) > 0)."""
-        return self.first_root(material, l1, lambda x1, x2, w: w[5] - w[2] / x2, order=2, pointwise=True)
+        def residual(x1, x2, w):
+            return w[5] - w[2] / x2
+
+        one = material.one_design()
+        if one is not None and np.ndim(l1):  # one material: a function of l1 alone, from a table of it
+            key = ("runaway", one.spec, tuple((k, _a(v).tobytes()) for k, v in sorted(one.params.items())))
+            l2, _ = self.tabulated_first_root(one, l1, residual, 2, lambda x: self.first_root(
+                one, x, residual, order=2, pointwise=True), key)
+            return l2
+        return self.first_root(material, l1, residual, order=2, pointwise=True)
 
     def voltage_transverse(self, material, l1, k):
         """lambda2 where the strip at l1 first reaches the voltage phi with k = eps phi^2 l1^2 / L3^2: the root
