@@ -506,16 +506,24 @@ def test_a_tabulated_curve_is_the_exact_one(model, bounds, monkeypatch):
         np.testing.assert_allclose(t2[f], d2[f], rtol=1e-12, atol=1e-12 * np.abs(d2[f]).max(), err_msg=x)
 
 
-@pytest.mark.parametrize("model", MODEL_PARAMS)
-def test_the_tabulated_runaway_width_is_the_exact_one(model):
+RUNAWAY_MATERIALS = [*MODEL_PARAMS.values(), ("mooney_rivlin", {"C10": 20e3, "C01": -2e3}),
+                     ("mooney_rivlin", {"C10": 460e3, "C01": -265e3}), ("gent", {"mu": 3e4, "Jlim": 10.0}),
+                     ("yeoh", {"C1": 2e4, "C2": -2e3, "C3": 50.0})]
+
+
+@pytest.mark.parametrize("model, params", RUNAWAY_MATERIALS)
+def test_the_tabulated_runaway_width_is_the_exact_one(model, params):
     """Where a strip held at a voltage runs away (the first root of W_22 - W_2 / l2, what a voltage's state is
     found below) comes from a table at one material's stretches: the root search's, to 1e-12, where it is
-    finite and where it is not (a strip that never runs away)."""
-    m = _membrane(model, 1)
-    top = float(np.ravel(m.loading.max_stretch(m.material))[0])
+    finite and where it is not (a strip that never runs away; the last four do, from some stretch on)."""
+    from degcli.core.materials import Hyperelastic
+
+    mat = Hyperelastic(model, {k: np.asarray(v, float) for k, v in params.items()})
+    top = float(np.ravel(UNIAXIAL.max_stretch(mat))[0])
     lam = np.concatenate([[1.0, 1.0 + 1e-12], np.random.default_rng(7).uniform(1.0, min(top, 7.0), 500)])
-    tabulated = UNIAXIAL.runaway_transverse(m.material, lam)
-    exact = UNIAXIAL.first_root(m.material, lam, lambda x1, x2, w: w[5] - w[2] / x2, order=2, pointwise=True)
+    with np.errstate(invalid="ignore"):
+        tabulated = UNIAXIAL.runaway_transverse(mat, lam)
+        exact = UNIAXIAL.first_root(mat, lam, lambda x1, x2, w: w[5] - w[2] / x2, order=2, pointwise=True)
     assert np.array_equal(np.isfinite(tabulated), np.isfinite(exact))
     f = np.isfinite(exact)
     np.testing.assert_allclose(tabulated[f], exact[f], rtol=1e-12, atol=0)
