@@ -851,3 +851,38 @@ def test_an_uncharged_strip_whose_force_falls_with_its_stretch_is_unstable_under
     s = margins.slacks(m, lam, np.zeros((4, 1)), force=force)[limits.INSTABILITY].ravel()
     assert list(s == -1.0) == list(falls) and np.all(np.isinf(s[~falls]))
     assert np.all(np.isinf(margins.slacks(m, lam, np.zeros((4, 1)), force=np.array([False]))[limits.INSTABILITY]))
+
+
+def test_a_charging_legs_samples_are_states_of_its_widths_and_hold_no_charge_where_it_has_none():
+    """A charge at fixed stretch is sampled evenly in lambda2 where its charge changes (each D the one that holds
+    its width, the widths remembered for the states), and evenly in D where it does not or an end is no state:
+    a leg with no charge has exactly none at its samples (W_2 at the uncharged width is 0 only to rounding)."""
+    m = _membrane("ogden", 4)
+    lam = np.array([3.0, 3.0, 2.0, 2.5])
+    D_start, D_end = np.array([0.0, 0.0, 2e-3, np.nan]), np.array([3e-3, 0.0, 0.0, 1e-3])
+    D = m.charging_path(lam, D_start, D_end, 9)
+    assert np.all(D[:, 1] == 0.0) and np.all(np.isnan(D[:, 3]))
+    assert D[0, 0] == 0.0 and D[-1, 0] == 3e-3 and np.all(np.diff(D[:, 0]) > 0) and np.all(np.diff(D[:, 2]) < 0)
+    l2 = m.transverse_stretch(lam[None], D)  # (the remembered widths)
+    for j in (0, 2):
+        np.testing.assert_allclose(l2[:, j], [_l2_brentq(m, lam[j], d) for d in D[:, j]], rtol=1e-12)
+    np.testing.assert_allclose(np.diff(l2[:, 0]), np.diff(l2[:, 0])[0], rtol=1e-9)  # (evenly in lambda2)
+
+
+def test_a_batch_gives_a_design_whose_leg_holds_no_charge_its_own_verdict():
+    """A batch where one design's discharge leg holds no charge and another's does: each design's verdict is the
+    one it gets alone (a strip just taut at a: its tension is the uncharged one there, not a charge's)."""
+    from degcli.core.verdict import verdict
+    from degcli.design import Design
+
+    d = Design.load(Path(__file__).resolve().parents[1] / "configs" / "vhb4910.toml").replace(
+        loading="uniaxial", shape="envelope")
+    mem0, _ = d.batch(1)
+    taut = float(np.ravel(mem0.loading.stress(mem0.material, np.array([1.5])))[0])
+    values = {"cycle.lambda_min": np.array([1.5, 1.5]), "cycle.lambda_m": np.array([4.0, 4.0]),
+              "cycle.min_stress": np.array([0.0, taut])}
+    mem, spec = d.batch(2, values)
+    both = verdict(run_cycle(mem, spec, "envelope")).within_limits
+    alone = [bool(verdict(run_cycle(*d.batch(1, {k: v[[j]] for k, v in values.items()}), "envelope")).within_limits[0])
+             for j in range(2)]
+    assert both.tolist() == alone == [True, True]

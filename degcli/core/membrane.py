@@ -132,7 +132,8 @@ class Membrane:
         D_end, (points, n): evenly spaced in D; where lambda2 is free, evenly spaced in lambda2 between the ends'
         widths instead, each D the one that holds its width (no root search), and the widths remembered for the
         states' functions. A design whose D would not rise (fall) monotonically so (a width that jumps on the
-        way: the charge passes a peak of D(lambda2)) is sampled evenly in D."""
+        way: the charge passes a peak of D(lambda2)) is sampled evenly in D, as is one whose charge does not change
+        or whose ends are not states (nan)."""
         lam, D_start, D_end = np.broadcast_arrays(_a(lam), _a(D_start), _a(D_end))
         t = np.linspace(0.0, 1.0, points)[:, None]
         even = D_start + (D_end - D_start) * t
@@ -144,7 +145,12 @@ class Membrane:
             D = self.loading.charging_displacements(self.material, self.permittivity_F_per_m, lam, l2)
             D[0], D[-1], l2[0], l2[-1] = D_start, D_end, x0, x1  # (the ends exactly: their own widths)
             step = np.diff(D, axis=0) * np.sign(D_end - D_start)
-            bad = ~np.all(step >= 0.0, axis=0) & np.isfinite(D_end) & np.isfinite(D_start)
+            bad = ~np.all(step >= 0.0, axis=0)
+        # a design whose charge does not change, or whose ends are not states (nan): evenly in D, as it is (W_2
+        # at the uncharged width is 0 only to rounding: its D would be 1e-11, a charge where there is none)
+        held = (D_start == D_end) | ~np.isfinite(D_start) | ~np.isfinite(D_end)
+        D[:, held], l2[:, held] = even[:, held], np.where(np.isfinite(even[:, held]), x0[held], np.nan)
+        bad &= ~held
         if bad.any():
             D[:, bad] = even[:, bad]
             l2[:, bad] = self.take(np.flatnonzero(bad))._l2(lam[bad], D[:, bad])
