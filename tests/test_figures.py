@@ -47,7 +47,7 @@ def test_stress_stretch_figure_content(seed_result):
 def test_voltage_charge_figure_content(seed_result):
     ax = figures.voltage_charge(seed_result, title="t")
     labels = [line.get_label() for line in ax.get_lines()]
-    assert "cycle" in labels and "loss of tension" in labels
+    assert "cycle" in labels and "loss of tension, s = 0 kPa" in labels  # (as the stress plane names it)
     assert any(lab.startswith("breakdown") for lab in labels)
     assert "[kV]" in ax.get_ylabel() and "[uC]" in ax.get_xlabel()
     for state in ("a, b", "c", "d'"):
@@ -138,3 +138,18 @@ def test_sweep_figures_draw_into_given_axes_on_log_scales_with_each_events_regio
         assert fig.axes[0].get_ylabel() == "harvested energy per cycle [J]"
     finally:
         plt.close(fig)
+
+
+def test_a_region_figure_names_each_limit_once_in_both_planes():
+    """The figure of both planes lists each limit once: the loss of tension and the clamped direction's are named
+    alike in the (lambda, s) and (Q, phi) planes (a pure-shear strip, whose legend has both)."""
+    from pathlib import Path
+
+    from degcli.core.cycles import run_cycle
+
+    d = Design.load(Path(__file__).resolve().parents[1] / "configs" / "pure_shear.toml")
+    fig = figures.region(run_cycle(*d.batch(1), "seed"))
+    labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert len(labels) == len(set(labels))
+    assert [x for x in labels if "tension" in x] == ["loss of tension, s1 = 0 kPa"]
+    assert [x for x in labels if "clamped" in x] == ["clamped direction slack, s2 = 0 kPa"]

@@ -77,18 +77,24 @@ def _instability_label(membrane) -> str:
     return "instability (EMI), voltage control"
 
 
+def _tension_labels(membrane, spec) -> tuple[str, str]:
+    """The legend's names of the loss of tension and of the clamped direction's, the same in both planes (a
+    figure of both lists each once)."""
+    s_min = float(np.ravel(spec.min_stress_Pa)[0]) / 1e3
+    s_name = "s" if membrane.loading.symmetric else "s1"
+    return f"loss of tension, {s_name} = {s_min:g} kPa", f"clamped direction slack, s2 = {s_min:g} kPa"
+
+
 def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False):
     """Limit curves in the stress-stretch plane [kPa]: breakdown (red dotted, the seed's eq. 20),
     loss of tension, output voltage; optionally EMI (dashed) and the rupture stretch."""
     curves = planes.limit_curves(membrane, spec, lam, instability)
     ax.plot(lam, curves[planes.BREAKDOWN].nominal_stress_Pa / 1e3,
             label=f"breakdown, E = E_B{_safety_suffix(spec)}", **BREAKDOWN_STYLE)
-    s_min = float(np.ravel(spec.min_stress_Pa)[0])
-    s_name = "s" if membrane.loading.symmetric else "s1"
-    ax.axhline(s_min / 1e3, label=f"loss of tension, {s_name} = {s_min / 1e3:g} kPa", **TENSION_STYLE)
+    tension, transverse = _tension_labels(membrane, spec)
+    ax.axhline(float(np.ravel(spec.min_stress_Pa)[0]) / 1e3, label=tension, **TENSION_STYLE)
     if planes.TRANSVERSE_TENSION in curves:
-        ax.plot(lam, curves[planes.TRANSVERSE_TENSION].nominal_stress_Pa / 1e3,
-                label=f"clamped direction slack, s2 = {s_min / 1e3:g} kPa", **TRANSVERSE_STYLE)
+        ax.plot(lam, curves[planes.TRANSVERSE_TENSION].nominal_stress_Pa / 1e3, label=transverse, **TRANSVERSE_STYLE)
     if planes.OUTPUT_VOLTAGE in curves:
         ax.plot(lam, curves[planes.OUTPUT_VOLTAGE].nominal_stress_Pa / 1e3, label="output voltage, phi = phi_out",
                 **OUTPUT_STYLE)
@@ -102,9 +108,10 @@ def draw_limits_stress(ax, membrane, spec, lam, instability=False, rupture=False
 
 def draw_limits_voltage(ax, membrane, spec, lam, instability=False, rupture=False):
     """The same limits mapped into the voltage-charge plane [uC, kV]."""
+    tension, transverse = _tension_labels(membrane, spec)
     styles = {planes.BREAKDOWN: (BREAKDOWN_STYLE, f"breakdown, E = E_B{_safety_suffix(spec)}"),
-              planes.TENSION: (TENSION_STYLE, "loss of tension"),
-              planes.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, "clamped direction slack (s2 = s_min)"),
+              planes.TENSION: (TENSION_STYLE, tension),
+              planes.TRANSVERSE_TENSION: (TRANSVERSE_STYLE, transverse),
               planes.INSTABILITY: (EMI_STYLE, _instability_label(membrane))}
     for name, c in planes.limit_curves(membrane, spec, lam, instability).items():
         if name == planes.OUTPUT_VOLTAGE:
@@ -320,11 +327,20 @@ def save_compare_figures(results: dict, config_name: str, out_dir: Path, fmt: st
 
 
 def _arrow_along(ax, x, y, **kw):
-    """An arrow head at the middle of a sampled path, pointing along it."""
+    """An arrow head at the middle of a sampled path, pointing along it: the middle by its length (each axis
+    scaled by the path's own extent), wherever along it its samples lie."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    there = np.isfinite(x) & np.isfinite(y)
+    x, y = x[there], y[there]
     n = len(x)
     if n < 3:
         return
-    i0, i1 = int(n * 0.45), int(n * 0.55)
+    extent = [float(np.ptp(v)) or 1.0 for v in (x, y)]
+    length = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x) / extent[0], np.diff(y) / extent[1]))])
+    if not length[-1] > 0:
+        return
+    i0, i1 = np.searchsorted(length, [0.45 * length[-1], 0.55 * length[-1]])
+    i0, i1 = int(min(i0, n - 2)), int(min(max(i1, i0 + 1), n - 1))
     if x[i0] == x[i1] and y[i0] == y[i1]:
         return
     ax.annotate("", xy=(x[i1], y[i1]), xytext=(x[i0], y[i0]),
