@@ -130,3 +130,38 @@ def test_a_limit_passing_under_the_tensions_crossing_is_not_stepped_over(tmp_pat
     for a, b in ((coarse.open_circuit, fine.open_circuit), (coarse.boundary, fine.boundary)):
         np.testing.assert_allclose(a.mechanical_work_J, b.mechanical_work_J, rtol=1e-10)
         np.testing.assert_allclose(a.electrical_work_J, b.electrical_work_J, rtol=1e-10)
+
+
+def test_a_limit_dipping_under_the_followed_curve_after_d_prime_is_not_stepped_over():
+    """After d' the path follows the loss of tension; a breakdown law with a narrow dip between two scan nodes
+    brings the breakdown curve under it there. The path follows the breakdown curve through the dip (the charge
+    drawn off is not put back), as a scan 32 times finer has it: its harvest, and no state of the edge beyond
+    breakdown."""
+    from dataclasses import replace
+
+    from degcli.core import legs, limits
+    from degcli.core.breakdown import BreakdownFit
+    from degcli.design import Design
+
+    d = Design.load(Path(__file__).resolve().parents[1] / "configs" / "vhb4910.toml").replace(phi_in="3 kV")
+    m, spec = d.batch()
+    D_top = m.displacement_at_voltage(spec.lambda_m, spec.phi_in_V)
+    bottom = spec.lambda_min * np.ones(1)
+    plain = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, bottom)
+    nodes = spec.lambda_m[0] - (spec.lambda_m[0] - bottom[0]) * np.linspace(0.0, 1.0, legs.DEFAULT_SCAN_POINTS)
+    below = nodes[nodes < plain.d_prime_stretch[0]]
+    u0 = 0.5 * (below[2] + below[3])  # a dip of E_B between two nodes, deep enough to cross the tension curve
+    D_T = np.sqrt(limits.tension_boundary_sq(m, np.array([u0]), spec.min_stress_Pa)[0])
+    E_T = float(D_T / (m.permittivity_F_per_m[0] * u0 * u0)) / 1e6  # [MV/m]
+    k = 3.0 * E_T / (0.5 * (below[2] - below[3])) ** 2
+    dipped = replace(m, breakdown=BreakdownFit(np.array([[k, -2 * k * u0, k * u0 * u0 + 0.7 * E_T]]) * 1e6, (1.0, 6.0)))
+    coarse = legs.relax_along_boundary(dipped, spec.bounds, spec.lambda_m, D_top, bottom)
+    fine = legs.relax_along_boundary(dipped, spec.bounds, spec.lambda_m, D_top, bottom, scan_points=1025)
+    assert coarse.boundary.electrical_work_J[0] != pytest.approx(plain.boundary.electrical_work_J[0], rel=1e-3)
+    # (the charge is held from the dip's lowest point on, which the corner-by-corner walk places to about 1e-6)
+    for a, b in ((coarse.open_circuit, fine.open_circuit), (coarse.boundary, fine.boundary)):
+        np.testing.assert_allclose(a.mechanical_work_J, b.mechanical_work_J, rtol=1e-5)
+        np.testing.assert_allclose(a.electrical_work_J, b.electrical_work_J, rtol=1e-5)
+    lam, D = coarse.boundary.sample(2001)
+    ratio = limits.breakdown_ratio(dipped, lam[:-1, 0], D[:-1, 0], spec.breakdown_safety)
+    assert ratio.min() >= 1.0 - 1e-9

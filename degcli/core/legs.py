@@ -438,6 +438,34 @@ def relax_along_boundary(
         stays = np.all(~after | (np.maximum(followed, 0.0) <= fmin[:, cand]), axis=0)
         positive = np.all(~after | (followed >= 0.0), axis=0)
         ok = stays & positive
+        if refine and G >= 3:
+            # another curve that comes down towards the followed one and turns back at a node (a local minimum of
+            # the gap to it, a crossing the mode knows aside) may pass under it between the nodes, over a window
+            # narrower than the scan: the two scan intervals around it are scanned finer, and a design whose
+            # followed curve is not the lowest there is relaxed again on a finer scan, as a dip before the event is
+            others = np.full(followed.shape, np.inf)
+            absent = {CURVE_OUTPUT} if np.isnan(bounds.output_voltage_V).all() else set()
+            if not membrane.loading.clamped:
+                absent.add(CURVE_TRANSVERSE)
+            for row in sorted(set(range(raw.shape[0])) - absent):  # (the rows that are curves here, each as taken)
+                mine = (j == row) | (j2 == row)
+                if not mine.all():
+                    v = np.maximum(np.take(raw[row], cand, axis=1), 0.0)
+                    np.minimum(others, np.where(mine[None, :], np.inf, v), out=others)
+            gap = others - np.maximum(followed, 0.0)
+            local = (gap[1:-1] < gap[:-2]) & (gap[1:-1] <= gap[2:]) & (gap[1:-1] >= 0.0) & np.isfinite(gap[1:-1])
+            local &= after[1:-1] & after[:-2]  # (both intervals on the path)
+            near = np.flatnonzero(ok & local.any(axis=0))
+            if near.size:
+                sel = cand[near]
+                k = np.argmin(np.where(local[:, near], gap[1:-1, near], np.inf), axis=0) + 1  # the closest call
+                top, low_end = nodes[k - 1, sel], nodes[k + 1, sel]
+                sub = top - (top - low_end) * np.linspace(0.0, 1.0, 2 * SUB_POINTS - 1)[:, None]
+                c_sub = _curves_sq(membrane.take(sel), bounds.take(sel), sub)
+                on = np.take_along_axis(c_sub, np.where(sub < at[near][None, :], j2[near], j[near])[None], axis=0)[0]
+                lowest = np.maximum(c_sub, 0.0).min(axis=0)
+                under = ~np.all(np.maximum(on, 0.0) <= lowest * (1.0 + limits.BOUNDARY_RTOL), axis=0)
+                dips[sel[under]] = True
         # the lower of two crossing curves has a corner where they meet: a third curve may pass under it over a
         # window narrower than the scan, so the scan interval holding the crossing is scanned finer (as the
         # lowest-curve walk does), the crossing itself included
