@@ -289,8 +289,8 @@ def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, width
     return limits.curves_sq(membrane, bounds, lam, only=only, widths=widths, cache=cache)
 
 
-def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, cache=None):
-    return limits.curves_sq_derivative(membrane, bounds, lam, only=only, cache=cache)
+def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, cache=None, known=None):
+    return limits.curves_sq_derivative(membrane, bounds, lam, only=only, cache=cache, known=known)
 
 
 def _where_used(uses, designs, evaluate, lam):
@@ -362,7 +362,6 @@ def relax_along_boundary(
     lam_top = np.asarray(lam_top, float).reshape(n)
     lam_bottom = np.asarray(lam_bottom, float).reshape(n)
     D_top = np.asarray(D_top, float).reshape(n)
-    eps = membrane.permittivity_F_per_m * np.ones(n)
     V0 = membrane.volume_m3 * np.ones(n)
     level = D_top**2
 
@@ -488,7 +487,7 @@ def relax_along_boundary(
             if both.size:
                 sel, lam_n = cand[both], nodes[:, cand[both]]
                 d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), lam_n, only=set(TENSION_CURVES),
-                                          cache=limits.cache_take(at_nodes, sel))
+                                          cache=limits.cache_take(at_nodes, sel), known=np.take(raw, sel, axis=2))
                 row = np.where(lam_n < at[both][None, :], j2[both][None, :], j[both][None, :])
                 for curve_row in TENSION_CURVES:
                     falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d[curve_row] >= 0.0), axis=0)
@@ -504,11 +503,9 @@ def relax_along_boundary(
                     uses = uses & (np.where(below, j2[on][None, :], j[on][None, :]) == curve_row)
                 sel, lam_n = cand[on], nodes[:, cand[on]]
                 m_sel = membrane.take(sel)
-                if curve_row == CURVE_TENSION and not m_sel.loading.free:
-                    # d(D_T^2)/dlam = D_T^2 (2 a'/a + 1/lam) + eps a^2 lam W_1', reusing D_T^2 from the scan
-                    a, da, _ = m_sel.loading.areal(lam_n)
-                    d = raw[curve_row][:, sel] * (2.0 * da / a + 1.0 / lam_n) + eps[sel] * a * a * lam_n * \
-                        m_sel.loading.stress_derivative(m_sel.material, lam_n)
+                if curve_row == CURVE_TENSION and not m_sel.loading.free:  # (reading D_T^2 from the scan)
+                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None,
+                                                              (np.take(raw[curve_row], sel, axis=1), None))
                 else:
                     def slope(J, x, where, row=curve_row, sel=sel):
                         known = None

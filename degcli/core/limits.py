@@ -76,12 +76,12 @@ class ChargeLimit:
         return self.curve_sq(membrane, lam, bounds, cache)
 
     def slope(self, membrane: Membrane, lam, bounds, cache=None, known=None):
-        """d/dlam of :meth:`curve` [C^2/m^4] (known: the curve's (D^2, lambda2) at lam where lambda2 is free,
-        from :meth:`curve`, which spares its root search)."""
+        """d/dlam of :meth:`curve` [C^2/m^4] (known: the curve's (D^2, lambda2) at lam, from :meth:`curve`: where
+        lambda2 is free it spares the root search; a tension's slope reads its D^2, lambda2 may be None)."""
         if membrane.loading.free:
             return _free_curve_sq_derivative(membrane, self.name, lam, bounds, getattr(bounds, "force_control", None),
                                              known=known)
-        return self.derivative(membrane, lam, bounds, cache)
+        return self.derivative(membrane, lam, bounds, cache, None if known is None else known[0])
 
 
 def _areal(membrane: Membrane, lam):
@@ -98,13 +98,17 @@ def tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w1=None):
     return membrane.permittivity_F_per_m * a * a * lam * (w1 - min_stress_Pa)
 
 
-def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None):
-    """d(D_T^2)/dlam [C^2/m^4] (w: ``Loading.stresses_and_derivatives`` when already known)."""
+def tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None, d2=None):
+    """d(D_T^2)/dlam [C^2/m^4] (w: ``Loading.stresses_and_derivatives`` when already known; d2: D_T^2 at lam, when
+    known: then d(D_T^2)/dlam = D_T^2 (2 a'/a + 1/lam) + eps a^2 lam W_1')."""
     if membrane.loading.free:
         return _free_curve_sq_derivative(membrane, TENSION, lam, _Bounds(min_stress_Pa=min_stress_Pa))
     lam = np.asarray(lam, dtype=float)
     a, da, _ = _areal(membrane, lam)
     L, m = membrane.loading, membrane.material
+    if d2 is not None:
+        dw1 = L.stress_derivative(m, lam) if w is None else w[2]
+        return d2 * (2.0 * da / a + 1.0 / lam) + membrane.permittivity_F_per_m * a * a * lam * dw1
     w1, dw1 = (L.stress(m, lam), L.stress_derivative(m, lam)) if w is None else (w[0], w[2])
     return membrane.permittivity_F_per_m * ((2.0 * a * da * lam + a * a) * (w1 - min_stress_Pa) + a * a * lam * dw1)
 
@@ -122,14 +126,18 @@ def transverse_tension_boundary_sq(membrane: Membrane, lam, min_stress_Pa=0.0, w
     return membrane.permittivity_F_per_m * a * a * l2 * (w2 - min_stress_Pa)
 
 
-def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None):
-    """d(D_T2^2)/dlam [C^2/m^4] (0 where lambda2 is not held; w: ``Loading.stresses_and_derivatives``)."""
+def transverse_tension_boundary_sq_derivative(membrane: Membrane, lam, min_stress_Pa=0.0, w=None, d2=None):
+    """d(D_T2^2)/dlam [C^2/m^4] (0 where lambda2 is not held; w: ``Loading.stresses_and_derivatives``; d2: D_T2^2
+    at lam, when known: then D_T2^2 (2 a'/a + l2'/l2) + eps a^2 l2 W_2')."""
     lam = np.asarray(lam, dtype=float)
     L, m = membrane.loading, membrane.material
     if not L.clamped:
         return np.zeros(np.broadcast_shapes(lam.shape, np.shape(min_stress_Pa)))
     a, da, _ = _areal(membrane, lam)
     l2, dl2, _ = L.transverse(lam)
+    if d2 is not None:
+        dw2 = L.transverse_stress_derivative(m, lam) if w is None else w[3]
+        return d2 * (2.0 * da / a + dl2 / l2) + membrane.permittivity_F_per_m * a * a * l2 * dw2
     w2, dw2 = (L.transverse_stress(m, lam), L.transverse_stress_derivative(m, lam)) if w is None else (w[1], w[3])
     return membrane.permittivity_F_per_m * ((2.0 * a * da * l2 + a * a * dl2) * (w2 - min_stress_Pa)
                                             + a * a * l2 * dw2)
@@ -557,23 +565,23 @@ def _stress_derivatives(m, lam, cache):
     return _once(cache, "dw", lambda: m.loading.stresses_and_derivatives(m.material, lam))
 
 
-def _tension_d(m, lam, b, cache=None):
-    return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache))
+def _tension_d(m, lam, b, cache=None, d2=None):
+    return tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache), d2)
 
 
 def _transverse(m, lam, b, cache=None):
     return transverse_tension_boundary_sq(m, lam, b.min_stress_Pa, _stresses(m, lam, cache)[1])
 
 
-def _transverse_d(m, lam, b, cache=None):
-    return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache))
+def _transverse_d(m, lam, b, cache=None, d2=None):
+    return transverse_tension_boundary_sq_derivative(m, lam, b.min_stress_Pa, _stress_derivatives(m, lam, cache), d2)
 
 
 def _breakdown(m, lam, b, cache=None):
     return breakdown_boundary_sq(m, lam, b.breakdown_safety)
 
 
-def _breakdown_d(m, lam, b, cache=None):
+def _breakdown_d(m, lam, b, cache=None, d2=None):
     return breakdown_boundary_sq_derivative(m, lam, b.breakdown_safety)
 
 
@@ -583,7 +591,7 @@ def _output(m, lam, b, cache=None):
     return output_voltage_boundary_sq(m, lam, b.output_voltage_V)
 
 
-def _output_d(m, lam, b, cache=None):
+def _output_d(m, lam, b, cache=None, d2=None):
     return output_voltage_boundary_sq_derivative(m, lam, b.output_voltage_V)
 
 
@@ -593,7 +601,7 @@ def _emi(m, lam, b, cache=None):
     return emi_boundary_sq(m, lam)
 
 
-def _emi_d(m, lam, b, cache=None):
+def _emi_d(m, lam, b, cache=None, d2=None):
     return emi_boundary_sq_derivative(m, lam)
 
 
@@ -659,14 +667,19 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     return out
 
 
-def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None):
+def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None,
+                         known=None):
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
-    evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
+    evaluate, the others 0; cache: as :func:`curves_sq`'s; known: its rows at lam, which a tension's slope reads
+    where lambda2 is prescribed)."""
     lam = np.asarray(lam, dtype=float)
     out = np.empty((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
     cache = ({} if cache is None else cache) if membrane.loading.clamped else None
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
-        out[k] = c.slope(membrane, lam, bounds, cache) if c.applies(membrane) and (only is None or k in only) else 0.0
+        if c.applies(membrane) and (only is None or k in only):
+            out[k] = c.slope(membrane, lam, bounds, cache, None if known is None else (known[k], None))
+        else:
+            out[k] = 0.0
     return out
 
 
