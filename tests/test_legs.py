@@ -132,11 +132,12 @@ def test_a_limit_passing_under_the_tensions_crossing_is_not_stepped_over(tmp_pat
         np.testing.assert_allclose(a.electrical_work_J, b.electrical_work_J, rtol=1e-10)
 
 
-def test_a_limit_dipping_under_the_followed_curve_after_d_prime_is_not_stepped_over():
+@pytest.mark.parametrize("where", ["between two nodes", "between d' and the first node"])
+def test_a_limit_dipping_under_the_followed_curve_after_d_prime_is_not_stepped_over(where):
     """After d' the path follows the loss of tension; a breakdown law with a narrow dip between two scan nodes
-    brings the breakdown curve under it there. The path follows the breakdown curve through the dip (the charge
-    drawn off is not put back), as a scan 32 times finer has it: its harvest, and no state of the edge beyond
-    breakdown."""
+    (or between d' and the first node below it) brings the breakdown curve under it there. The path follows the
+    breakdown curve through the dip (the charge drawn off is not put back), as a scan 32 times finer has it: its
+    harvest, and no state of the edge beyond breakdown."""
     from dataclasses import replace
 
     from degcli.core import legs, limits
@@ -150,7 +151,8 @@ def test_a_limit_dipping_under_the_followed_curve_after_d_prime_is_not_stepped_o
     plain = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, bottom)
     nodes = spec.lambda_m[0] - (spec.lambda_m[0] - bottom[0]) * np.linspace(0.0, 1.0, legs.DEFAULT_SCAN_POINTS)
     below = nodes[nodes < plain.d_prime_stretch[0]]
-    u0 = 0.5 * (below[2] + below[3])  # a dip of E_B between two nodes, deep enough to cross the tension curve
+    # a dip of E_B between two nodes, deep enough to cross the tension curve
+    u0 = 0.5 * (below[2] + below[3]) if where == "between two nodes" else 0.5 * (plain.d_prime_stretch[0] + below[0])
     D_T = np.sqrt(limits.tension_boundary_sq(m, np.array([u0]), spec.min_stress_Pa)[0])
     E_T = float(D_T / (m.permittivity_F_per_m[0] * u0 * u0)) / 1e6  # [MV/m]
     k = 3.0 * E_T / (0.5 * (below[2] - below[3])) ** 2

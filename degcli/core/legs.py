@@ -439,9 +439,11 @@ def relax_along_boundary(
         ok = stays & positive
         if refine and G >= 3:
             # another curve that comes down towards the followed one and turns back at a node (a local minimum of
-            # the gap to it, a crossing the mode knows aside) may pass under it between the nodes, over a window
-            # narrower than the scan: the two scan intervals around it are scanned finer, and a design whose
-            # followed curve is not the lowest there is relaxed again on a finer scan, as a dip before the event is
+            # the gap to it; at the path's ends, a gap that falls towards them) may pass under it between the
+            # nodes, over a window narrower than the scan: the scan intervals around each such node are scanned
+            # finer, and a design whose followed curve is not the lowest there is relaxed again on a finer scan,
+            # as a dip before the event is. (A window holding the crossing of two curves the mode knows is left
+            # to the crossing's own finer scan below: the corner there is a minimum of every gap.)
             others = np.full(followed.shape, np.inf)
             absent = {CURVE_OUTPUT} if np.isnan(bounds.output_voltage_V).all() else set()
             if not membrane.loading.clamped:
@@ -452,16 +454,31 @@ def relax_along_boundary(
                     v = np.maximum(np.take(raw[row], cand, axis=1), 0.0)
                     np.minimum(others, np.where(mine[None, :], np.inf, v), out=others)
             gap = others - np.maximum(followed, 0.0)
-            local = (gap[1:-1] < gap[:-2]) & (gap[1:-1] <= gap[2:]) & (gap[1:-1] >= 0.0) & np.isfinite(gap[1:-1])
-            local &= after[1:-1] & after[:-2]  # (both intervals on the path)
-            near = np.flatnonzero(ok & local.any(axis=0))
-            if near.size:
-                sel = cand[near]
-                k = np.argmin(np.where(local[:, near], gap[1:-1, near], np.inf), axis=0) + 1  # the closest call
-                top, low_end = nodes[k - 1, sel], nodes[k + 1, sel]
+            # before the path's first node: d' itself, where the followed curve is at the held level
+            at_d = np.full(cand.size, -np.inf)  # (a top beyond a limit: d' is node 0, with nothing before it)
+            if ev.size:
+                other_d = np.where(np.arange(c_t.shape[0])[:, None] == event[ev][None, :], np.inf, c_t)
+                for row in absent:
+                    other_d[row] = np.inf
+                at_d[:ev.size] = other_d.min(axis=0) - level[ev]
+            first_on = after & ~np.vstack([np.zeros((1, cand.size), bool), after[:-1]])  # the path's first node
+            prev = np.where(first_on, at_d[None, :], np.vstack([np.full((1, cand.size), np.inf), gap[:-1]]))
+            # interior nodes of the path (its last node is the bottom: a gap falling to it is no turn)
+            lowest_here = (prev > gap) & (gap[np.minimum(np.arange(G) + 1, G - 1)] >= gap) & after & (gap >= 0.0)
+            lowest_here &= np.isfinite(gap) & ok[None, :]
+            lowest_here[-1] = False
+            g_i, c_i = np.nonzero(lowest_here)
+            if g_i.size:
+                top = np.where(first_on[g_i, c_i], d_lam[cand[c_i]], nodes[np.maximum(g_i - 1, 0), cand[c_i]])
+                low_end = nodes[np.minimum(g_i + 1, G - 1), cand[c_i]]
+                crossing = at[c_i]
+                keep = ~((crossing >= low_end) & (crossing <= top))
+                g_i, c_i, top, low_end = g_i[keep], c_i[keep], top[keep], low_end[keep]
+            if g_i.size:
+                sel = cand[c_i]
                 sub = top - (top - low_end) * np.linspace(0.0, 1.0, 2 * SUB_POINTS - 1)[:, None]
                 c_sub = _curves_sq(membrane.take(sel), bounds.take(sel), sub)
-                on = np.take_along_axis(c_sub, np.where(sub < at[near][None, :], j2[near], j[near])[None], axis=0)[0]
+                on = np.take_along_axis(c_sub, np.where(sub < at[c_i][None, :], j2[c_i], j[c_i])[None], axis=0)[0]
                 lowest = np.maximum(c_sub, 0.0).min(axis=0)
                 under = ~np.all(np.maximum(on, 0.0) <= lowest * (1.0 + limits.BOUNDARY_RTOL), axis=0)
                 dips[sel[under]] = True
