@@ -156,6 +156,7 @@ def grid_chunk(axes: list[Axis], start: int, stop: int) -> dict[str, np.ndarray]
 #: count is a typo, STEPS for LOW)
 MOST_DESIGNS = 10**8
 
+
 def check_seed(seed) -> None:
     """ParameterError unless seed is a valid seed (of a sample, a search, a draw of uncertain inputs)."""
     if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**32):

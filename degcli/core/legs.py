@@ -445,9 +445,9 @@ def relax_along_boundary(
             # as a dip before the event is. (A window holding the crossing of two curves the mode knows is left
             # to the crossing's own finer scan below: the corner there is a minimum of every gap.)
             others = np.full(followed.shape, np.inf)
-            absent = {CURVE_OUTPUT} if np.isnan(bounds.output_voltage_V).all() else set()
-            if not membrane.loading.clamped:
-                absent.add(CURVE_TRANSVERSE)
+            absent = {k for k, c in enumerate(limits.CHARGE_LIMITS[:raw.shape[0]]) if not c.applies(membrane)}
+            if np.isnan(bounds.output_voltage_V).all():
+                absent.add(CURVE_OUTPUT)
             for row in sorted(set(range(raw.shape[0])) - absent):  # (the rows that are curves here, each as taken)
                 mine = (j == row) | (j2 == row)
                 if not mine.all():
@@ -456,10 +456,8 @@ def relax_along_boundary(
             gap = others - np.maximum(followed, 0.0)
             # before the path's first node: d' itself, where the followed curve is at the held level
             at_d = np.full(cand.size, -np.inf)  # (a top beyond a limit: d' is node 0, with nothing before it)
-            if ev.size:
+            if ev.size:  # (the curves that are absent are inf in c_t already)
                 other_d = np.where(np.arange(c_t.shape[0])[:, None] == event[ev][None, :], np.inf, c_t)
-                for row in absent:
-                    other_d[row] = np.inf
                 at_d[:ev.size] = other_d.min(axis=0) - level[ev]
             first_on = after & ~np.vstack([np.zeros((1, cand.size), bool), after[:-1]])  # the path's first node
             prev = np.where(first_on, at_d[None, :], np.vstack([np.full((1, cand.size), np.inf), gap[:-1]]))
@@ -527,7 +525,8 @@ def relax_along_boundary(
                     def slope(J, x, where, row=curve_row, sel=sel):
                         known = None
                         if row in widths:  # the curve's D^2 and lambda2 at the nodes, from the scan
-                            known = tuple(v[:, sel] if where is None else v[:, sel][where] for v in (raw[row], widths[row]))
+                            known = tuple(np.take(v, sel, axis=1) if where is None else v[where[0], sel[where[1]]]
+                                          for v in (raw[row], widths[row]))
                         return limits.CHARGE_LIMITS[row].slope(membrane.take(J), x, bounds.take(J), None, known)
 
                     # (where lambda2 is free a node costs a polish of its root; elsewhere a closed form on the grid)

@@ -134,9 +134,9 @@ def _free_piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from,
     mech = dF.copy()
     L, s_min = membrane.loading, bounds.min_stress_Pa
     tension = mode == limits.ROW[limits.TENSION]
-    if tension.any() and L.tension_work(membrane.material, l_to, s_min) is not None:
-        work = L.tension_work(membrane.material, l_to, s_min) - L.tension_work(membrane.material, l_from, s_min)
-        mech = np.where(tension, work, mech)
+    t_to = L.tension_work(membrane.material, l_to, s_min) if tension.any() else None
+    if t_to is not None:
+        mech = np.where(tension, t_to - L.tension_work(membrane.material, l_from, s_min), mech)
     else:
         tension = np.zeros(np.shape(mode), bool)
     on = np.flatnonzero((mode != FLAT) & ~tension)
