@@ -192,6 +192,14 @@ def _invariant_planar(W):
 _EXPONENTS = {"uniaxial": (1.0, -0.5, -0.5), "planar": (1.0, 0.0, -1.0), "biaxial": (1.0, 1.0, -2.0)}
 
 
+def _stretch_power(lam, alpha):
+    """lam^alpha for stretches lam > 0, as exp(alpha ln lam): numpy's pow costs about 1.5 times exp and log
+    together (the two agree to about |alpha ln lam| ulp, far below what any result of the cycle resolves)."""
+    t = np.log(lam)
+    t = np.multiply(alpha, t, out=t if _fits(alpha, t.shape) and t.dtype == float else None)
+    return np.exp(t, out=t)
+
+
 def _terms(lam, *params):
     """Broadcast ``lam`` against term-indexed parameters (term axis last)."""
     lam = np.asarray(lam, dtype=float)[..., None]
@@ -223,7 +231,7 @@ def ogden_energy(lam, mu, alpha, case="biaxial"):
     """
     _check_case(case)
     lam, mu, alpha = _terms(lam, mu, alpha)
-    powers = _powers(lam**alpha, case)
+    powers = _powers(_stretch_power(lam, alpha), case)
     return _sum_terms(mu / alpha * (sum(x for _, x in powers) - 3.0))
 
 
@@ -235,7 +243,7 @@ def ogden_stress(lam, mu, alpha, case="biaxial"):
     """
     _check_case(case)
     lam, mu, alpha = _terms(lam, mu, alpha)
-    powers = _powers(lam**alpha, case)
+    powers = _powers(_stretch_power(lam, alpha), case)
     return _sum_terms(mu * sum(e * x for e, x in powers) / lam) / _DIRECTIONS[case]
 
 
@@ -244,7 +252,7 @@ def ogden_stress_derivative(lam, mu, alpha, case="biaxial"):
     ``sum_k mu_k sum_i e_i (e_i alpha_k - 1) lam^(e_i alpha_k - 2) / m``."""
     _check_case(case)
     lam, mu, alpha = _terms(lam, mu, alpha)
-    powers = _powers(lam**alpha, case)
+    powers = _powers(_stretch_power(lam, alpha), case)
     return _sum_terms(mu * sum(e * (e * alpha - 1.0) * x for e, x in powers) / (lam * lam)) / _DIRECTIONS[case]
 
 
@@ -254,7 +262,7 @@ def ogden_stress_gradient(lam, mu, alpha, case="biaxial"):
     lam^(e_i alpha_k - 1) / m``."""
     _check_case(case)
     lam, mu, alpha = _terms(lam, mu, alpha)
-    powers = _powers(lam**alpha, case)
+    powers = _powers(_stretch_power(lam, alpha), case)
     m = _DIRECTIONS[case]
     d_mu = sum(e * x for e, x in powers) / lam / m
     d_alpha = mu * np.log(lam) * sum(e * e * x for e, x in powers) / lam / m
@@ -269,7 +277,7 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
     W itself is None (the stresses alone are asked for)."""
     l1, mu, alpha = _terms(l1, mu, alpha)
     l2 = np.asarray(l2, dtype=float)[..., None]
-    p1, p2 = l1**alpha, l2**alpha
+    p1, p2 = _stretch_power(l1, alpha), _stretch_power(l2, alpha)
     p3 = p1 * p2
     np.divide(1.0, p3, out=p3)
     w = _sum_terms(mu / alpha * (p1 + p2 + p3 - 3.0)) if energy or order == 0 else None
