@@ -281,14 +281,22 @@ class PureShear(Loading):
     def work_stress(self, material, l1):
         return self.stress(material, l1)  # l2' = 0: W' = W_1
 
+    def _clamped(self, material, l1):
+        # l2' = 0: the slopes along the strip are W_11 and W_12, and W_22 is never read
+        return material.planar(_a(l1), self.transverse_stretch_value, 2, False, w22=False)
+
     def work_stiffness(self, material, l1):
         return self.stress_derivative(material, l1)
 
     def stress_derivative(self, material, l1):
-        return self._planar(material, l1)[4][3]
+        return self._clamped(material, l1)[3]
 
     def transverse_stress_derivative(self, material, l1):
-        return self._planar(material, l1)[4][4]
+        return self._clamped(material, l1)[4]
+
+    def stresses_and_derivatives(self, material, l1):
+        w = self._clamped(material, l1)
+        return w[1], w[2], w[3], w[4]
 
     def max_stretch(self, material):
         top = material.max_stretch()

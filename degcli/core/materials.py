@@ -171,17 +171,17 @@ def _invariant_model(W):
 def _invariant_planar(W):
     """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) [J/m^3, Pa] from W(I1, I2)."""
 
-    def planar(l1, l2, order=2, energy=True, **p):
+    def planar(l1, l2, order=2, energy=True, w22=True, **p):
         (i1, i1_1, i1_2, i1_11, i1_12, i1_22), (i2, i2_1, i2_2, i2_11, i2_12, i2_22) = planar_invariants(l1, l2)
-        w, w1, w2, w11, w12, w22 = W(i1, i2, **p)
+        w, w1, w2, w11, w12, w22_ = W(i1, i2, **p)
         if order == 0:
             return (w,)
         if order == 1:
             return w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2
         return (w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2,
-                w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22 * i2_1**2 + w1 * i1_11 + w2 * i2_11,
-                w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22 * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
-                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22 * i2_2**2 + w1 * i1_22 + w2 * i2_22)
+                w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22_ * i2_1**2 + w1 * i1_11 + w2 * i2_11,
+                w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22_ * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
+                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22_ * i2_2**2 + w1 * i1_22 + w2 * i2_22 if w22 else None)
 
     return planar
 
@@ -269,12 +269,12 @@ def ogden_stress_gradient(lam, mu, alpha, case="biaxial"):
     return {"mu": d_mu, "alpha": d_alpha}
 
 
-def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
+def ogden_planar(l1, l2, mu, alpha, order=2, energy=True, w22=True):
     """Ogden W(l1, l2) (lambda3 = 1/(l1 l2)) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22)
     up to ``order`` (0: W alone, 1: W and the stresses): ``W_1 = sum mu_k (l1^a - l3^a) / l1``,
     ``W_11 = sum mu_k ((a - 1) l1^a + (a + 1) l3^a) / l1^2``, ``W_12 = sum mu_k a l3^a / (l1 l2)`` (a = alpha_k).
     l2 may be one value per design (a clamped strip): its powers are then computed once. Without ``energy``
-    W itself is None (the stresses alone are asked for)."""
+    W itself is None (the stresses alone are asked for), without ``w22`` W_22 (a clamped lambda2 never reads it)."""
     l1, mu, alpha = _terms(l1, mu, alpha)
     l2 = np.asarray(l2, dtype=float)[..., None]
     p1, p2 = _stretch_power(l1, alpha), _stretch_power(l2, alpha)
@@ -288,7 +288,7 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True):
     if order == 1:
         return out
     w11 = _sum_terms(_scaled(mu, (alpha - 1.0) * p1 + (alpha + 1.0) * p3, l1 * l1))
-    w22 = _sum_terms(_scaled(mu, (alpha - 1.0) * p2 + (alpha + 1.0) * p3, l2 * l2))
+    w22 = _sum_terms(_scaled(mu, (alpha - 1.0) * p2 + (alpha + 1.0) * p3, l2 * l2)) if w22 else None
     return out + (w11, _sum_terms(_scaled(mu * alpha, p3, l1 * l2)), w22)  # (p3's last use: into its memory)
 
 
@@ -387,8 +387,9 @@ class HyperelasticModel:
     """A registered model: its functions, its parameters and how to check and fit them.
 
     energy, stress, stress_derivative: ``f(lam, case="biaxial", **params)`` [J/m^3, Pa, Pa];
-    planar: ``f(l1, l2, order=2, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``, the energy of any planar
-    stretch (l1, l2, 1/(l1 l2)) and its partial derivatives up to ``order`` [J/m^3, Pa] (``core.kinematics``);
+    planar: ``f(l1, l2, order=2, energy=True, w22=True, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``, the
+    energy of any planar stretch (l1, l2, 1/(l1 l2)) and its partial derivatives up to ``order`` [J/m^3, Pa]
+    (``core.kinematics``; W may be None without ``energy``, W_22 without ``w22``);
     shear_modulus: ``f(**params)`` [Pa]; check: ``f(**params) -> message or None`` for constraints
     that couple parameters (the message starts with the key it names); max_stretch:
     ``f(case, **params)``, the largest stretch where the model is defined (none: unbounded);
@@ -680,11 +681,11 @@ class Hyperelastic:
         """d stress / d lam [Pa]."""
         return self.spec.stress_derivative(np.asarray(lam, dtype=float), case=case, **self.params)
 
-    def planar(self, l1, l2, order=2, energy=True):
+    def planar(self, l1, l2, order=2, energy=True, w22=True):
         """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) up to ``order`` [J/m^3, Pa]
-        (W may be None without ``energy``: a model need not compute what is not asked for)."""
+        (W may be None without ``energy``, W_22 without ``w22``: a model need not compute what is not asked for)."""
         return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order,
-                                energy=energy, **self.params)
+                                energy=energy, w22=w22, **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""
