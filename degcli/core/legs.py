@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import limits
+from .arrays import first_true
 from .membrane import Membrane
 from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
@@ -378,7 +379,7 @@ def relax_along_boundary(
     started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
     below = fmin[1:] < level
     has_event = below.any(axis=0)
-    k_d = np.argmax(below, axis=0) + 1  # first scan node past the event
+    k_d = first_true(below) + 1  # first scan node past the event
     dips = np.zeros(n, bool)
     if refine and G >= 3:
         # an interior local minimum of the margin above the held level, before the first node past it
@@ -486,7 +487,7 @@ def relax_along_boundary(
         turn = np.flatnonzero(ok & switch)
         if turn.size:
             sel = cand[turn]
-            k = np.argmax(nodes[:, sel] < at[turn][None, :], axis=0)  # the crossing lies in (node k, node k-1]
+            k = first_true(nodes[:, sel] < at[turn][None, :])  # the crossing lies in (node k, node k-1]
             sub = nodes[k - 1, sel] - (nodes[k - 1, sel] - nodes[k, sel]) * np.linspace(0.0, 1.0, SUB_POINTS)[:, None]
             sub = np.vstack([sub, at[turn][None, :]])
             c_sub = _curves_sq(membrane.take(sel), bounds.take(sel), sub)

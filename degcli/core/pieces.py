@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import limits
+from .arrays import first_true
 from .membrane import Membrane
 from .roots import find_root
 
@@ -289,7 +290,7 @@ rows to evaluate, the others inf); membrane and
     order = np.cumsum(changes, axis=0)
     for i in range(int(count.max(initial=0))):
         ch = np.flatnonzero(count > i)
-        k = np.argmax(order[:, ch] == i + 1, axis=0) + 1  # the interval (node k - 1, node k)
+        k = first_true(order[:, ch] == i + 1) + 1  # the interval (node k - 1, node k)
         # scan it finer, so that a curve that binds over less than one interval (three pieces in one
         # interval) is not stepped over
         top, bottom = np.minimum(seg_start[ch], nodes[k - 1, ch]), nodes[k, ch]
@@ -307,7 +308,7 @@ rows to evaluate, the others inf); membrane and
             w = np.flatnonzero(change.any(axis=0))
             if w.size == 0:
                 break
-            q = np.argmax(change[:, w], axis=0)
+            q = first_true(change[:, w])
             sel = ch[w]
             hi = np.minimum(seg_start[sel], sub[q - 1, w])
             corners(sel, mode[sel], sub_mode[q, w], sub[q, w], hi,

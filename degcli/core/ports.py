@@ -23,6 +23,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from .arrays import first_true
+
 
 def _a(x):
     return np.asarray(x, dtype=float)
@@ -264,7 +266,7 @@ def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 40
 
     p = p_of(lam)
     falling = np.diff(p, axis=0) <= 0
-    k = np.where(falling.any(axis=0), np.argmax(falling, axis=0), scan_points - 1)  # the scan's last rise
+    k = np.where(falling.any(axis=0), first_true(falling), scan_points - 1)  # the scan's last rise
     snap = p[k, np.arange(n)]
     # refine the peak where the scan has one: the root of dp/dlam, by a central difference of p
     peaked = np.flatnonzero(falling.any(axis=0) & (k > 0))
@@ -288,7 +290,7 @@ def stretch_at_pressure(port: Port, membrane, pressure_Pa, scan_points: int = 40
         below = p[:, ok] < P[ok]  # the branch rises from 0 (flat) or from the uncharged balloon's 0
         upto = np.arange(scan_points)[:, None] <= k[ok][None, :]
         reached = ~below & upto
-        j = np.maximum(np.argmax(reached, axis=0), 1)  # the first scan node at or above P
+        j = np.maximum(first_true(reached), 1)  # the first scan node at or above P
         lo_x, hi_x = lam[j - 1, ok], lam[j, ok]
         # P above every scan node but below the refined peak: between the scan's last rise and the peak
         past = ~reached.any(axis=0)

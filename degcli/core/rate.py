@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
+from .arrays import first_true
 from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
@@ -457,7 +458,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     event = np.where(started, k[0], -1)
     below = g[1:] < 0.0
     crossed = below.any(axis=0) & ~started
-    first = np.argmax(below, axis=0)  # the step that brackets the first crossing
+    first = first_true(below)  # the step that brackets the first crossing
     cols = np.arange(n)
     e_at, D_at, t_at = tr.e_ends[first, cols], D[first, cols], t0 + first * dt
     idx = np.flatnonzero(crossed)

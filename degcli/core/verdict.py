@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
+from .arrays import first_true
 from .cycles.base import CycleResult
 from .margins import Margins, counted_limits, limit_names, slacks, state_margins, violated
 
@@ -151,7 +152,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
             for name in names:
                 s = np.broadcast_to(sl[name], shape)
                 bad = violated(s)
-                first = np.argmax(bad, axis=0)
+                first = first_true(bad)
                 checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
                                      m.charge(D[first, cols]) * np.ones(n), s.min(axis=0)))
         # the stretch runs monotonically along every leg: rupture is crossed at the rupture stretch itself
