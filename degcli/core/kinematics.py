@@ -631,6 +631,14 @@ class RootTable:
     r2_error: np.ndarray
     #: the mode whose width this is (its uncharged width: the lowest root)
     mode: "Uniaxial"
+    #: per interval (columns), the cubic's coefficients in its fraction t (the width c0 + t (c1 + t (c2 + t c3)))
+    #: and r_2's line (r0 + t r1): one gather of a point's six values
+    coefficients: np.ndarray = None
+
+    def __post_init__(self):
+        y0, y1, d0, d1 = self.y[:-1], self.y[1:], self.dy[:-1], self.dy[1:]
+        object.__setattr__(self, "coefficients", np.stack([
+            y0, d0, 3.0 * (y1 - y0) - 2.0 * d0 - d1, 2.0 * (y0 - y1) + d0 + d1, self.r2[:-1], self.r2[1:] - self.r2[:-1]]))
 
     @classmethod
     def build(cls, mode: "Uniaxial", material, residual, order, exact, k0: int, k1: int) -> "RootTable":
@@ -670,14 +678,15 @@ class RootTable:
         return table
 
     def _hermite(self, p):
+        """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""
         # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s); the
         # interval and the fraction of it from p alone, the same in every table holding it
         u = p / self.step
         node = np.clip(np.floor(u), self.k0, self.k1 - 1)
         t = u - node
         j = node.astype(np.intp) - self.k0
-        y0, y1, d0, d1 = self.y[j], self.y[j + 1], self.dy[j], self.dy[j + 1]
-        return y0 + t * (d0 + t * (3.0 * (y1 - y0) - 2.0 * d0 - d1 + t * (2.0 * (y0 - y1) + d0 + d1))), j, t
+        c = np.take(self.coefficients, j, axis=1)
+        return c[0] + t * (c[1] + t * (c[2] + t * c[3])), j, c[4] + t * c[5]
 
     def roots(self, material, l1, residual, order, exact):
         """The first roots at driven stretches l1, and W_2 at them where the table gave them (nan where the exact
@@ -689,10 +698,10 @@ class RootTable:
         w2_out = np.full(q.shape, np.nan)
         with np.errstate(invalid="ignore"):
             at = np.flatnonzero((q >= self.k0 * self.step) & (q <= self.k1 * self.step))
-        z0, j, t = self._hermite(q[at])
+        z0, j, slope = self._hermite(q[at])
         keep = self.good[j]
-        at, z0, j, t = at[keep], z0[keep], j[keep], t[keep]
-        slope = self.r2[j] + t * (self.r2[j + 1] - self.r2[j])
+        if not keep.all():
+            at, z0, j, slope = at[keep], z0[keep], j[keep], slope[keep]
         first = True
         for _ in range(2):  # (a second step where the first one's error, its size times r_2's, is above rounding)
             if not at.size:
@@ -706,7 +715,11 @@ class RootTable:
             small = np.abs(step) <= self.step_rtol * z0 if first else np.isfinite(step)
             small &= z0 >= self.mode.uncharged_transverse(p)  # (the root search never answers below the uncharged width)
             done = small & (np.abs(step) * self.r2_error[j] <= 4e-16 * z0)
-            out[at[done]], w2_out[at[done]] = z0[done], w2[done]
+            if done.all():
+                out[at], w2_out[at] = z0, w2
+                break
+            settled = at[done]
+            out[settled], w2_out[settled] = z0[done], w2[done]
             again = small & ~done
             at, z0, j, slope, first = at[again], z0[again], j[again], slope[again], False
         rest = np.flatnonzero(np.isnan(out))
