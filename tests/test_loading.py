@@ -502,3 +502,20 @@ def test_a_design_that_fails_is_not_presented_as_a_success(tmp_path):
     assert "n/a (violates)" in cmp.stdout and "%" not in cmp.stdout.split("verdict")[0]
     lim = runner.invoke(app, ["limits", str(cfg)])
     assert lim.exit_code == 3 and "so it is no fraction" in lim.stdout.replace("\n", " ")
+
+
+@pytest.mark.parametrize("model", sorted(MODEL_PARAMS))
+@pytest.mark.parametrize("second", [("11", "12"), ("22",), ("12",), ()])
+def test_fewer_second_derivatives_are_the_same_ones(model, second):
+    """A planar evaluation asked for some second derivatives gives those exactly as the full one does (the
+    others may be left out: None)."""
+    mat = _membrane(EQUIBIAXIAL, model).material
+    l1, l2 = np.linspace(1.05, 4.0, 9)[:, None], np.array([0.6, 1.0, 2.3])
+    full = mat.planar(l1, l2, 2, False)
+    some = mat.planar(l1, l2, 2, False, second=second)
+    for k, name in zip((3, 4, 5), ("11", "12", "22")):
+        if name in second:
+            assert np.array_equal(some[k], full[k])
+        else:
+            assert some[k] is None or np.array_equal(some[k], full[k])
+    assert np.array_equal(some[1], full[1]) and np.array_equal(some[2], full[2])

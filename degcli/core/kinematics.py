@@ -35,6 +35,7 @@ from typing import ClassVar
 import numpy as np
 
 from .kept import Kept
+from .materials import SECOND
 from .roots import find_root
 
 
@@ -283,7 +284,7 @@ class PureShear(Loading):
 
     def _clamped(self, material, l1):
         # l2' = 0: the slopes along the strip are W_11 and W_12, and W_22 is never read
-        return material.planar(_a(l1), self.transverse_stretch_value, 2, False, w22=False)
+        return material.planar(_a(l1), self.transverse_stretch_value, 2, False, second=("11", "12"))
 
     def work_stiffness(self, material, l1):
         return self.stress_derivative(material, l1)
@@ -430,7 +431,7 @@ class Uniaxial(Loading):
             return out.reshape(l1.shape)
         lock = np.broadcast_to(self.locking_transverse(material, x1), x1.shape)
         p, tt, x0, cap = x1[act], t[act], start[act], lock[act]
-        w = material.planar(p, x0, 2, False)
+        w = material.planar(p, x0, 2, False, second=("22",))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             pp = p * p
             x = x0 + tt / (pp * (x0 * x0 * x0) * w[5])
@@ -439,7 +440,7 @@ class Uniaxial(Loading):
                 if not act.size:
                     break
                 x = np.where(np.isfinite(x) & (x > x0) & (x < cap), x, np.nan)
-                w = material.planar(p, x, 2, False)
+                w = material.planar(p, x, 2, False, second=("22",))
                 xx = x * x
                 h = pp * (xx * x) * w[2]
                 dh = pp * xx * (3.0 * w[2] + x * w[5])
@@ -708,7 +709,8 @@ class RootTable:
                 break
             p = q[at]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                w = material.planar(p, z0, max(order, 2), False)
+                # (W_22 for W_2 at the root; a first-order residual reads no other second derivative)
+                w = material.planar(p, z0, 2, False, second=SECOND if order >= 2 else ("22",))
                 step = residual(p, z0, w) / slope
                 w2 = w[2] - w[5] * step
             z0 = z0 - step

@@ -83,6 +83,10 @@ def planar_invariants(l1, l2):
     return i1, i2
 
 
+#: the second derivatives of W(l1, l2) a planar evaluation of order 2 gives unless told fewer: W_11, W_12, W_22
+SECOND = ("11", "12", "22")
+
+
 # --- invariant-based strain energies: W(I1, I2) and its derivatives -----------------------------
 # Each returns (W, W_1, W_2, W_11, W_12, W_22), derivatives with respect to I1 and I2 [Pa].
 
@@ -171,7 +175,7 @@ def _invariant_model(W):
 def _invariant_planar(W):
     """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) [J/m^3, Pa] from W(I1, I2)."""
 
-    def planar(l1, l2, order=2, energy=True, w22=True, **p):
+    def planar(l1, l2, order=2, energy=True, second=SECOND, **p):
         (i1, i1_1, i1_2, i1_11, i1_12, i1_22), (i2, i2_1, i2_2, i2_11, i2_12, i2_22) = planar_invariants(l1, l2)
         w, w1, w2, w11, w12, w22_ = W(i1, i2, **p)
         if order == 0:
@@ -181,7 +185,7 @@ def _invariant_planar(W):
         return (w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2,
                 w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22_ * i2_1**2 + w1 * i1_11 + w2 * i2_11,
                 w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22_ * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
-                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22_ * i2_2**2 + w1 * i1_22 + w2 * i2_22 if w22 else None)
+                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22_ * i2_2**2 + w1 * i1_22 + w2 * i2_22 if "22" in second else None)
 
     return planar
 
@@ -269,12 +273,13 @@ def ogden_stress_gradient(lam, mu, alpha, case="biaxial"):
     return {"mu": d_mu, "alpha": d_alpha}
 
 
-def ogden_planar(l1, l2, mu, alpha, order=2, energy=True, w22=True):
+def ogden_planar(l1, l2, mu, alpha, order=2, energy=True, second=SECOND):
     """Ogden W(l1, l2) (lambda3 = 1/(l1 l2)) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22)
     up to ``order`` (0: W alone, 1: W and the stresses): ``W_1 = sum mu_k (l1^a - l3^a) / l1``,
     ``W_11 = sum mu_k ((a - 1) l1^a + (a + 1) l3^a) / l1^2``, ``W_12 = sum mu_k a l3^a / (l1 l2)`` (a = alpha_k).
     l2 may be one value per design (a clamped strip): its powers are then computed once. Without ``energy``
-    W itself is None (the stresses alone are asked for), without ``w22`` W_22 (a clamped lambda2 never reads it)."""
+    W itself is None (the stresses alone are asked for); ``second``: the second derivatives to compute (the others
+    None)."""
     l1, mu, alpha = _terms(l1, mu, alpha)
     l2 = np.asarray(l2, dtype=float)[..., None]
     p1, p2 = _stretch_power(l1, alpha), _stretch_power(l2, alpha)
@@ -287,9 +292,10 @@ def ogden_planar(l1, l2, mu, alpha, order=2, energy=True, w22=True):
     out = (w, _sum_terms(_scaled(mu, p1 - p3, l1)), _sum_terms(_scaled(mu, p2 - p3, l2)))
     if order == 1:
         return out
-    w11 = _sum_terms(_scaled(mu, (alpha - 1.0) * p1 + (alpha + 1.0) * p3, l1 * l1))
-    w22 = _sum_terms(_scaled(mu, (alpha - 1.0) * p2 + (alpha + 1.0) * p3, l2 * l2)) if w22 else None
-    return out + (w11, _sum_terms(_scaled(mu * alpha, p3, l1 * l2)), w22)  # (p3's last use: into its memory)
+    w11 = _sum_terms(_scaled(mu, (alpha - 1.0) * p1 + (alpha + 1.0) * p3, l1 * l1)) if "11" in second else None
+    w22 = _sum_terms(_scaled(mu, (alpha - 1.0) * p2 + (alpha + 1.0) * p3, l2 * l2)) if "22" in second else None
+    w12 = _sum_terms(_scaled(mu * alpha, p3, l1 * l2)) if "12" in second else None  # (p3's last use: into its memory)
+    return out + (w11, w12, w22)
 
 
 def _fits(a, shape) -> bool:
@@ -387,9 +393,9 @@ class HyperelasticModel:
     """A registered model: its functions, its parameters and how to check and fit them.
 
     energy, stress, stress_derivative: ``f(lam, case="biaxial", **params)`` [J/m^3, Pa, Pa];
-    planar: ``f(l1, l2, order=2, energy=True, w22=True, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``, the
-    energy of any planar stretch (l1, l2, 1/(l1 l2)) and its partial derivatives up to ``order`` [J/m^3, Pa]
-    (``core.kinematics``; W may be None without ``energy``, W_22 without ``w22``);
+    planar: ``f(l1, l2, order=2, energy=True, second=SECOND, **params) -> (W, W_1, W_2, W_11, W_12, W_22)``,
+    the energy of any planar stretch (l1, l2, 1/(l1 l2)) and its partial derivatives up to ``order`` [J/m^3, Pa]
+    (``core.kinematics``; W may be None without ``energy``, a second derivative not in ``second``);
     shear_modulus: ``f(**params)`` [Pa]; check: ``f(**params) -> message or None`` for constraints
     that couple parameters (the message starts with the key it names); max_stretch:
     ``f(case, **params)``, the largest stretch where the model is defined (none: unbounded);
@@ -681,11 +687,12 @@ class Hyperelastic:
         """d stress / d lam [Pa]."""
         return self.spec.stress_derivative(np.asarray(lam, dtype=float), case=case, **self.params)
 
-    def planar(self, l1, l2, order=2, energy=True, w22=True):
+    def planar(self, l1, l2, order=2, energy=True, second=SECOND):
         """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) up to ``order`` [J/m^3, Pa]
-        (W may be None without ``energy``, W_22 without ``w22``: a model need not compute what is not asked for)."""
+        (W may be None without ``energy``, and a second derivative not in ``second``: a model need not compute
+        what is not asked for)."""
         return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order,
-                                energy=energy, w22=w22, **self.params)
+                                energy=energy, second=second, **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""
