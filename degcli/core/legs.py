@@ -409,9 +409,11 @@ def relax_along_boundary(
                 m, b = membrane.take(ev[j]), bounds.take(ev[j])
             return np.maximum(_curves_sq(m, b, x), 0.0).min(axis=0) - lv[j]
 
+        # the ends' gaps from the scan itself (the same evaluation at the same stretches): above the level at
+        # the node before the event (held above 0, as the bracket needs), below it at the event's node
         tiny = np.finfo(float).tiny
-        fb = np.maximum(g(hi, np.arange(ev.size)), tiny)
-        t = find_root(g, lo, hi, fb=fb, xtol=xtol)
+        fb = np.maximum(fmin[k_d[ev] - 1, ev] - lv, tiny)
+        t = find_root(g, lo, hi, fa=fmin[k_d[ev], ev] - lv, fb=fb, xtol=xtol)
         c_t = np.maximum(_curves_sq(membrane.take(ev), bounds.take(ev), t), 0.0)
         d_lam[ev] = t
         event[ev] = np.argmin(c_t, axis=0)
