@@ -497,22 +497,7 @@ def relax_along_boundary(
             low = np.maximum(c_sub, 0.0).min(axis=0)
             ok[turn] = np.all((on >= 0.0) & (on <= low * (1.0 + limits.BOUNDARY_RTOL)), axis=0)
         falling = np.ones(cand.size, dtype=bool)  # (the output curve always falls)
-        done = ()
-        if membrane.loading.clamped and not membrane.loading.free:
-            # a clamped strip's two tensions: both slopes, for the designs that follow either, from the scan's
-            # evaluation of the material
-            both = np.flatnonzero(ok & (np.isin(j, TENSION_CURVES) | np.isin(j2, TENSION_CURVES)))
-            if both.size:
-                sel, lam_n = cand[both], nodes[:, cand[both]]
-                d = _curves_sq_derivative(membrane.take(sel), bounds.take(sel), lam_n, only=set(TENSION_CURVES),
-                                          cache=limits.cache_take(at_nodes, sel), known=np.take(raw, sel, axis=2))
-                row = np.where(lam_n < at[both][None, :], j2[both][None, :], j[both][None, :])
-                for curve_row in TENSION_CURVES:
-                    falling[both] &= np.all(~(after[:, both] & (row == curve_row)) | (d[curve_row] >= 0.0), axis=0)
-            done = TENSION_CURVES
         for curve_row in (CURVE_TENSION, CURVE_BREAKDOWN, CURVE_TRANSVERSE):
-            if curve_row in done:
-                continue
             on = np.flatnonzero(ok & ((j == curve_row) | (j2 == curve_row)))
             if on.size:
                 uses = after[:, on]  # the nodes on this curve: after the first, and on the right side of a crossing
@@ -521,8 +506,11 @@ def relax_along_boundary(
                     uses = uses & (np.where(below, j2[on][None, :], j[on][None, :]) == curve_row)
                 sel, lam_n = cand[on], nodes[:, cand[on]]
                 m_sel = membrane.take(sel)
-                if curve_row == CURVE_TENSION and not m_sel.loading.free:  # (reading D_T^2 from the scan)
-                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), None,
+                if curve_row in TENSION_CURVES and not m_sel.loading.free:
+                    # (reading the curve's D^2 from the scan, and where lambda2 is clamped the material's
+                    # derivatives from the scan's evaluation of it)
+                    cache = None if at_nodes is None else limits.cache_take(at_nodes, sel)
+                    d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), cache,
                                                               (np.take(raw[curve_row], sel, axis=1), None))
                 else:
                     def slope(J, x, where, row=curve_row, sel=sel):

@@ -545,10 +545,31 @@ def material_at(m: Membrane, lam, derivatives=False) -> dict:
     return {"w": dw[:2], "dw": dw}
 
 
+class _Taken:
+    """The arrays of a cache entry for the designs idx (the design axis last), each taken when it is first read
+    (a slope reads one of them; np.take: four times as fast as a fancy index)."""
+
+    def __init__(self, arrays, idx, got=None):
+        self._arrays, self._idx, self._got = arrays, idx, {} if got is None else got
+
+    def __len__(self):
+        return len(self._arrays)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return _Taken(self._arrays[k], self._idx, None if k != slice(None, 2) else self._got)
+        if k not in self._got:
+            self._got[k] = np.take(self._arrays[k], self._idx, axis=-1)
+        return self._got[k]
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
 def cache_take(cache: dict, idx) -> dict:
-    """A :func:`material_at` cache of the designs idx (the design axis last)."""
-    out = {k: tuple(np.take(x, idx, axis=-1) for x in v) for k, v in cache.items() if k != "w" or "dw" not in cache}
-    if "dw" in out:  # (take: four times as fast as a fancy index; W_1, W_2 once)
+    """A :func:`material_at` cache of the designs idx (the design axis last), each array taken when read."""
+    out = {k: _Taken(v, idx) for k, v in cache.items() if k != "w" or "dw" not in cache}
+    if "dw" in out:  # (W_1, W_2 shared with the derivatives' entry: each taken once)
         out["w"] = out["dw"][:2]
     return out
 
