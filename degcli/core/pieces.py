@@ -46,7 +46,7 @@ def curve_sq_of_mode(membrane: Membrane, bounds: object, mode, level_sq, lam):
     return out
 
 
-def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
+def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam, energy=None):
     """Per-volume potential Q [J/m^3] of the charge's part of the mechanical work along each piece: the work
     along a piece from l0 to l1 is dW + dQ, with -dQ the integral of D^2 a' / (eps a^3) on the piece's curve
     (the work conjugate is W' - D^2 a' / (eps a^3)); nan where the mode has no closed form:
@@ -55,8 +55,13 @@ def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
       breakdown:            -2 eps/S^2 G(sqrt(a)),  G an antiderivative of E_B(u)^2 / u
       output voltage:       -k^2 a^2 / (2 eps),  k = eps phi_out / L3
       instability (EMI):    -(lam W' - W) / (2p - 1)  for a = c lam^p (-(2 lam s_mech - W) / 3 equal-biaxially)
-    since along the breakdown curve D^2 a' / (eps a^3) = eps E_B^2 a' / (S^2 a) = 2 eps/S^2 E_B(u)^2 / u du/dlam."""
+    since along the breakdown curve D^2 a' / (eps a^3) = eps E_B^2 a' / (S^2 a) = 2 eps/S^2 E_B(u)^2 / u du/dlam.
+    energy: W at lam, when the caller has it."""
     L, mat = membrane.loading, membrane.material
+
+    def W():
+        return membrane.strain_energy(lam) if energy is None else energy
+
     eps = membrane.permittivity_F_per_m
     out = np.full(np.shape(lam), np.nan)
     a = None
@@ -68,7 +73,7 @@ def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
     if m.any():
         t = L.tension_work(mat, lam, bounds.min_stress_Pa)
         if t is not None:
-            out[m] = (t - membrane.strain_energy(lam))[m]
+            out[m] = (t - W())[m]
     m = mode == limits.ROW[limits.BREAKDOWN]
     if m.any():
         g = membrane.breakdown.square_over_stretch_antiderivative(L.breakdown_stretch(lam))
@@ -81,7 +86,7 @@ def field_potential(membrane: Membrane, bounds: object, mode, level_sq, lam):
     m = mode == limits.ROW[limits.INSTABILITY]
     p = L.areal_exponent()
     if m.any() and p is not None and not membrane.port.pressure_driven:  # a pressure's boundary: quadrature
-        out[m] = (-(lam * L.work_stress(mat, lam) - membrane.strain_energy(lam)) / (2.0 * p - 1.0))[m]
+        out[m] = (-(lam * L.work_stress(mat, lam) - W()) / (2.0 * p - 1.0))[m]
     return out
 
 
@@ -105,8 +110,9 @@ def piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to)
     level_sq = np.broadcast_to(np.asarray(level_sq, float), l_from.shape)
     if membrane.loading.free:
         return _free_piece_work(membrane, bounds, mode, level_sq, l_from, l_to)
-    dq = field_potential(membrane, bounds, mode, level_sq, l_to) - field_potential(membrane, bounds, mode,
-                                                                                      level_sq, l_from)
+    w_to, w_from = membrane.strain_energy(l_to), membrane.strain_energy(l_from)
+    dq = (field_potential(membrane, bounds, mode, level_sq, l_to, w_to)
+          - field_potential(membrane, bounds, mode, level_sq, l_from, w_from))
     open_form = np.isnan(dq) & (mode != FLAT)
     if open_form.any():
         j = np.flatnonzero(open_form)
@@ -114,7 +120,7 @@ def piece_work(membrane: Membrane, bounds: object, mode, level_sq, l_from, l_to)
         sub = membrane if whole else membrane.take(j)
         b = bounds if whole else bounds.take(j)
         dq[j] = _quadrature_field_work(sub, b, mode[j], level_sq[j], l_from[j], l_to[j])
-    mech = membrane.strain_energy(l_to) - membrane.strain_energy(l_from) + dq
+    mech = w_to - w_from + dq
     eps = membrane.permittivity_F_per_m
     a_to, a_from = membrane.areal_stretch(l_to), membrane.areal_stretch(l_from)
     d_to = np.maximum(curve_sq_of_mode(membrane, bounds, mode, level_sq, l_to), 0.0)
