@@ -200,3 +200,33 @@ def test_mooney_rivlin_and_yeoh_configs_sweep_every_parameter(tmp_path):
         res = runner.invoke(app, ["sweep", p, "--from", lo, "--to", hi, "--steps", "3", "-c", str(yeoh),
                                   "--json", "--no-plot"])
         assert res.exit_code == 0, res.output
+
+
+def test_a_model_whose_planar_function_takes_no_second():
+    """A model registered with its own planar function, one that does not take ``second`` (which second derivatives
+    to compute), runs every mode as before: the core then gets them all."""
+    from dataclasses import replace
+
+    from degcli.core import limits
+    from degcli.core.kinematics import PureShear, Uniaxial
+    from degcli.core.legs import BoundaryLimits
+    from degcli.core.materials import MODELS, Hyperelastic
+
+    ogden = MODELS["ogden"]
+
+    def planar(l1, l2, mu, alpha, order=2, energy=True):  # (no ``second``)
+        return ogden.planar(l1, l2, mu, alpha, order=order, energy=energy)
+
+    register_model(replace(ogden, name="ogden_own_planar", planar=planar))
+    try:
+        n = 5
+        ref = make_membrane(n=n)
+        mine = replace(ref, material=Hyperelastic("ogden_own_planar", ref.material.params))
+        bounds = BoundaryLimits(np.full(n, 500.0), np.full(n, 1.2), np.full(n, 3000.0), np.full(n, False))
+        lam = np.linspace(1.3, 4.5, 9)[:, None] * np.ones(n)
+        for mode in (PureShear(2.0), Uniaxial()):
+            got = limits.curves_sq(replace(mine, loading=mode), bounds, lam)
+            want = limits.curves_sq(replace(ref, loading=mode), bounds, lam)
+            assert np.allclose(got, want, rtol=1e-12, atol=0.0, equal_nan=True)
+    finally:
+        unregister_model("ogden_own_planar")

@@ -27,6 +27,8 @@ constraint, fit starts and bounds), and the config schema, sweeps, the CLI's mod
 
 from __future__ import annotations
 
+import functools
+import inspect
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -659,6 +661,15 @@ register_model(invariant_model(
 ))
 
 
+@functools.lru_cache(maxsize=None)
+def _names_second(planar) -> bool:
+    """Whether a model's planar function takes ``second`` (by name: a ``**params`` would pass it on to the model)."""
+    try:
+        return "second" in inspect.signature(planar).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 @dataclass(frozen=True)
 class Hyperelastic:
     """A model bound to its parameters (scalars, or arrays over a batch of designs).
@@ -691,8 +702,11 @@ class Hyperelastic:
         """W(l1, l2) and its partial derivatives (W, W_1, W_2, W_11, W_12, W_22) up to ``order`` [J/m^3, Pa]
         (W may be None without ``energy``, and a second derivative not in ``second``: a model need not compute
         what is not asked for)."""
-        return self.spec.planar(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order,
-                                energy=energy, second=second, **self.params)
+        f = self.spec.planar
+        fewer = {"second": second} if tuple(second) != SECOND and _names_second(f) else {}  # (a model's own planar
+        # function may predate ``second``: it then computes them all)
+        return f(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float), order=order, energy=energy, **fewer,
+                 **self.params)
 
     def shear_modulus(self):
         """Small-strain shear modulus [Pa]."""
