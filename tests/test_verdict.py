@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -13,7 +14,7 @@ from degcli.core.cycles import run_seed_cycle
 from degcli.core.verdict import verdict
 from degcli.design import Design
 
-from conftest import write_seed_config
+from conftest import SEED_CONFIG, write_seed_config
 
 runner = CliRunner()
 SEED = Design.load()
@@ -63,3 +64,70 @@ def test_the_verdict_of_a_batch_is_the_verdict_of_each_design():
         one = verdict(run_seed_cycle(*SEED.batch(1, {k: v[i:i + 1] for k, v in over.items()})))
         assert one.within_limits[0] == batch.within_limits[i]
         assert one.violations() == batch.violations(i)
+
+
+@pytest.mark.parametrize("control", ["stretch", "force"])
+@pytest.mark.parametrize("shape", ["seed", "envelope", "constant_voltage", "constant_charge", "constant_field"])
+def test_a_uniaxial_verdict_reads_its_instability_exactly_where_it_counts(shape, control, monkeypatch):
+    """Along a leg a free width's instability is estimated from its curve's table where it can neither be violated
+    nor be the design's least (margins.slacks(least=...)): every check (violated, where, least slack) is the one
+    of the exact ratio at every sample, under the verdict's tolerance and the optimiser's."""
+    from degcli.core import margins
+    from degcli.core import verdict as V
+    from degcli.core.cycles import shape_class
+
+    rng = np.random.default_rng(11)
+    n = 600
+    d = Design.load(SEED_CONFIG.parent / "uniaxial.toml").replace(mechanical_control=control)
+    values = {"cycle.lambda_m": rng.uniform(1.3, 6.0, n), "cycle.phi_in": rng.uniform(100.0, 8000.0, n)}
+    exact = margins.slacks
+
+    def every_sample_exact(*a, **k):
+        return exact(*a, **{**k, "least": None})
+
+    def fresh():  # (a film remembers the widths its states were found at: each verdict on a run of its own)
+        mem, spec = d.batch(n, values)
+        return shape_class(mem, spec, shape).run(mem, spec)
+
+    for tol in (1e-9, 1e-12):
+        screened = verdict(fresh(), tolerance=tol)
+        monkeypatch.setattr(V, "slacks", every_sample_exact)
+        reference = verdict(fresh(), tolerance=tol)
+        monkeypatch.setattr(V, "slacks", exact)
+        assert np.array_equal(screened.within_limits, reference.within_limits)
+        assert shape == "envelope" or control == "force" or 0 < reference.within_limits.sum() < n
+        for a, b in zip(screened.checks, reference.checks, strict=True):
+            assert (a.kind, a.where, a.limit) == (b.kind, b.where, b.limit)
+            assert np.array_equal(a.bad, b.bad) and np.array_equal(a.stretch, b.stretch, equal_nan=True)
+            # (to rounding: a state's width may be found afresh or read from the widths the film remembers of the
+            # roots found before it, and the screened verdict finds fewer)
+            assert np.allclose(a.slack, b.slack, rtol=1e-12, atol=1e-14, equal_nan=True)
+
+
+def test_a_free_curves_table_estimates_its_charge_within_its_bound():
+    """The charge of a free width's instability curve from its table's cubic (no polish) is within the bound the
+    table gives, against the polished roots, over the table's whole range."""
+    from degcli.core import limits
+    from degcli.core.kinematics import Uniaxial
+
+    from conftest import MODEL_PARAMS, make_membrane
+
+    estimated = 0
+    for model in sorted(MODEL_PARAMS):
+        name, params = MODEL_PARAMS[model]
+        m = make_membrane(name, params) if name != "ogden" else make_membrane(params=params)
+        from dataclasses import replace
+        m = replace(m, loading=Uniaxial())
+        lam = np.linspace(1.05, 5.0, 2001)[:, None]
+        for force in (None, np.array([True])):  # (under force control the curve is another)
+            one = limits._one_film(m, lam, None, force)
+            exact_one, residual, order = limits._curve_root(one[0], limits.INSTABILITY, one[1], one[2], one=True)
+            table = m.loading.root_table(one[0].material, lam, residual, order, exact_one,
+                                         limits._curve_key(limits.INSTABILITY, *one))
+            q, err = table.charge_estimate(lam)
+            d2 = limits.emi_boundary_sq(m, lam, force)
+            eps = float(np.ravel(m.permittivity_F_per_m)[0])
+            ok = np.isfinite(err) & np.isfinite(d2) & (d2 > 0)
+            estimated += ok.sum()
+            assert np.all(np.abs(eps * q[ok] - d2[ok]) <= err[ok] * d2[ok]), (model, force)
+    assert estimated > 8000

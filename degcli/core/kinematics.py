@@ -576,23 +576,35 @@ class Uniaxial(Loading):
         before. Returns (the roots [-], W_2 at them where the table gave them, else nan [Pa]: :meth:`RootTable.roots`;
         None where the table gave none)."""
         l1 = _a(l1)
-        q = l1.ravel()
-        fin = np.isfinite(q) & (q > 0)
-        if not fin.any():
+        table = self.root_table(material, l1, residual, order, exact, key)
+        if table is None:
             return exact(l1), None
+        return table.roots(material, l1, residual, order, exact)
+
+    def root_table(self, material, l1, residual, order, exact, key) -> "RootTable | None":
+        """The :class:`RootTable` of :meth:`tabulated_first_root` that holds the stretches l1 (kept under ``key``, made
+        or extended where it does not hold them); None where there is none (no finite stretch, or stretches too
+        far apart for one table)."""
+        q = _a(l1).ravel()
+        lo, hi = (np.fmin.reduce(q), np.fmax.reduce(q)) if q.size else (np.nan, np.nan)  # (fmin, fmax: nan ignored)
+        if not (lo > 0 and np.isfinite(hi)):  # (a stretch not positive, or infinite: the range of the others)
+            fin = np.isfinite(q) & (q > 0)
+            if not fin.any():
+                return None
+            lo, hi = q[fin].min(), q[fin].max()
         # a node beyond each end: every stretch lies inside its own call's table, whatever the rounding of
         # q / TABLE_STEP (so a stretch gets the same root from every table that holds it)
-        k0 = max(int(np.floor(q[fin].min() / self.TABLE_STEP)) - 1, 1)
-        k1 = int(np.ceil(q[fin].max() / self.TABLE_STEP)) + 1
+        k0 = max(int(np.floor(lo / self.TABLE_STEP)) - 1, 1)
+        k1 = int(np.ceil(hi / self.TABLE_STEP)) + 1
         if k1 - k0 > self.TABLE_NODES:  # (stretches too far apart for one table: the same every time)
-            return exact(l1), None
+            return None
         table = _TABLES.get(key)
         if table is None or not (table.k0 <= k0 and k1 <= table.k1):
             if table is not None and max(k1, table.k1) - min(k0, table.k0) <= self.TABLE_NODES:
                 k0, k1 = min(k0, table.k0), max(k1, table.k1)  # the one kept, extended
             table = RootTable.build(self, material, residual, order, exact, k0, k1)
             _TABLES.put(key, table)
-        return table.roots(material, l1, residual, order, exact)
+        return table
 
     def max_stretch(self, material):
         top = material.max_stretch()
@@ -635,6 +647,11 @@ class RootTable:
     #: per interval (columns), the cubic's coefficients in its fraction t (the width c0 + t (c1 + t (c2 + t c3)))
     #: and r_2's line (r0 + t r1): one gather of a point's six values
     coefficients: np.ndarray = None
+    #: per interval, the cubic in t of the curve's charge factor l1^2 l2^3 W_2 (D^2 = eps times it: s2 = 0), and
+    #: the relative error of that cubic at the interval's midpoint times CHARGE_ERROR_SAFETY (inf where the
+    #: interval is not regular): :meth:`charge_estimate`
+    charge: np.ndarray = None
+    charge_error: np.ndarray = None
 
     def __post_init__(self):
         y0, y1, d0, d1 = self.y[:-1], self.y[1:], self.dy[:-1], self.dy[1:]
@@ -676,7 +693,54 @@ class RootTable:
         with np.errstate(invalid="ignore"):
             near = np.abs(table._hermite(xm)[0] - ym) <= mode.TABLE_RTOL * ym
         table.good[:] = regular[:-1] & regular[1:] & np.isfinite(ym) & near
+        # the charge factor q = l1^2 l2^3 W_2 along the curve and its slope, q' = 2 l1 l2^3 W_2 + l1^2 (3 l2^2 W_2
+        # + l2^3 W_22) l2' + l1^2 l2^3 W_12, at the nodes; its cubic's error at the midpoints, from their exact roots
+        yt, dyt = table.y, table.dy / step
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            w = material.planar(x, yt, 2, False, second=("12", "22"))
+            q = x * x * yt**3 * w[2]
+            dq = (2.0 * x * yt**3 * w[2] + x * x * (3.0 * yt * yt * w[2] + yt**3 * w[5]) * dyt
+                  + x * x * yt**3 * w[4]) * step
+            q0, q1, d0, d1 = q[:-1], q[1:], dq[:-1], dq[1:]
+            charge = np.stack([q0, d0, 3.0 * (q1 - q0) - 2.0 * d0 - d1, 2.0 * (q0 - q1) + d0 + d1])
+            qm = xm * xm * ymf**3 * material.planar(xm, ymf, 1, False)[2]
+            err = np.abs(charge[0] + 0.5 * (charge[1] + 0.5 * (charge[2] + 0.5 * charge[3])) - qm) / np.abs(qm)
+        err = np.where(table.good & np.isfinite(err) & (qm > 0), (err + 1e-12) * cls.CHARGE_ERROR_SAFETY, np.inf)
+        object.__setattr__(table, "charge", charge)
+        object.__setattr__(table, "charge_error", err)
         return table
+
+    #: how many times the cubic's error at an interval's midpoint (plus 1e-12 for the rounding of its evaluation)
+    #: :meth:`charge_estimate` allows anywhere in it (a smooth curve's cubic errs most near the middle: at most
+    #: half as much as this allows in the tests)
+    CHARGE_ERROR_SAFETY: ClassVar[float] = 16.0
+
+    def charge_estimate(self, l1):
+        """(the charge factor l1^2 l2^3 W_2 on the curve at driven stretches l1 from the table's cubic, no polish;
+        its relative error bound: inf where the table does not hold the point or its interval is not regular)."""
+        l1 = np.asarray(l1, float)
+        u = l1 / self.step
+        with np.errstate(invalid="ignore"):
+            inside = (u >= self.k0) & (u <= self.k1)
+        whole = bool(inside.all())
+        if not whole:  # (nan or beyond the table: no estimate)
+            u = np.where(inside, u, float(self.k0))
+        node = np.floor(u)
+        np.clip(node, self.k0, self.k1 - 1, out=node)
+        t = u - node
+        j = node.astype(np.intp)
+        j -= self.k0
+        c = np.take(self.charge, j, axis=1)
+        est = c[3] * t
+        est += c[2]
+        est *= t
+        est += c[1]
+        est *= t
+        est += c[0]
+        err = np.take(self.charge_error, j)
+        if not whole:
+            est[~inside], err[~inside] = np.nan, np.inf
+        return est, err
 
     def _hermite(self, p):
         """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""

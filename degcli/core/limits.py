@@ -756,6 +756,48 @@ def emi_ratio(membrane: Membrane, lam, D, force=None):
     return np.where(d2 < 0, 0.0, ratio)
 
 
+def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_RTOL):
+    """:func:`emi_ratio` at a leg's samples, (points, designs), exact wherever a verdict with this tolerance reads
+    it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2 is free and the designs
+    are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`, within its error
+    bound, about 1e-10), with no root polished there, and nan where D is (no state); as :func:`emi_ratio` in every
+    other case."""
+    lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
+    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
+        return emi_ratio(membrane, lam, D, force)
+    shape = np.broadcast_shapes(lam.shape, D.shape)
+    lam_b, D_b = np.broadcast_to(lam, shape), np.abs(np.broadcast_to(D, shape))
+    one = _one_film(membrane, lam_b, None, force)
+    if one is None:
+        return emi_ratio(membrane, lam, D, force)
+    exact_one, residual_one, order = _curve_root(one[0], INSTABILITY, one[1], one[2], one=True)
+    table = membrane.loading.root_table(one[0].material, lam_b, residual_one, order, exact_one,
+                                        _curve_key(INSTABILITY, *one))
+    if table is None:
+        return emi_ratio(membrane, lam, D, force)
+    q, err = table.charge_estimate(lam_b)
+    eps = float(np.ravel(one[0].permittivity_F_per_m)[0])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ratio = np.sqrt(eps * q) / D_b
+        e = 0.5 * err + 1e-15  # (the square root's relative error)
+        known = (err < 1e-3) & (q > 0) & (D_b > 0) & np.isfinite(ratio)
+        lo, hi = ratio * (1.0 - e), ratio * (1.0 + e)
+    least = np.min(np.where(known, hi, np.inf), axis=0)
+    # a sample that repeats the one before it (a leg of no length) takes its value from it
+    same = np.zeros(shape, bool)
+    same[1:] = (lam_b[1:] == lam_b[:-1]) & (D_b[1:] == D_b[:-1])
+    # (no state at all, D nan: nan, which the slacks make the least of all)
+    need = (~known | (lo < 1.0 + abs(tolerance)) | (lo <= least[None, :])) & ~same & ~np.isnan(D_b)
+    out = np.where(known, ratio, np.nan)
+    rows, cols = np.nonzero(need)
+    if rows.size:
+        f = None if force is None else np.broadcast_to(np.asarray(force, bool), (shape[1],))[cols]
+        out[rows, cols] = emi_ratio(membrane.take(cols), lam_b[rows, cols], np.broadcast_to(D, shape)[rows, cols], f)
+    for k in np.flatnonzero(same.any(axis=1)):
+        out[k] = np.where(same[k], out[k - 1], out[k])
+    return out
+
+
 def fixed_charge_ratio(membrane: Membrane, lam, D):
     """The stability margin of pressure-held states with their charge held (an open circuit; MODEL.md section
     10) [-]: their stiffness A - B D^2 (``ports.fixed_charge_stiffness``) is positive below D_S^2 = A / B where

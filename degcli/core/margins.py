@@ -64,14 +64,16 @@ def counted_limits(instability: bool, names=LIMIT_NAMES) -> list[str]:
 
 
 def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None,
-           stress_offset_Pa=0.0, transverse_offset_Pa=None, force=None, charge_held=False) -> dict:
+           stress_offset_Pa=0.0, transverse_offset_Pa=None, force=None, charge_held=False, least=None) -> dict:
     """Slack (ratio - 1) of each limit in ``names`` (default: the film's, :func:`limit_names`) at states
     (lam, D); arrays broadcast (a batch's design axis last). With no charge a tension slack is
     (s - s_min) / G. stress_offset_Pa: stress the states carry besides s(lam, D) (viscoelastic branches;
     transverse_offset_Pa the same along 2, default as along 1),
     added to the film's; force: per design, under force control (the instability of a free lambda2 depends
     on it); charge_held: states of an open circuit (a balloon's or a diaphragm's stability is then the
-    fixed-charge one, ``limits.instability_ratio``; held at a voltage otherwise)."""
+    fixed-charge one, ``limits.instability_ratio``; held at a voltage otherwise). least: the states are a leg's
+    samples (points, designs) read by a verdict with this tolerance, so each slack need be exact only where it
+    may be violated or the design's least (``limits.emi_ratio_least``)."""
     names = limit_names(membrane) if names is None else names
     lam = np.asarray(lam, float)
     D = np.abs(np.asarray(D, float))
@@ -124,7 +126,10 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
             else:
                 out[name] = uncharged + 0.0 * D
         if limits.INSTABILITY in names:
-            out[limits.INSTABILITY] = limits.instability_ratio(membrane, lam, D, force, charge_held) - 1.0
+            if least is not None and not (charge_held and membrane.port.pressure_driven):
+                out[limits.INSTABILITY] = limits.emi_ratio_least(membrane, lam, D, force, least) - 1.0
+            else:
+                out[limits.INSTABILITY] = limits.instability_ratio(membrane, lam, D, force, charge_held) - 1.0
             if L.free_in_stability:  # no state at all (a voltage above the most the free width holds): beyond it
                 out[limits.INSTABILITY] = np.where(np.isnan(D), -np.inf, out[limits.INSTABILITY])
         if limits.RUPTURE in names:

@@ -146,7 +146,7 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
             lam, D = leg_samples(result, k, points)
             sl = slacks(result.leg_film(k), lam, D, spec.breakdown_safety, spec.min_stress_Pa, names,
                         leg_offset_samples(result, k, points), leg_offset_samples(result, k, points, transverse=True),
-                        force, leg.charge_held)
+                        force, leg.charge_held, least=tolerance)
             shape = np.broadcast_shapes(lam.shape, D.shape)
             lam, D = np.broadcast_to(lam, shape), np.broadcast_to(D, shape)
             for name in names:
