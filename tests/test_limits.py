@@ -235,3 +235,20 @@ def test_pull_in_figure_content():
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
     assert labels[0] == "equilibrium, dead load 5 kPa" and labels[1].startswith("pull-in: stretch ")
     assert fig.axes[0].get_lines()[0].get_ydata()[0] == 0.0
+
+
+def test_a_taken_cache_reads_each_entry_by_its_own_indices():
+    """limits.cache_take: the derivatives' entry and the stresses' (its first two) share what is taken, and each
+    reads its own arrays, negative indices from its own end, beyond it an IndexError."""
+    from degcli.core.limits import cache_take
+
+    dw = tuple(np.full((3, 5), 100.0 * k) + np.arange(5) for k in range(4))
+    idx = np.array([4, 0, 2])
+    t = cache_take({"w": dw[:2], "dw": dw}, idx)
+    assert t["w"][-1][0].tolist() == [104.0, 100.0, 102.0]
+    assert t["dw"][-1][0].tolist() == [304.0, 300.0, 302.0]
+    assert t["w"][1] is t["dw"][1]  # (taken once)
+    with pytest.raises(IndexError):
+        t["w"][3]
+    assert [a[0, 0] for a in t["dw"]] == [4.0, 104.0, 204.0, 304.0]
+    assert len(t["w"]) == 2 and [a[0, 1] for a in t["w"][::-1]] == [100.0, 0.0]

@@ -556,8 +556,10 @@ class _Taken:
         return len(self._arrays)
 
     def __getitem__(self, k):
-        if isinstance(k, slice):
-            return _Taken(self._arrays[k], self._idx, None if k != slice(None, 2) else self._got)
+        if isinstance(k, slice):  # (a leading slice keeps its indices: it shares what is taken)
+            start, _, step = k.indices(len(self._arrays))
+            return _Taken(self._arrays[k], self._idx, self._got if start == 0 and step == 1 else None)
+        k = range(len(self._arrays))[k]  # (an index of this entry: negative ones counted from its end)
         if k not in self._got:
             self._got[k] = np.take(self._arrays[k], self._idx, axis=-1)
         return self._got[k]
