@@ -762,7 +762,7 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     """:func:`emi_ratio` at a leg's samples, (points, designs), exact wherever a verdict with this tolerance reads
     it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2 is free and the designs
     are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`, within its error
-    bound, about 1e-10), with no root polished there, and nan where D is (no state); as :func:`emi_ratio` in every
+    bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished there, and nan where D is (no state); as :func:`emi_ratio` in every
     other case."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
