@@ -886,14 +886,3 @@ def test_a_batch_gives_a_design_whose_leg_holds_no_charge_its_own_verdict():
     alone = [bool(verdict(run_cycle(*d.batch(1, {k: v[[j]] for k, v in values.items()}), "envelope")).within_limits[0])
              for j in range(2)]
     assert both.tolist() == alone == [True, True]
-
-
-def test_the_slopes_of_the_curves_given_their_values_are_their_own_where_the_width_is_free():
-    """curves_sq_derivative(known=) reads a prescribed mode's curves; a free width's slopes find their own widths,
-    with or without the values given."""
-    m = _membrane("ogden", 3)
-    b = limits._Bounds()
-    lam = np.linspace(1.5, 4.0, 5)[:, None] * np.ones(3)
-    given = limits.curves_sq_derivative(m, b, lam, known=limits.curves_sq(m, b, lam))
-    np.testing.assert_array_equal(given, limits.curves_sq_derivative(m, b, lam))
-

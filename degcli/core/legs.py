@@ -290,8 +290,8 @@ def _curves_sq(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, width
     return limits.curves_sq(membrane, bounds, lam, only=only, widths=widths, cache=cache)
 
 
-def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, cache=None, known=None):
-    return limits.curves_sq_derivative(membrane, bounds, lam, only=only, cache=cache, known=known)
+def _curves_sq_derivative(membrane: Membrane, bounds: BoundaryLimits, lam, only=None, cache=None):
+    return limits.curves_sq_derivative(membrane, bounds, lam, only=only, cache=cache)
 
 
 def _where_used(uses, designs, evaluate, lam):

@@ -690,21 +690,14 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     return out
 
 
-def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None,
-                         known=None):
+def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None):
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
-    evaluate, the others 0; cache: as :func:`curves_sq`'s; known: its rows at lam, which a tension's slope reads
-    where lambda2 is prescribed, and which is not needed where it is free)."""
+    evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
     lam = np.asarray(lam, dtype=float)
     out = np.empty((rows,) + np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa)))
     cache = ({} if cache is None else cache) if membrane.loading.clamped else None
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
-        if c.applies(membrane) and (only is None or k in only):
-            # (a free width's slope would need the curve's lambda2 too: it finds its own)
-            given = None if known is None or membrane.loading.free else (known[k], None)
-            out[k] = c.slope(membrane, lam, bounds, cache, given)
-        else:
-            out[k] = 0.0
+        out[k] = c.slope(membrane, lam, bounds, cache) if c.applies(membrane) and (only is None or k in only) else 0.0
     return out
 
 
