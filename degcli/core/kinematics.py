@@ -654,9 +654,8 @@ class RootTable:
     charge_error: np.ndarray = None
 
     def __post_init__(self):
-        y0, y1, d0, d1 = self.y[:-1], self.y[1:], self.dy[:-1], self.dy[1:]
-        object.__setattr__(self, "coefficients", np.stack([
-            y0, d0, 3.0 * (y1 - y0) - 2.0 * d0 - d1, 2.0 * (y0 - y1) + d0 + d1, self.r2[:-1], self.r2[1:] - self.r2[:-1]]))
+        object.__setattr__(self, "coefficients", np.stack([*_cubic(self.y, self.dy), self.r2[:-1],
+                                                           self.r2[1:] - self.r2[:-1]]))
 
     @classmethod
     def build(cls, mode: "Uniaxial", material, residual, order, exact, k0: int, k1: int) -> "RootTable":
@@ -701,10 +700,9 @@ class RootTable:
             q = x * x * yt**3 * w[2]
             dq = (2.0 * x * yt**3 * w[2] + x * x * (3.0 * yt * yt * w[2] + yt**3 * w[5]) * dyt
                   + x * x * yt**3 * w[4]) * step
-            q0, q1, d0, d1 = q[:-1], q[1:], dq[:-1], dq[1:]
-            charge = np.stack([q0, d0, 3.0 * (q1 - q0) - 2.0 * d0 - d1, 2.0 * (q0 - q1) + d0 + d1])
+            charge = np.stack(_cubic(q, dq))
             qm = xm * xm * ymf**3 * material.planar(xm, ymf, 1, False)[2]
-            err = np.abs(charge[0] + 0.5 * (charge[1] + 0.5 * (charge[2] + 0.5 * charge[3])) - qm) / np.abs(qm)
+            err = np.abs(_horner(charge, 0.5) - qm) / np.abs(qm)
         err = np.where(table.good & np.isfinite(err) & (qm > 0), (err + 1e-12) * cls.CHARGE_ERROR_SAFETY, np.inf)
         object.__setattr__(table, "charge", charge)
         object.__setattr__(table, "charge_error", err)
@@ -724,34 +722,27 @@ class RootTable:
             inside = (u >= self.k0) & (u <= self.k1)
         whole = bool(inside.all())
         if not whole:  # (nan or beyond the table: no estimate)
-            u = np.where(inside, u, float(self.k0))
-        node = np.floor(u)
-        np.clip(node, self.k0, self.k1 - 1, out=node)
-        t = u - node
-        j = node.astype(np.intp)
-        j -= self.k0
-        c = np.take(self.charge, j, axis=1)
-        est = c[3] * t
-        est += c[2]
-        est *= t
-        est += c[1]
-        est *= t
-        est += c[0]
+            l1 = np.where(inside, l1, self.k0 * self.step)
+        j, t = self._interval(l1)
+        est = _horner(np.take(self.charge, j, axis=1), t)
         err = np.take(self.charge_error, j)
         if not whole:
             est[~inside], err[~inside] = np.nan, np.inf
         return est, err
 
-    def _hermite(self, p):
-        """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""
-        # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s); the
-        # interval and the fraction of it from p alone, the same in every table holding it
+    def _interval(self, p):
+        """(the interval, the fraction of it) of stretches p the table holds."""
+        # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s); from p
+        # alone, the same in every table holding it
         u = p / self.step
         node = np.clip(np.floor(u), self.k0, self.k1 - 1)
-        t = u - node
-        j = node.astype(np.intp) - self.k0
+        return node.astype(np.intp) - self.k0, u - node
+
+    def _hermite(self, p):
+        """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""
+        j, t = self._interval(p)
         c = np.take(self.coefficients, j, axis=1)
-        return c[0] + t * (c[1] + t * (c[2] + t * c[3])), j, c[4] + t * c[5]
+        return _horner(c, t), j, c[4] + t * c[5]
 
     def roots(self, material, l1, residual, order, exact):
         """The first roots at driven stretches l1, and W_2 at them where the table gave them (nan where the exact
@@ -792,6 +783,18 @@ class RootTable:
         if rest.size:
             out[rest] = exact(q[rest])
         return out.reshape(l1.shape), w2_out.reshape(l1.shape)
+
+
+def _cubic(v, dv):
+    """Per interval of uniform nodes, the coefficients (c0, c1, c2, c3) in its fraction t of the cubic Hermite
+    interpolant of values v with slopes dv (per interval) at the nodes."""
+    v0, v1, d0, d1 = v[:-1], v[1:], dv[:-1], dv[1:]
+    return v0, d0, 3.0 * (v1 - v0) - 2.0 * d0 - d1, 2.0 * (v0 - v1) + d0 + d1
+
+
+def _horner(c, t):
+    """c0 + t (c1 + t (c2 + t c3)): a cubic of :func:`_cubic` at fractions t."""
+    return c[0] + t * (c[1] + t * (c[2] + t * c[3]))
 
 
 def _node_slopes(y):
