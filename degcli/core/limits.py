@@ -397,8 +397,8 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
     one = _one_film(m, lam, bounds, force)
     l2 = w2 = None
     if one is not None:  # one film: its curve is a function of lambda1 alone, tabulated (once per process)
-        exact_one, residual_one, _ = _curve_root(one[0], name, one[1], one[2], one=True)
-        l2, w2 = L.tabulated_first_root(one[0].material, lam, residual_one, order, exact_one, _curve_key(name, *one))
+        material, residual_one, order_one, exact_one, key = _one_film_curve(one, name)
+        l2, w2 = L.tabulated_first_root(material, lam, residual_one, order_one, exact_one, key)
     if l2 is None:
         l2 = exact(lam)
     finite = np.isfinite(l2)
@@ -424,6 +424,13 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
         # film whose charged states narrow it, W_2 < 0 above the uncharged width)
         m.remember_transverse(lam, D, np.where(D == 0, l20, l2))
     return d2, l2, residual, order
+
+
+def _one_film_curve(one, name):
+    """What a limit's curve of ``one`` film (:func:`_one_film`) is tabulated from, where lambda2 is free: (its
+    material, the residual, the material order it reads, the exact roots at 1-D points, the table's key)."""
+    exact, residual, order = _curve_root(one[0], name, one[1], one[2], one=True)
+    return one[0].material, residual, order, exact, _curve_key(name, *one)
 
 
 def _pinned(lam, l20, l2):
@@ -753,10 +760,10 @@ def emi_ratio(membrane: Membrane, lam, D, force=None):
 
 def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_RTOL):
     """:func:`emi_ratio` at a leg's samples, (points, designs), exact wherever a verdict with this tolerance reads
-    it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2 is free and the designs
-    are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`, within its error
-    bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished there, and nan where D is (no state); as :func:`emi_ratio` in every
-    other case."""
+    it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2
+    is free and the designs are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`,
+    within its error bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished
+    there, and nan where D is (no state); as :func:`emi_ratio` in every other case."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
     if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
         return emi_ratio(membrane, lam, D, force)
@@ -765,9 +772,8 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     one = _one_film(membrane, lam_b, None, force)
     if one is None:
         return emi_ratio(membrane, lam, D, force)
-    exact_one, residual_one, order = _curve_root(one[0], INSTABILITY, one[1], one[2], one=True)
-    table = membrane.loading.root_table(one[0].material, lam_b, residual_one, order, exact_one,
-                                        _curve_key(INSTABILITY, *one))
+    material, residual, order, exact, key = _one_film_curve(one, INSTABILITY)
+    table = membrane.loading.root_table(material, lam_b, residual, order, exact, key)
     if table is None:
         return emi_ratio(membrane, lam, D, force)
     q, err = table.charge_estimate(lam_b)

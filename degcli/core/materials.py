@@ -179,15 +179,16 @@ def _invariant_planar(W):
 
     def planar(l1, l2, order=2, energy=True, second=SECOND, **p):
         (i1, i1_1, i1_2, i1_11, i1_12, i1_22), (i2, i2_1, i2_2, i2_11, i2_12, i2_22) = planar_invariants(l1, l2)
-        w, w1, w2, w11, w12, w22_ = W(i1, i2, **p)
+        w, w1, w2, w11, w12, w22 = W(i1, i2, **p)
         if order == 0:
             return (w,)
         if order == 1:
             return w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2
         return (w, w1 * i1_1 + w2 * i2_1, w1 * i1_2 + w2 * i2_2,
-                w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22_ * i2_1**2 + w1 * i1_11 + w2 * i2_11,
-                w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22_ * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
-                w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22_ * i2_2**2 + w1 * i1_22 + w2 * i2_22 if "22" in second else None)
+                w11 * i1_1**2 + 2.0 * w12 * i1_1 * i2_1 + w22 * i2_1**2 + w1 * i1_11 + w2 * i2_11,
+                w11 * i1_1 * i1_2 + w12 * (i1_1 * i2_2 + i1_2 * i2_1) + w22 * i2_1 * i2_2 + w1 * i1_12 + w2 * i2_12,
+                (w11 * i1_2**2 + 2.0 * w12 * i1_2 * i2_2 + w22 * i2_2**2 + w1 * i1_22 + w2 * i2_22
+                 if "22" in second else None))
 
     return planar
 
