@@ -25,3 +25,22 @@ def test_first_true_of_a_scan():
     late = np.zeros((10, 2), bool)
     late[9, 1] = True
     assert first_true(late).tolist() == [0, 9]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 40).flatmap(lambda n: st.lists(
+    arrays(float, n, elements=st.sampled_from([1.0, 2.0, -0.5, 3.25, np.nan, np.inf])), min_size=1, max_size=3)))
+def test_distinct_groups_the_designs_by_their_values(columns):
+    from degcli.core.arrays import distinct
+
+    first, inverse = distinct(columns)
+    n = columns[0].size
+    assert inverse.shape == (n,) and first.size == np.unique(inverse).size
+    # every design reads a representative with its own values (every nan the same value)
+    for c in columns:
+        np.testing.assert_array_equal(c[first][inverse], c)
+    # each group's representative is its first design, and two groups never share their values
+    assert np.array_equal(first[inverse[first]], first)
+    assert all(first[inverse[i]] <= i for i in range(n))
+    keys = {tuple(-99.0 if np.isnan(c[i]) else float(c[i]) for c in columns) for i in first}
+    assert len(keys) == first.size

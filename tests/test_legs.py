@@ -167,3 +167,40 @@ def test_a_limit_dipping_under_the_followed_curve_after_d_prime_is_not_stepped_o
     lam, D = coarse.boundary.sample(2001)
     ratio = limits.breakdown_ratio(dipped, lam[:-1, 0], D[:-1, 0], spec.breakdown_safety)
     assert ratio.min() >= 1.0 - 1e-9
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear", "uniaxial"])
+def test_designs_that_share_their_scan_get_what_they_get_unshared(mode, monkeypatch):
+    """A grid's designs that differ in their charge alone scan the same curves at the same stretches: the
+    relaxation evaluates them once per scan, and every design gets exactly what it gets when each scan is its
+    own (per-design bounds and transverse stretches split the groups)."""
+    from degcli.core import legs
+    from degcli.design import Design
+
+    design = Design.load(Path(__file__).parents[1] / "configs" / "vhb4910.toml").replace(loading=mode, phi_out="4 kV")
+    if mode == "pure_shear":
+        design = design.replace(transverse_stretch=1.7)
+    g1, g2, g3 = np.meshgrid(np.linspace(2.0, 5.5, 6), np.linspace(300.0, 7000.0, 16), [0.0, 3e3], indexing="ij")
+    values = {"cycle.lambda_m": g1.ravel(), "cycle.phi_in": g2.ravel(), "cycle.min_stress": g3.ravel()}
+    if mode == "pure_shear":
+        values["cycle.transverse_stretch"] = np.where(g3.ravel() > 0, 1.7, 2.4)
+    m, spec = design.batch(g1.size, values)
+    D_top = m.displacement_at_voltage(spec.lambda_m, spec.phi_in_V)
+    lam_min = spec.lambda_min * np.ones(g1.size)
+    first, inverse = legs._shared_scan(m, spec.bounds, spec.lambda_m, lam_min)
+    assert first.size == 12  # six tops, two sets of bounds (and transverse stretches)
+    np.testing.assert_array_equal(spec.lambda_m[first][inverse], spec.lambda_m)
+    np.testing.assert_array_equal(spec.bounds.min_stress_Pa[first][inverse], spec.bounds.min_stress_Pa)
+    shared = legs.relax_along_boundary(m, spec.bounds, spec.lambda_m, D_top, lam_min)
+    monkeypatch.setattr(legs, "SHARED_SCAN_MIN", 10 ** 9)
+    assert legs._shared_scan(m, spec.bounds, spec.lambda_m, lam_min) is None
+    m2, spec2 = design.batch(g1.size, values)  # (a film of its own: nothing remembered from the other run)
+    alone = legs.relax_along_boundary(m2, spec2.bounds, spec.lambda_m, D_top, lam_min)
+    for f in ("d_prime_stretch", "d_prime_displacement", "event", "started_outside"):
+        np.testing.assert_array_equal(getattr(shared, f), getattr(alone, f))
+    for a, b in ((shared.open_circuit, alone.open_circuit), (shared.boundary, alone.boundary)):
+        np.testing.assert_array_equal(a.mechanical_work_J, b.mechanical_work_J)
+        np.testing.assert_array_equal(a.electrical_work_J, b.electrical_work_J)
+        for x, y in zip(a.sample(16), b.sample(16)):
+            np.testing.assert_array_equal(x, y)
+    assert (shared.event >= 0).sum() > 20 and len(set(shared.event.tolist())) >= 2  # (tension, output voltage)

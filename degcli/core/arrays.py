@@ -22,3 +22,18 @@ def first_true(mask) -> np.ndarray:
         out += searching
         np.greater(searching, row, out=searching)
     return out
+
+
+def distinct(columns) -> tuple[np.ndarray, np.ndarray]:
+    """(the index of the first design with each distinct tuple of values, each design's tuple among them) of
+    per-design values ``columns`` (each an array (n,)), so that what is a function of those values alone is
+    computed once per tuple: ``out[..., inverse]`` of what the designs ``first`` give. Every nan is the same value
+    (a value that is absent, such as no output voltage)."""
+    keys = []
+    for c in columns:
+        c = np.asarray(c, dtype=float)
+        nan = np.isnan(c)
+        keys += [np.where(nan, 0.0, c), nan] if nan.any() else [c]
+    keys = np.stack(keys, axis=1)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    return first, inverse.reshape(-1)

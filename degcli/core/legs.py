@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import limits
-from .arrays import first_true
+from .arrays import distinct, first_true
 from .membrane import Membrane
 from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
@@ -309,6 +309,37 @@ def _where_used(uses, designs, evaluate, lam):
     return out
 
 
+#: the fewest designs per scan, on average, at which designs that share their scan evaluate its curves once (below
+#: it the gathers of the shared columns cost about what they save)
+SHARED_SCAN_MIN = 4
+
+
+def _shared_scan(membrane: Membrane, bounds: BoundaryLimits, lam_top, lam_bottom):
+    """(one design of each group, each design's group) of the designs whose relaxations scan the same curves at
+    the same stretches: one film (``Membrane.one_film``) and the same top and bottom stretches, bounds, loading
+    values and port (what the curves of a film read besides the stretch); None where the groups hold fewer than
+    :data:`SHARED_SCAN_MIN` designs on average (or the film is not one)."""
+    from dataclasses import fields
+
+    n = lam_top.size
+    if n < 2 * SHARED_SCAN_MIN or membrane.one_film() is None:
+        return None
+    port = membrane.port
+    values = [bounds.min_stress_Pa, bounds.breakdown_safety, bounds.output_voltage_V, bounds.force_control,
+              *membrane.loading.parameters().values(), *(getattr(port, f.name) for f in fields(port))]
+    columns = [lam_top, lam_bottom]
+    for v in values:
+        if v is None:
+            continue
+        v = np.asarray(v, dtype=float)
+        if v.size not in (1, n) or v.ndim > 1:  # (not one value per design: no sharing)
+            return None
+        if v.size == n:
+            columns.append(v.reshape(n))
+    first, inverse = distinct(columns)
+    return (first, inverse) if first.size * SHARED_SCAN_MIN <= n else None
+
+
 @dataclass(frozen=True)
 class Relaxation:
     """Result of :func:`relax_along_boundary` for a batch.
@@ -370,9 +401,20 @@ def relax_along_boundary(
     frac = np.linspace(0.0, 1.0, G)[:, None]
     nodes = lam_top - (lam_top - lam_bottom) * frac  # (G, n), descending
     widths = {}  # (lambda2 on each curve where it is free: its slope below reads it)
+    # designs that scan the same curves at the same stretches (a grid's designs that differ in their charge alone)
+    # share one evaluation of them: scan[i] is design i's column of the curves evaluated at the nodes of `scanned`
+    shared = _shared_scan(membrane, bounds, lam_top, lam_bottom)
+    scanned, scan = (np.arange(n), None) if shared is None else shared
+    m_scan, b_scan = (membrane, bounds) if scan is None else (membrane.take(scanned), bounds.take(scanned))
     # a clamped strip's two tensions and their slopes below, at the scan's nodes, from one evaluation of the material
-    at_nodes = limits.material_at(membrane, nodes, True) if membrane.loading.clamped and not membrane.loading.free else None
-    raw = _curves_sq(membrane, bounds, nodes, widths=widths, cache=at_nodes)  # (curves, G, n)
+    at_nodes = (limits.material_at(m_scan, nodes[:, scanned], True) if membrane.loading.clamped
+                and not membrane.loading.free else None)
+    raw = _curves_sq(m_scan, b_scan, nodes[:, scanned], widths=widths, cache=at_nodes)  # (curves, G, n)
+    if scan is not None:
+        raw = np.take(raw, scan, axis=2)
+        widths = {k: np.take(v, scan, axis=1) for k, v in widths.items()}
+    else:
+        scan = scanned
     curve = np.maximum(raw, 0.0)
     fmin = curve.min(axis=0)
 
@@ -509,7 +551,7 @@ def relax_along_boundary(
                 if curve_row in TENSION_CURVES and not m_sel.loading.free:
                     # (reading the curve's D^2 from the scan, and where lambda2 is clamped the material's
                     # derivatives from the scan's evaluation of it)
-                    cache = None if at_nodes is None else limits.cache_take(at_nodes, sel)
+                    cache = None if at_nodes is None else limits.cache_take(at_nodes, scan[sel])
                     d = limits.CHARGE_LIMITS[curve_row].slope(m_sel, lam_n, bounds.take(sel), cache,
                                                               (np.take(raw[curve_row], sel, axis=1), None))
                 else:
