@@ -158,8 +158,10 @@ def test_the_steady_state_is_the_same_by_either_engine():
             again, _ = cycle_map(branches, ramps, found[name].e, 40)
             assert np.max(np.abs(again - found[name].e)) < 1e-10
     _close(found["numpy"].e, found["compiled"].e, "e")
-    # paired branches: the map's derivative is a forward difference (step 1e-7), good to about 1e-7 itself
-    assert np.allclose(found["numpy"].contraction, found["compiled"].contraction, rtol=1e-6, atol=0)
+    # paired branches: the map's derivative is a forward difference (step 1e-7) of a map each engine computes to
+    # its stages' Newton tolerance (1e-14 a stage, about 1e-13 over a cycle), so the two agree to about 2e-13 / 1e-7
+    # (6.5e-7 on one machine, below 1e-6 on another)
+    assert np.allclose(found["numpy"].contraction, found["compiled"].contraction, rtol=1e-5, atol=0)
 
 
 def test_the_engine_is_chosen_by_using_then_the_environment(monkeypatch):
