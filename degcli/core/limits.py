@@ -765,7 +765,8 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     within its error bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished
     there, and nan where D is (no state); as :func:`emi_ratio` in every other case."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
-    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
+    # (a leg at one stretch, lam (1, designs): its curve's charge is one exact value per design)
+    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2 or lam.shape[0] == 1:
         return emi_ratio(membrane, lam, D, force)
     shape = np.broadcast_shapes(lam.shape, D.shape)
     lam_b, D_b = np.broadcast_to(lam, shape), np.abs(np.broadcast_to(D, shape))
@@ -781,7 +782,8 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ratio = np.sqrt(eps * q) / D_b
         e = 0.5 * err + 1e-15  # (the square root's relative error)
-        known = (err < 1e-3) & (q > 0) & (D_b > 0) & np.isfinite(ratio)
+        # (no charge where the curve's is surely positive: inf, as emi_ratio has it)
+        known = (err < 1e-3) & (q > 0) & (np.isfinite(ratio) | (D_b == 0))
         lo, hi = ratio * (1.0 - e), ratio * (1.0 + e)
     least = np.min(np.where(known, hi, np.inf), axis=0)
     # a sample that repeats the one before it (a leg of no length) takes its value from it
