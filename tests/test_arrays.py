@@ -44,3 +44,17 @@ def test_distinct_groups_the_designs_by_their_values(columns):
     assert all(first[inverse[i]] <= i for i in range(n))
     keys = {tuple(-99.0 if np.isnan(c[i]) else float(c[i]) for c in columns) for i in first}
     assert len(keys) == first.size
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(float, array_shapes(min_dims=1, max_dims=3, min_side=1, max_side=9),
+              elements=st.floats(allow_nan=True, allow_infinity=True, width=64)), st.sampled_from([1, 3, 200]))
+def test_running_reductions_are_numpys(x, columns):
+    from degcli.core import arrays
+
+    x = np.tile(x, (1,) * (x.ndim - 1) + (columns,)) if x.ndim > 1 else x  # (both sides of ROWS_FROM)
+    np.testing.assert_array_equal(arrays.running_min(x), np.minimum.accumulate(x, axis=0))
+    b = x > 0.5
+    got = arrays.running_sum(b)
+    assert got.dtype == np.cumsum(b, axis=0).dtype
+    np.testing.assert_array_equal(got, np.cumsum(b, axis=0))

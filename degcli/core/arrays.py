@@ -24,6 +24,35 @@ def first_true(mask) -> np.ndarray:
     return out
 
 
+#: the designs (entries per row) from which a pass over the rows beats numpy's running reductions along axis 0
+#: (which step down each column with a stride of a row: 40 times slower on a sweep's chunk)
+ROWS_FROM = 128
+
+
+def running_min(x) -> np.ndarray:
+    """``np.minimum.accumulate(x, axis=0)``: the least so far along the leading axis (nan carried on, as numpy's)."""
+    x = np.asarray(x)
+    if x.ndim < 2 or x.shape[0] < 2 or x[0].size < ROWS_FROM:
+        return np.minimum.accumulate(x, axis=0)
+    out = np.empty_like(x)
+    out[0] = x[0]
+    for k in range(1, x.shape[0]):
+        np.minimum(out[k - 1], x[k], out=out[k])
+    return out
+
+
+def running_sum(x) -> np.ndarray:
+    """``np.cumsum(x, axis=0)``: the sum so far along the leading axis (in numpy's result type)."""
+    x = np.asarray(x)
+    if x.ndim < 2 or x.shape[0] < 2 or x[0].size < ROWS_FROM:
+        return np.cumsum(x, axis=0)
+    out = np.empty(x.shape, dtype=np.cumsum(x[:1, :1], axis=0).dtype)
+    out[0] = x[0]
+    for k in range(1, x.shape[0]):
+        np.add(out[k - 1], x[k], out=out[k])
+    return out
+
+
 def distinct(columns) -> tuple[np.ndarray, np.ndarray]:
     """(the index of the first design with each distinct tuple of values, each design's tuple among them) of
     per-design values ``columns`` (each an array (n,)), so that what is a function of those values alone is

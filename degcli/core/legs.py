@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import limits
-from .arrays import distinct, first_true
+from .arrays import distinct, first_true, running_min
 from .membrane import Membrane
 from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
@@ -903,7 +903,7 @@ def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, la
             c = _curves_sq(membrane if every else membrane.take(J), bounds if every else bounds.take(J),
                            lam if every else np.take(lam, J, axis=-1), only={int(row)})[row]
             f[:, J] = np.minimum(f[:, J], np.maximum(c, 0.0))
-    path_sq = np.minimum.accumulate(np.minimum(f, D_top**2), axis=0)
+    path_sq = running_min(np.minimum(f, D_top**2))
     D = np.sqrt(path_sq)
     if scalar and lam.ndim > 1:
         lam, D = lam.reshape(points, -1)[:, 0], D.reshape(points, -1)[:, 0]

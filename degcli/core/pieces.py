@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import limits
-from .arrays import first_true
+from .arrays import first_true, running_sum
 from .membrane import Membrane
 from .roots import find_root
 
@@ -293,7 +293,7 @@ rows to evaluate, the others inf); membrane and
     # each design that has one (a loop over changes, not over the scan)
     changes = node_mode[1:] != node_mode[:-1]  # (G - 1, n): the interval ending at node k + 1 changes
     count = changes.sum(axis=0)
-    order = np.cumsum(changes, axis=0)
+    order = running_sum(changes)
     for i in range(int(count.max(initial=0))):
         ch = np.flatnonzero(count > i)
         k = first_true(order[:, ch] == i + 1) + 1  # the interval (node k - 1, node k)

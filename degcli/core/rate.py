@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
-from .arrays import first_true
+from .arrays import first_true, running_min
 from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
@@ -644,7 +644,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     first = np.minimum(D_start**2, low_end[0])[None]
 
     def caps():  # D^2 at every step end: the lowest level met so far
-        return np.maximum(np.minimum.accumulate(np.vstack([first, np.minimum(low_end[1:], inside)]), axis=0), 0.0)
+        return np.maximum(running_min(np.vstack([first, np.minimum(low_end[1:], inside)])), 0.0)
 
     for _ in range(EDGE_PASSES):
         cap = caps()
