@@ -735,8 +735,13 @@ class RootTable:
         # (written out: the grid is uniform, and scipy.interpolate would cost its import, about 1 s); from p
         # alone, the same in every table holding it
         u = p / self.step
-        node = np.clip(np.floor(u), self.k0, self.k1 - 1)
-        return node.astype(np.intp) - self.k0, u - node
+        node = np.floor(u)
+        np.maximum(node, self.k0, out=node)  # (np.clip's own checks cost as much again)
+        np.minimum(node, self.k1 - 1, out=node)
+        j = node.astype(np.intp)
+        j -= self.k0
+        np.subtract(u, node, out=u)
+        return j, u
 
     def _hermite(self, p):
         """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""
@@ -750,19 +755,20 @@ class RootTable:
         value at the point polished plus W_22 times the step (the step's square, below 1e-18 of the width,
         is beyond rounding)."""
         q = l1.ravel()
-        out = np.full(q.shape, np.nan)
-        w2_out = np.full(q.shape, np.nan)
         with np.errstate(invalid="ignore"):
-            at = np.flatnonzero((q >= self.k0 * self.step) & (q <= self.k1 * self.step))
-        z0, j, slope = self._hermite(q[at])
+            inside = (q >= self.k0 * self.step) & (q <= self.k1 * self.step)
+        at = None if inside.all() else np.flatnonzero(inside)  # (None: every point, none gathered)
+        p = q if at is None else q[at]
+        z0, j, slope = self._hermite(p)
         keep = self.good[j]
         if not keep.all():
-            at, z0, j, slope = at[keep], z0[keep], j[keep], slope[keep]
+            at = np.flatnonzero(keep) if at is None else at[keep]
+            p, z0, j, slope = p[keep], z0[keep], j[keep], slope[keep]
+        out = w2_out = None
         first = True
         for _ in range(2):  # (a second step where the first one's error, its size times r_2's, is above rounding)
-            if not at.size:
+            if not p.size:
                 break
-            p = q[at]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 # (W_22 for W_2 at the root; a first-order residual reads no other second derivative)
                 w = material.planar(p, z0, 2, False, second=SECOND if order >= 2 else ("22",))
@@ -773,16 +779,30 @@ class RootTable:
             small &= z0 >= self.mode.uncharged_transverse(p)  # (the root search never answers below the uncharged width)
             done = small & (np.abs(step) * self.r2_error[j] <= 4e-16 * z0)
             if done.all():
-                out[at], w2_out[at] = z0, w2
+                if at is None:  # (every point settled at once: the polished widths are the roots)
+                    out, w2_out = z0, w2
+                else:
+                    out, w2_out = _scatter(out, at, z0, q.shape), _scatter(w2_out, at, w2, q.shape)
                 break
-            settled = at[done]
-            out[settled], w2_out[settled] = z0[done], w2[done]
+            settled = at[done] if at is not None else np.flatnonzero(done)
+            out, w2_out = _scatter(out, settled, z0[done], q.shape), _scatter(w2_out, settled, w2[done], q.shape)
             again = small & ~done
-            at, z0, j, slope, first = at[again], z0[again], j[again], slope[again], False
+            at = at[again] if at is not None else np.flatnonzero(again)
+            p, z0, j, slope, first = p[again], z0[again], j[again], slope[again], False
+        if out is None:
+            out, w2_out = np.full(q.shape, np.nan), np.full(q.shape, np.nan)
         rest = np.flatnonzero(np.isnan(out))
         if rest.size:
             out[rest] = exact(q[rest])
         return out.reshape(l1.shape), w2_out.reshape(l1.shape)
+
+
+def _scatter(into, at, values, shape):
+    """``into`` (nan where it is None, of ``shape``) with ``values`` at the flat indices ``at``."""
+    if into is None:
+        into = np.full(shape, np.nan)
+    into[at] = values
+    return into
 
 
 def _cubic(v, dv):
