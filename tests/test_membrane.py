@@ -73,3 +73,27 @@ def test_boundary_derivatives_match_finite_differences(seed_membrane):
     for lam in (1.3, 2.7):
         fd = (limits.output_voltage_boundary_sq(m, lam + h, phi) - limits.output_voltage_boundary_sq(m, lam - h, phi)) / (2 * h)
         assert np.allclose(limits.output_voltage_boundary_sq_derivative(m, lam, phi), fd, rtol=1e-6, atol=0)
+
+
+def test_a_subset_of_one_film_is_that_film_and_of_one_set_of_bounds_those_bounds():
+    """What a batch finds of itself (one film; every design under the same bounds) a subset taken of it keeps,
+    and a subset of no design does not; a batch of several films or bounds is found anew in each subset."""
+    from degcli.core.legs import BoundaryLimits
+
+    m = make_membrane(n=6)
+    one = m.one_film()
+    assert one is not None
+    assert m.take(np.array([4, 1])).one_film() is one and m.take(np.arange(6) > 3).one_film() is one
+    assert "_one_film" not in m.take(np.array([], int)).__dict__  # (not passed on to no design)
+    two = make_membrane(n=3)
+    two = two.take(np.array([0, 1, 2]))
+    object.__setattr__(two, "permittivity_F_per_m", np.array([1e-11, 1e-11, 2e-11]))
+    assert two.one_film() is None and two.take(np.array([0, 1])).one_film() is not None
+    b = BoundaryLimits(np.full(5, 1e3), np.ones(5), np.full(5, np.nan))
+    u = limits.uniform_bounds(b)
+    assert (u.min_stress_Pa, u.breakdown_safety) == (1e3, 1.0) and np.isnan(u.output_voltage_V)
+    assert limits.uniform_bounds(b.take(np.array([3]))) is u
+    assert limits.uniform_bounds(b.take(np.array([], int))) is None
+    mixed = BoundaryLimits(np.array([0.0, 1e3, 1e3]), np.ones(3), np.full(3, np.nan))
+    assert limits.uniform_bounds(mixed) is None
+    assert limits.uniform_bounds(mixed.take(np.array([1, 2]))).min_stress_Pa == 1e3

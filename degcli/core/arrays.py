@@ -24,6 +24,12 @@ def first_true(mask) -> np.ndarray:
     return out
 
 
+def nonempty(idx) -> bool:
+    """Whether an index (integers, a boolean mask or one integer) picks any design."""
+    idx = np.asarray(idx)
+    return bool(idx.any()) if idx.dtype == bool else idx.size > 0
+
+
 #: the designs (entries per row) from which a pass over the rows beats numpy's running reductions along axis 0
 #: (which step down each column with a stride of a row: 40 times slower on a sweep's chunk)
 ROWS_FROM = 128

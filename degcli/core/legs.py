@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import limits
-from .arrays import distinct, first_true, running_min
+from .arrays import distinct, first_true, nonempty, running_min
 from .membrane import Membrane
 from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
@@ -274,8 +274,12 @@ class BoundaryLimits:
 
     def take(self, idx):
         f = self.force_control
-        return BoundaryLimits(self.min_stress_Pa[idx], self.breakdown_safety[idx], self.output_voltage_V[idx],
-                              None if f is None else (f[idx] if np.ndim(f) else f))
+        sub = BoundaryLimits(self.min_stress_Pa[idx], self.breakdown_safety[idx], self.output_voltage_V[idx],
+                             None if f is None else (f[idx] if np.ndim(f) else f))
+        uniform = self.__dict__.get("_uniform")  # (``limits.uniform_bounds``: a subset of the same bounds has them)
+        if uniform is not None and nonempty(idx):
+            sub.__dict__["_uniform"] = uniform
+        return sub
 
     @property
     def bounds(self) -> "BoundaryLimits":

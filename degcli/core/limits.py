@@ -340,6 +340,30 @@ def _curve_root(m: Membrane, name, bounds, force, one=False):
     return (lambda l1: L.first_root(mat, l1, residual, order=order, pointwise=one)), residual, order
 
 
+#: the bounds a film's curve reads (:func:`uniform_bounds`)
+BOUND_NAMES = ("min_stress_Pa", "breakdown_safety", "output_voltage_V")
+
+
+def uniform_bounds(bounds) -> "_Bounds | None":
+    """The bounds as one design's (:data:`BOUND_NAMES`) where every design has the same (nan the same as nan),
+    else None (also where there are no designs); kept on the bounds, and a subset taken of them keeps it
+    (``legs.BoundaryLimits.take``)."""
+    kept = bounds.__dict__.get("_uniform", False) if hasattr(bounds, "__dict__") else False
+    if kept is not False:
+        return kept
+    values = {}
+    for f in BOUND_NAMES:
+        v = np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float)
+        if v.size == 0 or not np.all((v == v.flat[0]) | (np.isnan(v) & np.isnan(v.flat[0]))):
+            values = None
+            break
+        values[f] = v.flat[0]
+    out = None if values is None else _Bounds(**values)
+    if hasattr(bounds, "__dict__"):
+        bounds.__dict__["_uniform"] = out
+    return out
+
+
 def _one_film(m: Membrane, lam, bounds, force):
     """(the film as one design, its bounds, its force control) when every design of a batch (stretches ``lam``,
     design axis last) has the same film and bounds: a limit's curve is then one function of lambda1. None
@@ -347,8 +371,7 @@ def _one_film(m: Membrane, lam, bounds, force):
     one = m.one_film()
     if one is None or np.ndim(lam) == 0:
         return None
-    names = ("min_stress_Pa", "breakdown_safety", "output_voltage_V")
-    given = [] if bounds is None else [np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float) for f in names]
+    given = [] if bounds is None else [np.asarray(getattr(bounds, f, getattr(_Bounds, f)), float) for f in BOUND_NAMES]
     try:
         shape = np.broadcast_shapes(np.shape(lam), m.material.batch_shape, np.shape(m.permittivity_F_per_m),
                                     np.shape(m.L3_m), np.shape(m.breakdown.coefficients_V_per_m)[:-1], np.shape(force),
@@ -358,12 +381,9 @@ def _one_film(m: Membrane, lam, bounds, force):
     if shape != np.shape(lam):
         return None
     if bounds is not None:
-        values = {}
-        for f, v in zip(names, given):
-            if v.size == 0 or not np.all((v == v.flat[0]) | (np.isnan(v) & np.isnan(v.flat[0]))):
-                return None
-            values[f] = v.flat[0]
-        bounds = _Bounds(**values)
+        bounds = uniform_bounds(bounds)
+        if bounds is None:
+            return None
     if force is not None:
         f = np.asarray(force)
         if f.size == 0 or not np.all(f == f.flat[0]):

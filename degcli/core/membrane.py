@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import nonempty
 from .breakdown import BreakdownFit
 from .kept import Kept
 from .kinematics import EQUIBIAXIAL, Loading
@@ -325,7 +326,7 @@ class Membrane:
             x = np.asarray(x)
             return x[idx] if x.ndim else x
 
-        return Membrane(
+        sub = Membrane(
             self.material.take(idx), pick(self.permittivity_F_per_m), self.breakdown.take(idx),
             pick(self.L1_m), pick(self.L2_m), pick(self.L3_m), pick(self.density_kg_per_m3),
             pick(self.rupture_stretch),
@@ -333,6 +334,10 @@ class Membrane:
             None if self.leakage is None else self.leakage.take(idx),
             self.loading.take(idx), self.port.take(idx),
         )
+        one = self.__dict__.get("_one_film")
+        if one is not None and nonempty(idx):  # (a subset of one film is that film)
+            sub.__dict__["_one_film"] = one
+        return sub
 
     @property
     def batch_size(self) -> int:

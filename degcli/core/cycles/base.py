@@ -68,7 +68,12 @@ class CycleSpec:
 
     @property
     def bounds(self) -> BoundaryLimits:
-        return BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V, self.force_control)
+        """The bounds of its relaxation (one object per spec: what is found of them, such as whether every design
+        has the same, is kept on it)."""
+        if "_bounds" not in self.__dict__:
+            self.__dict__["_bounds"] = BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V,
+                                                      self.force_control)
+        return self.__dict__["_bounds"]
 
 
 #: samples per leg at which a cycle's peak voltage and true field are sought (:meth:`CycleResult.peaks`)
