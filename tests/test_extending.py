@@ -2,6 +2,7 @@
 test, and every command and table works on it with no other edit."""
 
 import json
+from pathlib import Path
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,3 +231,46 @@ def test_a_model_whose_planar_function_takes_no_second():
             assert np.allclose(got, want, rtol=1e-12, atol=0.0, equal_nan=True)
     finally:
         unregister_model("ogden_own_planar")
+
+
+def test_a_shape_declared_from_the_vocabulary_in_a_test_runs_in_both_engines():
+    """A new composition of the leg vocabulary is one class: charged to the edge of the allowable region at
+    lambda_m, relaxed holding the true field of c, discharged at lambda_min. Registered here, it runs
+    quasi-statically in every loading mode and in time (viscoelastic branches, leakage) on either engine,
+    each closing its energy balance."""
+    from degcli.core import engines
+    from degcli.core.cycles import run_cycle, runs_in_time
+    from degcli.core.cycles import vocabulary as V
+    from degcli.core.cycles.primed import PrimedCycle
+
+    @dataclass(frozen=True)
+    class EdgeThenField(PrimedCycle):
+        shape = "test_edge_then_field"
+        description = "charged to the edge at lambda_m, relaxed at the true field of c"
+        unused_inputs = frozenset({"phi_in", "phi_out"})
+        prime_to = V.PRIME_TO_EDGE
+        leg_kinds = (V.STRETCH, V.PRIME, V.RELAX_AT_FIELD, V.DISCHARGE)
+
+    register_shape(EdgeThenField)
+    root = Path(__file__).parents[1] / "configs"
+    try:
+        for loading in ("equibiaxial", "pure_shear", "uniaxial"):
+            design = Design.load(root / "vhb4910.toml").replace(loading=loading)
+            m, spec = design.batch(3, {"cycle.lambda_m": np.array([3.0, 4.0, 5.0])})
+            r = run_cycle(m, spec, "test_edge_then_field")
+            assert np.all(np.abs(r.balance_residual) < 1e-9) and np.all(r.harvested_J > 0), loading
+            # charged to the edge: c is on the lowest limit curve (as the envelope's c is)
+            env = run_cycle(m, spec, "envelope")
+            np.testing.assert_allclose(r.displacement["c"], env.displacement["c"], rtol=1e-12)
+        m, spec = Design.load(root / "vhb4910_viscoelastic.toml").batch(2, {"cycle.lambda_m": np.array([3.5, 4.5])})
+        assert runs_in_time(m, spec)
+        got = {}
+        for name in engines.ENGINES:
+            with engines.using(name):
+                got[name] = run_cycle(m, spec, "test_edge_then_field")
+                assert np.all(np.abs(got[name].balance_residual) < 1e-6), name
+        first, *others = got.values()
+        for other in others:
+            np.testing.assert_allclose(other.harvested_J, first.harvested_J, rtol=1e-10)
+    finally:
+        unregister_shape("test_edge_then_field")
