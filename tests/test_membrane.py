@@ -84,7 +84,8 @@ def test_a_subset_of_one_film_is_that_film_and_of_one_set_of_bounds_those_bounds
     one = m.one_film()
     assert one is not None
     assert m.take(np.array([4, 1])).one_film() is one and m.take(np.arange(6) > 3).one_film() is one
-    assert "_one_film" not in m.take(np.array([], int)).__dict__  # (not passed on to no design)
+    for none in (np.array([], int), np.zeros(6, bool), slice(0, 0)):  # (not passed on to no design)
+        assert "_one_film" not in m.take(none).__dict__
     two = make_membrane(n=3)
     two = two.take(np.array([0, 1, 2]))
     object.__setattr__(two, "permittivity_F_per_m", np.array([1e-11, 1e-11, 2e-11]))
@@ -93,7 +94,29 @@ def test_a_subset_of_one_film_is_that_film_and_of_one_set_of_bounds_those_bounds
     u = limits.uniform_bounds(b)
     assert (u.min_stress_Pa, u.breakdown_safety) == (1e3, 1.0) and np.isnan(u.output_voltage_V)
     assert limits.uniform_bounds(b.take(np.array([3]))) is u
-    assert limits.uniform_bounds(b.take(np.array([], int))) is None
+    for none in (np.array([], int), np.zeros(5, bool), slice(0, 0)):
+        assert limits.uniform_bounds(b.take(none)) is None
     mixed = BoundaryLimits(np.array([0.0, 1e3, 1e3]), np.ones(3), np.full(3, np.nan))
     assert limits.uniform_bounds(mixed) is None
     assert limits.uniform_bounds(mixed.take(np.array([1, 2]))).min_stress_Pa == 1e3
+
+
+def test_a_specs_bounds_are_read_anew_after_its_arrays_change():
+    """A spec's bounds are a new object each time: a caller who changes the spec's arrays in place gets curves
+    of the new bounds (what was found of the old ones is not kept on the spec)."""
+    from pathlib import Path
+
+    from degcli.design import Design
+
+    d = Design.load(Path(__file__).parents[1] / "configs" / "uniaxial.toml")
+    n = 8
+    m, spec = d.batch(n, {"cycle.lambda_m": np.linspace(3.0, 4.5, n)})
+    lam = np.linspace(1.5, 4.5, 5)[:, None] * np.ones(n)
+    before = limits.curves_sq(m, spec.bounds, lam)
+    spec.min_stress_Pa[::2] = 5e3
+    spec.phi_out_V[1::2] = 4e3
+    after = limits.curves_sq(m, spec.bounds, lam)
+    m2, spec2 = d.batch(n, {"cycle.lambda_m": np.linspace(3.0, 4.5, n), "cycle.min_stress": spec.min_stress_Pa,
+                            "cycle.phi_out": spec.phi_out_V})
+    np.testing.assert_array_equal(after, limits.curves_sq(m2, spec2.bounds, lam))
+    assert not np.array_equal(after, before)

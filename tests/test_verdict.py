@@ -131,3 +131,29 @@ def test_a_free_curves_table_estimates_its_charge_within_its_bound():
             estimated += ok.sum()
             assert np.all(np.abs(eps * q[ok] - d2[ok]) <= err[ok] * d2[ok]), (model, force)
     assert estimated > 8000
+
+
+def test_the_screened_instability_ratio_of_a_leg_is_nan_where_there_is_no_state():
+    """limits.emi_ratio_least: nan where D is (no state), whatever the leg's shape; along a leg at one stretch
+    (lam (1, designs)) it is the exact ratio at every sample; along others the exact ratio where it is least."""
+    from degcli.core import limits
+
+    n = 40
+    m, spec = Design.load(SEED_CONFIG.parent / "uniaxial.toml").batch(n)
+    rng = np.random.default_rng(5)
+    lam_top = rng.uniform(2.0, 5.0, n)
+    for lam in (lam_top[None, :], lam_top - (lam_top - 1.5) * np.linspace(0.0, 1.0, 9)[:, None]):
+        D = rng.uniform(0.0, 3e-3, (9, n))
+        D[0, :3] = 0.0
+        D[4, ::5] = np.nan
+        got = limits.emi_ratio_least(m, lam, D)
+        exact = limits.emi_ratio(m, lam, D)
+        assert np.array_equal(np.isnan(got), np.isnan(D))
+        fine = ~np.isnan(D)
+        if lam.shape[0] == 1:
+            np.testing.assert_array_equal(got[fine], np.broadcast_to(exact, D.shape)[fine])
+        else:
+            np.testing.assert_allclose(got[fine], exact[fine], rtol=1e-9)
+            least = np.nanargmin(np.where(fine, exact, np.nan), axis=0)
+            cols = np.arange(n)
+            np.testing.assert_array_equal(got[least, cols], exact[least, cols])

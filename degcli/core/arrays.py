@@ -24,10 +24,10 @@ def first_true(mask) -> np.ndarray:
     return out
 
 
-def nonempty(idx) -> bool:
-    """Whether an index (integers, a boolean mask or one integer) picks any design."""
-    idx = np.asarray(idx)
-    return bool(idx.any()) if idx.dtype == bool else idx.size > 0
+def holds_designs(*arrays) -> bool:
+    """Whether a subset taken of a batch holds any design: none of its arrays is empty (an index of no design,
+    whether an empty array, an all-False mask or an empty slice, leaves the per-design arrays empty)."""
+    return all(np.size(x) > 0 for x in arrays)
 
 
 #: the designs (entries per row) from which a pass over the rows beats numpy's running reductions along axis 0

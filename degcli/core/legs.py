@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import limits
-from .arrays import distinct, first_true, nonempty, running_min
+from .arrays import distinct, first_true, holds_designs, running_min
 from .membrane import Membrane
 from .pieces import FLAT, SUB_POINTS, crossing_partner, known_crossing, lowest_curve_work, piece_work
 from .roots import find_root
@@ -263,7 +263,9 @@ class BoundaryLimits:
     """The boundaries a relaxation must respect, per design.
 
     min_stress_Pa: loss of tension below it [Pa]; breakdown_safety: E <= E_B/S [-];
-    output_voltage_V: the output battery [V], nan when there is none.
+    output_voltage_V: the output battery [V], nan when there is none. What the core finds of them (whether
+    every design has the same: ``limits.uniform_bounds``) is kept on the object, as a membrane keeps its film:
+    make new bounds rather than change these arrays in place once they have been used.
     """
 
     min_stress_Pa: np.ndarray
@@ -277,7 +279,7 @@ class BoundaryLimits:
         sub = BoundaryLimits(self.min_stress_Pa[idx], self.breakdown_safety[idx], self.output_voltage_V[idx],
                              None if f is None else (f[idx] if np.ndim(f) else f))
         uniform = self.__dict__.get("_uniform")  # (``limits.uniform_bounds``: a subset of the same bounds has them)
-        if uniform is not None and nonempty(idx):
+        if uniform is not None and holds_designs(sub.min_stress_Pa, sub.breakdown_safety, sub.output_voltage_V):
             sub.__dict__["_uniform"] = uniform
         return sub
 

@@ -783,12 +783,14 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2
     is free and the designs are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`,
     within its error bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished
-    there, and nan where D is (no state); as :func:`emi_ratio` in every other case."""
+    there (along a leg at one stretch, lam (1, designs), exact everywhere: one root per design); nan where D is (no
+    state); as :func:`emi_ratio` in every other case."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
-    # (a leg at one stretch, lam (1, designs): its curve's charge is one exact value per design)
-    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2 or lam.shape[0] == 1:
+    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
         return emi_ratio(membrane, lam, D, force)
     shape = np.broadcast_shapes(lam.shape, D.shape)
+    if lam.shape[0] == 1:  # a leg at one stretch (lam (1, designs)): its curve's charge is one exact value per design
+        return np.where(np.isnan(np.broadcast_to(D, shape)), np.nan, emi_ratio(membrane, lam, D, force))
     lam_b, D_b = np.broadcast_to(lam, shape), np.abs(np.broadcast_to(D, shape))
     one = _one_film(membrane, lam_b, None, force)
     if one is None:

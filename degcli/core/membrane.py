@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import nonempty
+from .arrays import holds_designs
 from .breakdown import BreakdownFit
 from .kept import Kept
 from .kinematics import EQUIBIAXIAL, Loading
@@ -335,7 +335,8 @@ class Membrane:
             self.loading.take(idx), self.port.take(idx),
         )
         one = self.__dict__.get("_one_film")
-        if one is not None and nonempty(idx):  # (a subset of one film is that film)
+        if one is not None and holds_designs(sub.permittivity_F_per_m, sub.L1_m, sub.L2_m, sub.L3_m,
+                                             np.empty(sub.material.batch_shape)):  # (a subset of one film is that film)
             sub.__dict__["_one_film"] = one
         return sub
 

@@ -68,12 +68,9 @@ class CycleSpec:
 
     @property
     def bounds(self) -> BoundaryLimits:
-        """The bounds of its relaxation (one object per spec: what is found of them, such as whether every design
-        has the same, is kept on it)."""
-        if "_bounds" not in self.__dict__:
-            self.__dict__["_bounds"] = BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V,
-                                                      self.force_control)
-        return self.__dict__["_bounds"]
+        """The bounds of its relaxation: a new object each time (its arrays are the spec's own, which a caller may
+        change in place; what the core finds of a BoundaryLimits is kept on it for the one computation)."""
+        return BoundaryLimits(self.min_stress_Pa, self.breakdown_safety, self.phi_out_V, self.force_control)
 
 
 #: samples per leg at which a cycle's peak voltage and true field are sought (:meth:`CycleResult.peaks`)
