@@ -421,8 +421,7 @@ def relax_along_boundary(
         widths = {k: np.take(v, scan, axis=1) for k, v in widths.items()}
     else:
         scan = scanned
-    curve = np.maximum(raw, 0.0)
-    fmin = curve.min(axis=0)
+    fmin = np.maximum(raw.min(axis=0), 0.0)  # (the lowest of the curves held at 0: no clipped copy of them all)
 
     started_outside = fmin[0] < level * (1.0 - limits.BOUNDARY_RTOL)
     below = fmin[1:] < level
@@ -467,7 +466,7 @@ def relax_along_boundary(
         event[ev] = np.argmin(c_t, axis=0)
 
     # a top already beyond a limit: d' is the top, where the film is discharged onto the lowest curve at once
-    low_top = np.argmin(curve[:, 0], axis=0)
+    low_top = np.argmin(np.maximum(raw[:, 0], 0.0), axis=0)
     outs = np.flatnonzero(started_outside & (np.take_along_axis(raw[:, 0], low_top[None], axis=0)[0] > 0.0))
     d_lam[outs], event[outs] = lam_top[outs], low_top[outs]
     cand = np.concatenate([ev, outs])  # the designs that may follow one curve (or two in turn) to the bottom
