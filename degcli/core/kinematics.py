@@ -724,7 +724,7 @@ class RootTable:
         if not whole:  # (nan or beyond the table: no estimate)
             l1 = np.where(inside, l1, self.k0 * self.step)
         j, t = self._interval(l1)
-        est = _horner(np.take(self.charge, j, axis=1), t)
+        est = _gathered_horner(self.charge, j, t)
         err = np.take(self.charge_error, j)
         if not whole:
             est[~inside], err[~inside] = np.nan, np.inf
@@ -746,8 +746,11 @@ class RootTable:
     def _hermite(self, p):
         """(the interpolant's width, the interval, r_2 interpolated) at stretches p."""
         j, t = self._interval(p)
-        c = np.take(self.coefficients, j, axis=1)
-        return _horner(c, t), j, c[4] + t * c[5]
+        c = self.coefficients
+        slope = np.take(c[5], j)
+        slope *= t
+        slope += np.take(c[4], j)
+        return _gathered_horner(c, j, t), j, slope
 
     def roots(self, material, l1, residual, order, exact):
         """The first roots at driven stretches l1, and W_2 at them where the table gave them (nan where the exact
@@ -815,6 +818,16 @@ def _cubic(v, dv):
 def _horner(c, t):
     """c0 + t (c1 + t (c2 + t c3)): a cubic of :func:`_cubic` at fractions t."""
     return c[0] + t * (c[1] + t * (c[2] + t * c[3]))
+
+
+def _gathered_horner(c, j, t):
+    """:func:`_horner` of the cubics of intervals j (the columns of c) at fractions t, each coefficient gathered as
+    it is added (the same operations in the same order: one array and one gather at a time, not all four)."""
+    z = np.take(c[3], j)
+    for k in (2, 1, 0):
+        z *= t
+        z += np.take(c[k], j)
+    return z
 
 
 def _node_slopes(y):

@@ -905,8 +905,8 @@ def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, la
         for row in np.flatnonzero(reads.any(axis=1)):
             J = np.flatnonzero(reads[row])
             every = J.size == reads.shape[1]
-            c = _curves_sq(membrane if every else membrane.take(J), bounds if every else bounds.take(J),
-                           lam if every else np.take(lam, J, axis=-1), only={int(row)})[row]
+            c = limits.curve_sq(membrane if every else membrane.take(J), bounds if every else bounds.take(J),
+                                lam if every else np.take(lam, J, axis=-1), int(row))
             f[:, J] = np.minimum(f[:, J], np.maximum(c, 0.0))
     path_sq = running_min(np.minimum(f, D_top**2))
     D = np.sqrt(path_sq)

@@ -717,6 +717,11 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     return out
 
 
+def curve_sq(membrane: Membrane, bounds, lam, row: int):
+    """The row ``row`` of :func:`curves_sq` alone (no rows of inf beside it) [C^2/m^4]."""
+    return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]
+
+
 def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None):
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
     evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
