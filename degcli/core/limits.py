@@ -442,7 +442,7 @@ def _free_curve(m: Membrane, name, lam, bounds, force=None):
         D = np.sqrt(np.maximum(d2, 0.0))
         # (where the curve allows no charge the state there is the uncharged one, whatever width the root has: a
         # film whose charged states narrow it, W_2 < 0 above the uncharged width)
-        m.remember_transverse(lam, D, np.where(D == 0, l20, l2))
+        m.remember_transverse(lam, D, np.where(D == 0, l20, l2), handed=True)
     return d2, l2, residual, order
 
 

@@ -119,11 +119,14 @@ class Membrane:
             return kept[2]
         return self.remember_transverse(lam, D, L.transverse_at(self.material, self.permittivity_F_per_m, lam, D), key)
 
-    def remember_transverse(self, lam, D, l2, key=None):
+    def remember_transverse(self, lam, D, l2, key=None, handed=False):
         """Keep lambda2 of states (lam, D) where it is free, found by a caller (a limit curve's root is the
-        lambda2 of the states on it): the states' functions then need no root search (returns l2)."""
+        lambda2 of the states on it): the states' functions then need no root search (returns l2). handed: D and l2
+        are the caller's own new arrays, handed over (kept as they are, made read-only), not copied."""
         lam, D = _a(lam), _a(D)
-        kept = tuple(np.array(x, dtype=float) for x in (lam, D, l2))  # (copies: the caller may reuse its arrays)
+        # (copies: the caller may reuse its arrays)
+        states = (D, _a(l2)) if handed else tuple(np.array(x, dtype=float) for x in (D, l2))
+        kept = (np.array(lam, dtype=float),) + states
         for x in kept:
             x.flags.writeable = False
         return self._memo().put(_state_key(lam, D) if key is None else key, kept)[2]
