@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from degcli.design import Design
+
 import numpy as np
 import pytest
 
@@ -204,3 +206,39 @@ def test_designs_that_share_their_scan_get_what_they_get_unshared(mode, monkeypa
         for x, y in zip(a.sample(16), b.sample(16)):
             np.testing.assert_array_equal(x, y)
     assert (shared.event >= 0).sum() > 20 and len(set(shared.event.tolist())) >= 2  # (tension, output voltage)
+
+
+@pytest.mark.parametrize("config, values, screened", [
+    ("vhb4910.toml", {"loading": "uniaxial"}, 0.5),
+    # (legs of no length: relaxed to lambda_min = 1.5 holding the charge; paths that reach no charge, or take
+    # turns on the output voltage's curve, which has no table: exact)
+    ("uniaxial.toml", {}, 0.0),
+    ("vhb4910.toml", {"loading": "uniaxial", "min_stress": "2 kPa"}, 0.0),
+    ("vhb4910.toml", {"loading": "uniaxial", "phi_out": "3 kV"}, 0.0),
+])
+def test_a_screened_boundary_path_is_the_exact_one_within_its_bound(config, values, screened):
+    """legs.screened_boundary_path: every displacement within its error bound of boundary_path's, those it gives
+    as exact (error 0) and its exact(rows, cols) bit for bit boundary_path's; most designs screened where their
+    paths follow one curve with a table (a free width's) to the bottom."""
+    from degcli.core import legs
+    from degcli.core.cycles import run_cycle
+
+    design = Design.load(Path(__file__).parents[1] / "configs" / config)
+    if values:
+        design = design.replace(**values)
+    rng = np.random.default_rng(2)
+    n = 300
+    m, spec = design.batch(n, {"cycle.lambda_m": rng.uniform(1.6, 6.0, n), "cycle.phi_in": rng.uniform(200.0, 6000.0, n)})
+    r = run_cycle(m, spec, "seed")
+    leg = r.legs[3]
+    assert leg.screen is not None
+    lam, D, error, exact = leg.screen(32, None)
+    lam_x, D_x = leg.sample(32, None)
+    np.testing.assert_array_equal(lam, lam_x)
+    fine = np.isfinite(D_x)
+    assert np.all(np.abs(D[fine] - D_x[fine]) <= error[fine] * D_x[fine])
+    zero = error == 0
+    np.testing.assert_array_equal(D[zero & fine], D_x[zero & fine])
+    assert (error > 0).any(axis=0).mean() >= screened
+    rows, cols = rng.integers(0, 32, 500), rng.integers(0, n, 500)
+    np.testing.assert_array_equal(exact(rows, cols), D_x[rows, cols])

@@ -67,8 +67,9 @@ def test_the_verdict_of_a_batch_is_the_verdict_of_each_design():
 
 
 @pytest.mark.parametrize("control", ["stretch", "force"])
-@pytest.mark.parametrize("shape", ["seed", "envelope", "constant_voltage", "constant_charge", "constant_field"])
-def test_a_uniaxial_verdict_reads_its_instability_exactly_where_it_counts(shape, control, monkeypatch):
+@pytest.mark.parametrize("shape, lambda_min", [(s, 1.5) for s in ("seed", "envelope", "constant_voltage", "constant_charge",
+                                                                   "constant_field")] + [("seed", 1.0)])
+def test_a_uniaxial_verdict_reads_its_instability_exactly_where_it_counts(shape, lambda_min, control, monkeypatch):
     """Along a leg a free width's instability is estimated from its curve's table where it can neither be violated
     nor be the design's least (margins.slacks(least=...)): every check (violated, where, least slack) is the one
     of the exact ratio at every sample, under the verdict's tolerance and the optimiser's."""
@@ -78,7 +79,8 @@ def test_a_uniaxial_verdict_reads_its_instability_exactly_where_it_counts(shape,
 
     rng = np.random.default_rng(11)
     n = 600
-    d = Design.load(SEED_CONFIG.parent / "uniaxial.toml").replace(mechanical_control=control)
+    # (lambda_min 1: the seed's relaxation meets the tension and follows it down, its samples screened: Leg.screen)
+    d = Design.load(SEED_CONFIG.parent / "uniaxial.toml").replace(mechanical_control=control, lambda_min=lambda_min)
     values = {"cycle.lambda_m": rng.uniform(1.3, 6.0, n), "cycle.phi_in": rng.uniform(100.0, 8000.0, n)}
     exact = margins.slacks
 
@@ -92,13 +94,16 @@ def test_a_uniaxial_verdict_reads_its_instability_exactly_where_it_counts(shape,
     for tol in (1e-9, 1e-12):
         screened = verdict(fresh(), tolerance=tol)
         monkeypatch.setattr(V, "slacks", every_sample_exact)
+        monkeypatch.setattr(V, "SCREEN_LEGS", False)  # (and every leg's samples exact: Leg.screen unused)
         reference = verdict(fresh(), tolerance=tol)
         monkeypatch.setattr(V, "slacks", exact)
+        monkeypatch.setattr(V, "SCREEN_LEGS", True)
         assert np.array_equal(screened.within_limits, reference.within_limits)
         assert shape == "envelope" or control == "force" or 0 < reference.within_limits.sum() < n
         for a, b in zip(screened.checks, reference.checks, strict=True):
             assert (a.kind, a.where, a.limit) == (b.kind, b.where, b.limit)
             assert np.array_equal(a.bad, b.bad) and np.array_equal(a.stretch, b.stretch, equal_nan=True)
+            assert np.array_equal(a.charge_C, b.charge_C, equal_nan=True)
             # (to rounding: a state's width may be found afresh or read from the widths the film remembers of the
             # roots found before it, and the screened verdict finds fewer)
             assert np.allclose(a.slack, b.slack, rtol=1e-12, atol=1e-14, equal_nan=True)

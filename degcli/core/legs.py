@@ -88,6 +88,9 @@ class Leg:
     charge_held: no source holds the film's voltage along it: the circuit is open (the charge held, leakage
     aside) or draws the charge off (a discharge). A pressure-held state there is stable by the fixed-charge
     test (MODEL.md section 10), not the voltage-held one.
+    screen: ``screen(points, idx) -> (stretch, displacement, its relative error bound, exact(rows, cols))``, the
+    samples of ``path`` with displacements that may be estimates, for a check that needs them exactly only where
+    its margin is close (``exact`` gives them at samples (rows, cols)); None: none (``path`` itself).
     """
 
     name: str
@@ -104,6 +107,7 @@ class Leg:
     #: the same along 2 (a clamped lambda2); None: as ``stress_offset``
     transverse_offset: Callable | None = field(default=None, repr=False, compare=False)
     charge_held: bool = False
+    screen: Callable | None = field(default=None, repr=False, compare=False)
 
     def sample(self, points: int = 200, idx=None):
         """The leg's path at ``points`` samples: (stretch, displacement), each (points or 1, designs)."""
@@ -127,7 +131,7 @@ class Leg:
             x = np.asarray(x)
             return x[idx] if x.ndim else x
 
-        path, offset, offset2 = self.path, self.stress_offset, self.transverse_offset
+        path, offset, offset2, screen = self.path, self.stress_offset, self.transverse_offset, self.screen
 
         def sub(j):
             return idx if j is None else idx[np.atleast_1d(j)]
@@ -136,7 +140,8 @@ class Leg:
                    pick(self.end_displacement), pick(self.mechanical_work_J), pick(self.electrical_work_J),
                    lambda points, j: path(points, sub(j)), self.guarantees, self.ends_with_discharge,
                    None if offset is None else (lambda points, j: offset(points, sub(j))),
-                   None if offset2 is None else (lambda points, j: offset2(points, sub(j))), self.charge_held)
+                   None if offset2 is None else (lambda points, j: offset2(points, sub(j))), self.charge_held,
+                   None if screen is None else (lambda points, j: screen(points, sub(j))))
 
 
 def _pick(x, idx):
@@ -670,10 +675,28 @@ def relax_along_boundary(
         # what is left at the bottom is discharged there
         return np.vstack([lam, lam_bottom[sel]]), np.vstack([D, np.zeros(sel.size)])
 
+    def boundary_leg_screen(points, idx):
+        sel = np.arange(n) if idx is None else np.atleast_1d(idx)
+        lam, D, error, exact = screened_boundary_path(membrane.take(sel), bounds.take(sel), d_lam[sel], D_d[sel],
+                                                      lam_bottom[sel], points - 1, reads[:, sel])
+        last = lam.shape[0]  # (the discharge at the bottom: no charge left, exactly)
+
+        def exact_all(rows, cols):
+            rows, cols = np.asarray(rows), np.asarray(cols)
+            out = np.zeros(rows.shape)
+            on = rows < last
+            out[on] = exact(rows[on], cols[on])
+            return out
+
+        zero = np.zeros((1, sel.size))
+        return np.vstack([lam, lam_bottom[sel]]), np.vstack([D, zero]), np.vstack([error, zero]), exact_all
+
     open_leg = Leg(open_name, lam_top, D_top, d_lam, D_d, V0 * mech[0], V0 * elec[0], open_path,
                    ON_OR_INSIDE_BOUNDARY, charge_held=True)
+    # (a free width's path along one curve is screened: its instability is checked exactly where it is close)
     boundary_leg = Leg(boundary_name, d_lam, D_d, lam_bottom, np.zeros(n), V0 * mech[1], V0 * elec[1],
-                       boundary_leg_path, ON_OR_INSIDE_BOUNDARY, ends_with_discharge=True)
+                       boundary_leg_path, ON_OR_INSIDE_BOUNDARY, ends_with_discharge=True,
+                       screen=boundary_leg_screen if membrane.loading.free else None)
     return Relaxation(d_lam, D_d, event, started_outside, open_leg, boundary_leg)
 
 
@@ -913,3 +936,83 @@ def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, la
     if scalar and lam.ndim > 1:
         lam, D = lam.reshape(points, -1)[:, 0], D.reshape(points, -1)[:, 0]
     return lam, D
+
+
+def screened_boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points, reads):
+    """:func:`boundary_path` of a batch (ends (n,)) for a check that needs its displacements exactly at a few
+    samples only: (stretch, displacement, the displacement's relative error bound, ``exact(rows, cols)``, the
+    displacements of :func:`boundary_path` at those samples). A design whose path reads one curve with a table (a
+    free width's curve of one film: ``limits.curve_sq_estimate``) gets the table's estimates where they show the
+    curve falling from each sample to the next by more than their error (the path is then the curve itself), the
+    exact curve at its first sample and wherever the estimate says too little (at the bottom, where it reaches no
+    charge: from there on the path holds none); every other design gets the exact path (error 0)."""
+    lam_top, D_top, lam_bottom = _arrays(lam_top, D_top, lam_bottom)
+    n = lam_top.size
+    t = np.linspace(0.0, 1.0, points)[:, None]
+    lam = lam_top + (lam_bottom - lam_top) * t  # (as boundary_path has them)
+    D = np.empty((points, n))
+    error = np.zeros((points, n))
+    found = np.ones((points, n), bool)  # the samples whose displacement is exact
+    row_of = np.argmax(reads, axis=0)
+    single = reads.sum(axis=0) == 1
+    screened = np.zeros(n, bool)
+    for row in np.unique(row_of[single]):
+        on_row = single & (row_of == row)
+        J = np.flatnonzero(on_row)
+        # most designs read the one curve: the whole batch is estimated then, its columns neither gathered nor
+        # scattered (the others' estimates unused)
+        every = 2 * J.size >= n
+        if every:
+            J = np.arange(n)
+        m, b = (membrane, bounds) if every else (membrane.take(J), bounds.take(J))
+        lam_J = lam if every else lam[:, J]
+        est = limits.curve_sq_estimate(m, b, lam_J, int(row))
+        if est is None:
+            continue
+        f, e = est
+        with np.errstate(invalid="ignore", over="ignore"):
+            lo = f * (1.0 - e)
+        # exactly: the first sample, and those the estimate leaves open (no bound, or no charge within it)
+        exact_here = ~(np.isfinite(e) & (e < 1e-3) & (lo > 0.0))
+        exact_here[0] = True
+        g, k = np.nonzero(exact_here)
+        f[g, k] = np.maximum(limits.curve_sq(m.take(k), b.take(k), lam_J[g, k], int(row)), 0.0)
+        e[g, k] = 0.0
+        f[0] = np.minimum(f[0], D_top[J] ** 2)  # (the running minimum begins with the charge held)
+        # from the first exact sample with no charge on, the path holds none
+        empty = exact_here & (f <= 0.0)
+        zero_from = np.where(empty.any(axis=0), first_true(empty), points)
+        before = np.arange(points)[:, None] < zero_from[None, :]
+        with np.errstate(invalid="ignore", over="ignore"):
+            lo, hi = f * (1.0 - e), f * (1.0 + e)
+            # each exact value below the one before it: the running minimum is the curve itself
+            falls = np.all(~before[1:] | (hi[1:] < lo[:-1]), axis=0)
+            D_J = np.where(before, np.sqrt(np.maximum(f, 0.0)), 0.0)
+        error_J = np.where(before & (e > 0.0), 0.5 * e + e * e + 1e-15, 0.0)  # (a square root halves it)
+        found_J = ~before | exact_here
+        if every:  # (the designs of another curve keep what theirs gave them)
+            D, error, found = (np.where(on_row, x, y) for x, y in ((D_J, D), (error_J, error), (found_J, found)))
+        else:
+            D[:, J], error[:, J], found[:, J] = D_J, error_J, found_J
+        screened[J] = falls & on_row[J]
+    rest = np.flatnonzero(~screened)  # (the exact path, as boundary_path has it)
+    if rest.size:
+        every = rest.size == n
+        _, D_rest = boundary_path(membrane if every else membrane.take(rest), bounds if every else bounds.take(rest),
+                                  lam_top[rest], D_top[rest], lam_bottom[rest], points, reads[:, rest])
+        D[:, rest], error[:, rest], found[:, rest] = D_rest, 0.0, True
+
+    def exact(rows, cols):
+        """The path's displacements at samples (rows, cols) [C/m^2]: on a screened design's falling curve, the
+        curve itself there."""
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        out = D[rows, cols].copy()
+        todo = ~found[rows, cols]
+        for row in np.unique(row_of[cols[todo]]):
+            k = np.flatnonzero(todo & (row_of[cols] == row))
+            J = cols[k]
+            out[k] = np.sqrt(np.maximum(limits.curve_sq(membrane.take(J), bounds.take(J), lam[rows[k], J],
+                                                        int(row)), 0.0))
+        return out
+
+    return lam, D, error, exact

@@ -722,6 +722,26 @@ def curve_sq(membrane: Membrane, bounds, lam, row: int):
     return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]
 
 
+def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int):
+    """The row ``row`` of :func:`curves_sq` where lambda2 is free, estimated from its curve's table with no root
+    polished (:meth:`RootTable.charge_estimate`): (D^2 [C^2/m^4], its relative error bound, inf where the table
+    gives none); None where there is no table (a prescribed lambda2, designs of several films, a curve that is no
+    first root: the output voltage's, or stretches no one table holds)."""
+    c = CHARGE_LIMITS[row]
+    if not membrane.loading.free or c.name == OUTPUT_VOLTAGE or c.force_only:
+        return None
+    lam = np.asarray(lam, dtype=float)
+    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
+    if one is None:
+        return None
+    material, residual, order, exact, key = _one_film_curve(one, c.name)
+    table = membrane.loading.root_table(material, lam, residual, order, exact, key)
+    if table is None:
+        return None
+    q, err = table.charge_estimate(lam)
+    return float(np.ravel(one[0].permittivity_F_per_m)[0]) * q, err
+
+
 def curves_sq_derivative(membrane: Membrane, bounds, lam, rows: int = OPEN_CIRCUIT_EVENTS, only=None, cache=None):
     """d/dlam of the rows of :func:`curves_sq` [C^2/m^4] (0 where a limit does not count; only: the rows to
     evaluate, the others 0; cache: as :func:`curves_sq`'s)."""
@@ -783,34 +803,46 @@ def emi_ratio(membrane: Membrane, lam, D, force=None):
     return np.where(d2 < 0, 0.0, ratio)
 
 
-def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_RTOL):
+def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_RTOL, D_error=None, exact_D=None):
     """:func:`emi_ratio` at a leg's samples, (points, designs), exact wherever a verdict with this tolerance reads
     it: where it may be below 1 + |tolerance|, and wherever it may be the design's least. Elsewhere, where lambda2
     is free and the designs are one film, it is the estimate of the curve's table (:meth:`RootTable.charge_estimate`,
     within its error bound: typically 1e-11, up to about 1e-5 near a locking stretch), with no root polished
     there (along a leg at one stretch, lam (1, designs), exact everywhere: one root per design); nan where D is (no
-    state); as :func:`emi_ratio` in every other case."""
+    state); as :func:`emi_ratio` in every other case. D_error, exact_D: D are estimates within this relative error
+    (broadcasting against them), ``exact_D(rows, cols)`` the displacements exactly at those samples (``Leg.screen``):
+    the ratio is then exact where it is read exactly as if D had been."""
     lam, D = np.asarray(lam, dtype=float), np.asarray(D, dtype=float)
-    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
-        return emi_ratio(membrane, lam, D, force)
     shape = np.broadcast_shapes(lam.shape, D.shape)
+
+    def exactly():  # (D itself where it is no estimate, else every sample's exact displacement)
+        if D_error is None:
+            return D
+        rows, cols = np.indices(shape).reshape(2, -1)
+        return exact_D(rows, cols).reshape(shape)
+
+    if not membrane.loading.free or membrane.port.pressure_driven or np.ndim(lam) != 2:
+        return emi_ratio(membrane, lam, exactly(), force)
     if lam.shape[0] == 1:  # a leg at one stretch (lam (1, designs)): its curve's charge is one exact value per design
+        D = exactly()
         return np.where(np.isnan(np.broadcast_to(D, shape)), np.nan, emi_ratio(membrane, lam, D, force))
     lam_b, D_b = np.broadcast_to(lam, shape), np.abs(np.broadcast_to(D, shape))
     one = _one_film(membrane, lam_b, None, force)
     if one is None:
-        return emi_ratio(membrane, lam, D, force)
+        return emi_ratio(membrane, lam, exactly(), force)
     material, residual, order, exact, key = _one_film_curve(one, INSTABILITY)
     table = membrane.loading.root_table(material, lam_b, residual, order, exact, key)
     if table is None:
-        return emi_ratio(membrane, lam, D, force)
+        return emi_ratio(membrane, lam, exactly(), force)
     q, err = table.charge_estimate(lam_b)
     eps = float(np.ravel(one[0].permittivity_F_per_m)[0])
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ratio = np.sqrt(eps * q) / D_b
         e = 0.5 * err + 1e-15  # (the square root's relative error)
+        if D_error is not None:  # (and D's: the two relative errors compound)
+            e = e + D_error + e * D_error
         # (no charge where the curve's is surely positive: inf, as emi_ratio has it)
-        known = (err < 1e-3) & (q > 0) & (np.isfinite(ratio) | (D_b == 0))
+        known = (err < 1e-3) & (q > 0) & (np.isfinite(ratio) | (D_b == 0)) & (e < 1e-3)
         lo, hi = ratio * (1.0 - e), ratio * (1.0 + e)
     least = np.min(np.where(known, hi, np.inf), axis=0)
     # a sample that repeats the one before it (a leg of no length) takes its value from it
@@ -822,7 +854,8 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
     rows, cols = np.nonzero(need)
     if rows.size:
         f = None if force is None else np.broadcast_to(np.asarray(force, bool), (shape[1],))[cols]
-        out[rows, cols] = emi_ratio(membrane.take(cols), lam_b[rows, cols], np.broadcast_to(D, shape)[rows, cols], f)
+        D_need = np.broadcast_to(D, shape)[rows, cols] if D_error is None else exact_D(rows, cols)
+        out[rows, cols] = emi_ratio(membrane.take(cols), lam_b[rows, cols], D_need, f)
     for k in np.flatnonzero(same.any(axis=1)):
         out[k] = np.where(same[k], out[k - 1], out[k])
     return out

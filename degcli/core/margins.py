@@ -64,7 +64,8 @@ def counted_limits(instability: bool, names=LIMIT_NAMES) -> list[str]:
 
 
 def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None,
-           stress_offset_Pa=0.0, transverse_offset_Pa=None, force=None, charge_held=False, least=None) -> dict:
+           stress_offset_Pa=0.0, transverse_offset_Pa=None, force=None, charge_held=False, least=None,
+           D_error=None, exact_D=None) -> dict:
     """Slack (ratio - 1) of each limit in ``names`` (default: the film's, :func:`limit_names`) at states
     (lam, D); arrays broadcast (a batch's design axis last). With no charge a tension slack is
     (s - s_min) / G. stress_offset_Pa: stress the states carry besides s(lam, D) (viscoelastic branches;
@@ -73,8 +74,13 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
     on it); charge_held: states of an open circuit (a balloon's or a diaphragm's stability is then the
     fixed-charge one, ``limits.instability_ratio``; held at a voltage otherwise). least: the states are a leg's
     samples (points, designs) read by a verdict with this tolerance, so each slack need be exact only where it
-    may be violated or the design's least (``limits.emi_ratio_least``)."""
+    may be violated or the design's least (``limits.emi_ratio_least``). D_error, exact_D: D are estimates within
+    this relative error, ``exact_D(rows, cols)`` gives them exactly at samples (``Leg.screen``): for a leg's
+    instability alone, read with ``least``."""
     names = limit_names(membrane) if names is None else names
+    if D_error is not None and (least is None or list(names) != [limits.INSTABILITY]
+                                or (charge_held and membrane.port.pressure_driven)):
+        raise ValueError("screened displacements are read for a leg's instability alone, with least=")
     lam = np.asarray(lam, float)
     D = np.abs(np.asarray(D, float))
     charged = (D > 0) | np.isnan(D)  # (nan: no state there, which the instability of a free width reports)
@@ -127,7 +133,7 @@ def slacks(membrane: Membrane, lam, D, safety=1.0, min_stress_Pa=0.0, names=None
                 out[name] = uncharged + 0.0 * D
         if limits.INSTABILITY in names:
             if least is not None and not (charge_held and membrane.port.pressure_driven):
-                out[limits.INSTABILITY] = limits.emi_ratio_least(membrane, lam, D, force, least) - 1.0
+                out[limits.INSTABILITY] = limits.emi_ratio_least(membrane, lam, D, force, least, D_error, exact_D) - 1.0
             else:
                 out[limits.INSTABILITY] = limits.instability_ratio(membrane, lam, D, force, charge_held) - 1.0
             if L.free_in_stability:  # no state at all (a voltage above the most the free width holds): beyond it

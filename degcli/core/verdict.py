@@ -24,6 +24,9 @@ from .margins import Margins, counted_limits, limit_names, slacks, state_margins
 
 #: Samples along each leg at which the verdict (and the worst margins of a leg) are evaluated.
 VERDICT_POINTS = 32
+#: whether a leg that offers screened samples (``Leg.screen``) is checked on them: the same verdict, with the
+#: displacements found exactly only where a margin is close
+SCREEN_LEGS = True
 
 
 @dataclass(frozen=True)
@@ -143,18 +146,33 @@ def verdict(result: CycleResult, points: int = VERDICT_POINTS, tolerance: float 
         names = [x for x in names_all if x not in leg.guarantees
                  and (x != limits.INSTABILITY or unstable_any) and x != limits.RUPTURE]
         if names:
-            lam, D = leg_samples(result, k, points)
+            # a leg whose samples may be screened (a free width's path along one curve), where only its instability
+            # is checked: the displacements exactly where the instability is close (limits.emi_ratio_least)
+            screened = SCREEN_LEGS and leg.screen is not None and names == [limits.INSTABILITY]
+            exact = None
+            if screened:
+                lam, D, D_error, exact = leg.screen(points, None)
+                if leg.ends_with_discharge:
+                    lam, D, D_error = lam[:-1], D[:-1], D_error[:-1]
+            else:
+                lam, D = leg_samples(result, k, points)
+                D_error = None
             sl = slacks(result.leg_film(k), lam, D, spec.breakdown_safety, spec.min_stress_Pa, names,
                         leg_offset_samples(result, k, points), leg_offset_samples(result, k, points, transverse=True),
-                        force, leg.charge_held, least=tolerance)
+                        force, leg.charge_held, least=tolerance, D_error=D_error, exact_D=exact)
             shape = np.broadcast_shapes(lam.shape, D.shape)
             lam, D = np.broadcast_to(lam, shape), np.broadcast_to(D, shape)
             for name in names:
                 s = np.broadcast_to(sl[name], shape)
                 bad = violated(s)
                 first = first_true(bad)
+                D_first = D[first, cols]
+                if exact is not None:  # (a violation's first sample exactly; the first sample is exact already)
+                    on = np.flatnonzero(first > 0)
+                    D_first = D_first.copy()
+                    D_first[on] = exact(first[on], on)
                 checks.append(_Check("leg", leg.name, name, bad.any(axis=0) & counted[name], lam[first, cols],
-                                     m.charge(D[first, cols]) * np.ones(n), s.min(axis=0)))
+                                     m.charge(D_first) * np.ones(n), s.min(axis=0)))
         # the stretch runs monotonically along every leg: rupture is crossed at the rupture stretch itself
         lam_r = np.broadcast_to(m.rupture_stretch, (n,))
         top = np.maximum(leg.start_stretch, leg.end_stretch)
