@@ -220,7 +220,6 @@ def test_a_screened_boundary_path_is_the_exact_one_within_its_bound(config, valu
     """legs.screened_boundary_path: every displacement within its error bound of boundary_path's, those it gives
     as exact (error 0) and its exact(rows, cols) bit for bit boundary_path's; most designs screened where their
     paths follow one curve with a table (a free width's) to the bottom."""
-    from degcli.core import legs
     from degcli.core.cycles import run_cycle
 
     design = Design.load(Path(__file__).parents[1] / "configs" / config)
