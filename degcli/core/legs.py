@@ -335,6 +335,8 @@ def _shared_scan(membrane: Membrane, bounds: BoundaryLimits, lam_top, lam_bottom
     n = lam_top.size
     if n < 2 * SHARED_SCAN_MIN or membrane.one_film() is None:
         return None
+    if np.unique(lam_top).size * SHARED_SCAN_MIN > n:  # (too many tops to share: a sample's, say; a cheap look first)
+        return None
     port = membrane.port
     values = [bounds.min_stress_Pa, bounds.breakdown_safety, bounds.output_voltage_V, bounds.force_control,
               *membrane.loading.parameters().values(), *(getattr(port, f.name) for f in fields(port))]
