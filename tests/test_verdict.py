@@ -162,3 +162,26 @@ def test_the_screened_instability_ratio_of_a_leg_is_nan_where_there_is_no_state(
             least = np.nanargmin(np.where(fine, exact, np.nan), axis=0)
             cols = np.arange(n)
             np.testing.assert_array_equal(got[least, cols], exact[least, cols])
+
+
+def test_a_screened_verdict_of_several_films_is_the_exact_one(monkeypatch):
+    """Leg.screen finds a design's exact samples in groups of its own: where a curve's designs are several films
+    (found by the exact search, where a part of one film would read its table), nothing is screened, and the
+    verdict is the exact one bit for bit."""
+    from degcli.core import verdict as V
+    from degcli.core.cycles import run_cycle
+
+    d = Design.load(SEED_CONFIG).replace(loading="uniaxial")
+    rng = np.random.default_rng(23)
+    n = 60
+    first = np.arange(n) < 20
+    values = {"cycle.lambda_m": rng.uniform(1.6, 6.0, n), "cycle.phi_in": rng.uniform(200.0, 6000.0, n),
+              "material.mu.0": np.where(first, 29540.0, 40000.0), "cycle.lambda_min": np.where(first, 1.0, 1.5)}
+    got = {}
+    for screen in (True, False):
+        monkeypatch.setattr(V, "SCREEN_LEGS", screen)
+        got[screen] = verdict(run_cycle(*d.batch(n, values), "seed"))
+    for a, b in zip(got[True].checks, got[False].checks, strict=True):
+        assert (a.kind, a.where, a.limit) == (b.kind, b.where, b.limit)
+        for x, y in ((a.bad, b.bad), (a.stretch, b.stretch), (a.charge_C, b.charge_C), (a.slack, b.slack)):
+            assert np.array_equal(x, y, equal_nan=True), a.where

@@ -955,6 +955,15 @@ def screened_boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, 
     D = np.empty((points, n))
     error = np.zeros((points, n))
     found = np.ones((points, n), bool)  # the samples whose displacement is exact
+    # (each design's exact samples are found in groups other than boundary_path's: the same values only where every
+    # curve read is found alike in any part of the designs that read it)
+    for row in np.flatnonzero(reads.any(axis=1)):
+        G = np.flatnonzero(reads[row])
+        whole = G.size == n
+        if not limits.curve_found_alike(membrane if whole else membrane.take(G), bounds if whole else bounds.take(G),
+                                        lam if whole else lam[:, G], int(row)):
+            D = boundary_path(membrane, bounds, lam_top, D_top, lam_bottom, points, reads)[1]
+            return lam, D, np.zeros((points, n)), lambda rows, cols: D[np.asarray(rows), np.asarray(cols)]
     row_of = np.argmax(reads, axis=0)
     single = reads.sum(axis=0) == 1
     screened = np.zeros(n, bool)

@@ -722,6 +722,22 @@ def curve_sq(membrane: Membrane, bounds, lam, row: int):
     return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]
 
 
+def curve_found_alike(membrane: Membrane, bounds, lam, row: int) -> bool:
+    """Whether the row ``row`` of :func:`curves_sq` at stretches lam is found as it would be for any part of these
+    designs: not a free width's first root (a closed form, or the output voltage's search, point by point), or one
+    read from its curve's table (one film). False where the designs' roots come from the exact search (several
+    films, stretches beyond one table), which a part of one film would read from its table instead (to rounding)."""
+    c = CHARGE_LIMITS[row]
+    if not membrane.loading.free or c.name == OUTPUT_VOLTAGE:
+        return True
+    lam = np.asarray(lam, dtype=float)
+    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
+    if one is None:
+        return False
+    material, residual, order, exact, key = _one_film_curve(one, c.name)
+    return membrane.loading.root_table(material, lam, residual, order, exact, key) is not None
+
+
 def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int):
     """The row ``row`` of :func:`curves_sq` where lambda2 is free, estimated from its curve's table with no root
     polished (:meth:`RootTable.charge_estimate`): (D^2 [C^2/m^4], its relative error bound, inf where the table
