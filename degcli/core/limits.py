@@ -722,20 +722,28 @@ def curve_sq(membrane: Membrane, bounds, lam, row: int):
     return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]
 
 
+def _row_table(membrane: Membrane, bounds, lam, row: int):
+    """(the table of the row ``row`` of :func:`curves_sq` at stretches lam, the film as one design) where the row is a
+    free width's first root of one film and one table holds the stretches; None otherwise."""
+    if not membrane.loading.free or CHARGE_LIMITS[row].name == OUTPUT_VOLTAGE:
+        return None
+    lam = np.asarray(lam, dtype=float)
+    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
+    if one is None:
+        return None
+    material, residual, order, exact, key = _one_film_curve(one, CHARGE_LIMITS[row].name)
+    table = membrane.loading.root_table(material, lam, residual, order, exact, key)
+    return None if table is None else (table, one)
+
+
 def curve_found_alike(membrane: Membrane, bounds, lam, row: int) -> bool:
     """Whether the row ``row`` of :func:`curves_sq` at stretches lam is found as it would be for any part of these
     designs: not a free width's first root (a closed form, or the output voltage's search, point by point), or one
     read from its curve's table (one film). False where the designs' roots come from the exact search (several
     films, stretches beyond one table), which a part of one film would read from its table instead (to rounding)."""
-    c = CHARGE_LIMITS[row]
-    if not membrane.loading.free or c.name == OUTPUT_VOLTAGE:
+    if not membrane.loading.free or CHARGE_LIMITS[row].name == OUTPUT_VOLTAGE:
         return True
-    lam = np.asarray(lam, dtype=float)
-    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
-    if one is None:
-        return False
-    material, residual, order, exact, key = _one_film_curve(one, c.name)
-    return membrane.loading.root_table(material, lam, residual, order, exact, key) is not None
+    return _row_table(membrane, bounds, lam, row) is not None
 
 
 def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int):
@@ -743,18 +751,11 @@ def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int):
     polished (:meth:`RootTable.charge_estimate`): (D^2 [C^2/m^4], its relative error bound, inf where the table
     gives none); None where there is no table (a prescribed lambda2, designs of several films, a curve that is no
     first root: the output voltage's, or stretches no one table holds)."""
-    c = CHARGE_LIMITS[row]
-    if not membrane.loading.free or c.name == OUTPUT_VOLTAGE or c.force_only:
+    found = None if CHARGE_LIMITS[row].force_only else _row_table(membrane, bounds, lam, row)
+    if found is None:
         return None
-    lam = np.asarray(lam, dtype=float)
-    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
-    if one is None:
-        return None
-    material, residual, order, exact, key = _one_film_curve(one, c.name)
-    table = membrane.loading.root_table(material, lam, residual, order, exact, key)
-    if table is None:
-        return None
-    q, err = table.charge_estimate(lam)
+    table, one = found
+    q, err = table.charge_estimate(np.asarray(lam, dtype=float))
     return float(np.ravel(one[0].permittivity_F_per_m)[0]) * q, err
 
 
