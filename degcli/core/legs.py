@@ -1008,10 +1008,15 @@ def screened_boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, 
         screened[J] = falls & on_row[J]
     rest = np.flatnonzero(~screened)  # (the exact path, as boundary_path has it)
     if rest.size:
-        every = rest.size == n
-        _, D_rest = boundary_path(membrane if every else membrane.take(rest), bounds if every else bounds.take(rest),
-                                  lam_top[rest], D_top[rest], lam_bottom[rest], points, reads[:, rest])
-        D[:, rest], error[:, rest], found[:, rest] = D_rest, 0.0, True
+        # (a leg of no length, relaxed to the bottom holding its charge: every sample the same state, found once)
+        flat = lam_top[rest] == lam_bottom[rest]
+        for part, samples in ((rest[~flat], points), (rest[flat], 1)):
+            if part.size:
+                every = part.size == n
+                D[:, part] = boundary_path(membrane if every else membrane.take(part),
+                                           bounds if every else bounds.take(part), lam_top[part], D_top[part],
+                                           lam_bottom[part], samples, reads[:, part])[1]
+        error[:, rest], found[:, rest] = 0.0, True
 
     def exact(rows, cols):
         """The path's displacements at samples (rows, cols) [C/m^2]: on a screened design's falling curve, the
