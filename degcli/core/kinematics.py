@@ -205,7 +205,7 @@ class Equibiaxial(Loading):
 
     def areal(self, l1):
         l1 = _a(l1)
-        return l1 * l1, 2.0 * l1, 2.0 + 0.0 * l1
+        return l1 * l1, 2.0 * l1, np.broadcast_to(2.0, l1.shape)  # (a'' is 2 everywhere: no array of it)
 
     def areal_stretch(self, l1):
         l1 = _a(l1)

@@ -508,8 +508,9 @@ def relax_along_boundary(
             for row in sorted(set(range(raw.shape[0])) - absent):  # (the rows that are curves here, each as taken)
                 mine = (j == row) | (j2 == row)
                 if not mine.all():
-                    v = np.maximum(np.take(raw[row], cand, axis=1), 0.0)
-                    np.minimum(others, np.where(mine[None, :], np.inf, v), out=others)
+                    theirs = np.maximum(np.take(raw[row], cand, axis=1), 0.0)
+                    np.minimum(others, np.where(mine[None, :], np.inf, theirs), out=others)
+                    del theirs
             gap = others - np.maximum(followed, 0.0)
             # before the path's first node: d' itself, where the followed curve is at the held level
             at_d = np.full(cand.size, -np.inf)  # (a top beyond a limit: d' is node 0, with nothing before it)
@@ -537,6 +538,8 @@ def relax_along_boundary(
                 lowest = np.maximum(c_sub, 0.0).min(axis=0)
                 under = ~np.all(np.maximum(on, 0.0) <= lowest * (1.0 + limits.BOUNDARY_RTOL), axis=0)
                 dips[sel[under]] = True
+            del others, gap, prev, lowest_here, first_on  # (a chunk's largest arrays: freed before the slopes below)
+        del followed
         # the lower of two crossing curves has a corner where they meet: a third curve may pass under it over a
         # window narrower than the scan, so the scan interval holding the crossing is scanned finer (as the
         # lowest-curve walk does), the crossing itself included
