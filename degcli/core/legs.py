@@ -924,8 +924,7 @@ def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, la
     """
     lam_top, D_top, lam_bottom = _arrays(lam_top, D_top, lam_bottom)
     scalar = lam_top.ndim == 0 and D_top.ndim == 0 and lam_bottom.ndim == 0
-    t = np.linspace(0.0, 1.0, points).reshape((points,) + (1,) * np.ndim(lam_top + lam_bottom))
-    lam = lam_top + (lam_bottom - lam_top) * t
+    lam = _path_stretches(lam_top, lam_bottom, points)
     if reads is None or reads.all():
         f = np.maximum(_curves_sq(membrane, bounds, lam), 0.0).min(axis=0)
     else:
@@ -943,6 +942,13 @@ def boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, la
     return lam, D
 
 
+def _path_stretches(lam_top, lam_bottom, points):
+    """The stretches of a boundary path's ``points`` samples from lam_top down to lam_bottom, (points, ...) (the
+    screened path's are the exact path's, value for value)."""
+    t = np.linspace(0.0, 1.0, points).reshape((points,) + (1,) * np.ndim(lam_top + lam_bottom))
+    return lam_top + (lam_bottom - lam_top) * t
+
+
 def screened_boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, D_top, lam_bottom, points, reads):
     """:func:`boundary_path` of a batch (ends (n,)) for a check that needs its displacements exactly at a few
     samples only: (stretch, displacement, the displacement's relative error bound, ``exact(rows, cols)``, the
@@ -953,8 +959,7 @@ def screened_boundary_path(membrane: Membrane, bounds: BoundaryLimits, lam_top, 
     charge: from there on the path holds none); every other design gets the exact path (error 0)."""
     lam_top, D_top, lam_bottom = _arrays(lam_top, D_top, lam_bottom)
     n = lam_top.size
-    t = np.linspace(0.0, 1.0, points)[:, None]
-    lam = lam_top + (lam_bottom - lam_top) * t  # (as boundary_path has them)
+    lam = _path_stretches(lam_top, lam_bottom, points)
     D = np.empty((points, n))
     error = np.zeros((points, n))
     found = np.ones((points, n), bool)  # the samples whose displacement is exact

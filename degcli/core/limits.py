@@ -722,13 +722,14 @@ def curve_sq(membrane: Membrane, bounds, lam, row: int):
     return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]
 
 
-def _row_table(membrane: Membrane, bounds, lam, row: int):
+def _row_table(membrane: Membrane, bounds, lam, row: int, force=None):
     """(the table of the row ``row`` of :func:`curves_sq` at stretches lam, the film as one design) where the row is a
-    free width's first root of one film and one table holds the stretches; None otherwise."""
+    free width's first root of one film and one table holds the stretches; None otherwise (force: the control,
+    default the bounds')."""
     if not membrane.loading.free or CHARGE_LIMITS[row].name == OUTPUT_VOLTAGE:
         return None
     lam = np.asarray(lam, dtype=float)
-    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None))
+    one = _one_film(membrane, lam, bounds, getattr(bounds, "force_control", None) if force is None else force)
     if one is None:
         return None
     material, residual, order, exact, key = _one_film_curve(one, CHARGE_LIMITS[row].name)
@@ -746,12 +747,12 @@ def curve_found_alike(membrane: Membrane, bounds, lam, row: int) -> bool:
     return _row_table(membrane, bounds, lam, row) is not None
 
 
-def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int):
+def curve_sq_estimate(membrane: Membrane, bounds, lam, row: int, force=None):
     """The row ``row`` of :func:`curves_sq` where lambda2 is free, estimated from its curve's table with no root
     polished (:meth:`RootTable.charge_estimate`): (D^2 [C^2/m^4], its relative error bound, inf where the table
     gives none); None where there is no table (a prescribed lambda2, designs of several films, a curve that is no
-    first root: the output voltage's, or stretches no one table holds)."""
-    found = None if CHARGE_LIMITS[row].force_only else _row_table(membrane, bounds, lam, row)
+    first root: the output voltage's, or stretches no one table holds). force: the control, default the bounds'."""
+    found = _row_table(membrane, bounds, lam, row, force)
     if found is None:
         return None
     table, one = found
@@ -844,22 +845,17 @@ def emi_ratio_least(membrane: Membrane, lam, D, force=None, tolerance=BOUNDARY_R
         D = exactly()
         return np.where(np.isnan(np.broadcast_to(D, shape)), np.nan, emi_ratio(membrane, lam, D, force))
     lam_b, D_b = np.broadcast_to(lam, shape), np.abs(np.broadcast_to(D, shape))
-    one = _one_film(membrane, lam_b, None, force)
-    if one is None:
+    est = curve_sq_estimate(membrane, None, lam_b, ROW[INSTABILITY], force)
+    if est is None:
         return emi_ratio(membrane, lam, exactly(), force)
-    material, residual, order, exact, key = _one_film_curve(one, INSTABILITY)
-    table = membrane.loading.root_table(material, lam_b, residual, order, exact, key)
-    if table is None:
-        return emi_ratio(membrane, lam, exactly(), force)
-    q, err = table.charge_estimate(lam_b)
-    eps = float(np.ravel(one[0].permittivity_F_per_m)[0])
+    d2, err = est
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ratio = np.sqrt(eps * q) / D_b
+        ratio = np.sqrt(d2) / D_b
         e = 0.5 * err + 1e-15  # (the square root's relative error)
         if D_error is not None:  # (and D's: the two relative errors compound)
             e = e + D_error + e * D_error
         # (no charge where the curve's is surely positive: inf, as emi_ratio has it)
-        known = (err < 1e-3) & (q > 0) & (np.isfinite(ratio) | (D_b == 0)) & (e < 1e-3)
+        known = (err < 1e-3) & (d2 > 0) & (np.isfinite(ratio) | (D_b == 0)) & (e < 1e-3)
         lo, hi = ratio * (1.0 - e), ratio * (1.0 + e)
     least = np.min(np.where(known, hi, np.inf), axis=0)
     # a sample that repeats the one before it (a leg of no length) takes its value from it

@@ -338,8 +338,8 @@ class Membrane:
             self.loading.take(idx), self.port.take(idx),
         )
         one = self.__dict__.get("_one_film")
-        if one is not None and holds_designs(sub.permittivity_F_per_m, sub.L1_m, sub.L2_m, sub.L3_m,
-                                             np.empty(sub.material.batch_shape)):  # (a subset of one film is that film)
+        if one is not None and holds_designs(sub.permittivity_F_per_m, sub.L1_m, sub.L2_m, sub.L3_m) and \
+                0 not in sub.material.batch_shape:  # (a subset of one film is that film)
             sub.__dict__["_one_film"] = one
         return sub
 
