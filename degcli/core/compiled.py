@@ -8,9 +8,12 @@ every one has converged, so both engines take the same iterations and agree to t
 
 Lanes: the arrays are component-major, (components, designs), and every loop that does a stage's work
 runs over the designs innermost, without a branch, so the compiler turns it into vector instructions (4
-designs at a time with AVX2). The one call that would stop it, ``exp``, is :func:`vexp`: the same
-function to an ulp, written in arithmetic the vector units do. The stretch at every stage time is an input
-(the driver's, evaluated by the kinematics layer beforehand), so no material model is compiled here.
+designs at a time with AVX2). The equal-biaxial flow, the commonest, steps every component of every design
+as one flat row of lanes, padded to a multiple of :data:`LANES`: one design's three branches are one vector
+(1.2x on one design, 1.6-1.8x on two or three, the same on large batches). The one call that would stop
+it, ``exp``, is :func:`vexp`: the same function to an ulp, written in arithmetic the vector units do. The
+stretch at every stage time is an input (the driver's, evaluated by the kinematics layer beforehand), so no
+material model is compiled here.
 
 Imported only by ``core.stepping`` when the compiled engine runs: numba is not imported otherwise.
 Kernels are cached on disk (numba's ``cache=True``): a process pays compilation once per machine.
@@ -107,6 +110,32 @@ def _slopes(s, dt, rhs, z, fz, slopes):
             slopes[s, c, j] = (z[c, j] - rhs[c, j]) / hg if hg > 0 else fz[c, j]
 
 
+#: the lanes of the vector units a kernel's components fill (AVX2: 4 doubles); a batch's lanes are padded to a
+#: multiple of them, so a small batch (one design's three branches) steps as one vector
+LANES = 4
+
+
+@njit(**_KERNEL)
+def _lanes(a, n, P, out):
+    """The (N, n) array a (component-major) as P lanes, flat: lane c n + j is a[c, j]; the padding repeats lane 0
+    (a copy steps as its original does, so it converges with it: Newton's iterations are those of the batch)."""
+    N = a.shape[0]
+    for c in range(N):
+        for j in range(n):
+            out[c * n + j] = a[c, j]
+    for q in range(N * n, P):
+        out[q] = a[0, 0]
+
+
+@njit(**_KERNEL)
+def _unlanes(lanes, out):
+    """The first N n lanes back into the (N, n) array out."""
+    N, n = out.shape
+    for c in range(N):
+        for j in range(n):
+            out[c, j] = lanes[c * n + j]
+
+
 @njit(**_KERNEL)
 def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     """The equal-biaxial branches (viscoelastic.branch_flow, q = 4), component-major: log_lam (steps,
@@ -114,74 +143,78 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     into E (steps, stages, N, n; or (0, ...) to keep none), the step ends into e_ends (steps + 1, N, n),
     with ``sensitivity`` d e_end / d e_start into de (N, n), and at every stage (into SB and VB, (steps,
     stages, n); or (0, ...)) sum G_i (x_i^2 - x_i^-4) (the branches' stress times lambda) and the
-    dissipation rate sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches forms them."""
+    dissipation rate sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches forms them.
+
+    Every component of every design is a lane of one flat loop (see :data:`LANES`), each with its own step."""
     steps = log_lam.shape[0]
     N, n = e.shape
+    P = ((N * n + LANES - 1) // LANES) * LANES
     keep = E.shape[0] > 0
     values = SB.shape[0] > 0
-    y = e.copy()
-    k_tau = 1.0 / (6.0 * tau)
-    slopes = np.empty((_S, N, n))
-    dslopes = np.empty((_S, N, n))
-    rhs = np.empty((N, n))
-    z = np.empty((N, n))
-    fz = np.zeros((N, n))
-    dfz = np.zeros((N, n))
-    last_dz = np.ones((N, n))
-    de[:, :] = 1.0
-    e_ends[0] = y
+    y, k_tau, rhs, z, fz = np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.zeros((1, P))
+    slopes = np.empty((_S, 1, P))
+    dslopes = np.empty((_S, P))
+    hl, hgl, Ll, dfz = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
+    last_dz, d_end = np.ones(P), np.ones(P)
+    yl, zl, rl, fl, kl = y[0], z[0], rhs[0], fz[0], k_tau[0]
+    _lanes(e, n, P, yl)
+    _lanes(1.0 / (6.0 * tau), n, P, kl)
+    for q in range(P):
+        hl[q] = dt[q % n if q < N * n else 0]
+        hgl[q] = hl[q] * GAMMA
+    e_ends[0] = e
     for k in range(steps):
         for s in range(_S):
-            _start(s, y, slopes, dt, rhs, z)
-            L = log_lam[k, s]
+            _start(s, y, slopes, hl, rhs, z)
+            Ls = log_lam[k, s]
+            for c in range(N):
+                for j in range(n):
+                    Ll[c * n + j] = Ls[j]
+            for q in range(N * n, P):
+                Ll[q] = Ls[0]
             for _ in range(NEWTON_ITERATIONS):
                 bad = 0
-                for i in range(N):
-                    zi, ri, ki, fi, di = z[i], rhs[i], k_tau[i], fz[i], dfz[i]
-                    for j in range(n):
-                        hg = dt[j] * GAMMA
-                        x = vexp(L[j] - zi[j])
-                        x2 = x * x
-                        xq = 1.0 / (x2 * x2)
-                        f = (x2 - xq) * ki[j]
-                        df = -(2.0 * x2 + 4.0 * xq) * ki[j]
-                        zi[j], ok = _newton(zi[j], ri[j], hg, f, df)
-                        fi[j] = f
-                        di[j] = df
-                        bad += 0 if ok else 1
+                for q in range(P):
+                    x = vexp(Ll[q] - zl[q])
+                    x2 = x * x
+                    xq = 1.0 / (x2 * x2)
+                    f = (x2 - xq) * kl[q]
+                    df = -(2.0 * x2 + 4.0 * xq) * kl[q]
+                    zl[q], ok = _newton(zl[q], rl[q], hgl[q], f, df)
+                    fl[q] = f
+                    dfz[q] = df
+                    bad += 0 if ok else 1
                 if bad == 0:
                     break
-            _slopes(s, dt, rhs, z, fz, slopes)
+            _slopes(s, hl, rhs, z, fz, slopes)
             if keep:
-                E[k, s] = z
+                _unlanes(zl, E[k, s])
             if values:
                 sb, vb = SB[k, s], VB[k, s]
                 sb[:] = 0.0
                 vb[:] = 0.0
-                for i in range(N):
-                    zi, Gi, ti = z[i], G[i], tau[i]
+                for c in range(N):
                     for j in range(n):
-                        x = vexp(L[j] - zi[j])
+                        q = c * n + j
+                        x = vexp(Ll[q] - zl[q])
                         x2 = x * x
                         d = x2 - 1.0 / (x2 * x2)
-                        sb[j] += Gi[j] * d
-                        vb[j] += Gi[j] * (d * d) / (3.0 * ti[j])
+                        sb[j] += G[c, j] * d
+                        vb[j] += G[c, j] * (d * d) / (3.0 * tau[c, j])
             if sensitivity:
-                for i in range(N):
-                    for j in range(n):
-                        h = dt[j]
-                        drhs = 1.0
-                        for q in range(s):
-                            drhs = drhs + h * _A[s, q] * dslopes[q, i, j]
-                        dz = drhs / (1.0 - (h * GAMMA) * dfz[i, j])
-                        dslopes[s, i, j] = dfz[i, j] * dz
-                        last_dz[i, j] = dz
-        y[:, :] = z
-        e_ends[k + 1] = y
+                for q in range(P):
+                    drhs = 1.0
+                    for r in range(s):
+                        drhs = drhs + hl[q] * _A[s, r] * dslopes[r, q]
+                    dz = drhs / (1.0 - (hl[q] * GAMMA) * dfz[q])
+                    dslopes[s, q] = dfz[q] * dz
+                    last_dz[q] = dz
+        yl[:] = zl
+        _unlanes(yl, e_ends[k + 1])
         if sensitivity:
-            for i in range(N):
-                for j in range(n):
-                    de[i, j] = de[i, j] * last_dz[i, j]
+            for q in range(P):
+                d_end[q] = d_end[q] * last_dz[q]
+    _unlanes(d_end, de)
 
 
 @njit(**_KERNEL)
