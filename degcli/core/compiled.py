@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
-from .integrate import A, GAMMA, NEWTON_ITERATIONS, NEWTON_RTOL
+from .integrate import A, C, GAMMA, NEWTON_ITERATIONS, NEWTON_RTOL
 
 _S = len(A)
 _A = np.zeros((_S, _S))
@@ -317,3 +317,164 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
                 Dst[k, s] = z[0]
         y[:, :] = z
         D_ends[k + 1] = y[0]
+
+
+# --- root searches inside a step ------------------------------------------------------------------------
+# A root the numpy engine finds by stepping part of a step again and again (an open circuit meeting a limit, the
+# edge turning a corner), found here in one call per batch: the step's stretch and the limit curves along it come
+# in as Chebyshev series in the fraction u of the step (``core.rate.step_series``: the material evaluated by its
+# own models beforehand, at the series' nodes), the branches and the leaking charge are stepped by the kernels
+# above, and Chandrupatla's method runs as ``core.roots.find_root`` runs it, one problem at a time.
+
+#: what a root search finds: where an open circuit's least slack min_k D_k^2 / D^2 - 1 is zero (its
+#: curves the open circuit's events), or where the edge leaves its mode (``rate._Edge._leave``)
+SLACK, LEAVE = 0, 1
+
+_C = np.array(C)
+_EPS = np.finfo(np.float64).eps
+
+
+@njit(inline="always", **_KERNEL)
+def _series(coef, u):
+    """The Chebyshev series coef (terms,) at u in [0, 1] (Clenshaw's recurrence, in 2 u - 1)."""
+    x = 2.0 * u - 1.0
+    b1 = 0.0
+    b2 = 0.0
+    for q in range(coef.shape[0] - 1, 0, -1):
+        b1, b2 = 2.0 * x * b1 - b2 + coef[q], b1
+    return x * b1 - b2 + coef[0]
+
+
+@njit(**_KERNEL)
+def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
+           log1_c, log2_c, areal_c, c0, c1, c2, absent):
+    """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
+    dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
+    curves at its end with the branches' stress there. Returns (value, the lowest curve's row)."""
+    K = e0.shape[0]
+    N = K // 2 if paired else K
+    h = np.full(1, x * span[j] * dt[j])
+    L1 = np.empty((1, _S, 1))
+    L2 = np.empty((1, _S, 1))
+    for i in range(_S):
+        u = u0[j] + _C[i] * (x * span[j])
+        L1[0, i, 0] = _series(log1_c[:, j], u)
+        L2[0, i, 0] = _series(log2_c[:, j], u) if paired else 0.0
+    e = np.empty((K, 1))
+    for c in range(K):
+        e[c, 0] = e0[c, j]
+    ends = np.empty((2, K, 1))
+    none = np.empty((0, _S, K, 1))
+    if K == 0:
+        ends[1] = e
+    elif paired:
+        paired_flow(L1, L2, tau[:, j:j + 1].copy(), e, h, none, ends)
+    else:
+        flow(L1, tau[:, j:j + 1].copy(), G[:, j:j + 1].copy(), e, h, False, none, ends, np.ones((K, 1)),
+             np.empty((0, _S, 1)), np.empty((0, _S, 1)))
+    u1 = u0[j] + x * span[j]
+    lam = _series(lam_c[:, j], u1)
+    l1 = _series(log1_c[:, j], u1)
+    s1 = 0.0
+    s2 = 0.0
+    if paired:
+        l2 = _series(log2_c[:, j], u1)
+        for i in range(N):
+            x1 = vexp(2.0 * (l1 - ends[1, i, 0]))
+            x2 = vexp(2.0 * (l2 - ends[1, N + i, 0]))
+            x3 = 1.0 / (x1 * x2)
+            s1 += G[i, j] * (x1 - x3)
+            s2 += G[i, j] * (x2 - x3)
+        s1 = s1 / lam
+        s2 = s2 / vexp(l2)
+    else:
+        for i in range(N):
+            xx = vexp(l1 - ends[1, i, 0])
+            x2 = xx * xx
+            s1 += G[i, j] * (x2 - 1.0 / (x2 * x2))
+        s1 = s1 / lam
+        s2 = s1
+    R = c0.shape[0]
+    v = np.empty(R + 1)  # the cap, then the curves
+    v[0] = cap[j]
+    for r in range(R):
+        v[r + 1] = np.inf if absent[r, j] else (_series(c0[r, :, j], u1) + _series(c1[r, :, j], u1) * s1
+                                                 + _series(c2[r, :, j], u1) * s2)
+    low = v[1]
+    k = 0
+    for r in range(1, R):  # (np.argmin's: the first of the lowest)
+        if v[r + 1] < low:
+            low = v[r + 1]
+            k = r
+    if kind == SLACK:
+        D = D0[j]
+        if leaking[j]:
+            areal = np.empty((1, _S, 1))
+            for i in range(_S):
+                areal[0, i, 0] = _series(areal_c[:, j], u0[j] + _C[i] * (x * span[j]))
+            D_ends = np.empty((2, 1))
+            leak(areal, sigma_0[j:j + 1], field_scale[j:j + 1], eps[j:j + 1], D0[j:j + 1], h, np.empty((0, _S, 1)),
+                 D_ends)
+            D = D_ends[1, 0]
+        return (low / (D * D) - 1.0 if D > 0 else np.inf), k
+    return _leave(v, mode[j]), k
+
+
+@njit(**_KERNEL)
+def _leave(v, mode):
+    """How far the edge is from leaving ``mode`` at the levels v (the cap, then the curves), as rate._Edge._leave."""
+    R = v.shape[0] - 1
+    on_k = mode if mode < R else R
+    lowest = np.inf
+    for r in range(R + 1):
+        lowest = min(lowest, v[r])
+    if mode == R + 1:
+        return -lowest
+    on = v[on_k]
+    other = np.inf
+    for r in range(R + 1):
+        if r != on_k:
+            other = min(other, v[0] * (1.0 + 1e-12) + 1e-300 if r == 0 else v[r])
+    return min(other - on, on)
+
+
+@njit(**_KERNEL)
+def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
+               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, roots, rows):
+    """The root in [0, 1] of :func:`_piece`'s value for every problem j (columns), bracketed by its values fa and
+    fb at 0 and 1, by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol,
+    its end where an end is a zero); into roots, and the lowest curve's row there into rows."""
+    m = u0.shape[0]
+    for j in range(m):
+        a, b, f_a, f_b = 0.0, 1.0, fa[j], fb[j]
+        root = a if abs(f_a) <= abs(f_b) else b
+        if f_a != 0 and f_b != 0:
+            c, f_c, t = b, f_b, 0.5
+            for _ in range(100):
+                xt = a + t * (b - a)
+                f_t = _piece(kind, j, xt, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0,
+                             cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent)[0]
+                if np.sign(f_t) == np.sign(f_a):
+                    c, f_c = a, f_a
+                else:
+                    c, f_c = b, f_b
+                    b, f_b = a, f_a
+                a, f_a = xt, f_t
+                xm, fm = (a, f_a) if abs(f_a) < abs(f_b) else (b, f_b)
+                root = xm
+                tol = 2.0 * _EPS * abs(xm) + xtol
+                tlim = tol / abs(b - c)
+                if tlim > 0.5 or fm == 0 or not np.isfinite(tlim):
+                    break
+                xi = (a - b) / (c - b)
+                ph = (f_a - f_b) / (f_c - f_b)
+                if ph * ph < xi and (1.0 - ph) ** 2 < 1.0 - xi:
+                    t = f_a / (f_b - f_a) * f_c / (f_b - f_c) + (c - a) / (b - a) * f_a / (f_c - f_a) * f_b / (f_c - f_b)
+                else:
+                    t = 0.5
+                t = min(max(t, tlim), 1.0 - tlim)
+                if not np.isfinite(t):
+                    t = 0.5
+        roots[j] = root
+        rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
+                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent)[1]

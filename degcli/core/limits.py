@@ -717,6 +717,22 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     return out
 
 
+def curves_sq_offset_slopes(membrane: Membrane, lam, rows: int = OPEN_CIRCUIT_EVENTS):
+    """How the first ``rows`` rows of :func:`curves_sq` move with its offsets where lambda2 follows lambda1 (every
+    loading but a free width), which they do linearly: (d/d tension_offset_Pa, d/d transverse_offset_Pa), each
+    (rows, ...) [C^2/m^4 per Pa], zero for a row that reads neither or does not apply; None where lambda2 is free
+    (its rows are roots, not linear)."""
+    if membrane.loading.free:
+        return None
+    lam = np.asarray(lam, dtype=float)
+    along, across = np.zeros((rows,) + lam.shape), np.zeros((rows,) + lam.shape)
+    if ROW[TENSION] < rows:  # eps a^2 lambda1 (W_1 - s_min + offset)
+        along[ROW[TENSION]] = tension_boundary_sq(membrane, lam, 0.0, np.ones(lam.shape))
+    if ROW[TRANSVERSE_TENSION] < rows and CHARGE_LIMITS[ROW[TRANSVERSE_TENSION]].applies(membrane):
+        across[ROW[TRANSVERSE_TENSION]] = transverse_tension_boundary_sq(membrane, lam, 0.0, np.ones(lam.shape))
+    return along, across
+
+
 def curve_sq(membrane: Membrane, bounds, lam, row: int):
     """The row ``row`` of :func:`curves_sq` alone (no rows of inf beside it) [C^2/m^4]."""
     return curves_sq(membrane, bounds, lam, rows=row + 1, only={row})[row]

@@ -31,7 +31,7 @@ from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .stepping import stage_times, step_leg
+from .stepping import compiled_roots, roots_in_steps, stage_times, step_leg
 from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
@@ -429,6 +429,96 @@ def _slack(membrane, branches, bounds, lam, e, D):
         return np.where(D > 0, low / np.where(D > 0, D, 1.0) ** 2 - 1.0, np.inf), k
 
 
+#: a step's Chebyshev series (:func:`step_series`): its nodes, and the tail (the last two terms over the largest)
+#: below which it has converged; a design whose series has not is searched the numpy engine's way
+SERIES_NODES = 16
+SERIES_TAIL = 1e-14
+_THETA = np.pi * (np.arange(SERIES_NODES) + 0.5) / SERIES_NODES
+#: the nodes u in [0, 1] (first kind), and the matrix from values there to coefficients
+SERIES_U = 0.5 * (1.0 + np.cos(_THETA))
+_TO_COEFFICIENTS = (2.0 / SERIES_NODES) * np.cos(np.arange(SERIES_NODES)[:, None] * _THETA[None, :])
+_TO_COEFFICIENTS[0] *= 0.5
+
+
+@dataclass(frozen=True)
+class StepSeries:
+    """A step of each design (time t + u dt, u in [0, 1]) as Chebyshev series in u, what the compiled engine's root
+    searches inside it read (:func:`core.stepping.roots_in_steps`): the stretch, ln lambda1 and ln lambda2, the
+    areal stretch, and each limit curve's D^2 as c0 + c1 s1 + c2 s2 in the branches' stresses s1, s2 along 1 and 2
+    (``limits.curves_sq_offset_slopes``). Coefficients (nodes, n), the curves' (rows, nodes, n); ``absent``
+    (rows, n): a curve that does not count (inf) on the step; ``ok`` (n,): every series converged."""
+
+    lam: np.ndarray
+    log1: np.ndarray
+    log2: np.ndarray
+    areal: np.ndarray
+    c0: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    absent: np.ndarray
+    ok: np.ndarray
+
+    def take(self, idx) -> "StepSeries":
+        return StepSeries(*(np.ascontiguousarray(x[..., idx]) for x in (self.lam, self.log1, self.log2, self.areal,
+                                                                         self.c0, self.c1, self.c2, self.absent)),
+                          self.ok[idx])
+
+    def kernel_arrays(self) -> tuple:
+        return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.absent
+
+
+def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: int, force=None) -> StepSeries | None:
+    """The steps from t over dt (per design) as :class:`StepSeries`, the limit curves the first ``rows`` of
+    ``limits.curves_sq`` (force: per design, under force control); None where lambda2 is free."""
+    t_nodes = t + SERIES_U[:, None] * dt
+    lam = ramp.at(t_nodes)[0]
+    slopes = limits.curves_sq_offset_slopes(membrane, lam, rows)
+    if slopes is None:
+        return None
+    log1, log2 = branches.drive_logs(lam) if branches.paired else (np.log(lam), np.zeros_like(lam))
+    c0 = limits.curves_sq(membrane, bounds, lam, force, rows=rows)
+    absent = np.all(c0 == np.inf, axis=1)
+    c0 = np.where(absent[:, None], 0.0, c0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        values = np.concatenate([np.stack([lam, log1, log2, membrane.loading.areal_stretch(lam)]), c0, *slopes])
+        coef = np.einsum("km,qmj->qkj", _TO_COEFFICIENTS, values)
+        size = np.max(np.abs(coef), axis=1)
+        tail = np.max(np.abs(coef[:, -2:]), axis=1)
+        ok = np.all(np.isfinite(coef), axis=1) & (tail <= SERIES_TAIL * size)
+    ok = np.all(ok, axis=0)
+    q = [np.ascontiguousarray(x) for x in coef[:4]]
+    R = rows
+    return StepSeries(*q, np.ascontiguousarray(coef[4:4 + R]), np.ascontiguousarray(coef[4 + R:4 + 2 * R]),
+                      np.ascontiguousarray(coef[4 + 2 * R:]), absent, ok)
+
+
+def _roots_in_steps(kind, membrane, branches, leakage, bounds, ramp, t, dt, u0, span, e0, fa, fb, xtol, rows,
+                    D0=None, cap=None, mode=None, force=None, series=None):
+    """Roots inside steps found by the compiled engine where it can (the steps' series converged): (found (m,),
+    roots, the lowest curve's row at each), for the designs of the parts given (t, dt their steps; the rest of
+    the arguments as :func:`core.stepping.roots_in_steps`). series: the steps' :class:`StepSeries`, when known."""
+    m = np.size(t)
+    found, roots, k = np.zeros(m, bool), np.full(m, np.nan), np.zeros(m, np.int64)
+    if series is None:
+        series = step_series(membrane, branches, bounds, ramp, t, dt, rows, force)
+    if series is None or not series.ok.any():
+        return found, roots, k
+    J = np.flatnonzero(series.ok)
+    every = J.size == m
+    sub = series if every else series.take(J)
+
+    def pick(x):
+        return x if every or x is None or np.ndim(x) == 0 else x[J]
+
+    b = branches if every else branches.take(J)
+    lk = None if leakage is None else (leakage if every else leakage.take(J))
+    eps = membrane.permittivity_F_per_m * np.ones(m)
+    roots[J], k[J] = roots_in_steps(kind, sub, pick(u0), pick(span), pick(dt), pick(fa), pick(fb), xtol, pick(e0), b,
+                                    lk, pick(eps), pick(D0), pick(cap), pick(mode))
+    found[J] = True
+    return found, roots, k
+
+
 @dataclass
 class OpenCircuitEnd:
     """Where a held relaxation meets the first limit: time [s], event code (index into CURVE_NAMES,
@@ -482,6 +572,15 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
             return _slack(m, b, bd, r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
 
         # the march's slack at the bracket's ends: the ends of the partial step at theta = 0 and 1
+        if compiled_roots():  # in one compiled call, where the bracketing steps' series converge
+            m, b, r, lk, bd = parts(idx)
+            found, theta, k = _roots_in_steps("slack", m, b, lk, bd, r, t_at[idx], dt[idx], 0.0, 1.0, e_at[idx],
+                                              g[first[idx], idx], g[first[idx] + 1, idx], 1e-12,
+                                              limits.OPEN_CIRCUIT_EVENTS, D0=D_at[idx])
+            t_end[idx[found]] = t_at[idx[found]] + theta[found] * dt[idx[found]]
+            event[idx[found]] = k[found]
+            idx = idx[~found]
+    if idx.size:
         theta = find_root(lambda x, j: partial_step(x, idx[j])[0], np.zeros(idx.size), np.ones(idx.size),
                           fa=g[first[idx], idx], fb=g[first[idx] + 1, idx], xtol=1e-12)
         t_end[idx] = t_at[idx] + theta * dt[idx]
@@ -567,7 +666,7 @@ class _Edge:
         n = e.shape[0]
         done = np.zeros(n)  # fraction of the step taken
         mode, cap = mode0.copy(), cap_sq.copy()
-        total = None
+        total = series = None  # (series: the steps' StepSeries, for the compiled engine, made on first need)
         for _ in range(corners + 1):
             start, rest = t + done * dt, (1.0 - done) * dt
 
@@ -583,8 +682,21 @@ class _Edge:
                 sel = np.flatnonzero(turn)
                 sub = self if sel.size == n else self.take(sel)
                 g0 = self._leave(sub.mode(start[sel], e[sel], cap[sel])[1], mode[sel])  # the piece's start: no step
-                frac[sel] = find_root(lambda x, j: gap(x, sel[j]), np.zeros(sel.size), np.ones(sel.size), fa=g0,
-                                      fb=g1[sel], xtol=1e-10)
+                todo = np.ones(sel.size, bool)
+                if compiled_roots():  # in one compiled call, where the step's series converge
+                    if series is None:
+                        series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES,
+                                             self.force)
+                    found, x, _ = _roots_in_steps(
+                        "leave", sub.membrane, sub.branches, None, sub.bounds, sub.ramp, t[sel], dt[sel], done[sel],
+                        1.0 - done[sel], e[sel], g0, g1[sel], 1e-10, EDGE_CURVES, cap=cap[sel], mode=mode[sel],
+                        force=sub.force, series=None if series is None else series.take(sel))
+                    frac[sel[found]] = x[found]
+                    todo = ~found
+                if todo.any():
+                    rest_sel = sel[todo]
+                    frac[rest_sel] = find_root(lambda x, j: gap(x, rest_sel[j]), np.zeros(rest_sel.size),
+                                               np.ones(rest_sel.size), fa=g0[todo], fb=g1[rest_sel], xtol=1e-10)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
             at = start + frac * rest

@@ -191,3 +191,38 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
     sens = de.T if sensitivity and K and not branches.paired else None
     return Trajectory(E.transpose(0, 1, 3, 2) if stages else None, Dst if stages else None,
                       e_ends.transpose(0, 2, 1), D_ends, sens, stage_values)
+
+
+# --- roots inside a step (the compiled engine) ---------------------------------------------------
+
+
+def compiled_roots() -> bool:
+    """Whether roots inside a step are found by the compiled kernels (:func:`roots_in_steps`): the compiled engine's."""
+    return engine() == "compiled"
+
+
+def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, branches, leakage=None, eps=None, D0=None,
+                   cap=None, mode=None):
+    """The compiled engine's roots inside steps, one per design of ``series`` (a ``core.rate.StepSeries`` of the
+    designs' steps, each dt long): in x in [0, 1] over the piece of the step from the fraction u0 over span, of
+    ``"slack"`` (an open circuit's least slack, the charge D0 leaking where ``leakage``) or ``"leave"`` (how far
+    the edge at the charge cap is from leaving its mode), bracketed by their values fa and fb at 0 and 1, to
+    xtol, with the viscous stretches e0 (n, components) at the piece's start. Returns (the roots, the lowest
+    curve's row at each)."""
+    kernels = _kernels()
+    m = np.shape(e0)[0]
+    ones = np.ones(m)
+    e = np.ascontiguousarray(np.asarray(e0, float).T)
+    N = branches.count
+    tau = np.ascontiguousarray((branches.relaxation_times_s * np.ones((m, N))).T)
+    G = np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((m, N))).T)
+    leaking = np.full(m, leakage is not None)
+    sigma_0, field_scale = ((ones, ones) if leakage is None else
+                            (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
+    roots, rows = np.empty(m), np.zeros(m, np.int64)
+    kernels.step_roots(kernels.SLACK if kind == "slack" else kernels.LEAVE, u0 * ones, span * ones, dt * ones,
+                       np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e, bool(branches.paired),
+                       tau, G, leaking, sigma_0, field_scale, (1.0 if eps is None else eps) * ones,
+                       (0.0 if D0 is None else D0) * ones, (0.0 if cap is None else cap) * ones,
+                       np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows)
+    return roots, rows
