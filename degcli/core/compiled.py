@@ -347,10 +347,11 @@ def _series(coef, u):
 
 @njit(**_KERNEL)
 def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
-           log1_c, log2_c, areal_c, c0, c1, c2, absent):
+           log1_c, log2_c, areal_c, c0, c1, c2, absent, v):
     """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
     dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
-    curves at its end with the branches' stress there. Returns (value, the lowest curve's row)."""
+    curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
+    curve's row)."""
     K = e0.shape[0]
     N = K // 2 if paired else K
     h = np.full(1, x * span[j] * dt[j])
@@ -395,7 +396,6 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
         s1 = s1 / lam
         s2 = s1
     R = c0.shape[0]
-    v = np.empty(R + 1)  # the cap, then the curves
     v[0] = cap[j]
     for r in range(R):
         v[r + 1] = np.inf if absent[r, j] else (_series(c0[r, :, j], u1) + _series(c1[r, :, j], u1) * s1
@@ -445,6 +445,7 @@ def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, si
     fb at 0 and 1, by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol,
     its end where an end is a zero); into roots, and the lowest curve's row there into rows."""
     m = u0.shape[0]
+    v = np.empty(c0.shape[0] + 1)
     for j in range(m):
         a, b, f_a, f_b = 0.0, 1.0, fa[j], fb[j]
         root = a if abs(f_a) <= abs(f_b) else b
@@ -453,7 +454,7 @@ def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, si
             for _ in range(100):
                 xt = a + t * (b - a)
                 f_t = _piece(kind, j, xt, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0,
-                             cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent)[0]
+                             cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[0]
                 if np.sign(f_t) == np.sign(f_a):
                     c, f_c = a, f_a
                 else:
@@ -477,4 +478,17 @@ def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, si
                     t = 0.5
         roots[j] = root
         rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
-                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent)[1]
+                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[1]
+
+
+@njit(**_KERNEL)
+def piece_levels(x, u0, span, dt, e0, paired, tau, G, cap, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, levels):
+    """The edge's levels (the cap, then the curves; into levels, (rows + 1, m)) at the end of the piece of each
+    problem's step from u0 over x span, stepped from the viscous stretches e0, as :func:`_piece` finds them."""
+    m = u0.shape[0]
+    v = np.empty(c0.shape[0] + 1)
+    none, held, modes = np.zeros(m), np.zeros(m, np.bool_), np.zeros(m, np.int64)
+    for j in range(m):
+        _piece(LEAVE, j, x[j], u0, span, dt, e0, paired, tau, G, held, none, none, none, none, cap, modes, lam_c,
+               log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+        levels[:, j] = v

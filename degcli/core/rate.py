@@ -31,7 +31,7 @@ from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .stepping import compiled_roots, roots_in_steps, stage_times, step_leg
+from .stepping import compiled_roots, levels_in_steps, roots_in_steps, stage_times, step_leg
 from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
@@ -662,45 +662,48 @@ class _Edge:
     def split_step(self, t, e, dt, cap_sq, mode0, mode1, corners: int = 3):
         """A step with corners of the edge inside (the active level changes): each corner found (a root of
         :meth:`_leave`), the step taken piece by piece, so the quadratures keep their order. Returns (e,
-        quadratures, cap)."""
+        quadratures, cap). The compiled engine reads the levels inside the steps from their series
+        (:func:`step_series`) where every design's has converged."""
         n = e.shape[0]
         done = np.zeros(n)  # fraction of the step taken
         mode, cap = mode0.copy(), cap_sq.copy()
-        total = series = None  # (series: the steps' StepSeries, for the compiled engine, made on first need)
+        total = None
+        series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES,
+                             self.force) if compiled_roots() else None
+        if series is not None and not series.ok.all():
+            series = None
         for _ in range(corners + 1):
             start, rest = t + done * dt, (1.0 - done) * dt
 
-            def gap(x, j):
+            def levels(x, j, e_end=None):  # at the end of the piece's fraction x (e_end: the viscous stretches there)
                 sub = self if j.size == n else self.take(j)
-                e_x = step_leg(sub.branches, sub.ramp, start[j], x * rest[j], 1, e[j], stages=False).e_ends[-1]
-                return self._leave(sub.mode(start[j] + x * rest[j], e_x, cap[j])[1], mode[j])
+                if series is not None:
+                    return levels_in_steps(series if j.size == n else series.take(j), x, done[j], 1.0 - done[j], dt[j],
+                                           e[j], sub.branches, cap[j])
+                if e_end is None:
+                    e_end = e[j] if np.ndim(x) == 0 and x == 0 else step_leg(
+                        sub.branches, sub.ramp, start[j], x * rest[j], 1, e[j], stages=False).e_ends[-1]
+                return sub.mode(start[j] + x * rest[j], e_end, cap[j])[1]
 
-            g1 = gap(np.ones(n), np.arange(n))
+            g1 = self._leave(levels(np.ones(n), np.arange(n)), mode)
             turn = (mode != mode1) & (g1 < 0) & (rest > 0)
             frac = np.ones(n)
             if turn.any():
                 sel = np.flatnonzero(turn)
-                sub = self if sel.size == n else self.take(sel)
-                g0 = self._leave(sub.mode(start[sel], e[sel], cap[sel])[1], mode[sel])  # the piece's start: no step
-                todo = np.ones(sel.size, bool)
-                if compiled_roots():  # in one compiled call, where the step's series converge
-                    if series is None:
-                        series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES,
-                                             self.force)
-                    found, x, _ = _roots_in_steps(
-                        "leave", sub.membrane, sub.branches, None, sub.bounds, sub.ramp, t[sel], dt[sel], done[sel],
-                        1.0 - done[sel], e[sel], g0, g1[sel], 1e-10, EDGE_CURVES, cap=cap[sel], mode=mode[sel],
-                        force=sub.force, series=None if series is None else series.take(sel))
-                    frac[sel[found]] = x[found]
-                    todo = ~found
-                if todo.any():
-                    rest_sel = sel[todo]
-                    frac[rest_sel] = find_root(lambda x, j: gap(x, rest_sel[j]), np.zeros(rest_sel.size),
-                                               np.ones(rest_sel.size), fa=g0[todo], fb=g1[rest_sel], xtol=1e-10)
+                g0 = self._leave(levels(0.0, sel), mode[sel])  # the piece's start: no step
+                if series is not None:  # in one compiled call
+                    frac[sel] = roots_in_steps("leave", series if sel.size == n else series.take(sel), done[sel],
+                                               1.0 - done[sel], dt[sel], g0, g1[sel], 1e-10, e[sel],
+                                               self.take(sel).branches if sel.size < n else self.branches,
+                                               cap=cap[sel], mode=mode[sel])[0]
+                else:
+                    frac[sel] = find_root(lambda x, j: self._leave(levels(x, sel[j]), mode[sel[j]]),
+                                          np.zeros(sel.size), np.ones(sel.size), fa=g0, fb=g1[sel], xtol=1e-10)
+            v = levels(frac, np.arange(n)) if series is not None else None  # (from the piece's start)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
-            at = start + frac * rest
-            _, v = self.mode(at, e, cap)
+            if v is None:
+                v = levels(frac, np.arange(n), e)
             cap = np.minimum(cap, np.maximum(np.min(v, axis=0), 0.0))
             # the mode after a corner: the level it met, or no charge
             cols = np.arange(n)

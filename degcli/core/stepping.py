@@ -210,12 +210,8 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
     xtol, with the viscous stretches e0 (n, components) at the piece's start. Returns (the roots, the lowest
     curve's row at each)."""
     kernels = _kernels()
-    m = np.shape(e0)[0]
+    m, e, tau, G = _problems(e0, branches)
     ones = np.ones(m)
-    e = np.ascontiguousarray(np.asarray(e0, float).T)
-    N = branches.count
-    tau = np.ascontiguousarray((branches.relaxation_times_s * np.ones((m, N))).T)
-    G = np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((m, N))).T)
     leaking = np.full(m, leakage is not None)
     sigma_0, field_scale = ((ones, ones) if leakage is None else
                             (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
@@ -226,3 +222,25 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
                        (0.0 if D0 is None else D0) * ones, (0.0 if cap is None else cap) * ones,
                        np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows)
     return roots, rows
+
+
+def levels_in_steps(series, x, u0, span, dt, e0, branches, cap):
+    """The compiled engine's levels of the edge (the charge cap, then the limit curves D^2; (curves + 1, n)) at the
+    end of the piece of each design's step from the fraction u0 over x span, the viscous stretches e0 at its start
+    (as :func:`roots_in_steps` reads them)."""
+    kernels = _kernels()
+    m, e, tau, G = _problems(e0, branches)
+    ones = np.ones(m)
+    levels = np.empty((series.c0.shape[0] + 1, m))
+    kernels.piece_levels(x * ones, u0 * ones, span * ones, dt * ones, e, bool(branches.paired), tau, G, cap * ones,
+                         *series.kernel_arrays(), levels)
+    return levels
+
+
+def _problems(e0, branches):
+    """(problems, the viscous stretches and the branches' relaxation times and moduli, component-major)."""
+    m = np.shape(e0)[0]
+    N = branches.count
+    return (m, np.ascontiguousarray(np.asarray(e0, float).T),
+            np.ascontiguousarray((branches.relaxation_times_s * np.ones((m, N))).T),
+            np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((m, N))).T))
