@@ -11,7 +11,7 @@ def first_true(mask) -> np.ndarray:
     is none. numpy's argmax along a leading axis moves that axis last first (a strided pass per design), about
     five times slower than this pass over the rows, which stops once every design has met its first True."""
     mask = np.asarray(mask, dtype=bool)
-    if mask.ndim < 2 or mask.shape[0] < 2:
+    if mask.ndim < 2 or mask.shape[0] < 2 or mask[0].size < ROWS_FROM:  # (a few designs: numpy's pass is short)
         return np.argmax(mask, axis=0)
     searching = mask.any(axis=0)  # (a design with no True at all: 0, as argmax)
     out = np.zeros(mask.shape[1:], dtype=np.intp)

@@ -46,21 +46,29 @@ def _bits_as_float(typingctx, bits):
     return sig, codegen
 
 
-#: 1 / k! for k = 13 down to 2: exp(r) on |r| <= ln 2 / 2 to its r^13 term (remainder below 5e-18)
-_INV_FACTORIALS = np.array([1.0 / float(np.prod(np.arange(1, k + 1))) for k in range(13, 1, -1)])
+def _inverse_factorial(k):
+    return 1.0 / float(np.prod(np.arange(1, k + 1)))
+
+
+#: 1 / k! for k = 4 to 13: the terms of exp(r) on |r| <= ln 2 / 2 beyond r^3 (the remainder below 5e-18)
+_B0, _B1, _B2, _B3, _B4, _B5, _B6, _B7, _B8, _B9 = (_inverse_factorial(k) for k in range(4, 14))
+_C3, _C2 = _inverse_factorial(3), _inverse_factorial(2)
 
 
 @njit(inline="always", **_KERNEL)
 def vexp(x):
     """exp(x) to an ulp of numpy's, branch-free: x = k ln 2 + r, exp(r) by its Taylor series, 2^k from its
     bits in two halves (each a normal number, so the largest results and the subnormals come out right).
-    nan stays nan, overflow is inf, underflow 0."""
+    nan stays nan, overflow is inf, underflow 0. The series' terms beyond r^3 by Estrin's scheme (pairs, then
+    pairs of pairs: a short chain of dependent operations, which is what one design's Newton iteration waits
+    on), its first four by Horner's (the order that keeps it to an ulp)."""
     k = np.floor(x * 1.4426950408889634 + 0.5)
     r = (x - k * 0.6931471803691238) - k * 1.9082149292705877e-10  # ln 2 in two parts: r exact to rounding
-    p = _INV_FACTORIALS[0]
-    for q in range(1, _INV_FACTORIALS.size):
-        p = p * r + _INV_FACTORIALS[q]
-    p = (p * r + 1.0) * r + 1.0
+    r2 = r * r
+    r4 = r2 * r2
+    tail = (((_B0 + _B1 * r) + (_B2 + _B3 * r) * r2) + ((_B4 + _B5 * r) + (_B6 + _B7 * r) * r2) * r4
+            + (_B8 + _B9 * r) * (r4 * r4))
+    p = (((tail * r + _C3) * r + _C2) * r + 1.0) * r + 1.0
     kc = k if k > -1100.0 else -1100.0
     kc = kc if kc < 1100.0 else 1100.0
     half = np.int64(kc) >> 1  # floor(k / 2)
