@@ -31,7 +31,7 @@ from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .stepping import compiled_roots, levels_in_steps, roots_in_steps, stage_times, step_leg
+from .stepping import compiled_engine, levels_in_steps, roots_in_steps, stage_times, step_leg
 from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
@@ -126,20 +126,28 @@ def per_ramp_branches(branches, ramps) -> tuple:
     return tuple(branches) if isinstance(branches, (tuple, list)) else (branches,) * len(ramps)
 
 
-def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensitivity: bool = True):
+def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensitivity: bool = True,
+              stage_stretch=None):
     """The viscous stretches after one cycle from ``e0`` (n, branches), and their derivative in e0
-    (each branch depends on its own start alone)."""
+    (each branch depends on its own start alone). stage_stretch: each ramp's stretch at its stage times
+    (:func:`cycle_stage_stretch`), when the caller has them (a steady state maps the same cycle again and again)."""
     e = np.array(e0, float)
     de = np.ones_like(e)
     per_ramp = per_ramp_branches(branches, ramps)
     sensitivity = sensitivity and not per_ramp[0].paired  # coupled pairs: their derivative by differences
-    for b, ramp in zip(per_ramp, ramps):
+    stage_stretch = (None,) * len(ramps) if stage_stretch is None else stage_stretch
+    for b, ramp, lam in zip(per_ramp, ramps, stage_stretch):
         tr = step_leg(b, ramp, ramp.start_s, ramp.duration_s / steps, steps, e, sensitivity=sensitivity,
-                      stages=False)
+                      stages=False, stage_stretch=lam)
         e = tr.e_ends[-1]
         if sensitivity:
             de = de * tr.sensitivity
     return e, de
+
+
+def cycle_stage_stretch(ramps, steps: int = DEFAULT_STEPS) -> tuple:
+    """Each ramp's stretch at the stage times of its ``steps`` steps (steps, stages, n), as :func:`cycle_map` steps it."""
+    return tuple(ramp.at(stage_times(ramp.start_s, ramp.duration_s / steps, steps))[0] for ramp in ramps)
 
 
 @dataclass(frozen=True)
@@ -196,8 +204,9 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         start = linear_guess(branches, ramps)
         e = np.where(np.isfinite(start), start, e)
     it = 0
+    lam = None if paired or not compiled_engine() else cycle_stage_stretch(ramps, steps)  # (what the kernels read)
     for it in range(1, newton_iterations + 1):
-        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
+        P, dP = (cycle_map(branches, ramps, e, steps, stage_stretch=lam) if not paired
                  else _paired_map(branches, ramps, e, steps))
         F = P - e
         change = np.max(np.abs(F), axis=1)
@@ -208,7 +217,7 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         e = np.where(bad, P, e - np.clip(step, -1.0, 1.0))  # a wild step is held to a factor e in xi
     method = "newton, then repetition"
     for r in range(repetitions):
-        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
+        P, dP = (cycle_map(branches, ramps, e, steps, stage_stretch=lam) if not paired
                  else _paired_map(branches, ramps, e, steps))
         change = np.max(np.abs(P - e), axis=1)
         e = P
@@ -572,7 +581,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
             return _slack(m, b, bd, r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
 
         # the march's slack at the bracket's ends: the ends of the partial step at theta = 0 and 1
-        if compiled_roots():  # in one compiled call, where the bracketing steps' series converge
+        if compiled_engine():  # in one compiled call, where the bracketing steps' series converge
             m, b, r, lk, bd = parts(idx)
             found, theta, k = _roots_in_steps("slack", m, b, lk, bd, r, t_at[idx], dt[idx], 0.0, 1.0, e_at[idx],
                                               g[first[idx], idx], g[first[idx] + 1, idx], 1e-12,
@@ -669,7 +678,7 @@ class _Edge:
         mode, cap = mode0.copy(), cap_sq.copy()
         total = None
         series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES,
-                             self.force) if compiled_roots() else None
+                             self.force) if compiled_engine() else None
         if series is not None and not series.ok.all():
             series = None
         for _ in range(corners + 1):

@@ -196,8 +196,8 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
 # --- roots inside a step (the compiled engine) ---------------------------------------------------
 
 
-def compiled_roots() -> bool:
-    """Whether roots inside a step are found by the compiled kernels (:func:`roots_in_steps`): the compiled engine's."""
+def compiled_engine() -> bool:
+    """Whether the compiled engine steps now (it also finds roots inside steps, :func:`roots_in_steps`)."""
     return engine() == "compiled"
 
 
