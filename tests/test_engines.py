@@ -346,3 +346,140 @@ def test_the_stage_values_need_the_stages():
         with engines.using(name), pytest.raises(ValueError, match="need the stages"):
             stepping.step_leg(branches, ramp, ramp.start_s, np.full(1, 0.1), 2, branches.relaxed(ramp.lam_from),
                               stages=False, values=True)
+
+
+# --- the compiled engine's roots inside a step ---------------------------------------------------------
+
+
+def _film(mode, n, rng):
+    membrane, spec = deg.load(EXAMPLE).batch(n)
+    if mode == "pure_shear":
+        membrane = replace(membrane, loading=PureShear(rng.uniform(1.0, 3.0, n)))
+    return membrane, spec
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_the_limit_curves_are_linear_in_the_branches_stresses_as_their_slopes_say(mode):
+    """curves_sq with offsets s1, s2 is c0 + d1 s1 + d2 s2 (limits.curves_sq_offset_slopes), which the compiled
+    root searches read; a free width's curves are roots, and have no slopes."""
+    from degcli.core import limits
+
+    rng = np.random.default_rng(11)
+    n = 40
+    membrane, spec = _film(mode, n, rng)
+    bounds = replace(spec.broadcast(n).bounds, min_stress_Pa=rng.choice([0.0, 5e3], n),
+                     output_voltage_V=np.where(rng.random(n) < 0.5, 8e3, np.nan))
+    lam = rng.uniform(1.2, 5.0, (3, n))
+    s1, s2 = rng.uniform(-2e4, 2e4, (2, 3, n))
+    rows = limits.OPEN_CIRCUIT_EVENTS
+    c0 = limits.curves_sq(membrane, bounds, lam, rows=rows)
+    d1, d2 = limits.curves_sq_offset_slopes(membrane, lam, rows)
+    with np.errstate(invalid="ignore"):
+        linear = c0 + d1 * s1 + d2 * s2
+    exact = limits.curves_sq(membrane, bounds, lam, rows=rows, tension_offset_Pa=s1, transverse_offset_Pa=s2)
+    assert np.array_equal(np.isinf(exact), np.isinf(linear))
+    fine = np.isfinite(exact)
+    assert np.all(np.abs(linear[fine] - exact[fine]) <= 1e-13 * np.max(np.abs(c0[np.isfinite(c0)])))
+    assert limits.curves_sq_offset_slopes(replace(membrane, loading=Uniaxial()), lam, rows) is None
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_a_steps_series_hold_its_stretch_and_limit_curves_to_rounding(mode):
+    """rate.step_series: the stretch, ln lambda1 and ln lambda2, the areal stretch and every limit curve's parts
+    along a step of the relaxation, at points between the series' nodes; the curves that do not count are absent."""
+    from degcli.core import compiled, limits
+    from degcli.core.rate import EDGE_CURVES, step_series
+
+    rng = np.random.default_rng(12)
+    n = 8
+    membrane, spec = _film(mode, n, rng)
+    spec = replace(spec, force_control=rng.random(n) < 0.5).broadcast(n)
+    branches, (_, down) = branches_of(membrane, n), cycle_ramps(spec, n)
+    dt = down.duration_s / 40
+    t = down.start_s + rng.integers(0, 40, n) * dt
+    force = np.asarray(spec.force_control)
+    series = step_series(membrane, branches, spec.bounds, down, t, dt, EDGE_CURVES, force)
+    assert series.ok.all()
+    from numba import njit
+
+    at = njit(lambda coef, u: compiled._series(coef, u))
+    u = rng.uniform(0.0, 1.0, n)
+    lam = down.at(t + u * dt)[0]
+    c0 = limits.curves_sq(membrane, spec.bounds, lam, force, rows=EDGE_CURVES)
+    d1, d2 = limits.curves_sq_offset_slopes(membrane, lam, EDGE_CURVES)
+    logs = branches.drive_logs(lam) if branches.paired else (np.log(lam), None)
+    for j in range(n):
+        def value(coef):
+            return at(np.ascontiguousarray(coef[..., j]), u[j])
+
+        assert value(series.lam) == pytest.approx(lam[j], rel=1e-14)
+        assert value(series.log1) == pytest.approx(logs[0][j], abs=1e-14)
+        if branches.paired:
+            assert value(series.log2) == pytest.approx(logs[1][j], abs=1e-14)
+        assert value(series.areal) == pytest.approx(membrane.loading.areal_stretch(lam)[j], rel=1e-14)
+        for r in range(EDGE_CURVES):
+            if series.absent[r, j]:
+                assert c0[r, j] == np.inf
+                continue
+            scale = abs(c0[r, j])
+            assert abs(value(series.c0[r]) - c0[r, j]) <= 1e-13 * scale
+            assert abs(value(series.c1[r]) - d1[r, j]) <= 1e-13 * abs(d1[r, j]) + 1e-300
+            assert abs(value(series.c2[r]) - d2[r, j]) <= 1e-13 * abs(d2[r, j]) + 1e-300
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it(mode, monkeypatch):
+    """The compiled engine finds an open circuit's event and the edge's corners from the steps' series; where a
+    series has not converged (here: none, SERIES_TAIL below zero) it searches the numpy way. Either way the cycle
+    is the numpy engine's, on random designs near their limits, with leakage and force control."""
+    from degcli.core import rate
+
+    n = 12
+    rng = np.random.default_rng(99 if mode == "pure_shear" else 98)
+    membrane, spec = _random_batch(mode, n, seed=int(rng.integers(1 << 30)))
+    spec = replace(spec, min_stress_Pa=rng.choice([0.0, 2e3], n), breakdown_safety=rng.choice([1.0, 2.0], n),
+                   phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan))
+    runs, searched = {}, []
+    found = rate.roots_in_steps
+    monkeypatch.setattr(rate, "roots_in_steps", lambda kind, *a, **k: searched.append((name, kind)) or found(kind, *a, **k))
+    for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):
+        monkeypatch.setattr(rate, "SERIES_TAIL", tail)
+        with engines.using("numpy" if name == "numpy" else "compiled"), np.errstate(all="ignore"):
+            runs[name] = rate_shapes()["seed"].run(membrane, spec, steps=40)
+    assert {("compiled", "slack"), ("compiled", "leave")} <= set(searched) and {name for name, _ in searched} == {"compiled"}
+    a = _outputs(runs["numpy"])
+    residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
+    stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))
+    residual.update({k: stress_scale for k in a if k.endswith("margin_Pa")})
+    for name in ("compiled", "fallback"):
+        b = _outputs(runs[name])
+        for key in a:
+            _close(a[key], b[key], f"{name}: {key}", residual.get(key))
+
+
+def test_the_series_are_read_where_they_converge_and_the_rest_searched_the_numpy_way(monkeypatch):
+    """A batch whose steps' series converge for some designs only: those are found in the compiled call, the
+    rest by core.roots, and the open circuit ends where the numpy engine ends it."""
+    from degcli.core import rate
+
+    n = 6
+    membrane, spec = _random_batch("equibiaxial", n, seed=5)
+    spec = spec.broadcast(n)
+    made = rate.step_series
+
+    def half(*args, **kwargs):
+        s = made(*args, **kwargs)
+        return None if s is None else replace(s, ok=s.ok & (np.arange(s.ok.size) % 2 == 0))
+
+    monkeypatch.setattr(rate, "step_series", half)
+    branches, (_, down) = branches_of(membrane, n), cycle_ramps(spec, n)
+    e0 = branches.relaxed(spec.lambda_m)
+    D0 = 0.9 * np.sqrt(np.min(rate.curves_sq(membrane, spec.bounds, spec.lambda_m * np.ones(n), 0.0), axis=0))
+    ends = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            ends[name] = rate.find_open_circuit_end(membrane, branches, rate.leakage_of(membrane, n), spec.bounds,
+                                                    down, e0, D0, 20)
+    assert np.all(ends["numpy"].event >= 0)
+    np.testing.assert_array_equal(ends["numpy"].event, ends["compiled"].event)
+    assert np.max(np.abs(ends["numpy"].t - ends["compiled"].t)) <= 1e-12 * np.max(down.duration_s)
