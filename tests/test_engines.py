@@ -164,6 +164,27 @@ def test_the_steady_state_is_the_same_by_either_engine():
     assert np.allclose(found["numpy"].contraction, found["compiled"].contraction, rtol=1e-5, atol=0)
 
 
+@pytest.mark.parametrize("newton_iterations, repetitions", [(20, 200), (1, 200), (0, 3)])
+def test_the_compiled_steady_state_takes_the_numpy_engines_steps(newton_iterations, repetitions):
+    """Equal-biaxial branches: the compiled engine's steady state in one call (compiled.steady_state) is the numpy
+    engine's, iteration for iteration: Newton's method, then repetition where Newton's is cut short, then
+    neither found (three repetitions from the relaxed film)."""
+    membrane, spec = _random_batch("equibiaxial", 7, seed=21)
+    branches, ramps = branches_of(membrane, 7), cycle_ramps(spec.broadcast(7), 7)
+    relaxed = branches.relaxed(spec.lambda_min)
+    found = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            found[name] = periodic_steady_state(branches, ramps, relaxed, 40, newton_iterations=newton_iterations,
+                                                repetitions=repetitions, guess=repetitions > 3)
+    a, b = found["numpy"], found["compiled"]
+    assert (a.iterations, a.method) == (b.iterations, b.method)
+    np.testing.assert_array_equal(a.found, b.found)
+    assert a.found.all() == (repetitions > 3)
+    for field in ("e", "change", "contraction"):
+        _close(getattr(a, field), getattr(b, field), field, 1.0)
+
+
 def test_the_engine_is_chosen_by_using_then_the_environment(monkeypatch):
     monkeypatch.delenv("DEG_ENGINE", raising=False)
     assert engines.engine() == "compiled"

@@ -500,3 +500,81 @@ def piece_levels(x, u0, span, dt, e0, paired, tau, G, cap, lam_c, log1_c, log2_c
         _piece(LEAVE, j, x[j], u0, span, dt, e0, paired, tau, G, held, none, none, none, none, cap, modes, lam_c,
                log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
         levels[:, j] = v
+
+
+# --- the periodic steady state ----------------------------------------------------------------------------
+
+
+@njit(**_KERNEL)
+def _cycle_map(logs, tau, G, dts, e, P, dP, ends, none_E, none_S):
+    """The equal-biaxial branches' one-cycle map from e (components, n): each ramp's leg (logs[r] its ln lambda at
+    the stage times, dts[r] its step) in turn, as rate.cycle_map steps them; into P and its derivative dP."""
+    K, n = e.shape
+    y = e.copy()
+    dP[:, :] = 1.0
+    d = np.ones((K, n))
+    for r in range(len(logs)):
+        flow(logs[r], tau, G, y, dts[r], True, none_E, ends[r], d, none_S, none_S)
+        y = ends[r][-1].copy()
+        for c in range(K):
+            for j in range(n):
+                dP[c, j] = dP[c, j] * d[c, j]
+    P[:, :] = y
+
+
+@njit(**_KERNEL)
+def _changes(P, x, tol, change):
+    """Each design's largest |P - x| over its components (nan where any is: np.max's), into change; whether every
+    one is below tol."""
+    K, n = P.shape
+    settled = True
+    for j in range(n):
+        worst = 0.0
+        for c in range(K):
+            a = abs(P[c, j] - x[c, j])
+            if worst == worst and (a > worst or a != a):  # (nan, once met, stays)
+                worst = a
+        change[j] = worst
+        settled = settled and worst < tol
+    return settled
+
+
+@njit(**_KERNEL)
+def steady_state(logs, tau, G, dts, e0, tol, newton_iterations, repetitions, e, found, change, contraction):
+    """rate.periodic_steady_state of equal-biaxial branches, its every step: Newton's method on P(e) = e with P's
+    exact derivative from e0 (a wild step held to 1 in ln xi; a step that is not finite replaced by P), then plain
+    repetition, until every design's largest change over a cycle is below tol. Component-major arrays (K, n);
+    writes the steady state into e, whether found, the last change and the contraction dP; returns (the
+    iterations, 1 where repetition was needed)."""
+    K, n = e0.shape
+    ends = [np.empty((logs[r].shape[0] + 1, K, n)) for r in range(len(logs))]
+    none_E, none_S = np.empty((0, _S, K, n)), np.empty((0, _S, n))
+    x = e0.copy()
+    P, dP = np.empty((K, n)), np.empty((K, n))
+    it = 0
+    for it in range(1, newton_iterations + 1):
+        _cycle_map(logs, tau, G, dts, x, P, dP, ends, none_E, none_S)
+        settled = _changes(P, x, tol, change)
+        if settled:
+            e[:, :] = P
+            found[:] = True
+            contraction[:, :] = dP
+            return it, 0
+        for c in range(K):
+            for j in range(n):
+                step = (P[c, j] - x[c, j]) / (dP[c, j] - 1.0)
+                x[c, j] = P[c, j] if not np.isfinite(step) else x[c, j] - min(max(step, -1.0), 1.0)
+    for r in range(repetitions):
+        _cycle_map(logs, tau, G, dts, x, P, dP, ends, none_E, none_S)
+        settled = _changes(P, x, tol, change)
+        x[:, :] = P
+        if settled:
+            e[:, :] = x
+            found[:] = True
+            contraction[:, :] = dP
+            return it + r + 1, 1
+    e[:, :] = x
+    for j in range(n):
+        found[j] = change[j] < tol
+    contraction[:, :] = dP
+    return it + repetitions, 1

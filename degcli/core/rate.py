@@ -31,7 +31,7 @@ from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .stepping import compiled_engine, levels_in_steps, roots_in_steps, stage_times, step_leg
+from .stepping import compiled_engine, levels_in_steps, roots_in_steps, stage_times, steady_state_compiled, step_leg
 from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
@@ -126,28 +126,20 @@ def per_ramp_branches(branches, ramps) -> tuple:
     return tuple(branches) if isinstance(branches, (tuple, list)) else (branches,) * len(ramps)
 
 
-def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensitivity: bool = True,
-              stage_stretch=None):
+def cycle_map(branches: Branches, ramps, e0, steps: int = DEFAULT_STEPS, sensitivity: bool = True):
     """The viscous stretches after one cycle from ``e0`` (n, branches), and their derivative in e0
-    (each branch depends on its own start alone). stage_stretch: each ramp's stretch at its stage times
-    (:func:`cycle_stage_stretch`), when the caller has them (a steady state maps the same cycle again and again)."""
+    (each branch depends on its own start alone)."""
     e = np.array(e0, float)
     de = np.ones_like(e)
     per_ramp = per_ramp_branches(branches, ramps)
     sensitivity = sensitivity and not per_ramp[0].paired  # coupled pairs: their derivative by differences
-    stage_stretch = (None,) * len(ramps) if stage_stretch is None else stage_stretch
-    for b, ramp, lam in zip(per_ramp, ramps, stage_stretch):
+    for b, ramp in zip(per_ramp, ramps):
         tr = step_leg(b, ramp, ramp.start_s, ramp.duration_s / steps, steps, e, sensitivity=sensitivity,
-                      stages=False, stage_stretch=lam)
+                      stages=False)
         e = tr.e_ends[-1]
         if sensitivity:
             de = de * tr.sensitivity
     return e, de
-
-
-def cycle_stage_stretch(ramps, steps: int = DEFAULT_STEPS) -> tuple:
-    """Each ramp's stretch at the stage times of its ``steps`` steps (steps, stages, n), as :func:`cycle_map` steps it."""
-    return tuple(ramp.at(stage_times(ramp.start_s, ramp.duration_s / steps, steps))[0] for ramp in ramps)
 
 
 @dataclass(frozen=True)
@@ -203,10 +195,14 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
     if guess:
         start = linear_guess(branches, ramps)
         e = np.where(np.isfinite(start), start, e)
+    if not paired and compiled_engine() and not isinstance(branches, (tuple, list)):  # every step in one call
+        ramp_stretch = [ramp.at(stage_times(ramp.start_s, ramp.duration_s / steps, steps))[0] for ramp in ramps]
+        e, found, change, contraction, it, repeated = steady_state_compiled(
+            branches, ramp_stretch, [ramp.duration_s / steps for ramp in ramps], e, tol, newton_iterations, repetitions)
+        return SteadyState(e, found, change, contraction, it, "newton, then repetition" if repeated else "newton")
     it = 0
-    lam = None if paired or not compiled_engine() else cycle_stage_stretch(ramps, steps)  # (what the kernels read)
     for it in range(1, newton_iterations + 1):
-        P, dP = (cycle_map(branches, ramps, e, steps, stage_stretch=lam) if not paired
+        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
                  else _paired_map(branches, ramps, e, steps))
         F = P - e
         change = np.max(np.abs(F), axis=1)
@@ -217,7 +213,7 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         e = np.where(bad, P, e - np.clip(step, -1.0, 1.0))  # a wild step is held to a factor e in xi
     method = "newton, then repetition"
     for r in range(repetitions):
-        P, dP = (cycle_map(branches, ramps, e, steps, stage_stretch=lam) if not paired
+        P, dP = (cycle_map(branches, ramps, e, steps) if not paired
                  else _paired_map(branches, ramps, e, steps))
         change = np.max(np.abs(P - e), axis=1)
         e = P

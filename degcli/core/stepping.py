@@ -244,3 +244,20 @@ def _problems(e0, branches):
     return (m, np.ascontiguousarray(np.asarray(e0, float).T),
             np.ascontiguousarray((branches.relaxation_times_s * np.ones((m, N))).T),
             np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((m, N))).T))
+
+
+def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_iterations: int, repetitions: int):
+    """The compiled engine's periodic steady state of equal-biaxial branches (``core.rate.periodic_steady_state``'s
+    method in one call): ramp_stretch, each ramp's stretch at its stage times (steps, stages, n); dts, each ramp's
+    step (n,); e (n, components) the start. Returns (e, found, change, contraction, iterations, whether repetition
+    was needed)."""
+    kernels = _kernels()
+    m, eT, tau, G = _problems(e, branches)
+    K = eT.shape[0]
+    out, contraction = np.empty((K, m)), np.empty((K, m))
+    found, change = np.zeros(m, bool), np.empty(m)
+    logs = tuple(np.ascontiguousarray(np.log(lam)) for lam in ramp_stretch)
+    it, repeated = kernels.steady_state(logs, tau, G, tuple(np.asarray(dt, float) * np.ones(m) for dt in dts), eT,
+                                        float(tol), int(newton_iterations), int(repetitions), out, found, change,
+                                        contraction)
+    return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)
