@@ -461,8 +461,9 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
     spec = replace(spec, min_stress_Pa=rng.choice([0.0, 2e3], n), breakdown_safety=rng.choice([1.0, 2.0], n),
                    phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan))
     runs, searched = {}, []
-    found = rate.roots_in_steps
+    found, split = rate.roots_in_steps, rate.split_steps_compiled
     monkeypatch.setattr(rate, "roots_in_steps", lambda kind, *a, **k: searched.append((name, kind)) or found(kind, *a, **k))
+    monkeypatch.setattr(rate, "split_steps_compiled", lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
     for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):
         monkeypatch.setattr(rate, "SERIES_TAIL", tail)
         with engines.using("numpy" if name == "numpy" else "compiled"), np.errstate(all="ignore"):

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
-from .integrate import A, C, GAMMA, NEWTON_ITERATIONS, NEWTON_RTOL
+from .integrate import A, B, C, GAMMA, NEWTON_ITERATIONS, NEWTON_RTOL
 
 _S = len(A)
 _A = np.zeros((_S, _S))
@@ -339,6 +339,7 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
 SLACK, LEAVE = 0, 1
 
 _C = np.array(C)
+_B = np.array(B)
 _EPS = np.finfo(np.float64).eps
 
 
@@ -447,59 +448,56 @@ def _leave(v, mode):
 
 
 @njit(**_KERNEL)
-def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
-               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, roots, rows):
-    """The root in [0, 1] of :func:`_piece`'s value for every problem j (columns), bracketed by its values fa and
-    fb at 0 and 1, by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol,
-    its end where an end is a zero); into roots, and the lowest curve's row there into rows."""
-    m = u0.shape[0]
-    v = np.empty(c0.shape[0] + 1)
-    for j in range(m):
-        a, b, f_a, f_b = 0.0, 1.0, fa[j], fb[j]
-        root = a if abs(f_a) <= abs(f_b) else b
-        if f_a != 0 and f_b != 0:
-            c, f_c, t = b, f_b, 0.5
-            for _ in range(100):
-                xt = a + t * (b - a)
-                f_t = _piece(kind, j, xt, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0,
-                             cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[0]
-                if np.sign(f_t) == np.sign(f_a):
-                    c, f_c = a, f_a
-                else:
-                    c, f_c = b, f_b
-                    b, f_b = a, f_a
-                a, f_a = xt, f_t
-                xm, fm = (a, f_a) if abs(f_a) < abs(f_b) else (b, f_b)
-                root = xm
-                tol = 2.0 * _EPS * abs(xm) + xtol
-                tlim = tol / abs(b - c)
-                if tlim > 0.5 or fm == 0 or not np.isfinite(tlim):
-                    break
-                xi = (a - b) / (c - b)
-                ph = (f_a - f_b) / (f_c - f_b)
-                if ph * ph < xi and (1.0 - ph) ** 2 < 1.0 - xi:
-                    t = f_a / (f_b - f_a) * f_c / (f_b - f_c) + (c - a) / (b - a) * f_a / (f_c - f_a) * f_b / (f_c - f_b)
-                else:
-                    t = 0.5
-                t = min(max(t, tlim), 1.0 - tlim)
-                if not np.isfinite(t):
-                    t = 0.5
-        roots[j] = root
-        rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
-                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[1]
+def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
+          lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v):
+    """The root in [0, 1] of :func:`_piece`'s value for problem j, bracketed by its values f_a and f_b at 0 and 1,
+    by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol, its end where an
+    end is a zero)."""
+    a, b = 0.0, 1.0
+    root = a if abs(f_a) <= abs(f_b) else b
+    if f_a == 0 or f_b == 0:
+        return root
+    c, f_c, t = b, f_b, 0.5
+    for _ in range(100):
+        xt = a + t * (b - a)
+        f_t = _piece(kind, j, xt, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
+                     lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[0]
+        if np.sign(f_t) == np.sign(f_a):
+            c, f_c = a, f_a
+        else:
+            c, f_c = b, f_b
+            b, f_b = a, f_a
+        a, f_a = xt, f_t
+        xm, fm = (a, f_a) if abs(f_a) < abs(f_b) else (b, f_b)
+        root = xm
+        tol = 2.0 * _EPS * abs(xm) + xtol
+        tlim = tol / abs(b - c)
+        if tlim > 0.5 or fm == 0 or not np.isfinite(tlim):
+            break
+        xi = (a - b) / (c - b)
+        ph = (f_a - f_b) / (f_c - f_b)
+        if ph * ph < xi and (1.0 - ph) ** 2 < 1.0 - xi:
+            t = f_a / (f_b - f_a) * f_c / (f_b - f_c) + (c - a) / (b - a) * f_a / (f_c - f_a) * f_b / (f_c - f_b)
+        else:
+            t = 0.5
+        t = min(max(t, tlim), 1.0 - tlim)
+        if not np.isfinite(t):
+            t = 0.5
+    return root
 
 
 @njit(**_KERNEL)
-def piece_levels(x, u0, span, dt, e0, paired, tau, G, cap, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, levels):
-    """The edge's levels (the cap, then the curves; into levels, (rows + 1, m)) at the end of the piece of each
-    problem's step from u0 over x span, stepped from the viscous stretches e0, as :func:`_piece` finds them."""
+def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
+               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, roots, rows):
+    """:func:`_root` of every problem j (columns), into roots, and the lowest curve's row there into rows."""
     m = u0.shape[0]
     v = np.empty(c0.shape[0] + 1)
-    none, held, modes = np.zeros(m), np.zeros(m, np.bool_), np.zeros(m, np.int64)
     for j in range(m):
-        _piece(LEAVE, j, x[j], u0, span, dt, e0, paired, tau, G, held, none, none, none, none, cap, modes, lam_c,
-               log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
-        levels[:, j] = v
+        root = _root(kind, j, fa[j], fb[j], xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps,
+                     D0, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+        roots[j] = root
+        rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
+                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[1]
 
 
 # --- the periodic steady state ----------------------------------------------------------------------------
@@ -578,3 +576,172 @@ def steady_state(logs, tau, G, dts, e0, tol, newton_iterations, repetitions, e, 
         found[j] = change[j] < tol
     contraction[:, :] = dP
     return it + repetitions, 1
+
+
+# --- a step of the edge with corners inside ---------------------------------------------------------------
+
+
+@njit(inline="always", **_KERNEL)
+def _first_lowest(v):
+    """np.argmin's index of v: the first nan, else the first of the lowest."""
+    k = 0
+    for r in range(v.shape[0]):
+        if v[r] != v[r]:
+            return r
+        if v[r] < v[k]:
+            k = r
+    return k
+
+
+@njit(**_KERNEL)
+def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
+                       log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c, e_end, q):
+    """The piece of problem j's step from u0 over x span stepped on the edge under the charge cap, as
+    rate._Edge.step takes it: the viscous stretches at its end into e_end (K,), and into q the integrals over it
+    per volume (rate._power's: the mechanical work, the viscous and the leakage dissipation, the circuit's flow
+    term), by the method's weights. Along the step: the stretch rate lamdot_c, the film's work stress W' at no
+    charge work_c, D^2's factor in it (and in the flow term) charge_c = a' / (eps a^3), and lambda2' dl2_c."""
+    K = e0.shape[0]
+    N = K // 2 if paired else K
+    h = np.full(1, x * span[j] * dt[j])
+    L1 = np.empty((1, _S, 1))
+    L2 = np.empty((1, _S, 1))
+    for i in range(_S):
+        u = u0[j] + _C[i] * (x * span[j])
+        L1[0, i, 0] = _series(log1_c[:, j], u)
+        L2[0, i, 0] = _series(log2_c[:, j], u) if paired else 0.0
+    e = np.empty((K, 1))
+    for c in range(K):
+        e[c, 0] = e0[c, j]
+    ends = np.empty((2, K, 1))
+    E = np.empty((1, _S, K, 1))
+    if K == 0:
+        ends[1] = e
+    elif paired:
+        paired_flow(L1, L2, tau[:, j:j + 1].copy(), e, h, E, ends)
+    else:
+        flow(L1, tau[:, j:j + 1].copy(), G[:, j:j + 1].copy(), e, h, False, E, ends, np.ones((K, 1)),
+             np.empty((0, _S, 1)), np.empty((0, _S, 1)))
+    for c in range(K):
+        e_end[c] = ends[1, c, 0]
+    R = c0.shape[0]
+    acc = np.zeros(4)
+    for i in range(_S):
+        u = u0[j] + _C[i] * (x * span[j])
+        lam = _series(lam_c[:, j], u)
+        l1 = L1[0, i, 0]
+        s1 = 0.0
+        s2 = 0.0
+        visc = 0.0
+        if paired:
+            l2 = L2[0, i, 0]
+            for b in range(N):
+                x1 = vexp(2.0 * (l1 - E[0, i, b, 0]))
+                x2 = vexp(2.0 * (l2 - E[0, i, N + b, 0]))
+                x3 = 1.0 / (x1 * x2)
+                s1 += G[b, j] * (x1 - x3)
+                s2 += G[b, j] * (x2 - x3)
+                mean = (x1 + x2 + x3) / 3.0
+                visc += G[b, j] / (2.0 * tau[b, j]) * ((x1 - mean) ** 2 + (x2 - mean) ** 2 + (x3 - mean) ** 2)
+            s1 = s1 / lam
+            s2 = s2 / vexp(l2)
+        else:
+            for b in range(N):
+                xx = vexp(l1 - E[0, i, b, 0])
+                x2 = xx * xx
+                d = x2 - 1.0 / (x2 * x2)
+                s1 += G[b, j] * d
+                visc += G[b, j] * (d * d) / (3.0 * tau[b, j])
+            s1 = s1 / lam
+            s2 = s1
+        low = cap[j]
+        for r in range(R):
+            if not absent[r, j]:
+                c_r = _series(c0[r, :, j], u) + _series(c1[r, :, j], u) * s1 + _series(c2[r, :, j], u) * s2
+                low = c_r if (c_r < low or c_r != c_r) and low == low else low
+        D = np.sqrt(max(low, 0.0)) if low == low else low
+        D2 = D * D
+        rate = _series(lamdot_c[:, j], u)
+        k_D = _series(charge_c[:, j], u)
+        values = ((_series(work_c[:, j], u) - D2 * k_D + s1 + s2 * _series(dl2_c[:, j], u)) * rate, visc, 0.0,
+                  D2 * k_D * rate)
+        leak_rate = 0.0
+        if leaking[j]:
+            field = D / (eps[j] * _series(areal_c[:, j], u))
+            leak_rate = sigma_0[j] * vexp(abs(field) / field_scale[j]) * field * field
+        for k in range(4):
+            value = leak_rate if k == 2 else values[k]
+            acc[k] = _B[i] * value if i == 0 else acc[k] + _B[i] * value
+    for k in range(4):
+        q[k] = h[0] * acc[k]
+
+
+@njit(**_KERNEL)
+def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, sigma_0, field_scale, eps, lam_c,
+                log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out, cap_out):
+    """rate._Edge.split_step of every problem j (columns: a step of dt = t_dt[j] with corners of the edge inside,
+    from the viscous stretches e0, the charge cap cap0, in mode0 at its start and mode1 at its end): each corner
+    found (a root of :func:`_leave`), the step taken piece by piece. Into e_out the viscous stretches at its end, into
+    q_out (4, m) its integrals per volume (:func:`_piece_quadratures`), into cap_out the cap after it."""
+    K, m = e0.shape
+    R = c0.shape[0]
+    EMPTY = R + 1
+    e = e0.copy()
+    done, span, cap, mode = np.zeros(m), np.ones(m), cap0.copy(), mode0.copy()
+    held, none = np.zeros(m, np.bool_), np.zeros(m)
+    v = np.empty(R + 1)
+    e_end = np.empty(K)
+    q = np.empty(4)
+    for j in range(m):
+        total = np.zeros(4)
+        for _ in range(corners + 1):
+            span[j] = 1.0 - done[j]
+            _piece(LEAVE, j, 1.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
+                   log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+            g1 = _leave(v, mode[j])
+            turn = mode[j] != mode1[j] and g1 < 0 and span[j] * t_dt[j] > 0
+            frac = 1.0
+            if turn:
+                _piece(LEAVE, j, 0.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
+                       lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+                g0 = _leave(v, mode[j])
+                frac = _root(LEAVE, j, g0, g1, 1e-10, done, span, t_dt, e, paired, tau, G, held, none, none, none,
+                             none, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+            _piece(LEAVE, j, frac, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
+                   log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+            _piece_quadratures(j, frac, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
+                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c,
+                               e_end, q)
+            for c in range(K):
+                e[c, j] = e_end[c]
+            for k in range(4):
+                total[k] += q[k]
+            low = v[_first_lowest(v)]
+            level = max(low, 0.0) if low == low else low
+            cap[j] = level if (level < cap[j] or level != level) and cap[j] == cap[j] else cap[j]
+            if turn:  # the mode after the corner: the level it met, or no charge
+                md = mode[j]
+                on = md if md < R else R
+                saved = v[on]
+                v[on] = np.inf
+                met = _first_lowest(v)
+                other = v[met]
+                v[on] = saved
+                hit_zero = md != EMPTY and abs(saved) <= abs(other - saved)
+                mode[j] = _first_lowest(v) if md == EMPTY else (EMPTY if hit_zero else met)
+            done[j] = done[j] + frac * (1.0 - done[j])
+            if done[j] >= 1.0:
+                break
+        if done[j] < 1.0:  # more corners than pieces: the rest in one piece
+            span[j] = 1.0 - done[j]
+            _piece_quadratures(j, 1.0, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
+                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c,
+                               e_end, q)
+            for c in range(K):
+                e[c, j] = e_end[c]
+            for k in range(4):
+                total[k] += q[k]
+        for k in range(4):
+            q_out[k, j] = total[k]
+    e_out[:, :] = e
+    cap_out[:] = cap

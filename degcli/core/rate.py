@@ -31,7 +31,14 @@ from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
 from .roots import find_root
-from .stepping import compiled_engine, levels_in_steps, roots_in_steps, stage_times, steady_state_compiled, step_leg
+from .stepping import (
+    compiled_engine,
+    roots_in_steps,
+    split_steps_compiled,
+    stage_times,
+    steady_state_compiled,
+    step_leg,
+)
 from .viscoelastic import Branches, Leakage, PlanarBranches
 
 #: time steps per leg (all designs): the harvest changes by < 1e-7 relative when it is doubled (tests)
@@ -462,21 +469,29 @@ class StepSeries:
     c2: np.ndarray
     absent: np.ndarray
     ok: np.ndarray
+    #: with ``quadratures``: the stretch rate, the film's work stress W' at no charge, the factor a' / (eps a^3)
+    #: of D^2 in the work and in the circuit's flow, and lambda2' (rate._power's parts along the step)
+    quadratures: tuple = None
 
     def take(self, idx) -> "StepSeries":
-        return StepSeries(*(np.ascontiguousarray(x[..., idx]) for x in (self.lam, self.log1, self.log2, self.areal,
-                                                                         self.c0, self.c1, self.c2, self.absent)),
-                          self.ok[idx])
+        def pick(x):
+            return np.ascontiguousarray(x[..., idx])
+
+        return StepSeries(*(pick(x) for x in (self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2,
+                                              self.absent)),
+                          self.ok[idx], None if self.quadratures is None else tuple(pick(x) for x in self.quadratures))
 
     def kernel_arrays(self) -> tuple:
         return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.absent
 
 
-def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: int, force=None) -> StepSeries | None:
+def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: int, force=None,
+                quadratures: bool = False) -> StepSeries | None:
     """The steps from t over dt (per design) as :class:`StepSeries`, the limit curves the first ``rows`` of
-    ``limits.curves_sq`` (force: per design, under force control); None where lambda2 is free."""
+    ``limits.curves_sq`` (force: per design, under force control), with ``quadratures`` what rate._power reads;
+    None where lambda2 is free."""
     t_nodes = t + SERIES_U[:, None] * dt
-    lam = ramp.at(t_nodes)[0]
+    lam, lam_dot = ramp.at(t_nodes)
     slopes = limits.curves_sq_offset_slopes(membrane, lam, rows)
     if slopes is None:
         return None
@@ -484,17 +499,24 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
     c0 = limits.curves_sq(membrane, bounds, lam, force, rows=rows)
     absent = np.all(c0 == np.inf, axis=1)
     c0 = np.where(absent[:, None], 0.0, c0)
+    extra = []
+    if quadratures:
+        L = membrane.loading
+        a, da, _ = L.areal(lam)
+        extra = [lam_dot * np.ones_like(lam), L.work_stress(membrane.material, lam),
+                 da / (membrane.permittivity_F_per_m * a**3), L.transverse(lam)[1] * np.ones_like(lam)]
     with np.errstate(invalid="ignore", over="ignore"):
-        values = np.concatenate([np.stack([lam, log1, log2, membrane.loading.areal_stretch(lam)]), c0, *slopes])
+        values = np.concatenate([np.stack([lam, log1, log2, membrane.loading.areal_stretch(lam)] + extra), c0,
+                                 *slopes])
         coef = np.einsum("km,qmj->qkj", _TO_COEFFICIENTS, values)
         size = np.max(np.abs(coef), axis=1)
         tail = np.max(np.abs(coef[:, -2:]), axis=1)
         ok = np.all(np.isfinite(coef), axis=1) & (tail <= SERIES_TAIL * size)
     ok = np.all(ok, axis=0)
-    q = [np.ascontiguousarray(x) for x in coef[:4]]
-    R = rows
-    return StepSeries(*q, np.ascontiguousarray(coef[4:4 + R]), np.ascontiguousarray(coef[4 + R:4 + 2 * R]),
-                      np.ascontiguousarray(coef[4 + 2 * R:]), absent, ok)
+    q = [np.ascontiguousarray(x) for x in coef[:4 + len(extra)]]
+    R, c = rows, 4 + len(extra)
+    return StepSeries(*q[:4], np.ascontiguousarray(coef[c:c + R]), np.ascontiguousarray(coef[c + R:c + 2 * R]),
+                      np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, tuple(q[4:]) if extra else None)
 
 
 def _roots_in_steps(kind, membrane, branches, leakage, bounds, ramp, t, dt, u0, span, e0, fa, fb, xtol, rows,
@@ -667,24 +689,24 @@ class _Edge:
     def split_step(self, t, e, dt, cap_sq, mode0, mode1, corners: int = 3):
         """A step with corners of the edge inside (the active level changes): each corner found (a root of
         :meth:`_leave`), the step taken piece by piece, so the quadratures keep their order. Returns (e,
-        quadratures, cap). The compiled engine reads the levels inside the steps from their series
-        (:func:`step_series`) where every design's has converged."""
+        quadratures, cap). The compiled engine takes every step in one call (compiled.split_steps), reading the
+        levels and integrands inside the steps from their series (:func:`step_series`), where every design's has
+        converged."""
+        if compiled_engine():
+            series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES, self.force,
+                                 quadratures=True)
+            if series is not None and series.ok.all():  # every piece and its integrals in one call
+                return split_steps_compiled(series, dt, e, cap_sq, mode0, mode1, corners, self.branches, self.leakage,
+                                            self.eps)
         n = e.shape[0]
         done = np.zeros(n)  # fraction of the step taken
         mode, cap = mode0.copy(), cap_sq.copy()
         total = None
-        series = step_series(self.membrane, self.branches, self.bounds, self.ramp, t, dt, EDGE_CURVES,
-                             self.force) if compiled_engine() else None
-        if series is not None and not series.ok.all():
-            series = None
         for _ in range(corners + 1):
             start, rest = t + done * dt, (1.0 - done) * dt
 
             def levels(x, j, e_end=None):  # at the end of the piece's fraction x (e_end: the viscous stretches there)
                 sub = self if j.size == n else self.take(j)
-                if series is not None:
-                    return levels_in_steps(series if j.size == n else series.take(j), x, done[j], 1.0 - done[j], dt[j],
-                                           e[j], sub.branches, cap[j])
                 if e_end is None:
                     e_end = e[j] if np.ndim(x) == 0 and x == 0 else step_leg(
                         sub.branches, sub.ramp, start[j], x * rest[j], 1, e[j], stages=False).e_ends[-1]
@@ -696,19 +718,11 @@ class _Edge:
             if turn.any():
                 sel = np.flatnonzero(turn)
                 g0 = self._leave(levels(0.0, sel), mode[sel])  # the piece's start: no step
-                if series is not None:  # in one compiled call
-                    frac[sel] = roots_in_steps("leave", series if sel.size == n else series.take(sel), done[sel],
-                                               1.0 - done[sel], dt[sel], g0, g1[sel], 1e-10, e[sel],
-                                               self.take(sel).branches if sel.size < n else self.branches,
-                                               cap=cap[sel], mode=mode[sel])[0]
-                else:
-                    frac[sel] = find_root(lambda x, j: self._leave(levels(x, sel[j]), mode[sel[j]]),
-                                          np.zeros(sel.size), np.ones(sel.size), fa=g0, fb=g1[sel], xtol=1e-10)
-            v = levels(frac, np.arange(n)) if series is not None else None  # (from the piece's start)
+                frac[sel] = find_root(lambda x, j: self._leave(levels(x, sel[j]), mode[sel[j]]), np.zeros(sel.size),
+                                      np.ones(sel.size), fa=g0, fb=g1[sel], xtol=1e-10)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
-            if v is None:
-                v = levels(frac, np.arange(n), e)
+            v = levels(frac, np.arange(n), e)
             cap = np.minimum(cap, np.maximum(np.min(v, axis=0), 0.0))
             # the mode after a corner: the level it met, or no charge
             cols = np.arange(n)

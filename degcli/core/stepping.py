@@ -224,19 +224,6 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
     return roots, rows
 
 
-def levels_in_steps(series, x, u0, span, dt, e0, branches, cap):
-    """The compiled engine's levels of the edge (the charge cap, then the limit curves D^2; (curves + 1, n)) at the
-    end of the piece of each design's step from the fraction u0 over x span, the viscous stretches e0 at its start
-    (as :func:`roots_in_steps` reads them)."""
-    kernels = _kernels()
-    m, e, tau, G = _problems(e0, branches)
-    ones = np.ones(m)
-    levels = np.empty((series.c0.shape[0] + 1, m))
-    kernels.piece_levels(x * ones, u0 * ones, span * ones, dt * ones, e, bool(branches.paired), tau, G, cap * ones,
-                         *series.kernel_arrays(), levels)
-    return levels
-
-
 def _problems(e0, branches):
     """(problems, the viscous stretches and the branches' relaxation times and moduli, component-major)."""
     m = np.shape(e0)[0]
@@ -261,3 +248,23 @@ def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_ite
                                         float(tol), int(newton_iterations), int(repetitions), out, found, change,
                                         contraction)
     return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)
+
+
+def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branches, leakage, eps):
+    """The compiled engine's steps of the edge with corners inside (``core.rate._Edge.split_step``'s method in one
+    call): series the steps' ``core.rate.StepSeries`` with their quadratures, dt each step (n,), e0 the viscous
+    stretches at their starts (n, components), cap the charge held, mode0 and mode1 the edge's modes at their ends.
+    Returns (the viscous stretches at their ends, the integrals per volume (mechanical, viscous, leakage, flow),
+    the cap after)."""
+    kernels = _kernels()
+    m, e, tau, G = _problems(e0, branches)
+    ones = np.ones(m)
+    leaking = np.full(m, leakage is not None)
+    sigma_0, field_scale = ((ones, ones) if leakage is None else
+                            (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
+    e_out, q, cap_out = np.empty_like(e), np.empty((4, m)), np.empty(m)
+    kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
+                        np.asarray(mode0, np.int64) * np.ones(m, np.int64), np.asarray(mode1, np.int64) * np.ones(m, np.int64),
+                        int(corners), bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
+                        *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out)
+    return e_out.T.copy(), tuple(q), cap_out
