@@ -462,13 +462,16 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
                    phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan))
     runs, searched = {}, []
     found, split = rate.roots_in_steps, rate.split_steps_compiled
-    monkeypatch.setattr(rate, "roots_in_steps", lambda kind, *a, **k: searched.append((name, kind)) or found(kind, *a, **k))
-    monkeypatch.setattr(rate, "split_steps_compiled", lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
+    monkeypatch.setattr(rate, "roots_in_steps",
+                        lambda kind, *a, **k: searched.append((name, kind)) or found(kind, *a, **k))
+    monkeypatch.setattr(rate, "split_steps_compiled",
+                        lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
     for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):
         monkeypatch.setattr(rate, "SERIES_TAIL", tail)
         with engines.using("numpy" if name == "numpy" else "compiled"), np.errstate(all="ignore"):
             runs[name] = rate_shapes()["seed"].run(membrane, spec, steps=40)
-    assert {("compiled", "slack"), ("compiled", "leave")} <= set(searched) and {name for name, _ in searched} == {"compiled"}
+    assert {("compiled", "slack"), ("compiled", "leave")} <= set(searched)
+    assert {name for name, _ in searched} == {"compiled"}
     a = _outputs(runs["numpy"])
     residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
     stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))

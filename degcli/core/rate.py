@@ -69,11 +69,20 @@ class Ramp:
     def at(self, t):
         """(stretch [-], stretch rate [1/s]) at times t [s] (shape (n,) or (points, n)); a leg of no
         duration stays at its start."""
+        return self._at(t, True)
+
+    def stretch(self, t):
+        """The stretch [-] at times t [s]: :meth:`at`'s first, without the rate."""
+        return self._at(t, False)[0]
+
+    def _at(self, t, rate: bool):
         u = np.minimum(np.maximum((t - self.start_s) * self._per_s, 0.0), 1.0)  # np.clip's wrapper costs more
         span = self.lam_to - self.lam_from
         if not self._cosine:
-            return self.lam_from + span * u, span * self._per_s + 0.0 * u
+            return self.lam_from + span * u, (span * self._per_s + 0.0 * u) if rate else None
         p = np.where(self.cosine, 0.5 * (1.0 - np.cos(np.pi * u)), u)
+        if not rate:
+            return self.lam_from + span * p, None
         dp = np.where(self.cosine, 0.5 * np.pi * np.sin(np.pi * u), 1.0)
         return self.lam_from + span * p, span * dp * self._per_s
 
@@ -203,7 +212,7 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         start = linear_guess(branches, ramps)
         e = np.where(np.isfinite(start), start, e)
     if not paired and compiled_engine() and not isinstance(branches, (tuple, list)):  # every step in one call
-        ramp_stretch = [ramp.at(stage_times(ramp.start_s, ramp.duration_s / steps, steps))[0] for ramp in ramps]
+        ramp_stretch = [ramp.stretch(stage_times(ramp.start_s, ramp.duration_s / steps, steps)) for ramp in ramps]
         e, found, change, contraction, it, repeated = steady_state_compiled(
             branches, ramp_stretch, [ramp.duration_s / steps for ramp in ramps], e, tol, newton_iterations, repetitions)
         return SteadyState(e, found, change, contraction, it, "newton, then repetition" if repeated else "newton")
@@ -386,7 +395,7 @@ def _grid(ramp: Ramp, t0, t1, steps: int) -> _Grid:
     lam, lam_dot = ramp.at(T)
     starts = t0 + np.arange(steps)[:, None] * dt
     end_t = np.vstack([t0[None], starts + dt])  # as the stepper reaches them
-    end_lam = ramp.at(end_t)[0]
+    end_lam = ramp.stretch(end_t)
     end_t[-1] = t1  # not t0 + steps * dt, which may round past it
     return _Grid(T, lam, lam_dot, dt, end_t, end_lam)
 
@@ -519,31 +528,26 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
                       np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, tuple(q[4:]) if extra else None)
 
 
-def _roots_in_steps(kind, membrane, branches, leakage, bounds, ramp, t, dt, u0, span, e0, fa, fb, xtol, rows,
-                    D0=None, cap=None, mode=None, force=None, series=None):
-    """Roots inside steps found by the compiled engine where it can (the steps' series converged): (found (m,),
-    roots, the lowest curve's row at each), for the designs of the parts given (t, dt their steps; the rest of
-    the arguments as :func:`core.stepping.roots_in_steps`). series: the steps' :class:`StepSeries`, when known."""
-    m = np.size(t)
-    found, roots, k = np.zeros(m, bool), np.full(m, np.nan), np.zeros(m, np.int64)
+def _event_roots(membrane, branches, leakage, bounds, ramp, t, dt, e0, D0, fa, fb, idx):
+    """The compiled engine's open-circuit events inside the steps from t over dt (every design's, (n,)) of the
+    designs idx, their slack fa and fb at the steps' ends, from the viscous stretches e0 and the charge D0 at the
+    steps' starts: (found, the fractions of the steps, the events), found False where a step's series has not
+    converged (the caller searches those the numpy way). The series are found for the whole batch: no part of the
+    film is taken for them."""
+    found, theta, k = np.zeros(idx.size, bool), np.full(idx.size, np.nan), np.zeros(idx.size, np.int64)
+    series = step_series(membrane, branches, bounds, ramp, t, dt, limits.OPEN_CIRCUIT_EVENTS)
     if series is None:
-        series = step_series(membrane, branches, bounds, ramp, t, dt, rows, force)
-    if series is None or not series.ok.any():
-        return found, roots, k
-    J = np.flatnonzero(series.ok)
-    every = J.size == m
-    sub = series if every else series.take(J)
-
-    def pick(x):
-        return x if every or x is None or np.ndim(x) == 0 else x[J]
-
-    b = branches if every else branches.take(J)
-    lk = None if leakage is None else (leakage if every else leakage.take(J))
-    eps = membrane.permittivity_F_per_m * np.ones(m)
-    roots[J], k[J] = roots_in_steps(kind, sub, pick(u0), pick(span), pick(dt), pick(fa), pick(fb), xtol, pick(e0), b,
-                                    lk, pick(eps), pick(D0), pick(cap), pick(mode))
-    found[J] = True
-    return found, roots, k
+        return found, theta, k
+    found = series.ok[idx]
+    J = idx[found]
+    if J.size:
+        every = J.size == np.size(t)
+        eps = membrane.permittivity_F_per_m * np.ones(np.size(t))
+        theta[found], k[found] = roots_in_steps(
+            "slack", series if every else series.take(J), 0.0, 1.0, dt[J], fa[found], fb[found], 1e-12, e0[J],
+            branches if every else branches.take(J), leakage if leakage is None or every else leakage.take(J), eps[J],
+            D0[J])
+    return found, theta, k
 
 
 @dataclass
@@ -569,7 +573,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
     D = np.broadcast_to(D0, (steps + 1, n)) if tr.D_ends is None else tr.D_ends
     t_ends = np.vstack([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])
-    g, k = _slack(membrane, branches, bounds, ramp.at(t_ends)[0], tr.e_ends, D)
+    g, k = _slack(membrane, branches, bounds, ramp.stretch(t_ends), tr.e_ends, D)
     started = g[0] < -tol
     t_end = np.where(started, t0, t1)
     event = np.where(started, k[0], -1)
@@ -596,14 +600,12 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
             h = theta * dt[J]
             one = step_leg(b, r, t_at[J], h, 1, e_at[J], lk, D_at[J], eps[J], m.loading, stages=False)
             DD = D_at[J] if one.D_ends is None else one.D_ends[-1]
-            return _slack(m, b, bd, r.at(t_at[J] + h)[0], one.e_ends[-1], DD)
+            return _slack(m, b, bd, r.stretch(t_at[J] + h), one.e_ends[-1], DD)
 
         # the march's slack at the bracket's ends: the ends of the partial step at theta = 0 and 1
         if compiled_engine():  # in one compiled call, where the bracketing steps' series converge
-            m, b, r, lk, bd = parts(idx)
-            found, theta, k = _roots_in_steps("slack", m, b, lk, bd, r, t_at[idx], dt[idx], 0.0, 1.0, e_at[idx],
-                                              g[first[idx], idx], g[first[idx] + 1, idx], 1e-12,
-                                              limits.OPEN_CIRCUIT_EVENTS, D0=D_at[idx])
+            found, theta, k = _event_roots(membrane, branches, leakage, bounds, ramp, t_at, dt, e_at, D_at,
+                                           g[first[idx], idx], g[first[idx] + 1, idx], idx)
             t_end[idx[found]] = t_at[idx[found]] + theta[found] * dt[idx[found]]
             event[idx[found]] = k[found]
             idx = idx[~found]
@@ -831,7 +833,7 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     mech, visc, leak, flow = (_per_step(g.dt, x).sum(axis=0) for x in q)
     D_ends = displacement(g.end_lam) * np.ones_like(g.end_lam)
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
-    lam0, lam1 = g.end_lam[0], ramp.at(t1)[0]
+    lam0, lam1 = g.end_lam[0], ramp.stretch(t1)
     D0, D1 = D_ends[0], displacement(lam1)
     a0, a1 = membrane.areal_stretch(lam0), membrane.areal_stretch(lam1)
     elec = D1**2 / (2.0 * eps * a1 * a1) - D0**2 / (2.0 * eps * a0 * a0) + flow + leak

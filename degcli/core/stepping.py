@@ -41,13 +41,13 @@ def flow_system(branches, ramp):
     tau = branches.relaxation_times_s
     if branches.paired:  # two viscous stretches per branch, coupled: 2x2 blocks
         def at_paired(t):
-            lam = ramp.at(t)[0]
+            lam = ramp.stretch(t)
             return lambda e: branches.flow(lam, e)
 
         return at_paired
 
     def at(t):
-        log_lam = np.log(ramp.at(t)[0])[:, None]
+        log_lam = np.log(ramp.stretch(t))[:, None]
         return lambda e: branch_flow(np.exp(log_lam - e), tau)
 
     return at
@@ -60,7 +60,7 @@ def leak_system(leakage, ramp, eps, loading):
         return None
 
     def at(t):
-        areal = loading.areal_stretch(ramp.at(t)[0])
+        areal = loading.areal_stretch(ramp.stretch(t))
         return lambda D: leakage.displacement_rate(areal, D, eps)
 
     return at
@@ -107,7 +107,8 @@ def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=
     def at_stages():
         if stage_stretch is not None:
             return stage_stretch
-        return ramp.at(stage_times(np.asarray(t0, float) * np.ones(n), np.asarray(dt, float) * np.ones(n), steps))[0]
+        ones = np.ones(n)
+        return ramp.stretch(stage_times(np.asarray(t0, float) * ones, np.asarray(dt, float) * ones, steps))
 
     if engine() == "compiled":
         return _step_compiled(branches, at_stages(), dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
@@ -217,8 +218,8 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
                             (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
     roots, rows = np.empty(m), np.zeros(m, np.int64)
     kernels.step_roots(kernels.SLACK if kind == "slack" else kernels.LEAVE, u0 * ones, span * ones, dt * ones,
-                       np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e, bool(branches.paired),
-                       tau, G, leaking, sigma_0, field_scale, (1.0 if eps is None else eps) * ones,
+                       np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e,
+                       bool(branches.paired), tau, G, leaking, sigma_0, field_scale, (1.0 if eps is None else eps) * ones,
                        (0.0 if D0 is None else D0) * ones, (0.0 if cap is None else cap) * ones,
                        np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows)
     return roots, rows
@@ -263,8 +264,8 @@ def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branch
     sigma_0, field_scale = ((ones, ones) if leakage is None else
                             (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
     e_out, q, cap_out = np.empty_like(e), np.empty((4, m)), np.empty(m)
+    modes = np.ones(m, np.int64)
     kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
-                        np.asarray(mode0, np.int64) * np.ones(m, np.int64), np.asarray(mode1, np.int64) * np.ones(m, np.int64),
-                        int(corners), bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
+                        np.asarray(mode0, np.int64) * modes, np.asarray(mode1, np.int64) * modes, int(corners), bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
                         *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out)
     return e_out.T.copy(), tuple(q), cap_out

@@ -407,6 +407,7 @@ class InTime(CycleResult):
             m2, s2 = membrane.take(twice), spec.take(twice)
             both = cls._one_cycle(m2, s2, branches_of(m2, 2 * n), leakage_of(m2, 2 * n), cycle_ramps(s2, 2 * n),
                                   np.concatenate([steady.e, relaxed]), steps)
+            both = replace(both, membrane=None, spec=None)  # (each half's are the batch's own: none taken)
             main, first = both.take(np.arange(n)), both.take(np.arange(n, 2 * n))
             main, first = replace(main, membrane=membrane, spec=spec), replace(first, membrane=membrane, spec=spec)
         else:
@@ -463,7 +464,7 @@ class InTime(CycleResult):
         leakage = leakage_of(membrane, n)
         timed = cls._timed_legs()
         # to begin with: the relaxed film's width, each relaxing leg over the whole relaxation
-        nodes = [r.at(r.start_s + r.duration_s * np.linspace(0.0, 1.0, steps + 1)[:, None])[0] for r in ramps]
+        nodes = [r.stretch(r.start_s + r.duration_s * np.linspace(0.0, 1.0, steps + 1)[:, None]) for r in ramps]
         stretches = [nodes[0 if cls.leg_kinds[k] == V.STRETCH else 1] for k in timed]
         x = np.concatenate([membrane.loading.uncharged_transverse(lam) for lam in stretches])
         G = membrane.material.shear_modulus() * np.ones(n)
