@@ -162,7 +162,7 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     y, k_tau, rhs, z, fz = np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.zeros((1, P))
     slopes = np.empty((_S, 1, P))
     dslopes = np.empty((_S, P))
-    hl, hgl, Ll, dfz = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
+    hl, hgl, Ll, dfz, dl = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
     last_dz, d_end = np.ones(P), np.ones(P)
     yl, zl, rl, fl, kl = y[0], z[0], rhs[0], fz[0], k_tau[0]
     _lanes(e, n, P, yl)
@@ -180,15 +180,21 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                     Ll[c * n + j] = Ls[j]
             for q in range(N * n, P):
                 Ll[q] = Ls[0]
+            moved = 0
             for _ in range(NEWTON_ITERATIONS):
                 bad = 0
+                moved = 0
                 for q in range(P):
                     x = vexp(Ll[q] - zl[q])
                     x2 = x * x
                     xq = 1.0 / (x2 * x2)
                     f = (x2 - xq) * kl[q]
                     df = -(2.0 * x2 + 4.0 * xq) * kl[q]
-                    zl[q], ok = _newton(zl[q], rl[q], hgl[q], f, df)
+                    zz, ok = _newton(zl[q], rl[q], hgl[q], f, df)
+                    if values:  # (loop-invariant: the loop is compiled twice, with it and without)
+                        moved += 0 if zz == zl[q] else 1
+                        dl[q] = x2 - xq
+                    zl[q] = zz
                     fl[q] = f
                     dfz[q] = df
                     bad += 0 if ok else 1
@@ -204,9 +210,12 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                 for c in range(N):
                     for j in range(n):
                         q = c * n + j
-                        x = vexp(Ll[q] - zl[q])
-                        x2 = x * x
-                        d = x2 - 1.0 / (x2 * x2)
+                        if moved:  # the last step moved a lane: the values at where it ended
+                            x = vexp(Ll[q] - zl[q])
+                            x2 = x * x
+                            d = x2 - 1.0 / (x2 * x2)
+                        else:  # (no lane moved: the last iteration's values are those there, bit for bit)
+                            d = dl[q]
                         sb[j] += G[c, j] * d
                         vb[j] += G[c, j] * (d * d) / (3.0 * tau[c, j])
             if sensitivity:
