@@ -508,3 +508,62 @@ def test_the_series_are_read_where_they_converge_and_the_rest_searched_the_numpy
     assert np.all(ends["numpy"].event >= 0)
     np.testing.assert_array_equal(ends["numpy"].event, ends["compiled"].event)
     assert np.max(np.abs(ends["numpy"].t - ends["compiled"].t)) <= 1e-12 * np.max(down.duration_s)
+
+
+def test_a_corner_whose_levels_tie_by_rounding_makes_no_second_corner():
+    """After a corner of the edge the level it left and the one it met are equal, up to rounding (1e-19 of 1e-5):
+    the level left does not take over again unless it falls rate.TIE_RTOL below (before, the sign of that rounding
+    decided, a bracket without a sign change sent the root search to a false corner, and 40 steps were 8e-4 off the
+    harvest; the engines, rounding differently, disagreed by as much). A Gent film near its lock under force control."""
+    from degcli.core.materials import Hyperelastic
+
+    m, s = deg.load(EXAMPLE).batch(1)
+    m = replace(m, material=Hyperelastic("gent", {"mu": np.full(1, 25e3), "Jlim": np.full(1, 39.82223341111559)}))
+    s = replace(s, lambda_m=np.array([4.42297417]), phi_in_V=np.array([2704.69113582]),
+                lambda_min=np.array([1.52755911]), phi_out_V=np.array([13079.99730777]),
+                breakdown_safety=np.array([2.0]), force_control=np.array([True]), frequency_Hz=np.array([1.47400291]),
+                stretch_fraction=np.array([0.7890268]))
+    power = {}
+    for steps in (40, 160):
+        for name in engines.ENGINES:
+            with engines.using(name), np.errstate(all="ignore"):
+                power[name, steps] = rate_shapes()["seed"].run(m, s, steps=steps).power_W[0]
+        assert power["numpy", steps] == pytest.approx(power["compiled", steps], rel=1e-12)
+    assert power["numpy", 40] == pytest.approx(power["numpy", 160], rel=1e-7)
+
+
+def test_an_infinite_branch_modulus_leaves_the_curves_that_do_not_read_it():
+    """The compiled engine reads a curve along a step as c0 + c1 s1 + c2 s2 with only the stresses it reads: a
+    branch of infinite modulus (s1 inf) leaves breakdown and the output voltage as they are (0 inf was nan)."""
+    m, s = deg.load(EXAMPLE).batch(1)
+    m = replace(m, branches=Branches(np.array([[np.inf, 26530.0, 10830.0]]), np.array([[0.6074, 6.56, 61.25]])))
+    s = replace(s, lambda_m=np.array([4.0]), lambda_min=np.array([2.5]), phi_in_V=np.array([2500.0]),
+                phi_out_V=np.array([8e3]), force_control=np.array([True]), min_stress_Pa=np.array([2e3]),
+                breakdown_safety=np.array([1.5]), cosine_profile=np.array([True]))
+    out = {}
+    for name in engines.ENGINES:
+        with engines.using(name), np.errstate(all="ignore"):
+            c = rate_shapes()["seed"].run(m, s, steps=40).summary_columns()
+            out[name] = c["power_W"][0], c["d_prime_event"][0]
+    assert np.isfinite(out["numpy"][0]) and out["numpy"][1] == out["compiled"][1] == "breakdown"
+    assert out["numpy"][0] == pytest.approx(out["compiled"][0], rel=1e-10)
+
+
+def test_the_compiled_edge_leaves_its_mode_where_the_numpy_edge_does():
+    """compiled._leave against rate._Edge._leave over random levels (the cap, then the curves) with ties within
+    and beyond the tie allowance, inf and nan among them, for every mode: the same gap, nan where numpy's is."""
+    from degcli.core import compiled
+    from degcli.core.rate import EDGE_CURVES, TIE_RTOL, _Edge
+
+    rng = np.random.default_rng(31)
+    n = 4000
+    v = rng.uniform(-1.0, 2.0, (EDGE_CURVES + 1, n)) * 1e-5
+    tied = rng.integers(0, EDGE_CURVES + 1, (2, n))
+    v[tied[1], np.arange(n)] = v[tied[0], np.arange(n)] * (1.0 + rng.choice([0.0, 1e-16, -1e-16, 5e-12, -5e-12], n))
+    special = rng.random(v.shape) < 0.05
+    v = np.where(special, rng.choice([np.inf, -np.inf, np.nan], v.shape), v)
+    mode = rng.integers(0, EDGE_CURVES + 2, n)
+    with np.errstate(invalid="ignore"):
+        expected = _Edge._leave(v, mode)
+    got = np.array([compiled._leave(np.ascontiguousarray(v[:, j]), mode[j], TIE_RTOL) for j in range(n)])
+    np.testing.assert_array_equal(got, expected)

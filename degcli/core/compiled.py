@@ -363,9 +363,28 @@ def _series(coef, u):
     return x * b1 - b2 + coef[0]
 
 
+#: a limit curve's form along a step (rate.StepSeries.form): it does not count (inf), it reads the branches'
+#: stress along 1, along 2
+ABSENT, READS_1, READS_2 = 1, 2, 4
+
+
+@njit(inline="always", **_KERNEL)
+def _curve(form, c0, c1, c2, u, s1, s2):
+    """A limit curve's D^2 at u with the branches' stresses s1 and s2: c0 + c1 s1 + c2 s2, the terms it reads alone
+    (an infinite stress leaves the curves that do not read it as they are)."""
+    if form & ABSENT:
+        return np.inf
+    d2 = _series(c0, u)
+    if form & READS_1:
+        d2 = d2 + _series(c1, u) * s1
+    if form & READS_2:
+        d2 = d2 + _series(c2, u) * s2
+    return d2
+
+
 @njit(**_KERNEL)
 def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
-           log1_c, log2_c, areal_c, c0, c1, c2, absent, v):
+           log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
     """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
     dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
     curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
@@ -416,14 +435,9 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
     R = c0.shape[0]
     v[0] = cap[j]
     for r in range(R):
-        v[r + 1] = np.inf if absent[r, j] else (_series(c0[r, :, j], u1) + _series(c1[r, :, j], u1) * s1
-                                                 + _series(c2[r, :, j], u1) * s2)
-    low = v[1]
-    k = 0
-    for r in range(1, R):  # (np.argmin's: the first of the lowest)
-        if v[r + 1] < low:
-            low = v[r + 1]
-            k = r
+        v[r + 1] = _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u1, s1, s2)
+    k = _first_lowest(v[1:])  # (np.argmin's and np.min's: a nan first)
+    low = v[1 + k]
     if kind == SLACK:
         D = D0[j]
         if leaking[j]:
@@ -435,30 +449,42 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
                  D_ends)
             D = D_ends[1, 0]
         return (low / (D * D) - 1.0 if D > 0 else np.inf), k
-    return _leave(v, mode[j]), k
+    return _leave(v, mode[j], tie), k
+
+
+@njit(inline="always", **_KERNEL)
+def _lower(a, b):
+    """np.minimum's: the lower of a and b, nan if either is."""
+    return a if (a != a or a < b) else b
 
 
 @njit(**_KERNEL)
-def _leave(v, mode):
-    """How far the edge is from leaving ``mode`` at the levels v (the cap, then the curves), as rate._Edge._leave."""
+def _leave(v, mode, tie):
+    """How far the edge is from leaving ``mode`` at the levels v (the cap, then the curves), as rate._Edge._leave
+    (its tie allowance tie, rate.TIE_RTOL; its nan wherever a level is)."""
     R = v.shape[0] - 1
     on_k = mode if mode < R else R
-    lowest = np.inf
-    for r in range(R + 1):
-        lowest = min(lowest, v[r])
+    lowest = v[0]
+    for r in range(1, R + 1):
+        lowest = _lower(lowest, v[r])
     if mode == R + 1:
         return -lowest
     on = v[on_k]
     other = np.inf
     for r in range(R + 1):
-        if r != on_k:
-            other = min(other, v[0] * (1.0 + 1e-12) + 1e-300 if r == 0 else v[r])
-    return min(other - on, on)
+        if r == on_k:
+            continue
+        if r == 0:
+            level = v[0] * (1.0 + tie) + 1e-300
+        else:
+            level = v[r] if np.isinf(v[r]) else v[r] + tie * abs(v[r]) + 1e-300
+        other = _lower(other, level)
+    return _lower(other - on, on)
 
 
 @njit(**_KERNEL)
 def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
-          lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v):
+          lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
     """The root in [0, 1] of :func:`_piece`'s value for problem j, bracketed by its values f_a and f_b at 0 and 1,
     by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol, its end where an
     end is a zero)."""
@@ -470,7 +496,7 @@ def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, si
     for _ in range(100):
         xt = a + t * (b - a)
         f_t = _piece(kind, j, xt, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
-                     lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[0]
+                     lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[0]
         if np.sign(f_t) == np.sign(f_a):
             c, f_c = a, f_a
         else:
@@ -497,16 +523,16 @@ def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, si
 
 @njit(**_KERNEL)
 def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
-               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, roots, rows):
+               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, roots, rows, tie):
     """:func:`_root` of every problem j (columns), into roots, and the lowest curve's row there into rows."""
     m = u0.shape[0]
     v = np.empty(c0.shape[0] + 1)
     for j in range(m):
         root = _root(kind, j, fa[j], fb[j], xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps,
-                     D0, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+                     D0, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
         roots[j] = root
         rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
-                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)[1]
+                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[1]
 
 
 # --- the periodic steady state ----------------------------------------------------------------------------
@@ -604,7 +630,7 @@ def _first_lowest(v):
 
 @njit(**_KERNEL)
 def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
-                       log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c, e_end, q):
+                       log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q):
     """The piece of problem j's step from u0 over x span stepped on the edge under the charge cap, as
     rate._Edge.step takes it: the viscous stretches at its end into e_end (K,), and into q the integrals over it
     per volume (rate._power's: the mechanical work, the viscous and the leakage dissipation, the circuit's flow
@@ -665,9 +691,8 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
             s2 = s1
         low = cap[j]
         for r in range(R):
-            if not absent[r, j]:
-                c_r = _series(c0[r, :, j], u) + _series(c1[r, :, j], u) * s1 + _series(c2[r, :, j], u) * s2
-                low = c_r if (c_r < low or c_r != c_r) and low == low else low
+            c_r = _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u, s1, s2)
+            low = c_r if (c_r < low or c_r != c_r) and low == low else low
         D = np.sqrt(max(low, 0.0)) if low == low else low
         D2 = D * D
         rate = _series(lamdot_c[:, j], u)
@@ -687,7 +712,8 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
 
 @njit(**_KERNEL)
 def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, sigma_0, field_scale, eps, lam_c,
-                log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out, cap_out):
+                log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out, cap_out,
+                tie):
     """rate._Edge.split_step of every problem j (columns: a step of dt = t_dt[j] with corners of the edge inside,
     from the viscous stretches e0, the charge cap cap0, in mode0 at its start and mode1 at its end): each corner
     found (a root of :func:`_leave`), the step taken piece by piece. Into e_out the viscous stretches at its end, into
@@ -706,20 +732,23 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
         for _ in range(corners + 1):
             span[j] = 1.0 - done[j]
             _piece(LEAVE, j, 1.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
-                   log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
-            g1 = _leave(v, mode[j])
+                   log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
+            g1 = _leave(v, mode[j], tie)
             turn = mode[j] != mode1[j] and g1 < 0 and span[j] * t_dt[j] > 0
             frac = 1.0
             if turn:
                 _piece(LEAVE, j, 0.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
-                       lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
-                g0 = _leave(v, mode[j])
-                frac = _root(LEAVE, j, g0, g1, 1e-10, done, span, t_dt, e, paired, tau, G, held, none, none, none,
-                             none, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+                       lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
+                g0 = _leave(v, mode[j], tie)
+                if g0 > 0:  # (else left at its start already: the corner is there, nothing to search)
+                    frac = _root(LEAVE, j, g0, g1, 1e-10, done, span, t_dt, e, paired, tau, G, held, none, none, none,
+                                 none, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
+                else:
+                    frac = 0.0
             _piece(LEAVE, j, frac, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
-                   log1_c, log2_c, areal_c, c0, c1, c2, absent, v)
+                   log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
             _piece_quadratures(j, frac, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
-                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c,
+                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c,
                                e_end, q)
             for c in range(K):
                 e[c, j] = e_end[c]
@@ -744,7 +773,7 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
         if done[j] < 1.0:  # more corners than pieces: the rest in one piece
             span[j] = 1.0 - done[j]
             _piece_quadratures(j, 1.0, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
-                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, absent, lamdot_c, work_c, charge_c, dl2_c,
+                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c,
                                e_end, q)
             for c in range(K):
                 e[c, j] = e_end[c]

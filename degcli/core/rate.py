@@ -467,7 +467,8 @@ class StepSeries:
     searches inside it read (:func:`core.stepping.roots_in_steps`): the stretch, ln lambda1 and ln lambda2, the
     areal stretch, and each limit curve's D^2 as c0 + c1 s1 + c2 s2 in the branches' stresses s1, s2 along 1 and 2
     (``limits.curves_sq_offset_slopes``). Coefficients (nodes, n), the curves' (rows, nodes, n); ``absent``
-    (rows, n): a curve that does not count (inf) on the step; ``ok`` (n,): every series converged."""
+    (rows, n): a curve that does not count (inf) on the step; ``ok`` (n,): every series converged; ``form``
+    (rows, n): each curve's code for the kernels (compiled.ABSENT, READS_1, READS_2: which stresses it reads)."""
 
     lam: np.ndarray
     log1: np.ndarray
@@ -478,6 +479,7 @@ class StepSeries:
     c2: np.ndarray
     absent: np.ndarray
     ok: np.ndarray
+    form: np.ndarray
     #: with ``quadratures``: the stretch rate, the film's work stress W' at no charge, the factor a' / (eps a^3)
     #: of D^2 in the work and in the circuit's flow, and lambda2' (rate._power's parts along the step)
     quadratures: tuple = None
@@ -488,10 +490,11 @@ class StepSeries:
 
         return StepSeries(*(pick(x) for x in (self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2,
                                               self.absent)),
-                          self.ok[idx], None if self.quadratures is None else tuple(pick(x) for x in self.quadratures))
+                          self.ok[idx], pick(self.form),
+                          None if self.quadratures is None else tuple(pick(x) for x in self.quadratures))
 
     def kernel_arrays(self) -> tuple:
-        return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.absent
+        return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.form
 
 
 def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: int, force=None,
@@ -524,8 +527,10 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
     ok = np.all(ok, axis=0)
     q = [np.ascontiguousarray(x) for x in coef[:4 + len(extra)]]
     R, c = rows, 4 + len(extra)
+    # (the codes of compiled.ABSENT, READS_1 and READS_2, which that module is not imported for)
+    form = (absent.astype(np.int64) + 2 * np.any(slopes[0] != 0, axis=1) + 4 * np.any(slopes[1] != 0, axis=1))
     return StepSeries(*q[:4], np.ascontiguousarray(coef[c:c + R]), np.ascontiguousarray(coef[c + R:c + 2 * R]),
-                      np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, tuple(q[4:]) if extra else None)
+                      np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, form, tuple(q[4:]) if extra else None)
 
 
 def _event_roots(membrane, branches, leakage, bounds, ramp, t, dt, e0, D0, fa, fb, idx):
@@ -617,6 +622,10 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     return OpenCircuitEnd(t_end, event, started)
 
 
+#: how far below the level the edge is on another must be to take over from it, relative [-]
+TIE_RTOL = 1e-12
+
+
 class _Edge:
     """The edge of the allowable region as a relaxation follows it: D^2 = max(0, min(cap, limit curves)),
     ``cap`` the charge held so far (the circuit never puts charge back). Modes: 0 held at the cap, 1..EDGE_CURVES
@@ -657,7 +666,7 @@ class _Edge:
         """The active level of the stacked candidates v (the cap first): the lowest, EMPTY where it is <= 0."""
         # a cap equal to the curve it was taken from (every step's start) is on the curve, not held
         tied = v.copy()
-        tied[0] = v[0] * (1.0 + 1e-12) + 1e-300
+        tied[0] = v[0] * (1.0 + TIE_RTOL) + 1e-300
         k = np.argmin(tied, axis=0)
         return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, cls.EMPTY, k)
 
@@ -683,8 +692,11 @@ class _Edge:
         cols = np.arange(v.shape[1])
         lowest = np.min(v, axis=0)
         on = v[np.minimum(mode, EDGE_CURVES), cols]
-        others = v.copy()
-        others[0] = v[0] * (1.0 + 1e-12) + 1e-300  # the cap ties with the curve it was taken from
+        # a level tied with the one the edge is on does not take over from it, so rounding makes no corner: the
+        # cap ties with the curve it was taken from, a curve with the one the edge has just left for it
+        with np.errstate(invalid="ignore"):
+            others = np.where(np.isinf(v), v, v + TIE_RTOL * np.abs(v) + 1e-300)
+        others[0] = v[0] * (1.0 + TIE_RTOL) + 1e-300
         others[np.minimum(mode, EDGE_CURVES), cols] = np.inf
         return np.where(mode == cls.EMPTY, -lowest, np.minimum(np.min(others, axis=0) - on, on))
 
@@ -699,7 +711,7 @@ class _Edge:
                                  quadratures=True)
             if series is not None and series.ok.all():  # every piece and its integrals in one call
                 return split_steps_compiled(series, dt, e, cap_sq, mode0, mode1, corners, self.branches, self.leakage,
-                                            self.eps)
+                                            self.eps, TIE_RTOL)
         n = e.shape[0]
         done = np.zeros(n)  # fraction of the step taken
         mode, cap = mode0.copy(), cap_sq.copy()
@@ -720,8 +732,12 @@ class _Edge:
             if turn.any():
                 sel = np.flatnonzero(turn)
                 g0 = self._leave(levels(0.0, sel), mode[sel])  # the piece's start: no step
-                frac[sel] = find_root(lambda x, j: self._leave(levels(x, sel[j]), mode[sel[j]]), np.zeros(sel.size),
-                                      np.ones(sel.size), fa=g0, fb=g1[sel], xtol=1e-10)
+                frac[sel] = 0.0  # (left at its start already: the corner is there, nothing to search)
+                held = g0 > 0
+                if held.any():
+                    at = sel[held]
+                    frac[at] = find_root(lambda x, j: self._leave(levels(x, at[j]), mode[at[j]]), np.zeros(at.size),
+                                         np.ones(at.size), fa=g0[held], fb=g1[at], xtol=1e-10)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
             v = levels(frac, np.arange(n), e)

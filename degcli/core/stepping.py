@@ -203,13 +203,13 @@ def compiled_engine() -> bool:
 
 
 def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, branches, leakage=None, eps=None, D0=None,
-                   cap=None, mode=None):
+                   cap=None, mode=None, tie: float = 0.0):
     """The compiled engine's roots inside steps, one per design of ``series`` (a ``core.rate.StepSeries`` of the
     designs' steps, each dt long): in x in [0, 1] over the piece of the step from the fraction u0 over span, of
     ``"slack"`` (an open circuit's least slack, the charge D0 leaking where ``leakage``) or ``"leave"`` (how far
-    the edge at the charge cap is from leaving its mode), bracketed by their values fa and fb at 0 and 1, to
-    xtol, with the viscous stretches e0 (n, components) at the piece's start. Returns (the roots, the lowest
-    curve's row at each)."""
+    the edge at the charge cap is from leaving its mode, another level within ``tie`` of it, relative, not taking
+    over), bracketed by their values fa and fb at 0 and 1, to xtol, with the viscous stretches e0 (n, components)
+    at the piece's start. Returns (the roots, the lowest curve's row at each)."""
     kernels = _kernels()
     m, e, tau, G = _problems(e0, branches)
     ones = np.ones(m)
@@ -221,7 +221,8 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
                        np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e,
                        bool(branches.paired), tau, G, leaking, sigma_0, field_scale, (1.0 if eps is None else eps) * ones,
                        (0.0 if D0 is None else D0) * ones, (0.0 if cap is None else cap) * ones,
-                       np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows)
+                       np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows,
+                       float(tie))
     return roots, rows
 
 
@@ -251,10 +252,11 @@ def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_ite
     return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)
 
 
-def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branches, leakage, eps):
+def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branches, leakage, eps, tie: float):
     """The compiled engine's steps of the edge with corners inside (``core.rate._Edge.split_step``'s method in one
     call): series the steps' ``core.rate.StepSeries`` with their quadratures, dt each step (n,), e0 the viscous
-    stretches at their starts (n, components), cap the charge held, mode0 and mode1 the edge's modes at their ends.
+    stretches at their starts (n, components), cap the charge held, mode0 and mode1 the edge's modes at their ends,
+    tie how far below the level the edge is on another must be to take over from it (relative).
     Returns (the viscous stretches at their ends, the integrals per volume (mechanical, viscous, leakage, flow),
     the cap after)."""
     kernels = _kernels()
@@ -267,5 +269,5 @@ def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branch
     modes = np.ones(m, np.int64)
     kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
                         np.asarray(mode0, np.int64) * modes, np.asarray(mode1, np.int64) * modes, int(corners), bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
-                        *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out)
+                        *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out, float(tie))
     return e_out.T.copy(), tuple(q), cap_out
