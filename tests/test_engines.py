@@ -147,14 +147,21 @@ def test_a_leg_stepped_by_either_engine_is_the_same(paired):
     assert np.array_equal(a.e_ends[-1, 2], e0[2])  # no time, no flow
 
 
-def test_the_steady_state_is_the_same_by_either_engine():
-    membrane, spec = _random_batch("pure_shear", 3, seed=3)
-    branches, ramps = branches_of(membrane, 3), cycle_ramps(spec.broadcast(3), 3)
-    relaxed = branches.relaxed(spec.lambda_min)
+def _steady_by_both(mode, n, seed, **options):
+    """The periodic steady state of a random batch by each engine (40 steps a leg), and the batch's branches and ramps."""
+    membrane, spec = _random_batch(mode, n, seed=seed)
+    branches, ramps = branches_of(membrane, n), cycle_ramps(spec.broadcast(n), n)
     found = {}
     for name in engines.ENGINES:
         with engines.using(name):
-            found[name] = periodic_steady_state(branches, ramps, relaxed, 40)
+            found[name] = periodic_steady_state(branches, ramps, branches.relaxed(spec.lambda_min), 40, **options)
+    return found, branches, ramps
+
+
+def test_the_steady_state_is_the_same_by_either_engine():
+    found, branches, ramps = _steady_by_both("pure_shear", 3, 3)
+    for name in engines.ENGINES:
+        with engines.using(name):
             again, _ = cycle_map(branches, ramps, found[name].e, 40)
             assert np.max(np.abs(again - found[name].e)) < 1e-10
     _close(found["numpy"].e, found["compiled"].e, "e")
@@ -169,14 +176,8 @@ def test_the_compiled_steady_state_takes_the_numpy_engines_steps(newton_iteratio
     """Equal-biaxial branches: the compiled engine's steady state in one call (compiled.steady_state) is the numpy
     engine's, iteration for iteration: Newton's method, then repetition where Newton's is cut short, then
     neither found (three repetitions from the relaxed film)."""
-    membrane, spec = _random_batch("equibiaxial", 7, seed=21)
-    branches, ramps = branches_of(membrane, 7), cycle_ramps(spec.broadcast(7), 7)
-    relaxed = branches.relaxed(spec.lambda_min)
-    found = {}
-    for name in engines.ENGINES:
-        with engines.using(name):
-            found[name] = periodic_steady_state(branches, ramps, relaxed, 40, newton_iterations=newton_iterations,
-                                                repetitions=repetitions, guess=repetitions > 3)
+    found, _, _ = _steady_by_both("equibiaxial", 7, 21, newton_iterations=newton_iterations, repetitions=repetitions,
+                                  guess=repetitions > 3)
     a, b = found["numpy"], found["compiled"]
     assert (a.iterations, a.method) == (b.iterations, b.method)
     np.testing.assert_array_equal(a.found, b.found)

@@ -383,14 +383,11 @@ def _curve(form, c0, c1, c2, u, s1, s2):
 
 
 @njit(**_KERNEL)
-def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
-           log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
-    """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
-    dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
-    curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
-    curve's row)."""
+def _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, E):
+    """Problem j's piece of its step from u0 over x span (of a step of dt) stepped from the viscous stretches e0:
+    (ln lambda1 at its stages, ln lambda2 there, both (1, stages, 1); its ends (2, K, 1); its length), its stage
+    values into E ((1, stages, K, 1), or (0, ...) to keep none)."""
     K = e0.shape[0]
-    N = K // 2 if paired else K
     h = np.full(1, x * span[j] * dt[j])
     L1 = np.empty((1, _S, 1))
     L2 = np.empty((1, _S, 1))
@@ -402,14 +399,26 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
     for c in range(K):
         e[c, 0] = e0[c, j]
     ends = np.empty((2, K, 1))
-    none = np.empty((0, _S, K, 1))
     if K == 0:
         ends[1] = e
     elif paired:
-        paired_flow(L1, L2, tau[:, j:j + 1].copy(), e, h, none, ends)
+        paired_flow(L1, L2, tau[:, j:j + 1].copy(), e, h, E, ends)
     else:
-        flow(L1, tau[:, j:j + 1].copy(), G[:, j:j + 1].copy(), e, h, False, none, ends, np.ones((K, 1)),
+        flow(L1, tau[:, j:j + 1].copy(), G[:, j:j + 1].copy(), e, h, False, E, ends, np.ones((K, 1)),
              np.empty((0, _S, 1)), np.empty((0, _S, 1)))
+    return L1, L2, ends, h
+
+
+@njit(**_KERNEL)
+def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
+           log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
+    """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
+    dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
+    curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
+    curve's row)."""
+    K = e0.shape[0]
+    N = K // 2 if paired else K
+    L1, L2, ends, h = _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, np.empty((0, _S, K, 1)))
     u1 = u0[j] + x * span[j]
     lam = _series(lam_c[:, j], u1)
     l1 = _series(log1_c[:, j], u1)
@@ -638,25 +647,8 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
     charge work_c, D^2's factor in it (and in the flow term) charge_c = a' / (eps a^3), and lambda2' dl2_c."""
     K = e0.shape[0]
     N = K // 2 if paired else K
-    h = np.full(1, x * span[j] * dt[j])
-    L1 = np.empty((1, _S, 1))
-    L2 = np.empty((1, _S, 1))
-    for i in range(_S):
-        u = u0[j] + _C[i] * (x * span[j])
-        L1[0, i, 0] = _series(log1_c[:, j], u)
-        L2[0, i, 0] = _series(log2_c[:, j], u) if paired else 0.0
-    e = np.empty((K, 1))
-    for c in range(K):
-        e[c, 0] = e0[c, j]
-    ends = np.empty((2, K, 1))
     E = np.empty((1, _S, K, 1))
-    if K == 0:
-        ends[1] = e
-    elif paired:
-        paired_flow(L1, L2, tau[:, j:j + 1].copy(), e, h, E, ends)
-    else:
-        flow(L1, tau[:, j:j + 1].copy(), G[:, j:j + 1].copy(), e, h, False, E, ends, np.ones((K, 1)),
-             np.empty((0, _S, 1)), np.empty((0, _S, 1)))
+    L1, L2, ends, h = _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, E)
     for c in range(K):
         e_end[c] = ends[1, c, 0]
     R = c0.shape[0]
@@ -711,6 +703,19 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
 
 
 @njit(**_KERNEL)
+def _add_piece(j, x, u0, span, dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c, log1_c, log2_c,
+               areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total):
+    """:func:`_piece_quadratures` of problem j's piece, its viscous stretches at its end into e[:, j] and its integrals
+    added to total."""
+    _piece_quadratures(j, x, u0, span, dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c, log1_c,
+                       log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q)
+    for c in range(e.shape[0]):
+        e[c, j] = e_end[c]
+    for k in range(4):
+        total[k] += q[k]
+
+
+@njit(**_KERNEL)
 def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, sigma_0, field_scale, eps, lam_c,
                 log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out, cap_out,
                 tie):
@@ -747,13 +752,8 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
                     frac = 0.0
             _piece(LEAVE, j, frac, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
                    log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
-            _piece_quadratures(j, frac, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
-                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c,
-                               e_end, q)
-            for c in range(K):
-                e[c, j] = e_end[c]
-            for k in range(4):
-                total[k] += q[k]
+            _add_piece(j, frac, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
+                       log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total)
             low = v[_first_lowest(v)]
             level = max(low, 0.0) if low == low else low
             cap[j] = level if (level < cap[j] or level != level) and cap[j] == cap[j] else cap[j]
@@ -772,13 +772,8 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
                 break
         if done[j] < 1.0:  # more corners than pieces: the rest in one piece
             span[j] = 1.0 - done[j]
-            _piece_quadratures(j, 1.0, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap,
-                               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c,
-                               e_end, q)
-            for c in range(K):
-                e[c, j] = e_end[c]
-            for k in range(4):
-                total[k] += q[k]
+            _add_piece(j, 1.0, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
+                       log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total)
         for k in range(4):
             q_out[k, j] = total[k]
     e_out[:, :] = e

@@ -213,9 +213,7 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
     kernels = _kernels()
     m, e, tau, G = _problems(e0, branches)
     ones = np.ones(m)
-    leaking = np.full(m, leakage is not None)
-    sigma_0, field_scale = ((ones, ones) if leakage is None else
-                            (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
+    leaking, sigma_0, field_scale = _leaking(leakage, m)
     roots, rows = np.empty(m), np.zeros(m, np.int64)
     kernels.step_roots(kernels.SLACK if kind == "slack" else kernels.LEAVE, u0 * ones, span * ones, dt * ones,
                        np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e,
@@ -224,6 +222,14 @@ def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, bra
                        np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows,
                        float(tie))
     return roots, rows
+
+
+def _leaking(leakage, m: int):
+    """(whether each problem leaks, its sigma_0 and its field scale; ones without leakage)."""
+    ones = np.ones(m)
+    if leakage is None:
+        return np.zeros(m, bool), ones, ones
+    return np.ones(m, bool), leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones
 
 
 def _problems(e0, branches):
@@ -262,9 +268,7 @@ def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branch
     kernels = _kernels()
     m, e, tau, G = _problems(e0, branches)
     ones = np.ones(m)
-    leaking = np.full(m, leakage is not None)
-    sigma_0, field_scale = ((ones, ones) if leakage is None else
-                            (leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones))
+    leaking, sigma_0, field_scale = _leaking(leakage, m)
     e_out, q, cap_out = np.empty_like(e), np.empty((4, m)), np.empty(m)
     modes = np.ones(m, np.int64)
     kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
