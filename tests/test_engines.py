@@ -568,3 +568,38 @@ def test_the_compiled_edge_leaves_its_mode_where_the_numpy_edge_does():
         expected = _Edge._leave(v, mode)
     got = np.array([compiled._leave(np.ascontiguousarray(v[:, j]), mode[j], TIE_RTOL) for j in range(n)])
     np.testing.assert_array_equal(got, expected)
+
+
+def test_a_curve_falling_steeply_through_the_cap_to_no_charge_is_taken_alike():
+    """A pure-shear strip whose transverse tension curve falls through the charge held and on to zero within one
+    step: the corner search's tolerance in time is coarser in level than the tie allowance, so the next piece starts
+    past the crossing (core.roots.find_root(past=True)), not on either side of it by the rounding (before: the mode
+    flip-flopped until the corners ran out, and the engines' leakage differed by 1.5e-5). Two-term Ogden films near
+    their limits, high leakage on some (a scenario of the review's random search)."""
+    from degcli.core.materials import Hyperelastic
+
+    n, seed = 8, 1509
+    membrane, spec = deg.load(EXAMPLE).batch(n)
+    membrane = replace(membrane, loading=PureShear(np.random.default_rng(seed).uniform(1.0, 3.0, n)))
+    rng = np.random.default_rng(seed)
+    membrane = replace(membrane, material=Hyperelastic("ogden", {
+        "mu": np.stack([rng.uniform(10e3, 30e3, n), rng.uniform(0.1, 10, n)], 1),
+        "alpha": np.stack([rng.uniform(1.2, 2.5, n), rng.uniform(4, 7, n)], 1)}))
+    lk = membrane.leakage
+    sigma = np.where(rng.random(n) < 0.5, lk.sigma_0_S_per_m * rng.choice([1, 30, 1000, 1e5], n), 0.0)
+    membrane = replace(membrane, leakage=Leakage(sigma * np.ones(n), lk.field_scale_V_per_m * np.ones(n)))
+    lam_m = rng.uniform(2.6, 5.5, n)
+    spec = replace(spec, frequency_Hz=rng.choice([0.05, 0.3, 1.0, 3.0, 10.0], n) * rng.uniform(0.8, 1.2, n),
+                   lambda_m=lam_m, lambda_min=np.minimum(rng.uniform(1.1, 2.6, n), lam_m - 0.3),
+                   phi_in_V=np.exp(rng.uniform(np.log(300), np.log(12000), n)), force_control=rng.random(n) < 0.4,
+                   min_stress_Pa=rng.choice([0.0, 2e3, 1e4], n),
+                   phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan),
+                   breakdown_safety=rng.choice([1.0, 1.5, 3.0], n), cosine_profile=rng.random(n) < 0.5,
+                   stretch_fraction=rng.choice([0.02, 0.2, 0.5, 0.8, 0.98], n))
+    runs = {}
+    for name in engines.ENGINES:
+        with engines.using(name), np.errstate(all="ignore"):
+            runs[name] = rate_shapes()["seed"].run(membrane, spec, steps=40)
+    a, b = runs["numpy"], runs["compiled"]
+    for key in ("leakage_J", "viscous_J", "harvested_J"):
+        _close(getattr(a, key), getattr(b, key), key)

@@ -496,7 +496,7 @@ def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, si
           lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
     """The root in [0, 1] of :func:`_piece`'s value for problem j, bracketed by its values f_a and f_b at 0 and 1,
     by Chandrupatla's method as ``core.roots.find_root`` takes it (its steps, its tolerance xtol, its end where an
-    end is a zero)."""
+    end is a zero; for the edge's LEAVE, ``past``: the end of the last bracket past the crossing)."""
     a, b = 0.0, 1.0
     root = a if abs(f_a) <= abs(f_b) else b
     if f_a == 0 or f_b == 0:
@@ -513,7 +513,7 @@ def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, si
             b, f_b = a, f_a
         a, f_a = xt, f_t
         xm, fm = (a, f_a) if abs(f_a) < abs(f_b) else (b, f_b)
-        root = xm
+        root = (a if f_a <= 0 else b) if kind == LEAVE else xm
         tol = 2.0 * _EPS * abs(xm) + xtol
         tlim = tol / abs(b - c)
         if tlim > 0.5 or fm == 0 or not np.isfinite(tlim):

@@ -736,8 +736,10 @@ class _Edge:
                 held = g0 > 0
                 if held.any():
                     at = sel[held]
+                    # (past the crossing: the edge has left its mode where the next piece starts, which the
+                    # level it meets, within the tie allowance of the one it left, then holds)
                     frac[at] = find_root(lambda x, j: self._leave(levels(x, at[j]), mode[at[j]]), np.zeros(at.size),
-                                         np.ones(at.size), fa=g0[held], fb=g1[at], xtol=1e-10)
+                                         np.ones(at.size), fa=g0[held], fb=g1[at], xtol=1e-10, past=True)
             e, q = self.step(start, e, frac * rest, cap)
             total = q if total is None else tuple(a + b for a, b in zip(total, q))
             v = levels(frac, np.arange(n), e)

@@ -16,7 +16,7 @@ import numpy as np
 _EPS = np.finfo(float).eps
 
 
-def find_root(f, a, b, fa=None, fb=None, xtol=1e-13, maxiter=100):
+def find_root(f, a, b, fa=None, fb=None, xtol=1e-13, maxiter=100, past=False):
     """Roots of ``f(x, idx)`` bracketed by ``[a, b]``, for arrays of problems.
 
     f: callable ``f(x, idx) -> array``, evaluating problem(s) ``idx`` (integer indices
@@ -24,6 +24,8 @@ def find_root(f, a, b, fa=None, fb=None, xtol=1e-13, maxiter=100):
     a, b: bracket ends (arrays, shape (n,)).
     fa, fb: f at the ends, when already known.
     xtol: absolute tolerance in x [same unit as x].
+    past: return the end of the last bracket where f <= 0 (the first point found past a
+       crossing from f > 0), not the end where |f| is least.
 
     Returns the roots, shape (n,). Where an end is an exact zero it is returned.
     """
@@ -58,7 +60,7 @@ def find_root(f, a, b, fa=None, fb=None, xtol=1e-13, maxiter=100):
         use_a = np.abs(fa) < np.abs(fb)
         xm = np.where(use_a, a, b)
         fm = np.where(use_a, fa, fb)
-        root[active] = xm
+        root[active] = np.where(fa <= 0, a, b) if past else xm
         tol = 2.0 * _EPS * np.abs(xm) + xtol
         with np.errstate(divide="ignore", invalid="ignore"):
             tlim = tol / np.abs(b - c)
