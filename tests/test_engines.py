@@ -463,8 +463,7 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
                    phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan))
     runs, searched = {}, []
     found, split = rate.roots_in_steps, rate.split_steps_compiled
-    monkeypatch.setattr(rate, "roots_in_steps",
-                        lambda kind, *a, **k: searched.append((name, kind)) or found(kind, *a, **k))
+    monkeypatch.setattr(rate, "roots_in_steps", lambda *a, **k: searched.append((name, "slack")) or found(*a, **k))
     monkeypatch.setattr(rate, "split_steps_compiled",
                         lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
     for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):

@@ -410,6 +410,35 @@ def _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, E):
 
 
 @njit(**_KERNEL)
+def _branch_state(paired, j, G, tau, l1, l2, lam, ez):
+    """The branches' stresses along 1 and 2 [Pa] and their dissipation rate [W/m^3] for problem j at ln lambda1 l1,
+    ln lambda2 l2 (paired branches) and stretch lam, the viscous stretches ez (K,), as viscoelastic.Branches and
+    PlanarBranches form them."""
+    s1 = 0.0
+    s2 = 0.0
+    visc = 0.0
+    if paired:
+        N = ez.shape[0] // 2
+        for b in range(N):
+            x1 = vexp(2.0 * (l1 - ez[b]))
+            x2 = vexp(2.0 * (l2 - ez[N + b]))
+            x3 = 1.0 / (x1 * x2)
+            s1 += G[b, j] * (x1 - x3)
+            s2 += G[b, j] * (x2 - x3)
+            mean = (x1 + x2 + x3) / 3.0
+            visc += G[b, j] / (2.0 * tau[b, j]) * ((x1 - mean) ** 2 + (x2 - mean) ** 2 + (x3 - mean) ** 2)
+        return s1 / lam, s2 / vexp(l2), visc
+    for b in range(ez.shape[0]):
+        xx = vexp(l1 - ez[b])
+        x2 = xx * xx
+        d = x2 - 1.0 / (x2 * x2)
+        s1 += G[b, j] * d
+        visc += G[b, j] * (d * d) / (3.0 * tau[b, j])
+    s1 = s1 / lam
+    return s1, s1, visc
+
+
+@njit(**_KERNEL)
 def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
            log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
     """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
@@ -417,30 +446,11 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
     curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
     curve's row)."""
     K = e0.shape[0]
-    N = K // 2 if paired else K
     L1, L2, ends, h = _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, np.empty((0, _S, K, 1)))
     u1 = u0[j] + x * span[j]
-    lam = _series(lam_c[:, j], u1)
-    l1 = _series(log1_c[:, j], u1)
-    s1 = 0.0
-    s2 = 0.0
-    if paired:
-        l2 = _series(log2_c[:, j], u1)
-        for i in range(N):
-            x1 = vexp(2.0 * (l1 - ends[1, i, 0]))
-            x2 = vexp(2.0 * (l2 - ends[1, N + i, 0]))
-            x3 = 1.0 / (x1 * x2)
-            s1 += G[i, j] * (x1 - x3)
-            s2 += G[i, j] * (x2 - x3)
-        s1 = s1 / lam
-        s2 = s2 / vexp(l2)
-    else:
-        for i in range(N):
-            xx = vexp(l1 - ends[1, i, 0])
-            x2 = xx * xx
-            s1 += G[i, j] * (x2 - 1.0 / (x2 * x2))
-        s1 = s1 / lam
-        s2 = s1
+    l2 = _series(log2_c[:, j], u1) if paired else 0.0
+    s1, s2, _ = _branch_state(paired, j, G, tau, _series(log1_c[:, j], u1), l2, _series(lam_c[:, j], u1),
+                              ends[1, :, 0])
     R = c0.shape[0]
     v[0] = cap[j]
     for r in range(R):
@@ -531,17 +541,19 @@ def _root(kind, j, f_a, f_b, xtol, u0, span, dt, e0, paired, tau, G, leaking, si
 
 
 @njit(**_KERNEL)
-def step_roots(kind, u0, span, dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode,
-               lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, roots, rows, tie):
-    """:func:`_root` of every problem j (columns), into roots, and the lowest curve's row there into rows."""
-    m = u0.shape[0]
+def step_roots(dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, lam_c, log1_c, log2_c,
+               areal_c, c0, c1, c2, form, roots, rows):
+    """:func:`_root` of an open circuit's least slack over the whole step of every problem j (columns), into roots,
+    and the lowest curve's row there into rows."""
+    m = dt.shape[0]
+    u0, span, cap, mode = np.zeros(m), np.ones(m), np.zeros(m), np.zeros(m, np.int64)
     v = np.empty(c0.shape[0] + 1)
     for j in range(m):
-        root = _root(kind, j, fa[j], fb[j], xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps,
-                     D0, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
+        root = _root(SLACK, j, fa[j], fb[j], xtol, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale,
+                     eps, D0, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, 0.0)
         roots[j] = root
-        rows[j] = _piece(kind, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
-                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[1]
+        rows[j] = _piece(SLACK, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
+                         mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, 0.0)[1]
 
 
 # --- the periodic steady state ----------------------------------------------------------------------------
@@ -646,7 +658,6 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
     term), by the method's weights. Along the step: the stretch rate lamdot_c, the film's work stress W' at no
     charge work_c, D^2's factor in it (and in the flow term) charge_c = a' / (eps a^3), and lambda2' dl2_c."""
     K = e0.shape[0]
-    N = K // 2 if paired else K
     E = np.empty((1, _S, K, 1))
     L1, L2, ends, h = _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, E)
     for c in range(K):
@@ -655,36 +666,11 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
     acc = np.zeros(4)
     for i in range(_S):
         u = u0[j] + _C[i] * (x * span[j])
-        lam = _series(lam_c[:, j], u)
-        l1 = L1[0, i, 0]
-        s1 = 0.0
-        s2 = 0.0
-        visc = 0.0
-        if paired:
-            l2 = L2[0, i, 0]
-            for b in range(N):
-                x1 = vexp(2.0 * (l1 - E[0, i, b, 0]))
-                x2 = vexp(2.0 * (l2 - E[0, i, N + b, 0]))
-                x3 = 1.0 / (x1 * x2)
-                s1 += G[b, j] * (x1 - x3)
-                s2 += G[b, j] * (x2 - x3)
-                mean = (x1 + x2 + x3) / 3.0
-                visc += G[b, j] / (2.0 * tau[b, j]) * ((x1 - mean) ** 2 + (x2 - mean) ** 2 + (x3 - mean) ** 2)
-            s1 = s1 / lam
-            s2 = s2 / vexp(l2)
-        else:
-            for b in range(N):
-                xx = vexp(l1 - E[0, i, b, 0])
-                x2 = xx * xx
-                d = x2 - 1.0 / (x2 * x2)
-                s1 += G[b, j] * d
-                visc += G[b, j] * (d * d) / (3.0 * tau[b, j])
-            s1 = s1 / lam
-            s2 = s1
+        s1, s2, visc = _branch_state(paired, j, G, tau, L1[0, i, 0], L2[0, i, 0], _series(lam_c[:, j], u),
+                                     E[0, i, :, 0])
         low = cap[j]
         for r in range(R):
-            c_r = _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u, s1, s2)
-            low = c_r if (c_r < low or c_r != c_r) and low == low else low
+            low = _lower(low, _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u, s1, s2))
         D = np.sqrt(max(low, 0.0)) if low == low else low
         D2 = D * D
         rate = _series(lamdot_c[:, j], u)
@@ -736,15 +722,13 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
         total = np.zeros(4)
         for _ in range(corners + 1):
             span[j] = 1.0 - done[j]
-            _piece(LEAVE, j, 1.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
-                   log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
-            g1 = _leave(v, mode[j], tie)
+            g1 = _piece(LEAVE, j, 1.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
+                        lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[0]
             turn = mode[j] != mode1[j] and g1 < 0 and span[j] * t_dt[j] > 0
             frac = 1.0
             if turn:
-                _piece(LEAVE, j, 0.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
-                       lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
-                g0 = _leave(v, mode[j], tie)
+                g0 = _piece(LEAVE, j, 0.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap,
+                            mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[0]
                 if g0 > 0:  # (else left at its start already: the corner is there, nothing to search)
                     frac = _root(LEAVE, j, g0, g1, 1e-10, done, span, t_dt, e, paired, tau, G, held, none, none, none,
                                  none, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
@@ -756,7 +740,7 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
                        log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total)
             low = v[_first_lowest(v)]
             level = max(low, 0.0) if low == low else low
-            cap[j] = level if (level < cap[j] or level != level) and cap[j] == cap[j] else cap[j]
+            cap[j] = _lower(cap[j], level)
             if turn:  # the mode after the corner: the level it met, or no charge
                 md = mode[j]
                 on = md if md < R else R

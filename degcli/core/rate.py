@@ -549,7 +549,7 @@ def _event_roots(membrane, branches, leakage, bounds, ramp, t, dt, e0, D0, fa, f
         every = J.size == np.size(t)
         eps = membrane.permittivity_F_per_m * np.ones(np.size(t))
         theta[found], k[found] = roots_in_steps(
-            "slack", series if every else series.take(J), 0.0, 1.0, dt[J], fa[found], fb[found], 1e-12, e0[J],
+            series if every else series.take(J), dt[J], fa[found], fb[found], 1e-12, e0[J],
             branches if every else branches.take(J), leakage if leakage is None or every else leakage.take(J), eps[J],
             D0[J])
     return found, theta, k

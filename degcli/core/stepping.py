@@ -154,9 +154,8 @@ def _step_numpy(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, loading, se
 def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages, values):
     """The compiled engine's leg; lam: the driven stretch at the stage times (steps, stages, n)."""
     kernels = _kernels()
-    e = np.asarray(e0, float)
-    n, K = e.shape
-    eT = np.ascontiguousarray(e.T)  # the kernels are component-major: designs innermost, in lanes
+    n, eT, tau, G = _problems(e0, branches)  # (component-major: designs innermost, in lanes)
+    K = eT.shape[0]
     dt = np.asarray(dt, float) * np.ones(n)
     keep = steps if stages else 0
     E = np.empty((keep, len(C), K, n))
@@ -165,15 +164,12 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
     stage_values = None
     if K and branches.paired:
         log1, log2 = branches.drive_logs(lam)
-        tau = np.ascontiguousarray((branches.relaxation_times_s * np.ones((n, K // 2))).T)
         kernels.paired_flow(np.ascontiguousarray(log1), np.ascontiguousarray(log2), tau, eT, dt, E, e_ends)
         if values:
             stage_values = branches.state_values(lam, E.transpose(0, 1, 3, 2))
     elif K:
         SB, VB = (np.empty((steps if values else 0, len(C), n)) for _ in range(2))
-        kernels.flow(np.ascontiguousarray(np.log(lam)), np.ascontiguousarray((branches.relaxation_times_s * np.ones((n, K))).T),
-                     np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((n, K))).T), eT, dt, bool(sensitivity), E,
-                     e_ends, de, SB, VB)
+        kernels.flow(np.ascontiguousarray(np.log(lam)), tau, G, eT, dt, bool(sensitivity), E, e_ends, de, SB, VB)
         if values:
             s_br = SB / lam
             stage_values = (s_br, s_br, VB)
@@ -186,8 +182,8 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
         areal = loading.areal_stretch(lam)
         Dst = np.empty((keep, len(C), n))
         D_ends = np.empty((steps + 1, n))
-        kernels.leak(np.ascontiguousarray(areal), leakage.sigma_0_S_per_m * np.ones(n),
-                     leakage.field_scale_V_per_m * np.ones(n), np.asarray(eps, float) * np.ones(n),
+        _, sigma_0, field_scale = _leaking(leakage, n)
+        kernels.leak(np.ascontiguousarray(areal), sigma_0, field_scale, np.asarray(eps, float) * np.ones(n),
                      np.asarray(D0, float) * np.ones(n), dt, Dst, D_ends)
     sens = de.T if sensitivity and K and not branches.paired else None
     return Trajectory(E.transpose(0, 1, 3, 2) if stages else None, Dst if stages else None,
@@ -198,29 +194,25 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
 
 
 def compiled_engine() -> bool:
-    """Whether the compiled engine steps now (it also finds roots inside steps, :func:`roots_in_steps`)."""
+    """Whether the compiled engine steps now (it also finds the roots inside steps: :func:`roots_in_steps`,
+    :func:`split_steps_compiled`)."""
     return engine() == "compiled"
 
 
-def roots_in_steps(kind: str, series, u0, span, dt, fa, fb, xtol: float, e0, branches, leakage=None, eps=None, D0=None,
-                   cap=None, mode=None, tie: float = 0.0):
-    """The compiled engine's roots inside steps, one per design of ``series`` (a ``core.rate.StepSeries`` of the
-    designs' steps, each dt long): in x in [0, 1] over the piece of the step from the fraction u0 over span, of
-    ``"slack"`` (an open circuit's least slack, the charge D0 leaking where ``leakage``) or ``"leave"`` (how far
-    the edge at the charge cap is from leaving its mode, another level within ``tie`` of it, relative, not taking
-    over), bracketed by their values fa and fb at 0 and 1, to xtol, with the viscous stretches e0 (n, components)
-    at the piece's start. Returns (the roots, the lowest curve's row at each)."""
+def roots_in_steps(series, dt, fa, fb, xtol: float, e0, branches, leakage, eps, D0):
+    """The compiled engine's open-circuit events inside steps, one per design of ``series`` (a
+    ``core.rate.StepSeries`` of the designs' steps, each dt long): the fraction x in [0, 1] of the step where the
+    least slack (the charge D0 leaking where ``leakage``) is zero, bracketed by its values fa and fb at 0 and 1, to
+    xtol, with the viscous stretches e0 (n, components) at the step's start. Returns (the roots, the lowest curve's
+    row at each)."""
     kernels = _kernels()
     m, e, tau, G = _problems(e0, branches)
     ones = np.ones(m)
     leaking, sigma_0, field_scale = _leaking(leakage, m)
     roots, rows = np.empty(m), np.zeros(m, np.int64)
-    kernels.step_roots(kernels.SLACK if kind == "slack" else kernels.LEAVE, u0 * ones, span * ones, dt * ones,
-                       np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e,
-                       bool(branches.paired), tau, G, leaking, sigma_0, field_scale, (1.0 if eps is None else eps) * ones,
-                       (0.0 if D0 is None else D0) * ones, (0.0 if cap is None else cap) * ones,
-                       np.zeros(m, np.int64) + (0 if mode is None else mode), *series.kernel_arrays(), roots, rows,
-                       float(tie))
+    kernels.step_roots(dt * ones, np.asarray(fa, float) * ones, np.asarray(fb, float) * ones, float(xtol), e,
+                       bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones, D0 * ones,
+                       *series.kernel_arrays(), roots, rows)
     return roots, rows
 
 
@@ -272,6 +264,7 @@ def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branch
     e_out, q, cap_out = np.empty_like(e), np.empty((4, m)), np.empty(m)
     modes = np.ones(m, np.int64)
     kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
-                        np.asarray(mode0, np.int64) * modes, np.asarray(mode1, np.int64) * modes, int(corners), bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
+                        np.asarray(mode0, np.int64) * modes, np.asarray(mode1, np.int64) * modes, int(corners),
+                        bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
                         *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out, float(tie))
     return e_out.T.copy(), tuple(q), cap_out
