@@ -239,16 +239,19 @@ def test_unphysical_inputs_are_nan_by_either_engine_never_an_exception():
     assert np.isfinite(legs["compiled"].e_ends[-1, 2]).all()
 
 
-@pytest.mark.parametrize("engine, imported", [("numpy", "False"), ("", "True")])
-def test_the_numpy_engine_runs_in_time_without_numba(engine, imported):
-    """The fallback needs no compiler: with DEG_ENGINE=numpy a cycle in time never imports numba (as where the
-    extra is absent); unchosen, numba is installed here, and the compiled engine runs."""
+@pytest.mark.parametrize("engine, compiled_ran", [("numpy", "False"), ("", "True")])
+def test_the_numpy_engine_runs_in_time_without_numba(engine, compiled_ran):
+    """The fallback needs no compiler: with DEG_ENGINE=numpy a cycle in time never imports numba nor loads the
+    compiled kernels (as where the extra is absent); unchosen, numba is installed here, and the compiled engine
+    runs (on the kernels built ahead of time, which need no numba: test_prebuilt)."""
     code = ("import sys; from typer.testing import CliRunner; from degcli.cli.main import app; "
+            "from degcli.core import prebuilt; "
             f"r = CliRunner().invoke(app, ['cycle', 'run', {str(EXAMPLE)!r}, '--no-plot', '--json']); "
-            "assert r.exit_code == 0, r.output; print('numba' in sys.modules)")
+            "assert r.exit_code == 0, r.output; print('numba' in sys.modules, prebuilt._loaded is not None)")
     env = {**{k: v for k, v in os.environ.items() if k != "DEG_ENGINE"}, **({"DEG_ENGINE": engine} if engine else {})}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
-    assert proc.stdout.strip() == imported
+    numba_imported, ran = proc.stdout.split()
+    assert ran == compiled_ran and (numba_imported == "False" or compiled_ran == "True")
 
 
 def test_the_engine_benchmark_runs_small(capsys, monkeypatch):

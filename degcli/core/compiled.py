@@ -567,9 +567,9 @@ def _cycle_map(logs, tau, G, dts, e, P, dP, ends, none_E, none_S):
     y = e.copy()
     dP[:, :] = 1.0
     d = np.ones((K, n))
-    for r in range(len(logs)):
+    for r in range(logs.shape[0]):
         flow(logs[r], tau, G, y, dts[r], True, none_E, ends[r], d, none_S, none_S)
-        y = ends[r][-1].copy()
+        y = ends[r, -1].copy()
         for c in range(K):
             for j in range(n):
                 dP[c, j] = dP[c, j] * d[c, j]
@@ -599,9 +599,10 @@ def steady_state(logs, tau, G, dts, e0, tol, newton_iterations, repetitions, e, 
     exact derivative from e0 (a wild step held to 1 in ln xi; a step that is not finite replaced by P), then plain
     repetition, until every design's largest change over a cycle is below tol. Component-major arrays (K, n);
     writes the steady state into e, whether found, the last change and the contraction dP; returns (the
-    iterations, 1 where repetition was needed)."""
+    iterations, 1 where repetition was needed). logs (ramps, steps, stages, n), dts (ramps, n): every ramp of
+    the cycle takes the same number of steps."""
     K, n = e0.shape
-    ends = [np.empty((logs[r].shape[0] + 1, K, n)) for r in range(len(logs))]
+    ends = np.empty((logs.shape[0], logs.shape[1] + 1, K, n))
     none_E, none_S = np.empty((0, _S, K, n)), np.empty((0, _S, n))
     x = e0.copy()
     P, dP = np.empty((K, n)), np.empty((K, n))
@@ -762,3 +763,4 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
             q_out[k, j] = total[k]
     e_out[:, :] = e
     cap_out[:] = cap
+

@@ -28,9 +28,10 @@ from .integrate import C, sdirk_step
 from .viscoelastic import branch_flow
 
 def _kernels():
-    from . import compiled
+    """The compiled engine's kernels: built ahead of time where they can be, else numba's (``core.prebuilt``)."""
+    from . import prebuilt
 
-    return compiled
+    return prebuilt.kernels()
 
 
 # --- the systems the numpy engine steps ------------------------------------------------------
@@ -243,8 +244,8 @@ def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_ite
     K = eT.shape[0]
     out, contraction = np.empty((K, m)), np.empty((K, m))
     found, change = np.zeros(m, bool), np.empty(m)
-    logs = tuple(np.ascontiguousarray(np.log(lam)) for lam in ramp_stretch)
-    it, repeated = kernels.steady_state(logs, tau, G, tuple(np.asarray(dt, float) * np.ones(m) for dt in dts), eT,
+    logs = np.log(np.stack(ramp_stretch))
+    it, repeated = kernels.steady_state(logs, tau, G, np.stack([np.asarray(dt, float) * np.ones(m) for dt in dts]), eT,
                                         float(tol), int(newton_iterations), int(repetitions), out, found, change,
                                         contraction)
     return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)
