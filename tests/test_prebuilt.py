@@ -14,7 +14,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import degcli as deg
 from degcli.core import engines, prebuilt
 from degcli.core.cycles import rate_shapes
 
