@@ -4,8 +4,8 @@ Chosen by :func:`using` (innermost block), else the environment's ``DEG_ENGINE``
 is installed. The choice never depends on the work at hand or on what ran before: the same batch gives
 the same numbers, bit for bit, however often and in whatever order it runs (the engines agree to 1e-10,
 not to the bit; and Newton's iteration runs until a whole batch has converged, so a design's last bits
-can depend on the designs beside it). The compiled engine's start-up, about 0.8 s a process (importing numba, and the
-scipy.linalg it imports to check for BLAS, then loading the cached kernels), is paid once. Reading the
+can depend on the designs beside it). The compiled engine's kernels are built ahead of time once a machine
+(``core.prebuilt``): a process loads them in about 2 ms, without importing numba (about 0.6 s otherwise). Reading the
 choice imports neither numpy nor numba, so the command line checks ``DEG_ENGINE`` before anything else.
 """
 
