@@ -99,7 +99,7 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
     for what, (bad, message) in wrong.items():
         with pytest.raises(TypeError, match=message.replace("(", r"\(").replace(")", r"\)")):
             extension.leak(bad, one, one, one, one, one * 0.01, Dst, D_ends)
-    with pytest.raises(TypeError, match="leak: 8 arguments, got 7"):
+    with pytest.raises(TypeError, match=r"leak\(\) missing 1 required positional argument: 'a7'"):
         extension.leak(areal, one, one, one, one, one * 0.01, Dst)
     e = np.zeros((1, m))
     with pytest.raises(TypeError, match="flow: argument 5 must be a bool, got int"):

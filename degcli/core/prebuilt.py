@@ -229,24 +229,28 @@ class Guarded:
 
 
 def _guard(entry: str, function, args):
-    arrays = tuple((i, _DTYPES[a.split("[")[0]], int(a[-2])) for i, a in enumerate(args) if "[" in a)
-    scalars = tuple((i, _SCALARS[a]) for i, a in enumerate(args) if "[" not in a)
-    arity = len(args)
+    """``function`` behind a check of each argument against its spec in ``args`` (written out, one test an
+    argument: a loop over the specs costs several times as much)."""
+    names = [f"a{i}" for i in range(len(args))]
+    lines = [f"def {entry}({', '.join(names)}):"]
+    for i, a in enumerate(args):
+        kind, _, ndim = a.partition("[")
+        if ndim:
+            lines.append(f"    if not (type(a{i}) is ndarray and a{i}.ndim == {ndim[:-1]} and (a{i}.dtype is {kind} "
+                         f"or a{i}.dtype == {kind}) and a{i}.flags.c_contiguous):")
+        else:
+            lines.append(f"    if type(a{i}) is not {_SCALARS[kind].__name__}:")
+        lines.append(f"        refuse({i}, {a!r}, a{i})")
+    lines.append(f"    return function({', '.join(names)})")
 
-    def call(*values):
-        if len(values) != arity:
-            raise TypeError(f"{entry}: {arity} arguments, got {len(values)}")
-        for i, dtype, ndim in arrays:
-            a = values[i]
-            if not (type(a) is np.ndarray and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous):
-                raise TypeError(f"{entry}: argument {i} must be a C-contiguous {ndim}-d {dtype} array, got {_kind(a)}")
-        for i, kind in scalars:
-            if type(values[i]) is not kind:
-                raise TypeError(f"{entry}: argument {i} must be a {kind.__name__}, got {type(values[i]).__name__}")
-        return function(*values)
+    def refuse(i, spec, value):
+        kind, _, ndim = spec.partition("[")
+        wanted = f"a C-contiguous {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim else f"a {_SCALARS[kind].__name__}"
+        raise TypeError(f"{entry}: argument {i} must be {wanted}, got {_kind(value)}")
 
-    call.__name__ = entry
-    return call
+    namespace = {"ndarray": np.ndarray, "function": function, "refuse": refuse, **_DTYPES}
+    exec("\n".join(lines), namespace)  # noqa: S102 (a fixed template of the table's specs)
+    return namespace[entry]
 
 
 def _kind(a) -> str:
