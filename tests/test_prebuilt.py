@@ -107,7 +107,7 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
                        np.ones((1, m)), np.empty((0, 5, m)), np.empty((0, 5, m)))
 
 
-def test_where_the_build_fails_numbas_kernels_run_and_it_is_not_retried(tmp_path, monkeypatch):
+def test_where_the_build_fails_numbas_kernels_run_and_it_is_not_retried(tmp_path, monkeypatch, caplog):
     from degcli.core import compiled
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
@@ -119,9 +119,11 @@ def test_where_the_build_fails_numbas_kernels_run_and_it_is_not_retried(tmp_path
 
     monkeypatch.setattr(prebuilt, "build", no_compiler)
     monkeypatch.setattr(prebuilt, "_loaded", None)
-    with pytest.warns(RuntimeWarning, match=r"could not be built ahead of time \(RuntimeError: no C compiler\); numba "
-                                            "compiles them in each process instead"):
-        assert prebuilt.kernels() is compiled
+    assert prebuilt.kernels() is compiled
+    building, failing = (r.getMessage() for r in caplog.records)
+    assert building == "deg: building the compiled kernels for this machine, once (about a minute)"
+    assert failing.startswith("deg: the compiled kernels could not be built ahead of time (RuntimeError: no C "
+                              "compiler); numba compiles them in each process instead (recorded in ")
     failed = tmp_path / "degcli" / (prebuilt.module_name() + ".failed")
     assert failed.read_text() == "RuntimeError: no C compiler\n" and len(calls) == 1
     monkeypatch.setattr(prebuilt, "_loaded", None)

@@ -147,19 +147,26 @@ def _build_once(path: Path, failed: Path) -> None:
             pass
         if path.exists() or failed.exists():
             return
+        log = _log()
+        log.warning("deg: building the compiled kernels for this machine, once (about a minute)")
         try:
             build(path)
         except Exception as exc:  # noqa: BLE001 (any failure of the toolchain: numba's kernels instead)
             failed.write_text(f"{type(exc).__name__}: {exc}\n")
-            import warnings
-
-            warnings.warn(f"the compiled kernels could not be built ahead of time ({type(exc).__name__}: {exc}); "
-                          f"numba compiles them in each process instead (recorded in {failed})", RuntimeWarning,
-                          stacklevel=4)
+            log.warning(f"deg: the compiled kernels could not be built ahead of time ({type(exc).__name__}: {exc}); "
+                        f"numba compiles them in each process instead (recorded in {failed})")
             return
         for old in path.parent.glob("_deg_kernels_*"):  # (builds from other sources, other installations)
             if not old.name.startswith(path.name.split(".")[0]):
                 old.unlink(missing_ok=True)
+
+
+def _log():
+    """The notices of a build (a minute's wait, or numba's kernels instead): logging's, on stderr unless the
+    application routes them (a warning, so they show without any logging set up)."""
+    import logging
+
+    return logging.getLogger(__name__)
 
 
 def build(path: Path) -> None:
