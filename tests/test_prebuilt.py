@@ -4,8 +4,11 @@ guarded against arguments they were not built for, and numba's kernels wherever 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
+import threading
+import time
 import zlib
 from dataclasses import replace
 from pathlib import Path
@@ -23,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
 sys.path.insert(0, str(Path(__file__).parent))
 from test_engines import _outputs, _random_batch  # noqa: E402
+
+LOAD = prebuilt._load  # (the stand-in builds replace it)
 
 
 @pytest.fixture
@@ -90,11 +95,13 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
     extension.leak(areal, one, one, one, one, one * 0.01, Dst, D_ends)
     assert np.all(np.isfinite(D_ends))
     wrong = {
-        "not C-contiguous": (np.ones((4, 5, 2 * m))[:, :, ::2], "argument 0 must be a C-contiguous 3-d float64 array, "
-                                                                "got a 3-d float64 array (not C-contiguous)"),
+        "not C-contiguous": (np.ones((4, 5, 2 * m))[:, :, ::2], "argument 0 must be a C-contiguous, writable 3-d "
+                                                                "float64 array, got a 3-d float64 array (not C-contiguous)"),
         "float32": (areal.astype(np.float32), "got a 3-d float32 array"),
         "2-d": (areal[0], "got a 2-d float64 array"),
         "a list": (areal.tolist(), "got list"),
+        "read-only": (_read_only(areal), "got a 3-d float64 array (read-only)"),
+        "a subclass": (areal.view(np.memmap), "got a 3-d float64 memmap"),
     }
     for what, (bad, message) in wrong.items():
         with pytest.raises(TypeError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -107,65 +114,139 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
                        np.ones((1, m)), np.empty((0, 5, m)), np.empty((0, 5, m)))
 
 
-def test_where_the_build_fails_numbas_kernels_run_and_it_is_not_retried(tmp_path, monkeypatch, caplog):
-    from degcli.core import compiled
-
+def _fake_builds(monkeypatch, tmp_path, status=0, why=""):
+    """A cache in tmp_path whose builds are stand-ins: each writes a file (status 0) or fails with ``status``."""
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    monkeypatch.setattr(prebuilt, "_load", lambda path: SimpleNamespace(**dict.fromkeys(prebuilt.ENTRY_POINTS, print)))
     calls = []
 
-    def no_compiler(path):
+    def build(path):
         calls.append(path)
-        raise RuntimeError("no C compiler")
+        if status:
+            return status, why
+        path.write_text("built")
+        prebuilt._beside(path, ".ok").write_text(str(path.stat().st_size))
+        return 0, ""
 
-    monkeypatch.setattr(prebuilt, "build", no_compiler)
-    monkeypatch.setattr(prebuilt, "_loaded", None)
+    monkeypatch.setattr(prebuilt, "_build_apart", build)
+    return calls
+
+
+def _read_only(a):
+    a = a.copy()
+    a.flags.writeable = False
+    return a
+
+
+def test_where_the_toolchain_fails_numbas_kernels_run_until_it_changes(tmp_path, monkeypatch, caplog):
+    from degcli.core import compiled
+
+    calls = _fake_builds(monkeypatch, tmp_path, prebuilt.TOOLCHAIN_FAILED, "RuntimeError: no C compiler")
     assert prebuilt.kernels() is compiled
     building, failing = (r.getMessage() for r in caplog.records)
+    failed = prebuilt._beside(prebuilt.extension_path(), ".failed")
     assert building == "deg: building the compiled kernels for this machine, once (about a minute)"
-    assert failing.startswith("deg: the compiled kernels could not be built ahead of time (RuntimeError: no C "
-                              "compiler); numba compiles them in each process instead (recorded in ")
-    failed = tmp_path / "degcli" / (prebuilt.module_name() + ".failed")
-    assert failed.read_text() == "RuntimeError: no C compiler\n" and len(calls) == 1
+    assert failing == ("deg: the compiled kernels could not be built ahead of time (RuntimeError: no C compiler); "
+                       f"numba compiles them in each process instead (recorded in {failed}: delete it to try again)")
+    assert failed.read_text() == f"{prebuilt._toolchain()}\nRuntimeError: no C compiler\n" and len(calls) == 1
     monkeypatch.setattr(prebuilt, "_loaded", None)
     assert prebuilt.kernels() is compiled and len(calls) == 1  # (recorded: not tried again)
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    monkeypatch.setenv("CC", "another-compiler")  # another toolchain: tried again
+    assert prebuilt.kernels() is compiled and len(calls) == 2
 
 
-def test_a_new_build_replaces_the_old_ones_and_waits_for_none(tmp_path, monkeypatch):
-    """A build from other sources (or another installation) is removed when this one is built; the build itself
-    is written where it is named, and a build that exists is loaded, not rebuilt."""
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+@pytest.mark.parametrize("status", [1, -9])
+def test_a_build_that_failed_otherwise_is_tried_again(tmp_path, monkeypatch, caplog, status):
+    """Killed, out of memory, a full disk: not the toolchain's failure, so nothing is recorded."""
+    from degcli.core import compiled
+
+    calls = _fake_builds(monkeypatch, tmp_path, status, "MemoryError: ")
+    assert prebuilt.kernels() is compiled
+    assert caplog.records[-1].getMessage().endswith("(MemoryError: ); numba compiles them in each process instead")
+    assert not prebuilt._beside(prebuilt.extension_path(), ".failed").exists()
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    prebuilt.kernels()
+    assert len(calls) == 2
+
+
+def test_a_build_clears_this_installations_old_builds_and_no_others(tmp_path, monkeypatch):
+    """Builds of this installation from other sources go (their locks stay); another installation's (another
+    Python, another checkout, another numba sharing the folder) stay, as does a build folder in use; one a killed
+    build left an hour ago goes. A build that is there is loaded, not built again."""
+    calls = _fake_builds(monkeypatch, tmp_path)
     directory = tmp_path / "degcli"
     directory.mkdir()
-    stale = [directory / "_deg_kernels_0123.cpython-311-x86_64-linux-gnu.so", directory / "_deg_kernels_0123.failed"]
-    for f in stale:
+    mine, theirs = f"_deg_kernels_{prebuilt.installation()}_", "_deg_kernels_0123456789ab_"
+    suffix = prebuilt.extension_path().name[len(prebuilt.module_name()):]
+    old = [directory / f"{mine}000000000000{end}" for end in (suffix, ".ok", ".failed")]
+    kept = [directory / f"{mine}000000000000.lock"] + [directory / f"{theirs}000000000000{end}" for end in
+                                                         (suffix, ".ok", ".failed", ".lock")]
+    for f in old + kept:
         f.write_text("old")
-    built = []
-    monkeypatch.setattr(prebuilt, "build", lambda path: (built.append(path), path.write_text("new")))
-    monkeypatch.setattr(prebuilt, "_load", lambda path: SimpleNamespace(**dict.fromkeys(prebuilt.ENTRY_POINTS, print)))
+    abandoned, running = directory / ".build-killed", directory / ".build-running"
+    abandoned.mkdir(), running.mkdir()
+    os.utime(abandoned, (0, time.time() - 2 * prebuilt.ABANDONED_S))
     path = prebuilt.extension_path()
     assert path.parent == directory and path.name.startswith(prebuilt.module_name())
-    assert isinstance(prebuilt._prebuilt(), prebuilt.Guarded) and built == [path]
-    assert not any(f.exists() for f in stale) and path.read_text() == "new"
-    prebuilt._prebuilt()
-    assert built == [path]  # (there already)
+    assert isinstance(prebuilt.kernels(), prebuilt.Guarded) and calls == [path]
+    assert not any(f.exists() for f in old) and all(f.exists() for f in kept)
+    assert not abandoned.exists() and running.exists()
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    prebuilt.kernels()
+    assert calls == [path]  # (there already)
+
+
+def test_a_damaged_build_is_built_again_and_one_that_does_not_load_set_aside(tmp_path, monkeypatch, caplog):
+    from degcli.core import compiled
+
+    calls = _fake_builds(monkeypatch, tmp_path)
+    path = prebuilt.extension_path()
+    path.parent.mkdir(parents=True)
+    path.write_text("cut short")
+    prebuilt._beside(path, ".ok").write_text("1127144")  # (the size it was written with)
+    assert isinstance(prebuilt.kernels(), prebuilt.Guarded) and calls == [path]  # incomplete: built again
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    monkeypatch.setattr(prebuilt, "_load", LOAD)
+    assert prebuilt.kernels() is compiled  # a whole file that is no extension: numba's kernels, and set aside
+    assert "do not load" in caplog.records[-1].getMessage() and not prebuilt._complete(path)
 
 
 def test_the_extension_is_named_by_what_it_is_built_from(monkeypatch):
     name = prebuilt.module_name()
-    assert name.startswith("_deg_kernels_") and name == prebuilt.module_name()
+    assert re.fullmatch(r"_deg_kernels_[0-9a-f]{12}_[0-9a-f]{12}", name) and name == prebuilt.module_name()
     monkeypatch.setattr(prebuilt, "_processor", lambda: "another processor")
-    assert prebuilt.module_name() != name
+    assert prebuilt.module_name().rsplit("_", 1)[0] != name.rsplit("_", 1)[0]
     monkeypatch.undo()
     monkeypatch.setattr(prebuilt, "SOURCES", prebuilt.SOURCES[:-1])
-    assert prebuilt.module_name() != name
+    assert prebuilt.module_name().rsplit("_", 1)[0] == name.rsplit("_", 1)[0] and prebuilt.module_name() != name
 
 
-def test_deg_prebuilt_0_chooses_numbas_kernels(monkeypatch):
+@pytest.mark.parametrize("setting", ["DEG_PREBUILT=0", "DEG_PREBUILT=off", "NUMBA_BOUNDSCHECK=1", "NUMBA_OPT=0",
+                                     "NUMBA_DISABLE_JIT=1"])
+def test_numbas_kernels_run_when_chosen_or_numba_is_told_how_to_compile(monkeypatch, setting):
     from degcli.core import compiled
 
-    monkeypatch.setenv("DEG_PREBUILT", "0")
     monkeypatch.setattr(prebuilt, "_loaded", None)
-    assert prebuilt.kernels() is compiled
+    assert prebuilt.wanted()
+    monkeypatch.setenv(*setting.split("="))
+    assert not prebuilt.wanted() and prebuilt.kernels() is compiled
+
+
+def test_the_prebuilt_kernels_release_the_gil(extension):
+    """As numba's kernels (nogil): a thread stepping designs leaves the others running."""
+    m = 4000
+    one = np.ones(m)
+    done, count = threading.Event(), 0
+    worker = threading.Thread(target=lambda: (extension.leak(np.ones((200, 5, m)), one * 3e-14, one * 4e7, one * 4e-11,
+                                                             one * 1e-3, one * 1e-3, np.empty((200, 5, m)),
+                                                             np.empty((201, m))), done.set()))
+    worker.start()
+    while not done.is_set():
+        count += 1
+    worker.join()
+    assert count > 1000  # (holding the GIL, the loop would not run while the kernel does: a few dozen at most)
 
 
 @pytest.mark.parametrize("env, imported", [({}, "False"), ({"DEG_PREBUILT": "0"}, "True")])

@@ -7,22 +7,27 @@ then each cached kernel. That is more than one design in time takes with the num
 runs one cycle was slower compiled. Built ahead of time (numba.pycc) from the same kernels, the entry points
 ``core.stepping`` calls are one extension module that needs numpy alone.
 
-- **Built once per machine**, by the first process that needs the kernels, in place of numba's compilation
-  (which it includes: about a minute from nothing, 10 s more than that compilation alone; seconds where numba's
-  cache is warm). Later processes load it.
+- **Built once**, by the first process that needs the kernels, in a process of its own: with numba's
+  cache empty (numba checks its cache against ``compiled.py`` alone, not the constants it imports) and none of
+  the environment's numba settings, so it is made from the sources on disk as they are. About a minute.
 - **Where numba caches** (``NUMBA_CACHE_DIR``, else beside this file's ``__pycache__`` where it can be written,
-  else the user's cache directory), named by a hash of what it is built from: the kernels' sources, numba's and
-  numpy's installations, the Python and the processor (its instructions are this machine's). A stale build is
-  never loaded; a new one removes the old.
-- **Where it cannot be built** (no C compiler, no setuptools, an unsupported platform) numba's just-in-time
-  kernels run instead, bit for bit the same; why is written beside it, so it is not retried every process.
-  ``DEG_PREBUILT=0`` in the environment chooses numba's kernels outright.
+  else the user's cache directory), named ``_deg_kernels_<installation>_<sources>``: hashes of this package's
+  place, numba's, llvmlite's and numpy's installations, the Python and the processor (its instructions are
+  this machine's), then of the kernels' sources. Builds of other installations sharing the directory are left
+  alone; this one's from older sources are removed. A build is loaded only once complete (its size recorded
+  after it was synced and renamed into place); one that fails to load is set aside, and built again.
+- **Where it cannot be built** (no C compiler, no setuptools) numba's just-in-time kernels run instead, bit
+  for bit the same; why is recorded beside it with the toolchain it was tried with, and tried again only once
+  that changes (or the record is deleted). numba's kernels also run with ``DEG_PREBUILT=0`` in the
+  environment, or any numba setting that changes what it compiles (``NUMBA_DISABLE_JIT``,
+  ``NUMBA_BOUNDSCHECK``, ``NUMBA_OPT``, ...).
 - **Guarded.** An extension's function reads its arguments as the types it was built for, whatever they are
   (a non-contiguous array is misread; a float32 one crashes the process). So each is called through a check of
   every argument against :data:`ENTRY_POINTS` (TypeError naming the argument), as numba's dispatch would.
+- **Without the GIL**, as numba's kernels (``nogil``): threads step designs side by side.
 
-Every entry point is built with one signature, the one ``core.stepping`` calls it with: C-contiguous arrays
-(a test checks the table against what numba compiles in a run).
+Every entry point is built with one signature, the one ``core.stepping`` calls it with: C-contiguous, writable
+arrays (a test checks the table against what numba compiles in a run).
 """
 
 from __future__ import annotations
@@ -32,8 +37,12 @@ import importlib.machinery
 import importlib.util
 import os
 import platform
+import re
+import shutil
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +70,16 @@ ENTRY_POINTS = {
 SOURCES = ("compiled.py", "integrate.py", "prebuilt.py")
 _DTYPES = {"f8": np.dtype(np.float64), "i8": np.dtype(np.int64), "b1": np.dtype(np.bool_)}
 _SCALARS = {"f8": float, "i8": int, "b1": bool}
+
+
+#: numba settings that leave what it compiles as it is (any other NUMBA_* variable: numba's own kernels run)
+NEUTRAL_NUMBA_SETTINGS = frozenset({"NUMBA_CACHE_DIR", "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER",
+                                    "NUMBA_THREADING_LAYER_PRIORITY", "NUMBA_COLOR_SCHEME", "NUMBA_WARNINGS",
+                                    "NUMBA_DISABLE_PERFORMANCE_WARNINGS", "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"})
+#: a build's exit status that says the toolchain failed (recorded); any other failure is tried again next time
+TOOLCHAIN_FAILED = 2
+#: a build directory older than this was left by a build that was killed [s]
+ABANDONED_S = 3600.0
 _loaded = None
 
 
@@ -69,7 +88,7 @@ def kernels():
     where it is built or can be, else ``core.compiled`` itself (numba's). Decided once a process."""
     global _loaded
     if _loaded is None:
-        _loaded = _prebuilt() if os.environ.get("DEG_PREBUILT", "1").strip() != "0" else None
+        _loaded = _prebuilt() if wanted() else None
         if _loaded is None:
             from . import compiled
 
@@ -77,35 +96,58 @@ def kernels():
     return _loaded
 
 
+def wanted() -> bool:
+    """Whether the kernels built ahead of time are to run: not with ``DEG_PREBUILT=0``, nor with a numba setting
+    that changes what numba compiles (those are for numba's kernels)."""
+    if os.environ.get("DEG_PREBUILT", "1").strip().lower() in ("0", "false", "no", "off"):
+        return False
+    return not any(k.startswith("NUMBA_") and k not in NEUTRAL_NUMBA_SETTINGS for k in os.environ)
+
+
 def extension_path() -> Path:
-    """Where this installation's extension is (or would be) built."""
+    """Where this installation's extension of these sources is (or would be) built."""
     return _directory() / f"{module_name()}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
 
 
 def module_name() -> str:
-    """The extension's module name: ``_deg_kernels_`` and the hash of what it is built from."""
-    h = hashlib.sha256()
+    """The extension's module name: ``_deg_kernels_<installation>_<sources>`` (:func:`installation`)."""
     here = Path(__file__).parent
-    for name in SOURCES:
-        h.update((here / name).read_bytes())
-    numba = importlib.util.find_spec("numba")
-    for origin in (numba.origin, np.__file__):  # (a reinstall or upgrade changes their files)
+    sources = hashlib.sha256(b"".join((here / name).read_bytes() for name in SOURCES)).hexdigest()[:12]
+    return f"_deg_kernels_{installation()}_{sources}"
+
+
+def installation() -> str:
+    """A hash of what the extension is built with and for: this package's place, numba's, llvmlite's and numpy's
+    installations (a reinstall or an upgrade changes their files), the Python and the processor."""
+    h = hashlib.sha256(f"{Path(__file__).resolve().parent} {sys.version} {sys.executable} {platform.machine()} "
+                       f"{np.__version__} {_processor()}".encode())
+    for package in ("numba", "llvmlite"):
+        origin = importlib.util.find_spec(package).origin
         st = os.stat(origin)
         h.update(f"{origin} {st.st_size} {st.st_mtime_ns}".encode())
-    h.update(f"{sys.version} {np.__version__} {platform.machine()} {_processor()}".encode())
-    return f"_deg_kernels_{h.hexdigest()[:20]}"
+    st = os.stat(np.__file__)
+    h.update(f"{st.st_size} {st.st_mtime_ns}".encode())
+    return h.hexdigest()[:12]
 
 
 def _processor() -> str:
-    """This processor's model and instruction sets, as the system reports them."""
+    """This processor's model and instruction sets: the first processor's block of /proc/cpuinfo, else (not
+    Linux) LLVM's view of the host, which the build targets."""
     try:
         with open("/proc/cpuinfo") as f:
-            lines = [line for line in f if line.startswith(("model name", "flags", "Features"))][:2]
-        if lines:
-            return "".join(lines)
+            block = []
+            for line in f:
+                if not line.strip():
+                    break
+                if line.startswith(("model name", "flags", "Features", "CPU implementer", "CPU part")):
+                    block.append(line)
+        if block:
+            return "".join(block)
     except OSError:
         pass
-    return platform.processor()
+    import llvmlite.binding as llvm  # (about 50 ms: only where the system does not say)
+
+    return f"{llvm.get_host_cpu_name()} {llvm.get_host_cpu_features().flatten()}"
 
 
 def _directory() -> Path:
@@ -121,79 +163,190 @@ def _directory() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "degcli"
 
 
+def _beside(path: Path, suffix: str) -> Path:
+    """The file of the build at ``path`` with this suffix: ``.ok`` (its size: it is complete), ``.failed``
+    (why it could not be built, and with what), ``.lock``."""
+    return path.with_name(path.name.split(".")[0] + suffix)
+
+
 def _prebuilt():
     """The guarded extension, built first if it is not; None where it cannot be."""
     path = extension_path()
-    failed = path.with_name(path.name.split(".")[0] + ".failed")
-    if not path.exists() and not failed.exists():
+    if not _complete(path) and not _failed_here(path):
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            _build_once(path, failed)
-        except OSError:  # (an unwritable cache: numba's kernels, as where the build failed)
+            _build_once(path)
+        except OSError as exc:  # (an unwritable cache, a full disk: numba's kernels, as where the build failed)
+            _log().warning(f"deg: the compiled kernels could not be built ahead of time ({exc}); numba compiles "
+                           "them in each process instead")
             return None
-    if not path.exists():
+    if not _complete(path):
         return None
-    return Guarded(_load(path))
+    try:
+        return Guarded(_load(path))
+    except (ImportError, OSError) as exc:  # (damaged after it was built: set aside, built again next time)
+        _beside(path, ".ok").unlink(missing_ok=True)
+        _log().warning(f"deg: the compiled kernels at {path} do not load ({exc}); numba's run instead, and they are "
+                       "built again by the next process")
+        return None
 
 
-def _build_once(path: Path, failed: Path) -> None:
-    """Build unless another process has (or is building, then wait for it); a failure is recorded in ``failed``."""
-    with open(path.with_name(path.name.split(".")[0] + ".lock"), "w") as lock:
+def _complete(path: Path) -> bool:
+    """Whether the build at ``path`` is there whole (the size it was written with)."""
+    try:
+        return path.stat().st_size == int(_beside(path, ".ok").read_text())
+    except (OSError, ValueError):
+        return False
+
+
+def _toolchain() -> str:
+    """What a build is tried with: the C compiler (CC, else the first of cc, gcc, clang on the PATH) and whether
+    setuptools is there. A failure recorded with another toolchain is tried again."""
+    compiler = os.environ.get("CC") or next(filter(None, map(shutil.which, ("cc", "gcc", "clang"))), "")
+    found = shutil.which(compiler.split()[0]) if compiler else None
+    stamp = os.stat(found).st_mtime_ns if found else None
+    return f"toolchain: {compiler} {found} {stamp} setuptools={importlib.util.find_spec('setuptools') is not None}"
+
+
+def _failed_here(path: Path) -> bool:
+    """Whether building at ``path`` failed with this toolchain (recorded by :func:`_build_once`)."""
+    try:
+        recorded = _beside(path, ".failed").read_text().splitlines()
+    except OSError:
+        return False
+    return bool(recorded) and recorded[0] == _toolchain()
+
+
+def _build_once(path: Path) -> None:
+    """Build unless another process has (or is building: then wait for it). A failure of the toolchain is
+    recorded beside it; any other (killed, out of memory, a full disk) is tried again by the next process."""
+    with open(_beside(path, ".lock"), "a") as lock:
         try:
             import fcntl
 
             fcntl.flock(lock, fcntl.LOCK_EX)
-        except ImportError:  # (no locks: two processes may both build; the second's rename wins, the same file)
+        except ImportError:  # (no locks: two processes may both build; the one that finds it there keeps it)
             pass
-        if path.exists() or failed.exists():
+        if _complete(path) or _failed_here(path):
             return
+        _clear_stale(path)
         log = _log()
         log.warning("deg: building the compiled kernels for this machine, once (about a minute)")
-        try:
-            build(path)
-        except Exception as exc:  # noqa: BLE001 (any failure of the toolchain: numba's kernels instead)
-            failed.write_text(f"{type(exc).__name__}: {exc}\n")
-            log.warning(f"deg: the compiled kernels could not be built ahead of time ({type(exc).__name__}: {exc}); "
-                        f"numba compiles them in each process instead (recorded in {failed})")
+        status, why = _build_apart(path)
+        if status == 0:
             return
-        for old in path.parent.glob("_deg_kernels_*"):  # (builds from other sources, other installations)
-            if not old.name.startswith(path.name.split(".")[0]):
-                old.unlink(missing_ok=True)
+        recorded = status == TOOLCHAIN_FAILED
+        if recorded:
+            _beside(path, ".failed").write_text(f"{_toolchain()}\n{why}\n")
+        log.warning(f"deg: the compiled kernels could not be built ahead of time ({why}); numba compiles them in "
+                    "each process instead" + (f" (recorded in {_beside(path, '.failed')}: delete it to try again)"
+                                              if recorded else ""))
+
+
+def _clear_stale(path: Path) -> None:
+    """Remove this installation's builds from other sources, and build folders a killed build left."""
+    prefix = path.name.split(".")[0].rsplit("_", 1)[0] + "_"  # _deg_kernels_<installation>_
+    own = path.name.split(".")[0]
+    for old in path.parent.iterdir():
+        try:
+            if old.name.startswith(prefix) and not old.name.startswith(own) and not old.name.endswith(".lock"):
+                old.unlink()
+            elif old.name.startswith(".build-") and time.time() - old.stat().st_mtime > ABANDONED_S:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:  # (in use elsewhere, or gone already)
+            pass
+
+
+def _build_apart(path: Path) -> tuple[int, str]:
+    """Build in a process of its own (:func:`build`), in a folder beside ``path`` (its temporary files and numba's
+    cache too, all removed after), then sync it, rename it into place and record its size. Returns (the build's
+    exit status, why it failed: its last line)."""
+    work = Path(tempfile.mkdtemp(dir=path.parent, prefix=".build-"))
+    try:
+        env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+        package_root = str(Path(__file__).resolve().parents[2])
+        env.update(NUMBA_CACHE_DIR=str(work / "numba"), TMPDIR=str(work), TMP=str(work), TEMP=str(work),
+                   PYTHONPATH=os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")])))
+        built = work / path.name
+        proc = subprocess.run([sys.executable, "-c", "from degcli.core.prebuilt import _main; _main()", str(built)],
+                              env=env, capture_output=True, text=True)
+        if proc.returncode != 0:
+            lines = [x for x in re.sub(r"\x1b\[[0-9;]*m", "", proc.stderr).splitlines() if x.strip()]
+            return proc.returncode, lines[-1].strip() if lines else f"the build exited with {proc.returncode}"
+        _sync(built)
+        os.replace(built, path)
+        _sync(path.parent)
+        ok = _beside(path, ".ok")
+        ok.write_text(str(path.stat().st_size))
+        _sync(ok)
+        return 0, ""
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _sync(path: Path) -> None:
+    """fsync a file or a folder (a crash after the rename leaves the whole file or none)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # (folders cannot be synced everywhere)
+        pass
+    finally:
+        os.close(fd)
 
 
 def _log():
     """The notices of a build (a minute's wait, or numba's kernels instead): logging's, on stderr unless the
-    application routes them (a warning, so they show without any logging set up)."""
+    application routes them (warnings, so they show without any logging set up)."""
     import logging
 
     return logging.getLogger(__name__)
 
 
+def _main() -> None:
+    """The build's own process: ``python -c "from degcli.core.prebuilt import _main; _main()" PATH``."""
+    try:
+        build(Path(sys.argv[1]))
+    except (MemoryError, OSError) as exc:  # (not the toolchain's: tried again next time)
+        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    except Exception as exc:  # noqa: BLE001 (the toolchain's: recorded)
+        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        raise SystemExit(TOOLCHAIN_FAILED) from None
+
+
 def build(path: Path) -> None:
-    """Build the extension of :data:`ENTRY_POINTS` at ``path`` (numba.pycc, for this processor), atomically: each
-    entry point forwards to ``core.compiled``'s kernel, which keeps its own compile options."""
+    """Build the extension of :data:`ENTRY_POINTS` at ``path`` (numba.pycc, for this processor): each entry point
+    forwards to ``core.compiled``'s kernel, which keeps its own compile options, and releases the GIL (numba's
+    kernels are ``nogil``; pycc's wrappers hold it unless told)."""
     import warnings
 
     from numba import types
+    from numba.core.compiler import Option
     from numba.core.errors import NumbaPendingDeprecationWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)  # (pycc: no replacement yet)
         from numba.pycc import CC
+        from numba.pycc import compiler as pycc_compiler
 
     from . import compiled
 
-    name = path.name.split(".")[0]
-    cc = CC(name)
+    class ReleasingGil(pycc_compiler.Flags):
+        release_gil = Option(type=bool, default=True, doc="release the GIL inside the native function")
+
+    pycc_compiler.Flags = ReleasingGil  # (the flags pycc compiles its exports with; this process builds only)
+    cc = CC(path.name.split(".")[0])
     cc.target_cpu = "host"
-    with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
-        cc.output_dir = tmp
-        cc.output_file = path.name
-        for entry, (result, *args) in ENTRY_POINTS.items():
-            signature = _numba_type(result, types)(*(_numba_type(a, types) for a in args))
-            cc.export(entry, signature)(_forwarder(getattr(compiled, entry), len(args)))
-        cc.compile()
-        os.replace(Path(tmp) / path.name, path)
+    cc.output_dir = str(path.parent)
+    cc.output_file = path.name
+    for entry, (result, *args) in ENTRY_POINTS.items():
+        signature = _numba_type(result, types)(*(_numba_type(a, types) for a in args))
+        cc.export(entry, signature)(_forwarder(getattr(compiled, entry), len(args)))
+    cc.compile()
 
 
 def _numba_type(spec: str, types):
@@ -244,7 +397,7 @@ def _guard(entry: str, function, args):
         kind, _, ndim = a.partition("[")
         if ndim:
             lines.append(f"    if not (type(a{i}) is ndarray and a{i}.ndim == {ndim[:-1]} and (a{i}.dtype is {kind} "
-                         f"or a{i}.dtype == {kind}) and a{i}.flags.c_contiguous):")
+                         f"or a{i}.dtype == {kind}) and (f := a{i}.flags).c_contiguous and f.writeable and f.aligned):")
         else:
             lines.append(f"    if type(a{i}) is not {_SCALARS[kind].__name__}:")
         lines.append(f"        refuse({i}, {a!r}, a{i})")
@@ -252,7 +405,8 @@ def _guard(entry: str, function, args):
 
     def refuse(i, spec, value):
         kind, _, ndim = spec.partition("[")
-        wanted = f"a C-contiguous {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim else f"a {_SCALARS[kind].__name__}"
+        wanted = (f"a C-contiguous, writable {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim
+                  else f"a {_SCALARS[kind].__name__}")
         raise TypeError(f"{entry}: argument {i} must be {wanted}, got {_kind(value)}")
 
     namespace = {"ndarray": np.ndarray, "function": function, "refuse": refuse, **_DTYPES}
@@ -261,6 +415,10 @@ def _guard(entry: str, function, args):
 
 
 def _kind(a) -> str:
-    if isinstance(a, np.ndarray):
-        return f"a {a.ndim}-d {a.dtype} array{'' if a.flags.c_contiguous else ' (not C-contiguous)'}"
-    return type(a).__name__
+    if not isinstance(a, np.ndarray):
+        return type(a).__name__
+    flags = a.flags
+    wrong = [what for what, right in (("not C-contiguous", flags.c_contiguous), ("read-only", flags.writeable),
+                                      ("not aligned", flags.aligned)) if not right]
+    kind = "array" if type(a) is np.ndarray else type(a).__name__
+    return f"a {a.ndim}-d {a.dtype} {kind}" + (f" ({', '.join(wrong)})" if wrong else "")
