@@ -269,7 +269,7 @@ def _build_apart(path: Path) -> tuple[int, str]:
                    PYTHONPATH=os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")])))
         built = work / path.name
         proc = subprocess.run([sys.executable, "-c", "from degcli.core.prebuilt import _main; _main()", str(built)],
-                              env=env, capture_output=True, text=True)
+                              env=env, cwd=work, capture_output=True, text=True)  # (cwd: no other degcli first)
         if proc.returncode != 0:
             lines = [x for x in re.sub(r"\x1b\[[0-9;]*m", "", proc.stderr).splitlines() if x.strip()]
             return proc.returncode, lines[-1].strip() if lines else f"the build exited with {proc.returncode}"
