@@ -42,6 +42,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -81,6 +82,7 @@ TOOLCHAIN_FAILED = 2
 #: a build directory older than this was left by a build that was killed [s]
 ABANDONED_S = 3600.0
 _loaded = None
+_deciding = threading.Lock()
 
 
 def kernels():
@@ -88,11 +90,14 @@ def kernels():
     where it is built or can be, else ``core.compiled`` itself (numba's). Decided once a process."""
     global _loaded
     if _loaded is None:
-        _loaded = _prebuilt() if wanted() else None
-        if _loaded is None:
-            from . import compiled
+        with _deciding:  # (threads of one process: one decides, once)
+            if _loaded is None:
+                found = _prebuilt() if wanted() else None
+                if found is None:
+                    from . import compiled
 
-            _loaded = compiled
+                    found = compiled
+                _loaded = found
     return _loaded
 
 
