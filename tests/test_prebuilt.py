@@ -27,7 +27,17 @@ EXAMPLE = ROOT / "configs" / "vhb4910_viscoelastic.toml"
 sys.path.insert(0, str(Path(__file__).parent))
 from test_engines import _outputs, _random_batch  # noqa: E402
 
+from degcli.core import compiled  # noqa: E402 (imported here, where numba caches by default: see _fake_builds)
+
 LOAD = prebuilt._load  # (the stand-in builds replace it)
+
+
+@pytest.fixture(autouse=True)
+def _default_settings(monkeypatch):
+    """As a machine is by default: none of the settings that choose numba's kernels (tests set them)."""
+    for key in list(os.environ):
+        if key == "DEG_PREBUILT" or (key.startswith("NUMBA_") and key not in prebuilt.NEUTRAL_NUMBA_SETTINGS):
+            monkeypatch.delenv(key)
 
 
 @pytest.fixture
@@ -41,8 +51,8 @@ def extension():
 
 
 def _why() -> str:
-    failed = prebuilt.extension_path().with_name(prebuilt.module_name() + ".failed")
-    return failed.read_text() if failed.exists() else "DEG_PREBUILT=0 or an unwritable cache"
+    failed = prebuilt._beside(prebuilt.extension_path(), ".failed")
+    return failed.read_text() if failed.exists() else "an unwritable cache, or a frozen application"
 
 
 def _runs_with(kernels, monkeypatch, mode, shape, n, seed):
@@ -59,8 +69,6 @@ def _runs_with(kernels, monkeypatch, mode, shape, n, seed):
 def test_the_prebuilt_kernels_are_numbas_bit_for_bit(extension, monkeypatch, mode, shapes):
     """Every output of cycles in time, by the extension and by numba's kernels: the same LLVM code from the same
     kernels, so the same numbers to the last bit (leakage, force control, corners and events among them)."""
-    from degcli.core import compiled
-
     for shape in shapes:
         seed = zlib.crc32(f"{shape} {mode} prebuilt".encode())
         n = 3 if mode == "uniaxial" else 5
@@ -75,8 +83,6 @@ def test_the_entry_points_are_built_with_the_types_numba_compiles_them_for(monke
     """ENTRY_POINTS is what core.stepping calls: each entry point's signature is among those numba compiled for it
     in runs of every leg kind (open circuits with leakage and events, the edge with corners, the steady state)."""
     from numba import types
-
-    from degcli.core import compiled
 
     for mode, shape in [("equibiaxial", "seed"), ("pure_shear", "seed"), ("equibiaxial", "constant_field")]:
         _runs_with(compiled, monkeypatch, mode, shape, 3, 5)
@@ -95,17 +101,20 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
     extension.leak(areal, one, one, one, one, one * 0.01, Dst, D_ends)
     assert np.all(np.isfinite(D_ends))
     wrong = {
-        "not C-contiguous": (np.ones((4, 5, 2 * m))[:, :, ::2], "argument 0 must be a C-contiguous, writable 3-d "
-                                                                "float64 array, got a 3-d float64 array (not C-contiguous)"),
+        "not C-contiguous": (np.ones((4, 5, 2 * m))[:, :, ::2], "argument 0 must be a C-contiguous 3-d float64 "
+                                                                "array, got a 3-d float64 array (not C-contiguous)"),
         "float32": (areal.astype(np.float32), "got a 3-d float32 array"),
         "2-d": (areal[0], "got a 2-d float64 array"),
         "a list": (areal.tolist(), "got list"),
-        "read-only": (_read_only(areal), "got a 3-d float64 array (read-only)"),
         "a subclass": (areal.view(np.memmap), "got a 3-d float64 memmap"),
     }
     for what, (bad, message) in wrong.items():
         with pytest.raises(TypeError, match=message.replace("(", r"\(").replace(")", r"\)")):
             extension.leak(bad, one, one, one, one, one * 0.01, Dst, D_ends)
+    extension.leak(_read_only(areal), one, one, one, one, one * 0.01, Dst, D_ends)  # (read, never written: as numba)
+    with pytest.raises(TypeError, match=r"argument 7 must be a C-contiguous, writable 2-d float64 array, got a 2-d "
+                                        r"float64 array \(read-only\)"):
+        extension.leak(areal, one, one, one, one, one * 0.01, Dst, _read_only(D_ends))
     with pytest.raises(TypeError, match=r"leak\(\) missing 1 required positional argument: 'a7'"):
         extension.leak(areal, one, one, one, one, one * 0.01, Dst)
     e = np.zeros((1, m))
@@ -115,8 +124,9 @@ def test_a_prebuilt_kernel_refuses_arguments_it_was_not_built_for(extension):
 
 
 def _fake_builds(monkeypatch, tmp_path, status=0, why=""):
-    """A cache in tmp_path whose builds are stand-ins: each writes a file (status 0) or fails with ``status``."""
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    """A cache in tmp_path whose builds are stand-ins: each writes a file (status 0) or fails with ``status``. (The
+    folder is patched, not NUMBA_CACHE_DIR: numba fixes its kernels' cache where they are first imported.)"""
+    monkeypatch.setattr(prebuilt, "_directory", lambda: tmp_path / "degcli")
     monkeypatch.setattr(prebuilt, "_loaded", None)
     monkeypatch.setattr(prebuilt, "_load", lambda path: SimpleNamespace(**dict.fromkeys(prebuilt.ENTRY_POINTS, print)))
     calls = []
@@ -140,9 +150,7 @@ def _read_only(a):
 
 
 def test_where_the_toolchain_fails_numbas_kernels_run_until_it_changes(tmp_path, monkeypatch, caplog):
-    from degcli.core import compiled
-
-    calls = _fake_builds(monkeypatch, tmp_path, prebuilt.TOOLCHAIN_FAILED, "RuntimeError: no C compiler")
+    calls = _fake_builds(monkeypatch, tmp_path, prebuilt.BUILD_FAILED, "RuntimeError: no C compiler")
     assert prebuilt.kernels() is compiled
     building, failing = (r.getMessage() for r in caplog.records)
     failed = prebuilt._beside(prebuilt.extension_path(), ".failed")
@@ -157,11 +165,22 @@ def test_where_the_toolchain_fails_numbas_kernels_run_until_it_changes(tmp_path,
     assert prebuilt.kernels() is compiled and len(calls) == 2
 
 
+def test_a_build_stopped_by_ctrl_c_stops_the_caller_and_records_nothing(tmp_path, monkeypatch):
+    """Ctrl-C reaches the build's process too: the thread that waited for it stops at once (not on numba's minute
+    of compiling instead: a sweep's worker threads see no KeyboardInterrupt of their own)."""
+    calls = _fake_builds(monkeypatch, tmp_path, prebuilt.INTERRUPTED, "")
+    with pytest.raises(KeyboardInterrupt):
+        prebuilt.kernels()
+    assert prebuilt._loaded is None and not prebuilt._beside(prebuilt.extension_path(), ".failed").exists()
+    with pytest.raises(KeyboardInterrupt):
+        prebuilt.kernels()
+    assert len(calls) == 2
+
+
 @pytest.mark.parametrize("status", [1, -9])
 def test_a_build_that_failed_otherwise_is_tried_again(tmp_path, monkeypatch, caplog, status):
-    """Killed, out of memory, a full disk: not the toolchain's failure, so nothing is recorded."""
-    from degcli.core import compiled
-
+    """Killed, out of memory, a full disk, the sources edited meanwhile: not the build's own failure, so nothing is
+    recorded."""
     calls = _fake_builds(monkeypatch, tmp_path, status, "MemoryError: ")
     assert prebuilt.kernels() is compiled
     assert caplog.records[-1].getMessage().endswith("(MemoryError: ); numba compiles them in each process instead")
@@ -172,17 +191,18 @@ def test_a_build_that_failed_otherwise_is_tried_again(tmp_path, monkeypatch, cap
 
 
 def test_a_build_clears_this_installations_old_builds_and_no_others(tmp_path, monkeypatch):
-    """Builds of this installation from other sources go (their locks stay); another installation's (another
-    Python, another checkout, another numba sharing the folder) stay, as does a build folder in use; one a killed
-    build left an hour ago goes. A build that is there is loaded, not built again."""
+    """Builds of this installation from other sources go, and their locks no process holds; another installation's
+    (another Python, another checkout, another numba sharing the folder) stay, as does a build folder in use; one a
+    killed build left an hour ago goes. A build that is there is loaded, not built again."""
+    fcntl = pytest.importorskip("fcntl")
     calls = _fake_builds(monkeypatch, tmp_path)
     directory = tmp_path / "degcli"
     directory.mkdir()
     mine, theirs = f"_deg_kernels_{prebuilt.installation()}_", "_deg_kernels_0123456789ab_"
     suffix = prebuilt.extension_path().name[len(prebuilt.module_name()):]
-    old = [directory / f"{mine}000000000000{end}" for end in (suffix, ".ok", ".failed")]
-    kept = [directory / f"{mine}000000000000.lock"] + [directory / f"{theirs}000000000000{end}" for end in
-                                                         (suffix, ".ok", ".failed", ".lock")]
+    old = [directory / f"{mine}000000000000{end}" for end in (suffix, ".ok", ".failed", ".lock")]
+    held = directory / f"{mine}111111111111.lock"
+    kept = [held] + [directory / f"{theirs}000000000000{end}" for end in (suffix, ".ok", ".failed", ".lock")]
     for f in old + kept:
         f.write_text("old")
     abandoned, running = directory / ".build-killed", directory / ".build-running"
@@ -190,7 +210,9 @@ def test_a_build_clears_this_installations_old_builds_and_no_others(tmp_path, mo
     os.utime(abandoned, (0, time.time() - 2 * prebuilt.ABANDONED_S))
     path = prebuilt.extension_path()
     assert path.parent == directory and path.name.startswith(prebuilt.module_name())
-    assert isinstance(prebuilt.kernels(), prebuilt.Guarded) and calls == [path]
+    with open(held) as holding:  # (another process building those sources)
+        fcntl.flock(holding, fcntl.LOCK_EX)
+        assert isinstance(prebuilt.kernels(), prebuilt.Guarded) and calls == [path]
     assert not any(f.exists() for f in old) and all(f.exists() for f in kept)
     assert not abandoned.exists() and running.exists()
     monkeypatch.setattr(prebuilt, "_loaded", None)
@@ -198,19 +220,30 @@ def test_a_build_clears_this_installations_old_builds_and_no_others(tmp_path, mo
     assert calls == [path]  # (there already)
 
 
-def test_a_damaged_build_is_built_again_and_one_that_does_not_load_set_aside(tmp_path, monkeypatch, caplog):
-    from degcli.core import compiled
-
+def test_a_damaged_build_is_built_again_and_one_that_does_not_load_is_recorded(tmp_path, monkeypatch, caplog):
+    """A file shorter than it was written is built again; a whole one that does not load (a cache the system will not
+    run code from, say) is recorded as a failed build: numba's kernels, with no build and no load tried again, each
+    process, until the toolchain changes."""
     calls = _fake_builds(monkeypatch, tmp_path)
     path = prebuilt.extension_path()
     path.parent.mkdir(parents=True)
     path.write_text("cut short")
     prebuilt._beside(path, ".ok").write_text("1127144")  # (the size it was written with)
     assert isinstance(prebuilt.kernels(), prebuilt.Guarded) and calls == [path]  # incomplete: built again
-    monkeypatch.setattr(prebuilt, "_loaded", None)
-    monkeypatch.setattr(prebuilt, "_load", LOAD)
-    assert prebuilt.kernels() is compiled  # a whole file that is no extension: numba's kernels, and set aside
+    loads = []
+    monkeypatch.setattr(prebuilt, "_load", lambda p: (loads.append(p), LOAD(p))[1])
+    for _ in range(2):
+        monkeypatch.setattr(prebuilt, "_loaded", None)
+        assert prebuilt.kernels() is compiled
+    assert len(loads) == 1 and calls == [path]
     assert "do not load" in caplog.records[-1].getMessage() and not prebuilt._complete(path)
+    assert prebuilt._beside(path, ".failed").read_text().startswith(prebuilt._toolchain() + "\nit does not load: ")
+
+
+def test_a_frozen_application_runs_numbas_kernels(monkeypatch):
+    monkeypatch.setattr(prebuilt, "_loaded", None)
+    monkeypatch.setattr(sys, "frozen", True, raising=False)
+    assert prebuilt.kernels() is compiled
 
 
 def test_the_extension_is_named_by_what_it_is_built_from(monkeypatch):
@@ -226,8 +259,6 @@ def test_the_extension_is_named_by_what_it_is_built_from(monkeypatch):
 @pytest.mark.parametrize("setting", ["DEG_PREBUILT=0", "DEG_PREBUILT=off", "NUMBA_BOUNDSCHECK=1", "NUMBA_OPT=0",
                                      "NUMBA_DISABLE_JIT=1"])
 def test_numbas_kernels_run_when_chosen_or_numba_is_told_how_to_compile(monkeypatch, setting):
-    from degcli.core import compiled
-
     monkeypatch.setattr(prebuilt, "_loaded", None)
     assert prebuilt.wanted()
     monkeypatch.setenv(*setting.split("="))
@@ -235,18 +266,34 @@ def test_numbas_kernels_run_when_chosen_or_numba_is_told_how_to_compile(monkeypa
 
 
 def test_the_prebuilt_kernels_release_the_gil(extension):
-    """As numba's kernels (nogil): a thread stepping designs leaves the others running."""
+    """As numba's kernels (nogil): while a thread runs a kernel, the others run on. Counted only between the
+    kernel's call and its return: holding the GIL, the loop would not turn in between (a switch interval of 0.1 ms
+    lets it take the GIL back the moment it is let go)."""
     m = 4000
     one = np.ones(m)
-    done, count = threading.Event(), 0
-    worker = threading.Thread(target=lambda: (extension.leak(np.ones((200, 5, m)), one * 3e-14, one * 4e7, one * 4e-11,
-                                                             one * 1e-3, one * 1e-3, np.empty((200, 5, m)),
-                                                             np.empty((201, m))), done.set()))
-    worker.start()
-    while not done.is_set():
-        count += 1
-    worker.join()
-    assert count > 1000  # (holding the GIL, the loop would not run while the kernel does: a few dozen at most)
+    args = (np.ones((200, 5, m)), one * 3e-14, one * 4e7, one * 4e-11, one * 1e-3, one * 1e-3, np.empty((200, 5, m)),
+            np.empty((201, m)))
+    started, done, count = threading.Event(), threading.Event(), 0
+
+    def work():
+        started.set()
+        extension.leak(*args)
+        done.set()
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    try:
+        worker = threading.Thread(target=work)
+        worker.start()
+        started.wait()
+        t0 = time.perf_counter()
+        while not done.is_set():
+            count += 1
+        seconds = time.perf_counter() - t0
+        worker.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert seconds > 0.002 and count > 1000, (seconds, count)
 
 
 @pytest.mark.parametrize("env, imported", [({}, "False"), ({"DEG_PREBUILT": "0"}, "True")])

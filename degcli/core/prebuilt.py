@@ -7,27 +7,30 @@ then each cached kernel. That is more than one design in time takes with the num
 runs one cycle was slower compiled. Built ahead of time (numba.pycc) from the same kernels, the entry points
 ``core.stepping`` calls are one extension module that needs numpy alone.
 
-- **Built once**, by the first process that needs the kernels, in a process of its own: with numba's
-  cache empty (numba checks its cache against ``compiled.py`` alone, not the constants it imports) and none of
-  the environment's numba settings, so it is made from the sources on disk as they are. About a minute.
+- **Built once**, by the first process that needs the kernels, in a process of its own (the same Python,
+  isolated, on this process's module path), with numba's cache empty (numba checks its cache against
+  ``compiled.py`` alone, not the constants it imports) and none of the environment's numba settings: from
+  the sources on disk as they are. About a minute.
 - **Where numba caches** (``NUMBA_CACHE_DIR``, else beside this file's ``__pycache__`` where it can be written,
   else the user's cache directory), named ``_deg_kernels_<installation>_<sources>``: hashes of this package's
   place, numba's, llvmlite's and numpy's installations, the Python and the processor (its instructions are
   this machine's), then of the kernels' sources. Builds of other installations sharing the directory are left
   alone; this one's from older sources are removed. A build is loaded only once complete (its size recorded
-  after it was synced and renamed into place); one that fails to load is set aside, and built again.
-- **Where it cannot be built** (no C compiler, no setuptools) numba's just-in-time kernels run instead, bit
-  for bit the same; why is recorded beside it with the toolchain it was tried with, and tried again only once
-  that changes (or the record is deleted). numba's kernels also run with ``DEG_PREBUILT=0`` in the
-  environment, or any numba setting that changes what it compiles (``NUMBA_DISABLE_JIT``,
-  ``NUMBA_BOUNDSCHECK``, ``NUMBA_OPT``, ...).
+  after it was synced and renamed into place).
+- **Where it cannot be built or loaded** (no C compiler, no setuptools, a cache the system will not run code
+  from) numba's just-in-time kernels run instead, bit for bit the same. Why is recorded beside it with the
+  toolchain it was tried with (the compilers distutils uses, Python's headers, setuptools), and it is tried
+  again once that changes or the record is deleted. A build that failed for reasons of its own moment (Ctrl-C,
+  killed, out of memory, a full disk, the sources edited meanwhile) is not recorded. numba's kernels also run
+  with ``DEG_PREBUILT=0`` in the environment, with any numba setting that changes what it compiles
+  (``NUMBA_DISABLE_JIT``, ``NUMBA_BOUNDSCHECK``, ``NUMBA_OPT``, ...), and in a frozen or embedded application.
 - **Guarded.** An extension's function reads its arguments as the types it was built for, whatever they are
   (a non-contiguous array is misread; a float32 one crashes the process). So each is called through a check of
   every argument against :data:`ENTRY_POINTS` (TypeError naming the argument), as numba's dispatch would.
 - **Without the GIL**, as numba's kernels (``nogil``): threads step designs side by side.
 
-Every entry point is built with one signature, the one ``core.stepping`` calls it with: C-contiguous, writable
-arrays (a test checks the table against what numba compiles in a run).
+Every entry point is built with one signature, the one ``core.stepping`` calls it with: C-contiguous arrays
+(a test checks the table against what numba compiles in a run).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from __future__ import annotations
 import hashlib
 import importlib.machinery
 import importlib.util
+import json
 import os
 import platform
 import re
@@ -49,22 +53,24 @@ from pathlib import Path
 import numpy as np
 
 #: Each entry point of ``core.compiled`` that ``core.stepping`` calls: its result, then each argument, as
-#: "f8" / "i8" / "b1" (a float, an int, a bool) or "f8[k]" (a C-contiguous k-dimensional array of that dtype).
+#: "f8" / "i8" / "b1" (a float, an int, a bool) or "f8[k]" (a C-contiguous k-dimensional array of that dtype),
+#: with "!" where the kernel writes into it (it must be writable).
 ENTRY_POINTS = {
-    "flow": ("void", "f8[3]", "f8[2]", "f8[2]", "f8[2]", "f8[1]", "b1", "f8[4]", "f8[3]", "f8[2]", "f8[3]", "f8[3]"),
-    "paired_flow": ("void", "f8[3]", "f8[3]", "f8[2]", "f8[2]", "f8[1]", "f8[4]", "f8[3]"),
-    "leak": ("void", "f8[3]", "f8[1]", "f8[1]", "f8[1]", "f8[1]", "f8[1]", "f8[3]", "f8[2]"),
+    "flow": ("void", "f8[3]", "f8[2]", "f8[2]", "f8[2]", "f8[1]", "b1",
+             "f8[4]!", "f8[3]!", "f8[2]!", "f8[3]!", "f8[3]!"),
+    "paired_flow": ("void", "f8[3]", "f8[3]", "f8[2]", "f8[2]", "f8[1]", "f8[4]!", "f8[3]!"),
+    "leak": ("void", "f8[3]", "f8[1]", "f8[1]", "f8[1]", "f8[1]", "f8[1]", "f8[3]!", "f8[2]!"),
     # (the problems: paired, tau, G, leaking, sigma_0, field_scale, eps; the series: rate.StepSeries.kernel_arrays)
     "step_roots": ("void", "f8[1]", "f8[1]", "f8[1]", "f8", "f8[2]",
                    "b1", "f8[2]", "f8[2]", "b1[1]", "f8[1]", "f8[1]", "f8[1]",
                    "f8[1]", "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[3]", "f8[3]", "f8[3]", "i8[2]",
-                   "f8[1]", "i8[1]"),
-    "steady_state": ("(i8, i8)", "f8[4]", "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8", "i8", "i8", "f8[2]", "b1[1]",
-                     "f8[1]", "f8[2]"),
+                   "f8[1]!", "i8[1]!"),
+    "steady_state": ("(i8, i8)", "f8[4]", "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8", "i8", "i8",
+                     "f8[2]!", "b1[1]!", "f8[1]!", "f8[2]!"),
     "split_steps": ("void", "f8[1]", "f8[2]", "f8[1]", "i8[1]", "i8[1]", "i8",
                     "b1", "f8[2]", "f8[2]", "b1[1]", "f8[1]", "f8[1]", "f8[1]",
                     "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[3]", "f8[3]", "f8[3]", "i8[2]",
-                    "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[1]", "f8"),
+                    "f8[2]", "f8[2]", "f8[2]", "f8[2]", "f8[2]!", "f8[2]!", "f8[1]!", "f8"),
 }
 
 #: what the extension is built from, beside numba's and numpy's installations (this directory's files)
@@ -77,8 +83,13 @@ _SCALARS = {"f8": float, "i8": int, "b1": bool}
 NEUTRAL_NUMBA_SETTINGS = frozenset({"NUMBA_CACHE_DIR", "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER",
                                     "NUMBA_THREADING_LAYER_PRIORITY", "NUMBA_COLOR_SCHEME", "NUMBA_WARNINGS",
                                     "NUMBA_DISABLE_PERFORMANCE_WARNINGS", "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"})
-#: a build's exit status that says the toolchain failed (recorded); any other failure is tried again next time
-TOOLCHAIN_FAILED = 2
+#: the build's exit statuses: it failed (recorded), or was interrupted (Ctrl-C); any other failure (killed, out of
+#: memory, a full disk) is tried again next time
+BUILD_FAILED, INTERRUPTED = 2, 130
+#: the free space below which a failed build is put down to the disk, not recorded [bytes]
+LOW_DISK_BYTES = 64 * 2**20
+#: the longest a build may take [s]
+BUILD_TIMEOUT_S = 3600.0
 #: a build directory older than this was left by a build that was killed [s]
 ABANDONED_S = 3600.0
 _loaded = None
@@ -175,25 +186,34 @@ def _beside(path: Path, suffix: str) -> Path:
 
 
 def _prebuilt():
-    """The guarded extension, built first if it is not; None where it cannot be."""
-    path = extension_path()
-    if not _complete(path) and not _failed_here(path):
-        try:
+    """The guarded extension, built first if it is not; None where it cannot be (or is not to be)."""
+    if getattr(sys, "frozen", False) or not Path(__file__).is_file() or not _is_python(sys.executable):
+        return None  # (a frozen or embedded application, sources in a zip: nothing to build with)
+    try:
+        path = extension_path()
+        if _failed_here(path):
+            return None
+        if not _complete(path):
             path.parent.mkdir(parents=True, exist_ok=True)
             _build_once(path)
-        except OSError as exc:  # (an unwritable cache, a full disk: numba's kernels, as where the build failed)
-            _log().warning(f"deg: the compiled kernels could not be built ahead of time ({exc}); numba compiles "
-                           "them in each process instead")
-            return None
+    except OSError as exc:  # (an unwritable cache, a full disk: numba's kernels, as where the build failed)
+        _log().warning(f"deg: the compiled kernels could not be built ahead of time ({exc}); numba compiles them in "
+                       "each process instead")
+        return None
     if not _complete(path):
         return None
     try:
         return Guarded(_load(path))
-    except (ImportError, OSError) as exc:  # (damaged after it was built: set aside, built again next time)
-        _beside(path, ".ok").unlink(missing_ok=True)
-        _log().warning(f"deg: the compiled kernels at {path} do not load ({exc}); numba's run instead, and they are "
-                       "built again by the next process")
+    except (ImportError, OSError) as exc:  # (damaged, or this system will not load it: recorded, as a failed build)
+        _record_failure(path, f"it does not load: {exc}")
+        _beside(path, ".ok").unlink(missing_ok=True)  # (built again once the toolchain changes)
+        _log().warning(f"deg: the compiled kernels at {path} do not load ({exc}); numba compiles them in each "
+                       f"process instead (recorded in {_beside(path, '.failed')}: delete it to try again)")
         return None
+
+
+def _is_python(executable: str) -> bool:
+    return Path(executable or "").name.lower().startswith(("python", "pypy"))
 
 
 def _complete(path: Path) -> bool:
@@ -205,16 +225,23 @@ def _complete(path: Path) -> bool:
 
 
 def _toolchain() -> str:
-    """What a build is tried with: the C compiler (CC, else the first of cc, gcc, clang on the PATH) and whether
-    setuptools is there. A failure recorded with another toolchain is tried again."""
-    compiler = os.environ.get("CC") or next(filter(None, map(shutil.which, ("cc", "gcc", "clang"))), "")
-    found = shutil.which(compiler.split()[0]) if compiler else None
-    stamp = os.stat(found).st_mtime_ns if found else None
-    return f"toolchain: {compiler} {found} {stamp} setuptools={importlib.util.find_spec('setuptools') is not None}"
+    """What a build is tried with, as distutils finds it: the C and C++ compilers (CC and CXX, else those Python
+    was built with) as found on the PATH, Python's headers, and setuptools. A failure recorded with another
+    toolchain is tried again."""
+    import sysconfig
+
+    parts = []
+    for name in ("CC", "CXX"):
+        command = (os.environ.get(name) or sysconfig.get_config_var(name) or "").split()
+        found = shutil.which(command[0]) if command else None
+        parts.append(f"{name}={' '.join(command)} at {found} ({os.stat(found).st_mtime_ns if found else None})")
+    headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
+    return (f"toolchain: {'; '.join(parts)}; Python.h {headers.exists()}; "
+            f"setuptools {importlib.util.find_spec('setuptools') is not None}")
 
 
 def _failed_here(path: Path) -> bool:
-    """Whether building at ``path`` failed with this toolchain (recorded by :func:`_build_once`)."""
+    """Whether building at ``path`` failed with this toolchain (recorded by :func:`_record_failure`)."""
     try:
         recorded = _beside(path, ".failed").read_text().splitlines()
     except OSError:
@@ -222,9 +249,16 @@ def _failed_here(path: Path) -> bool:
     return bool(recorded) and recorded[0] == _toolchain()
 
 
+def _record_failure(path: Path, why: str) -> None:
+    try:
+        _beside(path, ".failed").write_text(f"{_toolchain()}\n{why}\n")
+    except OSError:
+        pass
+
+
 def _build_once(path: Path) -> None:
-    """Build unless another process has (or is building: then wait for it). A failure of the toolchain is
-    recorded beside it; any other (killed, out of memory, a full disk) is tried again by the next process."""
+    """Build unless another process has (or is building: then wait for it). A failure is recorded beside it, unless
+    it was not the build's own (killed, interrupted, out of memory, a full disk): that is tried again next time."""
     with open(_beside(path, ".lock"), "a") as lock:
         try:
             import fcntl
@@ -239,10 +273,13 @@ def _build_once(path: Path) -> None:
         log.warning("deg: building the compiled kernels for this machine, once (about a minute)")
         status, why = _build_apart(path)
         if status == 0:
+            _beside(path, ".failed").unlink(missing_ok=True)
             return
-        recorded = status == TOOLCHAIN_FAILED
+        if status == INTERRUPTED:  # (Ctrl-C reached the build too: stop here, not on numba's minute instead)
+            raise KeyboardInterrupt
+        recorded = status == BUILD_FAILED
         if recorded:
-            _beside(path, ".failed").write_text(f"{_toolchain()}\n{why}\n")
+            _record_failure(path, why)
         log.warning(f"deg: the compiled kernels could not be built ahead of time ({why}); numba compiles them in "
                     "each process instead" + (f" (recorded in {_beside(path, '.failed')}: delete it to try again)"
                                               if recorded else ""))
@@ -254,30 +291,53 @@ def _clear_stale(path: Path) -> None:
     own = path.name.split(".")[0]
     for old in path.parent.iterdir():
         try:
-            if old.name.startswith(prefix) and not old.name.startswith(own) and not old.name.endswith(".lock"):
-                old.unlink()
+            if old.name.startswith(prefix) and not old.name.startswith(own):
+                if not old.name.endswith(".lock") or _unheld(old):
+                    old.unlink()
             elif old.name.startswith(".build-") and time.time() - old.stat().st_mtime > ABANDONED_S:
                 shutil.rmtree(old, ignore_errors=True)
         except OSError:  # (in use elsewhere, or gone already)
             pass
 
 
+def _unheld(lock: Path) -> bool:
+    """Whether no process holds the lock file (where locks can be asked without waiting)."""
+    try:
+        import fcntl
+    except ImportError:
+        return False
+    with open(lock, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False
+        return True
+
+
 def _build_apart(path: Path) -> tuple[int, str]:
-    """Build in a process of its own (:func:`build`), in a folder beside ``path`` (its temporary files and numba's
-    cache too, all removed after), then sync it, rename it into place and record its size. Returns (the build's
-    exit status, why it failed: its last line)."""
+    """Build in a process of its own (:func:`build`): the same Python, isolated (``-I``: no environment's or user's
+    paths) on this process's module path, without numba's settings or coverage's, in a folder beside ``path`` (its
+    temporary files and numba's cache too, all removed after); then sync it, rename it into place and record its
+    size. Returns (the build's exit status, why it failed: its last line)."""
     work = Path(tempfile.mkdtemp(dir=path.parent, prefix=".build-"))
     try:
-        env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
-        package_root = str(Path(__file__).resolve().parents[2])
-        env.update(NUMBA_CACHE_DIR=str(work / "numba"), TMPDIR=str(work), TMP=str(work), TEMP=str(work),
-                   PYTHONPATH=os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")])))
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "COVERAGE_", "COV_CORE_"))}
+        env.update(NUMBA_CACHE_DIR=str(work / "numba"), TMPDIR=str(work), TMP=str(work), TEMP=str(work))
         built = work / path.name
-        proc = subprocess.run([sys.executable, "-c", "from degcli.core.prebuilt import _main; _main()", str(built)],
-                              env=env, cwd=work, capture_output=True, text=True)  # (cwd: no other degcli first)
+        code = ("import json, sys; sys.path[:] = json.loads(sys.argv[3]); "
+                "from degcli.core.prebuilt import _main; _main()")
+        try:
+            proc = subprocess.run([sys.executable, "-I", "-c", code, str(built), module_name(), json.dumps(sys.path)],
+                                  env=env, cwd=work, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                                  timeout=BUILD_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            return 1, f"the build took over {BUILD_TIMEOUT_S:.0f} s"
         if proc.returncode != 0:
             lines = [x for x in re.sub(r"\x1b\[[0-9;]*m", "", proc.stderr).splitlines() if x.strip()]
-            return proc.returncode, lines[-1].strip() if lines else f"the build exited with {proc.returncode}"
+            status = proc.returncode
+            if status == BUILD_FAILED and shutil.disk_usage(path.parent).free < LOW_DISK_BYTES:
+                status = 1  # (a full disk: not the build's failure)
+            return status, lines[-1].strip() if lines else f"the build exited with {proc.returncode}"
         _sync(built)
         os.replace(built, path)
         _sync(path.parent)
@@ -311,19 +371,32 @@ def _log():
     return logging.getLogger(__name__)
 
 
-def _main() -> None:
-    """The build's own process: ``python -c "from degcli.core.prebuilt import _main; _main()" PATH``."""
+def _main() -> None:  # pragma: no cover (the build's own process)
+    """The build's own process (:func:`_build_apart`): argv PATH, the module name expected (the sources must not
+    have changed since), the module path. Exits BUILD_FAILED with why in its last line, INTERRUPTED on Ctrl-C, 1
+    where the failure is not the build's (out of memory, a full disk, the sources changed)."""
+    import signal
+
+    signal.signal(signal.SIGINT, lambda *_: os._exit(INTERRUPTED))  # (numba would turn it into a compile error)
+    if module_name() != sys.argv[2]:
+        print("the kernels' sources changed while they were being built", file=sys.stderr)
+        raise SystemExit(1)
     try:
         build(Path(sys.argv[1]))
-    except (MemoryError, OSError) as exc:  # (not the toolchain's: tried again next time)
-        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    except (MemoryError, OSError) as exc:  # (not the build's own: tried again next time)
+        print(f"{type(exc).__name__}: {_first_line(exc)}", file=sys.stderr)
         raise SystemExit(1) from None
-    except Exception as exc:  # noqa: BLE001 (the toolchain's: recorded)
-        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
-        raise SystemExit(TOOLCHAIN_FAILED) from None
+    except Exception as exc:  # noqa: BLE001 (the toolchain's, or the build's: recorded)
+        print(f"{type(exc).__name__}: {_first_line(exc)}", file=sys.stderr)
+        raise SystemExit(BUILD_FAILED) from None
 
 
-def build(path: Path) -> None:
+def _first_line(exc: BaseException) -> str:
+    lines = [x.strip() for x in str(exc).splitlines() if x.strip()]
+    return lines[0] if lines else ""
+
+
+def build(path: Path) -> None:  # pragma: no cover (the build's own process)
     """Build the extension of :data:`ENTRY_POINTS` at ``path`` (numba.pycc, for this processor): each entry point
     forwards to ``core.compiled``'s kernel, which keeps its own compile options, and releases the GIL (numba's
     kernels are ``nogil``; pycc's wrappers hold it unless told)."""
@@ -355,6 +428,7 @@ def build(path: Path) -> None:
 
 
 def _numba_type(spec: str, types):
+    spec = spec.rstrip("!")
     scalar = {"f8": types.float64, "i8": types.int64, "b1": types.boolean}
     if spec == "void":
         return types.void
@@ -399,18 +473,20 @@ def _guard(entry: str, function, args):
     names = [f"a{i}" for i in range(len(args))]
     lines = [f"def {entry}({', '.join(names)}):"]
     for i, a in enumerate(args):
-        kind, _, ndim = a.partition("[")
+        kind, _, ndim = a.rstrip("!").partition("[")
         if ndim:
+            written = " and f.writeable" if a.endswith("!") else ""
             lines.append(f"    if not (type(a{i}) is ndarray and a{i}.ndim == {ndim[:-1]} and (a{i}.dtype is {kind} "
-                         f"or a{i}.dtype == {kind}) and (f := a{i}.flags).c_contiguous and f.writeable and f.aligned):")
+                         f"or a{i}.dtype == {kind}) and (f := a{i}.flags).c_contiguous and f.aligned{written}):")
         else:
             lines.append(f"    if type(a{i}) is not {_SCALARS[kind].__name__}:")
         lines.append(f"        refuse({i}, {a!r}, a{i})")
     lines.append(f"    return function({', '.join(names)})")
 
     def refuse(i, spec, value):
-        kind, _, ndim = spec.partition("[")
-        wanted = (f"a C-contiguous, writable {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim
+        kind, _, ndim = spec.rstrip("!").partition("[")
+        written = ", writable" if spec.endswith("!") else ""
+        wanted = (f"a C-contiguous{written} {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim
                   else f"a {_SCALARS[kind].__name__}")
         raise TypeError(f"{entry}: argument {i} must be {wanted}, got {_kind(value)}")
 
