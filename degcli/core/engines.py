@@ -5,8 +5,9 @@ is installed. The choice never depends on the work at hand or on what ran before
 the same numbers, bit for bit, however often and in whatever order it runs (the engines agree to 1e-10,
 not to the bit; and Newton's iteration runs until a whole batch has converged, so a design's last bits
 can depend on the designs beside it). The compiled engine's kernels are built ahead of time once a machine
-(``core.prebuilt``): a process loads them in about 2 ms, without importing numba (about 0.6 s otherwise). Reading the
-choice imports neither numpy nor numba, so the command line checks ``DEG_ENGINE`` before anything else.
+(``core.prebuilt``): a process loads them in a few milliseconds, without importing numba (about 0.6 s
+otherwise). Reading the choice imports neither numpy nor numba, so the command line checks ``DEG_ENGINE``
+before anything else.
 """
 
 from __future__ import annotations

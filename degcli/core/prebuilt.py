@@ -1,4 +1,4 @@
-"""The compiled engine's kernels built ahead of time: an extension module a process loads in a millisecond,
+"""The compiled engine's kernels built ahead of time: an extension module a process loads in a few milliseconds,
 without importing numba.
 
 numba's kernels (``core.compiled``, cached on disk) cost every process about 0.6 s before its first cycle:
