@@ -95,7 +95,7 @@ def _startup(prebuilt: bool) -> tuple[float, float]:
     return float(out[0]), float(out[1])
 
 
-def _one_design(design, repeat: int) -> dict[str, list]:
+def _one_design(design, repeat: int) -> dict[str, tuple]:
     """One design in time by each engine, interleaved: ``repeat`` rounds of a numpy run and 20 compiled ones.
     {engine: (times [s], the last run)}."""
     import degcli as deg

@@ -179,10 +179,15 @@ def _directory() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "degcli"
 
 
+def _name(path: Path) -> str:
+    """The module name of the build at ``path`` (its file name without the extension's suffix)."""
+    return path.name.split(".")[0]
+
+
 def _beside(path: Path, suffix: str) -> Path:
     """The file of the build at ``path`` with this suffix: ``.ok`` (its size: it is complete), ``.failed``
     (why it could not be built, and with what), ``.lock``."""
-    return path.with_name(path.name.split(".")[0] + suffix)
+    return path.with_name(_name(path) + suffix)
 
 
 def _prebuilt():
@@ -196,20 +201,24 @@ def _prebuilt():
         if not _complete(path):
             path.parent.mkdir(parents=True, exist_ok=True)
             _build_once(path)
+            if not _complete(path):
+                return None
     except OSError as exc:  # (an unwritable cache, a full disk: numba's kernels, as where the build failed)
-        _log().warning(f"deg: the compiled kernels could not be built ahead of time ({exc}); numba compiles them in "
-                       "each process instead")
-        return None
-    if not _complete(path):
+        _fall_back(f"could not be built ahead of time ({exc})")
         return None
     try:
         return Guarded(_load(path))
     except (ImportError, OSError) as exc:  # (damaged, or this system will not load it: recorded, as a failed build)
         _record_failure(path, f"it does not load: {exc}")
         _beside(path, ".ok").unlink(missing_ok=True)  # (built again once the toolchain changes)
-        _log().warning(f"deg: the compiled kernels at {path} do not load ({exc}); numba compiles them in each "
-                       f"process instead (recorded in {_beside(path, '.failed')}: delete it to try again)")
+        _fall_back(f"at {path} do not load ({exc})", path)
         return None
+
+
+def _fall_back(what: str, recorded: Path | None = None) -> None:
+    """Say that numba's kernels run instead, and why (``what`` the extension did), and where it is recorded."""
+    _log().warning(f"deg: the compiled kernels {what}; numba compiles them in each process instead"
+                   + (f" (recorded in {_beside(recorded, '.failed')}: delete it to try again)" if recorded else ""))
 
 
 def _is_python(executable: str) -> bool:
@@ -269,8 +278,7 @@ def _build_once(path: Path) -> None:
         if _complete(path) or _failed_here(path):
             return
         _clear_stale(path)
-        log = _log()
-        log.warning("deg: building the compiled kernels for this machine, once (about a minute)")
+        _log().warning("deg: building the compiled kernels for this machine, once (about a minute)")
         status, why = _build_apart(path)
         if status == 0:
             _beside(path, ".failed").unlink(missing_ok=True)
@@ -280,15 +288,13 @@ def _build_once(path: Path) -> None:
         recorded = status == BUILD_FAILED
         if recorded:
             _record_failure(path, why)
-        log.warning(f"deg: the compiled kernels could not be built ahead of time ({why}); numba compiles them in "
-                    "each process instead" + (f" (recorded in {_beside(path, '.failed')}: delete it to try again)"
-                                              if recorded else ""))
+        _fall_back(f"could not be built ahead of time ({why})", path if recorded else None)
 
 
 def _clear_stale(path: Path) -> None:
     """Remove this installation's builds from other sources, and build folders a killed build left."""
-    prefix = path.name.split(".")[0].rsplit("_", 1)[0] + "_"  # _deg_kernels_<installation>_
-    own = path.name.split(".")[0]
+    own = _name(path)
+    prefix = own.rsplit("_", 1)[0] + "_"  # _deg_kernels_<installation>_
     for old in path.parent.iterdir():
         try:
             if old.name.startswith(prefix) and not old.name.startswith(own):
@@ -327,7 +333,7 @@ def _build_apart(path: Path) -> tuple[int, str]:
         code = ("import json, sys; sys.path[:] = json.loads(sys.argv[3]); "
                 "from degcli.core.prebuilt import _main; _main()")
         try:
-            proc = subprocess.run([sys.executable, "-I", "-c", code, str(built), module_name(), json.dumps(sys.path)],
+            proc = subprocess.run([sys.executable, "-I", "-c", code, str(built), _name(path), json.dumps(sys.path)],
                                   env=env, cwd=work, stdin=subprocess.DEVNULL, capture_output=True, text=True,
                                   timeout=BUILD_TIMEOUT_S)
         except subprocess.TimeoutExpired:
@@ -417,7 +423,7 @@ def build(path: Path) -> None:  # pragma: no cover (the build's own process)
         release_gil = Option(type=bool, default=True, doc="release the GIL inside the native function")
 
     pycc_compiler.Flags = ReleasingGil  # (the flags pycc compiles its exports with; this process builds only)
-    cc = CC(path.name.split(".")[0])
+    cc = CC(_name(path))
     cc.target_cpu = "host"
     cc.output_dir = str(path.parent)
     cc.output_file = path.name
@@ -427,17 +433,21 @@ def build(path: Path) -> None:  # pragma: no cover (the build's own process)
     cc.compile()
 
 
+def _spec(spec: str) -> tuple[str, int | None, bool]:
+    """An argument's spec in :data:`ENTRY_POINTS` read: (its dtype's code, its dimensions or None for a scalar,
+    whether the kernel writes into it)."""
+    kind, _, ndim = spec.rstrip("!").partition("[")
+    return kind, int(ndim[:-1]) if ndim else None, spec.endswith("!")
+
+
 def _numba_type(spec: str, types):
-    spec = spec.rstrip("!")
     scalar = {"f8": types.float64, "i8": types.int64, "b1": types.boolean}
     if spec == "void":
         return types.void
     if spec.startswith("("):
         return types.Tuple([scalar[s.strip()] for s in spec.strip("()").split(",")])
-    if "[" in spec:
-        dtype, ndim = spec[:-1].split("[")
-        return types.Array(scalar[dtype], int(ndim), "C")
-    return scalar[spec]
+    kind, ndim, _ = _spec(spec)
+    return scalar[kind] if ndim is None else types.Array(scalar[kind], ndim, "C")
 
 
 def _forwarder(kernel, arity: int):
@@ -450,7 +460,7 @@ def _forwarder(kernel, arity: int):
 
 
 def _load(path: Path):
-    name = path.name.split(".")[0]
+    name = _name(path)
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, path, loader=loader)
     module = importlib.util.module_from_spec(spec)
@@ -473,21 +483,20 @@ def _guard(entry: str, function, args):
     names = [f"a{i}" for i in range(len(args))]
     lines = [f"def {entry}({', '.join(names)}):"]
     for i, a in enumerate(args):
-        kind, _, ndim = a.rstrip("!").partition("[")
-        if ndim:
-            written = " and f.writeable" if a.endswith("!") else ""
-            lines.append(f"    if not (type(a{i}) is ndarray and a{i}.ndim == {ndim[:-1]} and (a{i}.dtype is {kind} "
-                         f"or a{i}.dtype == {kind}) and (f := a{i}.flags).c_contiguous and f.aligned{written}):")
+        kind, ndim, written = _spec(a)
+        if ndim is not None:
+            lines.append(f"    if not (type(a{i}) is ndarray and a{i}.ndim == {ndim} and (a{i}.dtype is {kind} "
+                         f"or a{i}.dtype == {kind}) and (f := a{i}.flags).c_contiguous and f.aligned"
+                         f"{' and f.writeable' if written else ''}):")
         else:
             lines.append(f"    if type(a{i}) is not {_SCALARS[kind].__name__}:")
         lines.append(f"        refuse({i}, {a!r}, a{i})")
     lines.append(f"    return function({', '.join(names)})")
 
     def refuse(i, spec, value):
-        kind, _, ndim = spec.rstrip("!").partition("[")
-        written = ", writable" if spec.endswith("!") else ""
-        wanted = (f"a C-contiguous{written} {ndim[:-1]}-d {_DTYPES[kind]} array" if ndim
-                  else f"a {_SCALARS[kind].__name__}")
+        kind, ndim, written = _spec(spec)
+        wanted = (f"a C-contiguous{', writable' if written else ''} {ndim}-d {_DTYPES[kind]} array"
+                  if ndim is not None else f"a {_SCALARS[kind].__name__}")
         raise TypeError(f"{entry}: argument {i} must be {wanted}, got {_kind(value)}")
 
     namespace = {"ndarray": np.ndarray, "function": function, "refuse": refuse, **_DTYPES}
