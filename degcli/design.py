@@ -70,6 +70,7 @@ class Design:
         self.name = name
         self.source = source
         self._parameters = None
+        self._batches = {}  # n -> (Membrane, CycleSpec) without overrides: a design does not change
 
     # --- construction ---------------------------------------------------------------
     @classmethod
@@ -284,7 +285,10 @@ class Design:
 
     def batch(self, n: int = 1, overrides: dict | None = None):
         """(Membrane, CycleSpec) for n designs. overrides: dotted path -> array of shape (n,) in SI
-        (breakdown coefficients in the config's unit); the others stay scalars."""
+        (breakdown coefficients in the config's unit); the others stay scalars. Without overrides, built once
+        per n (the core does not write into its inputs)."""
+        if not overrides and n in self._batches:
+            return self._batches[n]
         from .core.breakdown import BreakdownFit
         from .core.cycles import CycleSpec
         from .core.kinematics import loading
@@ -354,6 +358,8 @@ class Design:
             phi_out_V=col("cycle.phi_out"), breakdown_safety=col("cycle.breakdown_safety"),
             min_stress_Pa=col("cycle.min_stress"), force_control=self.force_control, **timing,
         )
+        if not overrides:
+            self._batches[n] = (membrane, spec)
         return membrane, spec
 
 

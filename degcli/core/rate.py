@@ -642,7 +642,10 @@ class _Edge:
 
     def take(self, J) -> "_Edge":
         """The edge of designs J (taken once per set: a root search asks for the same sets again)."""
-        key = np.asarray(J).tobytes()
+        J = np.asarray(J)
+        if J.size == self.force.size and bool(np.all(J == np.arange(J.size))):  # every design: the edge itself
+            return self
+        key = J.tobytes()
         taken = self.__dict__.setdefault("_taken", {})
         if key not in taken:
             taken[key] = _Edge(self.membrane.take(J), self.branches.take(J),
@@ -668,7 +671,8 @@ class _Edge:
         tied = v.copy()
         tied[0] = v[0] * (1.0 + TIE_RTOL) + 1e-300
         k = np.argmin(tied, axis=0)
-        return np.where(np.take_along_axis(v, k[None], 0)[0] <= 0.0, cls.EMPTY, k)
+        at = v[k, np.arange(k.size)] if v.ndim == 2 else np.take_along_axis(v, k[None], 0)[0]
+        return np.where(at <= 0.0, cls.EMPTY, k)
 
     def displacement(self, t, e, cap_sq):
         lam, lam_dot, s_br, v = self.levels(t, e, cap_sq)

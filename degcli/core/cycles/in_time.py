@@ -408,16 +408,15 @@ class InTime(CycleResult):
             both = cls._one_cycle(m2, s2, branches_of(m2, 2 * n), leakage_of(m2, 2 * n), cycle_ramps(s2, 2 * n),
                                   np.concatenate([steady.e, relaxed]), steps)
             both = replace(both, membrane=None, spec=None)  # (each half's are the batch's own: none taken)
-            main, first = both.take(np.arange(n)), both.take(np.arange(n, 2 * n))
-            main, first = replace(main, membrane=membrane, spec=spec), replace(first, membrane=membrane, spec=spec)
+            main = replace(both.take(np.arange(n)), membrane=membrane, spec=spec)
         else:
             main = cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps)
         to_steady = cycles_to_steady_state(relaxed, steady)
         main = replace(main, steady_found=steady.found, steady_change=steady.change,
                        steady_iterations=np.full(n, steady.iterations), cycles_to_steady=to_steady, steps=steps)
         main = main._exact_where_elastic()
-        if together:
-            main.__dict__["first_cycle"] = main._as_first_cycle(first)  # what the cached_property would hold
+        if together:  # the first cycle's half of the batch, a result of its own when first asked for
+            main.__dict__["_first_of"] = (both, n)
         return main
 
     @classmethod
@@ -631,8 +630,14 @@ class InTime(CycleResult):
 
     @cached_property
     def first_cycle(self) -> "InTime":
-        """The first cycle from a relaxed, uncharged film (computed when first asked for)."""
+        """The first cycle from a relaxed, uncharged film (computed when first asked for, unless it was run with
+        the steady one: see :meth:`run`)."""
         n = self.size
+        if "_first_of" in self.__dict__:
+            both, m = self.__dict__["_first_of"]
+            if m == n:
+                return self._as_first_cycle(replace(both.take(np.arange(n, 2 * n)), membrane=self.membrane,
+                                                    spec=self.spec))
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
         if self.membrane.loading.free:
