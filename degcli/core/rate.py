@@ -401,12 +401,18 @@ def _grid(ramp: Ramp, t0, t1, steps: int) -> _Grid:
 
 
 def _per_step(dt, values):
-    """Each step's integral of a quantity given at its stages (steps, stages, n), with the method's
-    weights (order 4) [per step, (steps, n)]."""
-    acc = B[0] * values[:, 0]
+    """Each step's integral of a quantity given at its stages (..., steps, stages, n), with the method's
+    weights (order 4) [per step, (..., steps, n)]."""
+    acc = B[0] * values[..., 0, :]
     for i in range(1, len(B)):
-        acc = acc + B[i] * values[:, i]
+        acc = acc + B[i] * values[..., i, :]
     return dt * acc
+
+
+def _integrals(dt, values):
+    """The leg's integrals of the quantities given at the stages of its steps (each (steps, stages, n)), all at
+    once: (quantities, n)."""
+    return _per_step(dt, np.stack(np.broadcast_arrays(*values))).sum(axis=1)
 
 
 def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ramp: Ramp, e0, D0, t0, t1,
@@ -421,8 +427,8 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
                   stage_stretch=g.lam)
     D_stages = D0 if tr.D is None else tr.D
     D_ends = np.broadcast_to(D0, g.end_lam.shape).copy() if tr.D_ends is None else tr.D_ends
-    mech, visc, leak = (_per_step(g.dt, q).sum(axis=0) for q in
-                        _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages, tr.values)[:3])
+    mech, visc, leak = _integrals(g.dt, _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_stages,
+                                               tr.values)[:3])
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
     series = Series(g.end_t, g.end_lam, D_ends, s_br, tr.e_ends[-1], s2_br, tr.e_ends)
     return series, LegEnergies(mech, np.zeros(n), visc, leak)
@@ -671,7 +677,7 @@ class _Edge:
         tied = v.copy()
         tied[0] = v[0] * (1.0 + TIE_RTOL) + 1e-300
         k = np.argmin(tied, axis=0)
-        at = v[k, np.arange(k.size)] if v.ndim == 2 else np.take_along_axis(v, k[None], 0)[0]
+        at = v.reshape(v.shape[0], -1)[k.ravel(), np.arange(k.size)].reshape(k.shape)  # (no take_along_axis: dearer)
         return np.where(at <= 0.0, cls.EMPTY, k)
 
     def displacement(self, t, e, cap_sq):
@@ -830,11 +836,11 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     s_st, s2_st, _ = tr.values
     c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)
     D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
-    q = [_per_step(g.dt, x) for x in _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st, tr.values)]
+    q = _per_step(g.dt, np.stack(np.broadcast_arrays(*_power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e,
+                                                             D_st, tr.values))))
     for (k, j), entry in done.items():
-        for a, value in zip(q, entry[3]):
-            a[k, j] = value
-    mech, visc, leak, flow = (x.sum(axis=0) for x in q)
+        q[:, k, j] = entry[3]
+    mech, visc, leak, flow = q.sum(axis=1)
     series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, tr.e_ends[-1], s2_end, tr.e_ends)
     # phi dQ = d(D^2 / (2 eps lam^4)) + 2 D^2 / (eps lam^5) dlam per volume; what is left is discharged
     a0 = membrane.areal_stretch(g.end_lam[0])
@@ -852,7 +858,7 @@ def run_driven(membrane: Membrane, branches: Branches, leakage: Leakage | None, 
     g = _grid(ramp, t0, t1, steps)
     tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
     q = _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, displacement(g.lam), tr.values)
-    mech, visc, leak, flow = (_per_step(g.dt, x).sum(axis=0) for x in q)
+    mech, visc, leak, flow = _integrals(g.dt, q)
     D_ends = displacement(g.end_lam) * np.ones_like(g.end_lam)
     s_br, s2_br = branch_stresses(branches, g.end_lam, tr.e_ends)
     lam0, lam1 = g.end_lam[0], ramp.stretch(t1)
