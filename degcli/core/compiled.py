@@ -87,7 +87,7 @@ def _newton(z, rhs, hg, f, df):
     return zz, abs(step) <= NEWTON_RTOL * (1.0 + abs(zz))
 
 
-@njit(**_KERNEL)
+@njit(inline="always", **_KERNEL)  # (inlined: a call per stage cost the kernels about 8 %)
 def _start(s, y, slopes, dt, rhs, z):
     """A stage's right-hand side and Newton start of every component (columns: designs): the step's start
     plus dt times the stages so far, then the previous stage's slope as a predictor."""
@@ -108,7 +108,7 @@ def _start(s, y, slopes, dt, rhs, z):
                 zc[j] = yc[j]
 
 
-@njit(**_KERNEL)
+@njit(inline="always", **_KERNEL)  # (inlined: a call per stage cost the kernels about 8 %)
 def _slopes(s, dt, rhs, z, fz, slopes):
     """The stage's slope from its solved equation, (z - rhs) / (dt gamma), where the step has a length."""
     M, n = z.shape
