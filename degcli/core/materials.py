@@ -36,6 +36,8 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from .arrays import sum_last
+
 LOAD_CASES = ("uniaxial", "planar", "biaxial")
 #: in-plane directions that share the work of the load case (2 for equal-biaxial)
 _DIRECTIONS = {"uniaxial": 1.0, "planar": 1.0, "biaxial": 2.0}
@@ -215,7 +217,7 @@ def _terms(lam, *params):
 
 def _sum_terms(x):
     """Sum over the term axis (last); a single term needs no reduction."""
-    return x[..., 0] if x.shape[-1] == 1 else np.sum(x, axis=-1)
+    return x[..., 0] if x.shape[-1] == 1 else sum_last(x)
 
 
 def _powers(p, case):

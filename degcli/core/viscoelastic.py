@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import sum_last
+
 
 def _a(x):
     return np.asarray(x, dtype=float)
@@ -138,18 +140,18 @@ class Branches:
         x2 = x * x
         d = x2 - 1.0 / (x2 * x2)  # x^2 - x^-4, without pow
         G = self.shear_moduli_Pa
-        return (np.sum(G * d, axis=-1) / _a(lam),
-                np.sum(G * (d * d) / (3.0 * self.relaxation_times_s), axis=-1))
+        return (sum_last(G * d) / _a(lam),
+                sum_last(G * (d * d) / (3.0 * self.relaxation_times_s)))
 
     def stress_derivative(self, lam, e):
         """d(sum s_i)/dlam at fixed viscous stretches [Pa]: G_i (1 + 5 x_i^-6) / xi_i^2 > 0."""
         x = self._x(lam, e)
-        return np.sum(self.shear_moduli_Pa * (1.0 + 5.0 * x**-6.0) * np.exp(-2.0 * _a(e)), axis=-1)
+        return sum_last(self.shear_moduli_Pa * (1.0 + 5.0 * x**-6.0) * np.exp(-2.0 * _a(e)))
 
     def strain_energy(self, lam, e):
         """Sum over branches of W_i = G_i/2 (2 x_i^2 + x_i^-4 - 3) [J/m^3]."""
         x = self._x(lam, e)
-        return np.sum(0.5 * self.shear_moduli_Pa * (2.0 * x**2 + x**-4.0 - 3.0), axis=-1)
+        return sum_last(0.5 * self.shear_moduli_Pa * (2.0 * x**2 + x**-4.0 - 3.0))
 
     def flow_rate(self, lam, e):
         """de_i/dt = (x_i^2 - x_i^-4) / (6 tau_i) [1/s], and its derivative in e_i [1/s]:
@@ -216,12 +218,12 @@ class PlanarBranches(Branches):
     def stress(self, lam, e):
         """The branches' nominal stress along 1, sum G_i (x_i1^2 - x_i3^2) / lambda1 [Pa]."""
         x1, _, x3 = self._squares(lam, e)
-        return np.sum(self.shear_moduli_Pa * (x1 - x3), axis=-1) / _a(lam)
+        return sum_last(self.shear_moduli_Pa * (x1 - x3)) / _a(lam)
 
     def transverse_stress(self, lam, e):
         """The branches' nominal stress along 2, sum G_i (x_i2^2 - x_i3^2) / lambda2 [Pa]."""
         _, x2, x3 = self._squares(lam, e)
-        return np.sum(self.shear_moduli_Pa * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam)
+        return sum_last(self.shear_moduli_Pa * (x2 - x3)) / self.loading.transverse_stretch(lam)
 
     def stresses(self, lam, e):
         """(along 1, along 2) [Pa] from one evaluation of the elastic stretches."""
@@ -229,19 +231,19 @@ class PlanarBranches(Branches):
 
     def _stresses_of(self, lam, x1, x2, x3):
         G = self.shear_moduli_Pa
-        return (np.sum(G * (x1 - x3), axis=-1) / _a(lam),
-                np.sum(G * (x2 - x3), axis=-1) / self.loading.transverse_stretch(lam))
+        return (sum_last(G * (x1 - x3)) / _a(lam),
+                sum_last(G * (x2 - x3)) / self.loading.transverse_stretch(lam))
 
     def _dissipation_of(self, x1, x2, x3):
         m = (x1 + x2 + x3) / 3.0
-        return np.sum(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
-                      * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2), axis=-1)
+        return sum_last(self.shear_moduli_Pa / (2.0 * self.relaxation_times_s)
+                        * ((x1 - m) ** 2 + (x2 - m) ** 2 + (x3 - m) ** 2))
 
     def transverse_stiffness(self, lam, e):
         """d(the branches' stress along 2)/dlambda2 at fixed lambda1 and viscous stretches [Pa]:
         sum G_i (x_i2^2 + 3 x_i3^2) / lambda2^2 > 0."""
         _, x2, x3 = self._squares(lam, e)
-        return np.sum(self.shear_moduli_Pa * (x2 + 3.0 * x3), axis=-1) / self.loading.transverse_stretch(lam) ** 2
+        return sum_last(self.shear_moduli_Pa * (x2 + 3.0 * x3)) / self.loading.transverse_stretch(lam) ** 2
 
     def work_stress(self, lam, e):
         """The branches' part of dW/dlambda1 along the loading mode, s1 + s2 lambda2' [Pa]."""
@@ -258,7 +260,7 @@ class PlanarBranches(Branches):
     def strain_energy(self, lam, e):
         """sum G_i/2 (x_i1^2 + x_i2^2 + x_i3^2 - 3) [J/m^3]."""
         x1, x2, x3 = self._squares(lam, e)
-        return np.sum(0.5 * self.shear_moduli_Pa * (x1 + x2 + x3 - 3.0), axis=-1)
+        return sum_last(0.5 * self.shear_moduli_Pa * (x1 + x2 + x3 - 3.0))
 
     def stress_and_dissipation(self, lam, e):
         """(the branches' stress along 1 [Pa], the dissipation rate [W/m^3])."""
