@@ -123,7 +123,7 @@ def _slopes(s, dt, rhs, z, fz, slopes):
 LANES = 4
 
 
-@njit(**_KERNEL)
+@njit(inline="always", **_KERNEL)
 def _lanes(a, n, P, out):
     """The (N, n) array a (component-major) as P lanes, flat: lane c n + j is a[c, j]; the padding repeats lane 0
     (a copy steps as its original does, so it converges with it: Newton's iterations are those of the batch)."""
@@ -135,7 +135,7 @@ def _lanes(a, n, P, out):
         out[q] = a[0, 0]
 
 
-@njit(**_KERNEL)
+@njit(inline="always", **_KERNEL)
 def _unlanes(lanes, out):
     """The first N n lanes back into the (N, n) array out."""
     N, n = out.shape
