@@ -65,6 +65,9 @@ class Ramp:
         with np.errstate(divide="ignore"):
             object.__setattr__(self, "_per_s", np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 0.0))
         object.__setattr__(self, "_cosine", bool(np.any(self.cosine)))
+        span = np.asarray(self.lam_to, float) - self.lam_from
+        object.__setattr__(self, "_span", span)
+        object.__setattr__(self, "_rate", span * self._per_s)  # a linear ramp's (constant) rate
 
     def at(self, t):
         """(stretch [-], stretch rate [1/s]) at times t [s] (shape (n,) or (points, n)); a leg of no
@@ -77,9 +80,9 @@ class Ramp:
 
     def _at(self, t, rate: bool):
         u = np.minimum(np.maximum((t - self.start_s) * self._per_s, 0.0), 1.0)  # np.clip's wrapper costs more
-        span = self.lam_to - self.lam_from
+        span = self._span
         if not self._cosine:
-            return self.lam_from + span * u, (span * self._per_s + 0.0 * u) if rate else None
+            return self.lam_from + span * u, (self._rate + 0.0 * u) if rate else None
         p = np.where(self.cosine, 0.5 * (1.0 - np.cos(np.pi * u)), u)
         if not rate:
             return self.lam_from + span * p, None
