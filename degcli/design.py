@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import copy
 import difflib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -286,7 +286,7 @@ class Design:
     def batch(self, n: int = 1, overrides: dict | None = None):
         """(Membrane, CycleSpec) for n designs. overrides: dotted path -> array of shape (n,) in SI
         (breakdown coefficients in the config's unit); the others stay scalars. Without overrides, built once
-        per n (the core does not write into its inputs)."""
+        per n, their arrays read-only (the core does not write into its inputs)."""
         if not overrides and n in self._batches:
             return self._batches[n]
         from .core.breakdown import BreakdownFit
@@ -358,9 +358,25 @@ class Design:
             phi_out_V=col("cycle.phi_out"), breakdown_safety=col("cycle.breakdown_safety"),
             min_stress_Pa=col("cycle.min_stress"), force_control=self.force_control, **timing,
         )
-        if not overrides:
-            self._batches[n] = (membrane, spec)
+        if not overrides:  # (shared by every run of this design: read-only, so no caller changes another's)
+            self._batches[n] = (_read_only(membrane), _read_only(spec))
         return membrane, spec
+
+
+def _read_only(obj):
+    """obj, every array it holds (in dataclass fields, dicts and tuples, at any depth) made read-only."""
+    if isinstance(obj, np.ndarray):
+        obj.flags.writeable = False
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            _read_only(v)
+    elif isinstance(obj, (tuple, list)):
+        for v in obj:
+            _read_only(v)
+    elif is_dataclass(obj) and not isinstance(obj, type):
+        for f in fields(obj):
+            _read_only(getattr(obj, f.name))
+    return obj
 
 
 def _indexed(values: dict, key: str):

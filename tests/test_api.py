@@ -227,3 +227,29 @@ def test_dead_load_is_the_pull_in_of_deg_limits():
         with pytest.raises(deg.ParameterError) as err:
             deg.dead_load(design, load)
         assert str(err.value).startswith("load: "), str(err.value)
+
+
+def test_a_designs_batch_is_built_once_and_read_only():
+    design = deg.load(Path(__file__).parents[1] / "configs" / "vhb4910_viscoelastic.toml")
+    membrane, spec = design.batch()
+    assert design.batch() == (membrane, spec) and design.batch()[0] is membrane
+    with pytest.raises(ValueError):  # every run of the design shares it: a caller cannot change another's
+        membrane.L3_m[...] = 2e-3
+    with pytest.raises(ValueError):
+        membrane.material.params["mu"][...] = 1.0
+    assert design.batch(2)[0].L3_m.shape == (2,) and design.batch(1, {"geometry.L3": np.array([2e-3])})[0] is not membrane
+    first, again = deg.run_cycle(design), deg.run_cycle(design)
+    assert first.result.harvested_J == again.result.harvested_J
+
+
+def test_the_first_cycle_run_with_the_steady_one_is_the_one_run_alone():
+    from dataclasses import replace
+
+    run = deg.run_cycle(Path(__file__).parents[1] / "configs" / "vhb4910_viscoelastic.toml").result
+    assert "_first_of" in run.__dict__  # (run as one batch with the steady cycle, split off when first read)
+    together = run.first_cycle
+    assert "_first_of" not in run.__dict__ and run.first_cycle is together
+    alone = replace(run).first_cycle  # (a copy keeps nothing: its first cycle is run on its own)
+    for key in ("harvested_J", "viscous_J", "leakage_J", "stored_change_J"):
+        assert getattr(together, key) == pytest.approx(getattr(alone, key), rel=1e-10, abs=1e-15)
+    assert together.first_cycle is together and together.stretch.keys() == run.stretch.keys()

@@ -58,3 +58,17 @@ def test_running_reductions_are_numpys(x, columns):
     got = arrays.running_sum(b)
     assert got.dtype == np.cumsum(b, axis=0).dtype
     np.testing.assert_array_equal(got, np.cumsum(b, axis=0))
+
+
+@settings(max_examples=300, deadline=None)
+@given(arrays(float, array_shapes(min_dims=1, max_dims=3, min_side=1, max_side=9),
+              elements=st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                                 st.sampled_from([0.0, -0.0, 5e-324, -1e308, 1e308]))))
+def test_sum_last_is_numpys_sum_bit_for_bit(x):
+    from degcli.core.arrays import sum_last
+
+    with np.errstate(all="ignore"):
+        got, want = sum_last(x), np.sum(x, axis=-1)
+    assert np.shape(got) == np.shape(want) and type(got) is type(want)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(want))  # (a sum of -0.0 alone is +0.0, as numpy's)

@@ -29,12 +29,12 @@ def sum_last(x) -> np.ndarray:
     slice in numpy's order (below 8 entries its sum is one running total), 3-10 times faster than numpy's
     reduction, which pays per row of so short an axis."""
     x = np.asarray(x)
-    if not 0 < x.shape[-1] < 8 or x.dtype.kind != "f":
+    if not 0 < x.shape[-1] < 8 or x.dtype != np.float64:
         return np.sum(x, axis=-1)
-    acc = x[..., 0]
+    acc = 0.0 + x[..., 0]  # (numpy's running total starts at +0.0: a sum of -0.0 alone is +0.0)
     for i in range(1, x.shape[-1]):
         acc = acc + x[..., i]
-    return acc if x.shape[-1] > 1 else acc.copy()
+    return acc
 
 
 def holds_designs(*arrays) -> bool:

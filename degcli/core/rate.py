@@ -652,7 +652,8 @@ class _Edge:
     def take(self, J) -> "_Edge":
         """The edge of designs J (taken once per set: a root search asks for the same sets again)."""
         J = np.asarray(J)
-        if J.size == self.force.size and bool(np.all(J == np.arange(J.size))):  # every design: the edge itself
+        if J.ndim == 1 and J.dtype.kind in "iu" and J.size == self.force.size and bool(np.all(J == np.arange(J.size))):
+            return self  # every design, in order: the edge itself
             return self
         key = J.tobytes()
         taken = self.__dict__.setdefault("_taken", {})

@@ -634,7 +634,7 @@ class InTime(CycleResult):
         the steady one: see :meth:`run`)."""
         n = self.size
         if "_first_of" in self.__dict__:
-            both, m = self.__dict__["_first_of"]
+            both, m = self.__dict__.pop("_first_of")
             if m == n:
                 return self._as_first_cycle(replace(both.take(np.arange(n, 2 * n)), membrane=self.membrane,
                                                     spec=self.spec))
