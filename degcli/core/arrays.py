@@ -37,6 +37,17 @@ def sum_last(x) -> np.ndarray:
     return acc
 
 
+def per_design(x, n: int) -> np.ndarray:
+    """``x * np.ones(n)``, bit for bit (x times 1.0 is x): a scalar or an array of 1 or n values as a new float array
+    (n,), without numpy's ones and the product (a third of the time, on the few designs of one run)."""
+    x = np.asarray(x)
+    if x.ndim <= 1 and x.size in (1, n) and x.dtype.kind in "fiub":
+        out = np.empty(n)
+        out[...] = x
+        return out
+    return x * np.ones(n)
+
+
 def holds_designs(*arrays) -> bool:
     """Whether a subset taken of a batch holds any design: none of its arrays is empty (an index of no design,
     whether an empty array, an all-False mask or an empty slice, leaves the per-design arrays empty)."""

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import limits
-from .arrays import first_true, running_min
+from .arrays import first_true, per_design, running_min
 from .integrate import B
 from .legs import CURVE_NAMES, Leg
 from .membrane import Membrane
@@ -133,7 +133,7 @@ def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
     lk = membrane.leakage
     if lk is None or not np.any(lk.active):
         return None
-    return Leakage(lk.sigma_0_S_per_m * np.ones(n), lk.field_scale_V_per_m * np.ones(n))
+    return Leakage(per_design(lk.sigma_0_S_per_m, n), per_design(lk.field_scale_V_per_m, n))
 
 
 # --- the one-cycle map of the branches and its fixed point ------------------------------------
@@ -392,7 +392,7 @@ class _Grid:
 
 def _grid(ramp: Ramp, t0, t1, steps: int) -> _Grid:
     n = np.size(ramp.start_s)
-    t0 = np.asarray(t0, float) * np.ones(n)
+    t0 = per_design(t0, n)
     dt = (t1 - t0) / steps
     T = stage_times(t0, dt, steps)
     lam, lam_dot = ramp.at(T)
@@ -423,9 +423,9 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     """A leg in open circuit from t0 to t1 (per design): the stretch by ``ramp``, the charge moved by
     leakage alone (fixed without it). Returns (Series, LegEnergies per volume)."""
     n = np.size(t0)
-    eps = membrane.permittivity_F_per_m * np.ones(n)
+    eps = per_design(membrane.permittivity_F_per_m, n)
     g = _grid(ramp, t0, t1, steps)
-    D0 = np.array(D0, float) * np.ones(n)
+    D0 = per_design(D0, n)
     tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading, values=True,
                   stage_stretch=g.lam)
     D_stages = D0 if tr.D is None else tr.D
@@ -580,10 +580,10 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     reached (tension with the branches' stress, breakdown, output voltage): bracketed by the steps,
     refined by root finding on a partial step from the bracket's start."""
     n = np.size(ramp.start_s)
-    eps = membrane.permittivity_F_per_m * np.ones(n)
+    eps = per_design(membrane.permittivity_F_per_m, n)
     t0, t1 = ramp.start_s, ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
-    D0 = np.array(D0, float) * np.ones(n)
+    D0 = per_design(D0, n)
     tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
     D = np.broadcast_to(D0, (steps + 1, n)) if tr.D_ends is None else tr.D_ends
     t_ends = np.vstack([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])
@@ -647,7 +647,7 @@ class _Edge:
         self.membrane, self.branches, self.leakage, self.bounds, self.ramp = membrane, branches, leakage, bounds, ramp
         n = np.size(ramp.start_s)
         self.force = np.zeros(n, bool) if force is None else np.broadcast_to(np.asarray(force, bool), (n,))
-        self.eps = membrane.permittivity_F_per_m * np.ones(n)
+        self.eps = per_design(membrane.permittivity_F_per_m, n)
 
     def take(self, J) -> "_Edge":
         """The edge of designs J (taken once per set: a root search asks for the same sets again)."""
@@ -800,7 +800,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
     tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
-    D_start = np.array(D0, float) * np.ones(n)
+    D_start = per_design(D0, n)
     s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
     c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
     low_end = np.min(c_end, axis=0)

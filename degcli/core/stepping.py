@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .engines import engine
+from .arrays import per_design
 from .integrate import C, sdirk_step
 from .viscoelastic import branch_flow
 
@@ -157,7 +158,7 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
     kernels = _kernels()
     n, eT, tau, G = _problems(e0, branches)  # (component-major: designs innermost, in lanes)
     K = eT.shape[0]
-    dt = np.asarray(dt, float) * np.ones(n)
+    dt = per_design(dt, n)
     keep = steps if stages else 0
     E = np.empty((keep, len(C), K, n))
     e_ends = np.empty((steps + 1, K, n))
@@ -184,8 +185,8 @@ def _step_compiled(branches, lam, dt, steps, e0, leakage, D0, eps, loading, sens
         Dst = np.empty((keep, len(C), n))
         D_ends = np.empty((steps + 1, n))
         _, sigma_0, field_scale = _leaking(leakage, n)
-        kernels.leak(np.ascontiguousarray(areal), sigma_0, field_scale, np.asarray(eps, float) * np.ones(n),
-                     np.asarray(D0, float) * np.ones(n), dt, Dst, D_ends)
+        kernels.leak(np.ascontiguousarray(areal), sigma_0, field_scale, per_design(eps, n), per_design(D0, n), dt, Dst,
+                     D_ends)
     sens = de.T if sensitivity and K and not branches.paired else None
     return Trajectory(E.transpose(0, 1, 3, 2) if stages else None, Dst if stages else None,
                       e_ends.transpose(0, 2, 1), D_ends, sens, stage_values)
@@ -219,19 +220,22 @@ def roots_in_steps(series, dt, fa, fb, xtol: float, e0, branches, leakage, eps, 
 
 def _leaking(leakage, m: int):
     """(whether each problem leaks, its sigma_0 and its field scale; ones without leakage)."""
-    ones = np.ones(m)
     if leakage is None:
+        ones = np.ones(m)
         return np.zeros(m, bool), ones, ones
-    return np.ones(m, bool), leakage.sigma_0_S_per_m * ones, leakage.field_scale_V_per_m * ones
+    return np.ones(m, bool), per_design(leakage.sigma_0_S_per_m, m), per_design(leakage.field_scale_V_per_m, m)
 
 
 def _problems(e0, branches):
     """(problems, the viscous stretches and the branches' relaxation times and moduli, component-major)."""
     m = np.shape(e0)[0]
     N = branches.count
-    return (m, np.ascontiguousarray(np.asarray(e0, float).T),
-            np.ascontiguousarray((branches.relaxation_times_s * np.ones((m, N))).T),
-            np.ascontiguousarray((branches.shear_moduli_Pa * np.ones((m, N))).T))
+    def columns(x):  # (m, N) component-major; x * ones((m, N)) is x itself where it has that shape
+        x = np.asarray(x)
+        return np.ascontiguousarray((x if x.shape == (m, N) and x.dtype == float else x * np.ones((m, N))).T)
+
+    return m, np.ascontiguousarray(np.asarray(e0, float).T), columns(branches.relaxation_times_s), \
+        columns(branches.shear_moduli_Pa)
 
 
 def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_iterations: int, repetitions: int):

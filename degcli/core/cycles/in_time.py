@@ -15,6 +15,7 @@ from functools import cache, cached_property
 import numpy as np
 
 from .. import limits
+from ..arrays import per_design
 from ..kinematics import Traced
 from ..legs import ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch, no_charge
 from ..membrane import Membrane
@@ -152,12 +153,12 @@ def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with
 def _t_stretch(w: _WalkInTime, name):
     up = w.ramps[0]
     leg = _series(w, name, *run_stretch(w.membrane, w.branches, up, w.e, w.steps), no_charge(w.membrane))
-    w.lam = w.spec.lambda_m * np.ones(np.size(w.lam))  # exactly (the ramp's last sample may round off it)
+    w.lam = per_design(w.spec.lambda_m, np.size(w.lam))  # exactly (the ramp's last sample may round off it)
     return leg
 
 
 def _at_bottom(w: _WalkInTime, leg):
-    w.lam = w.spec.lambda_min * np.ones(np.size(w.lam))  # exactly (the ramp's last sample may round off it)
+    w.lam = per_design(w.spec.lambda_min, np.size(w.lam))  # exactly (the ramp's last sample may round off it)
     return leg
 
 
@@ -540,18 +541,18 @@ class InTime(CycleResult):
         zero = np.zeros(n)
         if traced is not None:
             membrane, branches = traced[1][0]
-        s1, s2 = branch_stresses(branches, spec.lambda_min * np.ones(n), e0)
-        w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, spec.lambda_min * np.ones(n),
-                        zero, np.array(e0, float), np.zeros(n), s1 * np.ones(n), s2 * np.ones(n), [], [], {})
+        s1, s2 = branch_stresses(branches, per_design(spec.lambda_min, n), e0)
+        w = _WalkInTime(membrane, spec, branches, leakage, ramps, steps, cls.prime_to, per_design(spec.lambda_min, n),
+                        zero, np.array(e0, float), np.zeros(n), per_design(s1, n), per_design(s2, n), [], [], {})
         stretch, displacement, offsets, offsets2, legs = {}, {}, {}, {}, []
         for k, kind in enumerate(cls.leg_kinds):
             a, b = cls.states[k], cls.states[(k + 1) % len(cls.states)]
             if traced is not None and kind not in _AT_FIXED_STRETCH:  # on the film of the leg (state_film)
                 _on(w, traced[1][k])
             # a state's branch stress: where the walk is (an instantaneous leg does not change it)
-            stretch[a.key], displacement[a.key] = w.lam * np.ones(n), w.D * np.ones(n)
-            offsets[a.key] = np.array(w.branch_stress * np.ones(n))
-            offsets2[a.key] = np.array(w.transverse_stress * np.ones(n))
+            stretch[a.key], displacement[a.key] = per_design(w.lam, n), per_design(w.D, n)
+            offsets[a.key] = per_design(w.branch_stress, n)
+            offsets2[a.key] = per_design(w.transverse_stress, n)
             name = f"{a.label}->{b.label}"
             if traced is None:
                 legs.append(LEGS[kind](w, name))
@@ -561,12 +562,12 @@ class InTime(CycleResult):
                 displacement[a.key], w.started_at = w.started_at, None
         extra = w.extra
         for key, (lam, D) in cls.reference(membrane, spec, stretch, displacement).items():
-            stretch[key], displacement[key], offsets[key] = lam * np.ones(n), D * np.ones(n), zero
+            stretch[key], displacement[key], offsets[key] = per_design(lam, n), per_design(D, n), zero
             offsets2[key] = zero
         if traced is not None:  # the result: of the free strip itself, with the films its legs ran on
             membrane, branches = traced[0], traced[1][0][1]
             w.extra["leg_films"] = tuple(film for film, _ in traced[1])
-        V0 = membrane.volume_m3 * np.ones(n)
+        V0 = per_design(membrane.volume_m3, n)
         stored = stored_change_J(membrane, branches, spec.lambda_min, e0, w.e)
         return cls(membrane, spec, stretch, displacement, tuple(legs), **extra,
                    viscous_J=V0 * sum(x.viscous for x in w.energies), leakage_J=V0 * sum(x.leakage for x in w.energies),
