@@ -18,8 +18,10 @@ import numpy as np
 def _horner(coefficients, lam):
     lam = np.asarray(lam, dtype=float)
     coefficients = np.asarray(coefficients, dtype=float)
-    out = np.zeros(np.broadcast_shapes(lam.shape, coefficients.shape[:-1]))
-    for k in range(coefficients.shape[-1]):
+    if coefficients.shape[-1] == 0:
+        return np.zeros(np.broadcast_shapes(lam.shape, coefficients.shape[:-1]))
+    out = 0.0 * lam + coefficients[..., 0]  # (the zeros' first step: the same operations, no zeros made)
+    for k in range(1, coefficients.shape[-1]):
         out = out * lam + coefficients[..., k]
     return out
 

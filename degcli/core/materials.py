@@ -231,6 +231,16 @@ def _powers(p, case):
     return ((1.0, p), (0.0, 1.0 + 0.0 * p), (-1.0, 1.0 / p))
 
 
+def _weighted(powers):
+    """``sum(e * x for e, x in powers)``, bit for bit (the powers are positive: no start at 0 is needed, and a weight
+    of 1 multiplies nothing)."""
+    total = None
+    for e, x in powers:
+        term = x if e == 1.0 else e * x
+        total = term if total is None else total + term
+    return total
+
+
 def ogden_energy(lam, mu, alpha, case="biaxial"):
     """Ogden strain energy [J/m^3]: ``W = sum_k mu_k/alpha_k (lam1^alpha_k + lam2^alpha_k + lam3^alpha_k - 3)``.
 
@@ -253,7 +263,7 @@ def ogden_stress(lam, mu, alpha, case="biaxial"):
     _check_case(case)
     lam, mu, alpha = _terms(lam, mu, alpha)
     powers = _powers(_stretch_power(lam, alpha), case)
-    return _sum_terms(mu * sum(e * x for e, x in powers) / lam) / _DIRECTIONS[case]
+    return _sum_terms(mu * _weighted(powers) / lam) / _DIRECTIONS[case]
 
 
 def ogden_stress_derivative(lam, mu, alpha, case="biaxial"):
@@ -273,7 +283,7 @@ def ogden_stress_gradient(lam, mu, alpha, case="biaxial"):
     lam, mu, alpha = _terms(lam, mu, alpha)
     powers = _powers(_stretch_power(lam, alpha), case)
     m = _DIRECTIONS[case]
-    d_mu = sum(e * x for e, x in powers) / lam / m
+    d_mu = _weighted(powers) / lam / m
     d_alpha = mu * np.log(lam) * sum(e * e * x for e, x in powers) / lam / m
     return {"mu": d_mu, "alpha": d_alpha}
 
