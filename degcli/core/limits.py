@@ -682,7 +682,7 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     (by its row's index; what a slope along the curve reads, :meth:`ChargeLimit.slope`); cache: the
     material's evaluations at lam where lambda2 is clamped (:func:`material_at`), when the caller has them."""
     lam = np.asarray(lam, dtype=float)
-    shape = np.broadcast_shapes(lam.shape, np.shape(bounds.min_stress_Pa), np.shape(tension_offset_Pa))
+    shape = np.broadcast(lam, bounds.min_stress_Pa, tension_offset_Pa).shape  # (np.broadcast_shapes: 4 times dearer)
     out = np.empty((rows,) + shape)
     transverse_bounds = None
     if transverse_offset_Pa is not None:
