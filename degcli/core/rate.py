@@ -62,8 +62,7 @@ class Ramp:
 
     def __post_init__(self):
         d = np.asarray(self.duration_s, float)
-        with np.errstate(divide="ignore"):
-            object.__setattr__(self, "_per_s", np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 0.0))
+        object.__setattr__(self, "_per_s", np.divide(1.0, d, out=np.zeros(d.shape), where=d > 0))  # 0 for none
         object.__setattr__(self, "_cosine", bool(np.any(self.cosine)))
         span = np.asarray(self.lam_to, float) - self.lam_from
         object.__setattr__(self, "_span", span)
@@ -397,7 +396,7 @@ def _grid(ramp: Ramp, t0, t1, steps: int) -> _Grid:
     T = stage_times(t0, dt, steps)
     lam, lam_dot = ramp.at(T)
     starts = t0 + np.arange(steps)[:, None] * dt
-    end_t = np.vstack([t0[None], starts + dt])  # as the stepper reaches them
+    end_t = np.concatenate([t0[None], starts + dt])  # as the stepper reaches them
     end_lam = ramp.stretch(end_t)
     end_t[-1] = t1  # not t0 + steps * dt, which may round past it
     return _Grid(T, lam, lam_dot, dt, end_t, end_lam)
@@ -586,7 +585,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     D0 = per_design(D0, n)
     tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
     D = np.broadcast_to(D0, (steps + 1, n)) if tr.D_ends is None else tr.D_ends
-    t_ends = np.vstack([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])
+    t_ends = np.concatenate([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])
     g, k = _slack(membrane, branches, bounds, ramp.stretch(t_ends), tr.e_ends, D)
     started = g[0] < -tol
     t_end = np.where(started, t0, t1)
@@ -812,7 +811,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     first = np.minimum(D_start**2, low_end[0])[None]
 
     def caps():  # D^2 at every step end: the lowest level met so far
-        return np.maximum(running_min(np.vstack([first, np.minimum(low_end[1:], inside)])), 0.0)
+        return np.maximum(running_min(np.concatenate([first, np.minimum(low_end[1:], inside)])), 0.0)
 
     for _ in range(EDGE_PASSES):
         cap = caps()

@@ -301,8 +301,9 @@ class CycleResult:
         return self.mechanical_net_J
 
     # --- one design ---------------------------------------------------------------------
-    def take(self, idx) -> "CycleResult":
-        """Design(s) idx of the batch, as a batch (an int gives a batch of one)."""
+    def take(self, idx, **taken) -> "CycleResult":
+        """Design(s) idx of the batch, as a batch (an int gives a batch of one). taken: fields a subclass has taken
+        itself, as they are."""
         idx = np.atleast_1d(idx)
 
         def pick(v):
@@ -317,7 +318,8 @@ class CycleResult:
             v = np.asarray(v)
             return v[idx] if v.ndim else v
 
-        return type(self)(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
+        return type(self)(**{f.name: taken[f.name] if f.name in taken else pick(getattr(self, f.name))
+                             for f in fields(self)})
 
     def peaks(self, points: int = PEAK_POINTS) -> dict:
         """The highest voltage [V] and true field [V/m] of every design along its cycle (insulation and

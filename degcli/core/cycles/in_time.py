@@ -403,18 +403,17 @@ class InTime(CycleResult):
         relaxed = branches.relaxed(spec.lambda_min)
         steady = periodic_steady_state(branches, ramps, relaxed, steps)
         together = n <= FIRST_CYCLE_ALONG_UP_TO
+        approach = dict(steady_found=steady.found, steady_change=steady.change,
+                        steady_iterations=np.full(n, steady.iterations),
+                        cycles_to_steady=cycles_to_steady_state(relaxed, steady), steps=steps)
         if together:  # the steady and the first cycle as one batch of 2n: about the cost of one for small n
             twice = np.concatenate([np.arange(n), np.arange(n)])
             m2, s2 = membrane.take(twice), spec.take(twice)
             both = cls._one_cycle(m2, s2, branches_of(m2, 2 * n), leakage_of(m2, 2 * n), cycle_ramps(s2, 2 * n),
                                   np.concatenate([steady.e, relaxed]), steps)
-            both = replace(both, membrane=None, spec=None)  # (each half's are the batch's own: none taken)
-            main = replace(both.take(np.arange(n)), membrane=membrane, spec=spec)
+            main = both.take(np.arange(n), membrane=membrane, spec=spec, **approach)  # (each half's: the batch's own)
         else:
-            main = cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps)
-        to_steady = cycles_to_steady_state(relaxed, steady)
-        main = replace(main, steady_found=steady.found, steady_change=steady.change,
-                       steady_iterations=np.full(n, steady.iterations), cycles_to_steady=to_steady, steps=steps)
+            main = replace(cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps), **approach)
         main = main._exact_where_elastic()
         if together:  # the first cycle's half of the batch, a result of its own when first asked for
             main.__dict__["_first_of"] = (both, n)
@@ -637,8 +636,7 @@ class InTime(CycleResult):
         if "_first_of" in self.__dict__:
             both, m = self.__dict__.pop("_first_of")
             if m == n:
-                return self._as_first_cycle(replace(both.take(np.arange(n, 2 * n)), membrane=self.membrane,
-                                                    spec=self.spec))
+                return self._as_first_cycle(both.take(np.arange(n, 2 * n), membrane=self.membrane, spec=self.spec))
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
         if self.membrane.loading.free:
@@ -736,23 +734,20 @@ class InTime(CycleResult):
         out["slack_without_charge"] = bool(self.slack_without_charge[i])
         return out
 
-    def take(self, idx) -> "InTime":
+    def take(self, idx, **taken) -> "InTime":
         idx = np.atleast_1d(idx)
-        base = CycleResult.take(replace(self, series=None, state_stress_offset_Pa=None, state_transverse_offset_Pa=None,
-                                        start_log_xi=None, leg_films=None, width_residual=None),
-                                idx)
         series = tuple(replace(s, t=s.t[:, idx], lam=s.lam[:, idx], D=s.D[:, idx],
                                branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx],
                                transverse_branch_stress=s.transverse_branch_stress[:, idx],
                                e_ends=None if s.e_ends is None else s.e_ends[:, idx]) for s in self.series)
-        if self.leg_films is not None:
-            base = replace(base, leg_films=tuple(m.take(idx) for m in self.leg_films),
-                           width_residual=self.width_residual[idx])
-        return replace(base, series=series,
-                       state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
-                       state_transverse_offset_Pa=None if self.state_transverse_offset_Pa is None else {
-                           k: np.asarray(v)[idx] for k, v in self.state_transverse_offset_Pa.items()},
-                       start_log_xi=self.start_log_xi[idx])
+        films = self.leg_films is not None  # (a free width's films, and what is left of its width's residual)
+        return CycleResult.take(
+            self, idx, series=series,
+            state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
+            state_transverse_offset_Pa=None if self.state_transverse_offset_Pa is None else {
+                k: np.asarray(v)[idx] for k, v in self.state_transverse_offset_Pa.items()},
+            start_log_xi=self.start_log_xi[idx], leg_films=tuple(m.take(idx) for m in self.leg_films) if films else None,
+            width_residual=self.width_residual[idx] if films else None, **taken)
 
     def time_series(self, i: int = 0) -> dict[str, np.ndarray]:
         """Design i over one cycle against time from a [s]: stretch, charge [C], voltage [V], nominal stress
