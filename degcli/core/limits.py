@@ -689,7 +689,7 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
         from dataclasses import replace
 
         transverse_bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - transverse_offset_Pa)
-    if np.ndim(tension_offset_Pa) or np.any(tension_offset_Pa):
+    if np.ndim(tension_offset_Pa) or tension_offset_Pa:  # (an array, or a number that is not zero)
         from dataclasses import replace
 
         bounds = replace(bounds, min_stress_Pa=bounds.min_stress_Pa - tension_offset_Pa)
@@ -704,7 +704,7 @@ def curves_sq(membrane: Membrane, bounds, lam, force=None, rows: int = OPEN_CIRC
     for k, c in enumerate(CHARGE_LIMITS[:rows]):
         by_force = c.force_only and not free  # a free lambda2 is a free variable under either control
         if (only is not None and k not in only) or not c.applies(membrane) or (
-                by_force and (force is None or not np.any(force))):
+                by_force and (force is None or not np.asarray(force).any())):
             out[k] = np.inf
         elif by_force:
             out[k] = np.where(force, c.curve_sq(membrane, lam, bounds, cache), np.inf)

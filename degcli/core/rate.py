@@ -63,7 +63,7 @@ class Ramp:
     def __post_init__(self):
         d = np.asarray(self.duration_s, float)
         object.__setattr__(self, "_per_s", np.divide(1.0, d, out=np.zeros(d.shape), where=d > 0))  # 0 for none
-        object.__setattr__(self, "_cosine", bool(np.any(self.cosine)))
+        object.__setattr__(self, "_cosine", bool(np.asarray(self.cosine).any()))  # (the method: no numpy wrapper)
         span = np.asarray(self.lam_to, float) - self.lam_from
         object.__setattr__(self, "_span", span)
         object.__setattr__(self, "_rate", span * self._per_s)  # a linear ramp's (constant) rate
@@ -130,7 +130,7 @@ def branch_stresses(branches, lam, e):
 
 def leakage_of(membrane: Membrane, n: int) -> Leakage | None:
     lk = membrane.leakage
-    if lk is None or not np.any(lk.active):
+    if lk is None or not np.asarray(lk.active).any():
         return None
     return Leakage(per_design(lk.sigma_0_S_per_m, n), per_design(lk.field_scale_V_per_m, n))
 
@@ -517,7 +517,7 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
         return None
     log1, log2 = branches.drive_logs(lam) if branches.paired else (np.log(lam), np.zeros_like(lam))
     c0 = limits.curves_sq(membrane, bounds, lam, force, rows=rows)
-    absent = np.all(c0 == np.inf, axis=1)
+    absent = (c0 == np.inf).all(axis=1)  # (the methods: no numpy wrappers)
     c0 = np.where(absent[:, None], 0.0, c0)
     extra = []
     if quadratures:
@@ -531,12 +531,12 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
         coef = np.einsum("km,qmj->qkj", _TO_COEFFICIENTS, values)
         size = np.max(np.abs(coef), axis=1)
         tail = np.max(np.abs(coef[:, -2:]), axis=1)
-        ok = np.all(np.isfinite(coef), axis=1) & (tail <= SERIES_TAIL * size)
-    ok = np.all(ok, axis=0)
+        ok = np.isfinite(coef).all(axis=1) & (tail <= SERIES_TAIL * size)
+    ok = ok.all(axis=0)
     q = [np.ascontiguousarray(x) for x in coef[:4 + len(extra)]]
     R, c = rows, 4 + len(extra)
     # (the codes of compiled.ABSENT, READS_1 and READS_2, which that module is not imported for)
-    form = (absent.astype(np.int64) + 2 * np.any(slopes[0] != 0, axis=1) + 4 * np.any(slopes[1] != 0, axis=1))
+    form = (absent.astype(np.int64) + 2 * (slopes[0] != 0).any(axis=1) + 4 * (slopes[1] != 0).any(axis=1))
     return StepSeries(*q[:4], np.ascontiguousarray(coef[c:c + R]), np.ascontiguousarray(coef[c + R:c + 2 * R]),
                       np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, form, tuple(q[4:]) if extra else None)
 

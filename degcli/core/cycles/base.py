@@ -55,7 +55,12 @@ class CycleSpec:
     def broadcast(self, n: int) -> "CycleSpec":
         def b(f):
             dtype = bool if f.name in ("force_control", "cosine_profile") else float
-            return np.broadcast_to(np.asarray(getattr(self, f.name), dtype), (n,)).copy()
+            x = np.asarray(getattr(self, f.name), dtype)
+            if x.ndim > 1:
+                return np.broadcast_to(x, (n,)).copy()
+            out = np.empty(n, dtype)  # (broadcast_to(x, (n,)).copy(), without its Python)
+            out[...] = x
+            return out
 
         return CycleSpec(**{f.name: b(f) for f in fields(self)})
 
