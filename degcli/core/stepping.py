@@ -71,12 +71,16 @@ def leak_system(leakage, ramp, eps, loading):
 # --- a leg's steps -------------------------------------------------------------------------
 
 
+#: the method's c_i on the stage axis of (steps, stages, n)
+_C_STAGES = np.asarray(C)[None, :, None]
+
+
 def stage_times(t0, dt, steps: int):
     """The stage times of ``steps`` steps of size dt from t0 (per design): (steps, stages, n), each
     ``(t0 + k dt) + c_i dt`` as the stepper forms it."""
     t0, dt = np.asarray(t0, float), np.asarray(dt, float)
     starts = t0 + np.arange(steps)[:, None] * dt
-    return starts[:, None, :] + np.asarray(C)[None, :, None] * dt
+    return starts[:, None, :] + _C_STAGES * dt
 
 
 @dataclass
