@@ -33,6 +33,7 @@ from .membrane import Membrane
 from .roots import find_root
 from .stepping import (
     compiled_engine,
+    ramp_at_stages,
     roots_in_steps,
     split_steps_compiled,
     stage_times,
@@ -214,7 +215,7 @@ def periodic_steady_state(branches: Branches, ramps, e_start, steps: int = DEFAU
         start = linear_guess(branches, ramps)
         e = np.where(np.isfinite(start), start, e)
     if not paired and compiled_engine() and not isinstance(branches, (tuple, list)):  # every step in one call
-        ramp_stretch = [ramp.stretch(stage_times(ramp.start_s, ramp.duration_s / steps, steps)) for ramp in ramps]
+        ramp_stretch = [ramp_at_stages(ramp, ramp.start_s, ramp.duration_s / steps, steps, n) for ramp in ramps]
         e, found, change, contraction, it, repeated = steady_state_compiled(
             branches, ramp_stretch, [ramp.duration_s / steps for ramp in ramps], e, tol, newton_iterations, repetitions)
         return SteadyState(e, found, change, contraction, it, "newton, then repetition" if repeated else "newton")

@@ -83,6 +83,11 @@ def stage_times(t0, dt, steps: int):
     return starts[:, None, :] + _C_STAGES * dt
 
 
+def ramp_at_stages(ramp, t0, dt, steps: int, n: int):
+    """The ramp's stretch at the :func:`stage_times` of ``steps`` steps of dt from t0 (per design: n of them)."""
+    return ramp.stretch(stage_times(per_design(t0, n), per_design(dt, n), steps))
+
+
 @dataclass
 class Trajectory:
     """A leg stepped: per step and stage the viscous stretches ``e`` (steps, stages, n, K) and the charge
@@ -111,10 +116,7 @@ def step_leg(branches, ramp, t0, dt, steps: int, e0, leakage=None, D0=None, eps=
     n = np.shape(e0)[0]
 
     def at_stages():
-        if stage_stretch is not None:
-            return stage_stretch
-        ones = np.ones(n)
-        return ramp.stretch(stage_times(np.asarray(t0, float) * ones, np.asarray(dt, float) * ones, steps))
+        return ramp_at_stages(ramp, t0, dt, steps, n) if stage_stretch is None else stage_stretch
 
     if engine() == "compiled":
         return _step_compiled(branches, at_stages(), dt, steps, e0, leakage, D0, eps, loading, sensitivity, stages,
