@@ -361,11 +361,10 @@ class LegEnergies:
     leakage: np.ndarray
 
 
-def _power(membrane, branches, leakage, lam, lam_dot, e, D, values=None, film_stress=None):
+def _power(membrane, branches, leakage, lam, lam_dot, e, D, values=None):
     """The integrands of a leg per volume [W/m^3]: mechanical power 2 s lam_dot, viscous and leakage
     dissipation, and 2 D^2 lam_dot / (eps lam^5) (with d(D^2 / (2 eps lam^4)), the electrical power of a
-    circuit that sets D). values: the branches' ``state_values`` at (lam, e), when already known; film_stress:
-    the equal-biaxial film's stress at lam, when already known."""
+    circuit that sets D). values: the branches' ``state_values`` at (lam, e), when already known."""
     eps = membrane.permittivity_F_per_m
     s_br, s2_br, v = branches.state_values(lam, e) if values is None else values
     if branches.paired:  # any loading mode: the work conjugate along it, dF/dlambda1
@@ -373,7 +372,7 @@ def _power(membrane, branches, leakage, lam, lam_dot, e, D, values=None, film_st
         lk = leakage.dissipation_rate(D / (eps * a)) if leakage is not None else 0.0 * lam
         g = membrane.work_stress(lam, D) + branches.work_of(lam, s_br, s2_br)
         return g * lam_dot, v, lk, D**2 * da / (eps * a**3) * lam_dot
-    s = (membrane.material.stress(lam) if film_stress is None else film_stress) + s_br - D**2 / (eps * lam**5)
+    s = membrane.material.stress(lam) + s_br - D**2 / (eps * lam**5)
     lk = leakage.dissipation_rate(D / (eps * lam**2)) if leakage is not None else 0.0 * lam
     return 2.0 * s * lam_dot, v, lk, 2.0 * D**2 / (eps * lam**5) * lam_dot
 
@@ -583,7 +582,7 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     refined by root finding on a partial step from the bracket's start."""
     n = np.size(ramp.start_s)
     eps = per_design(membrane.permittivity_F_per_m, n)
-    t0, t1 = ramp.start_s, ramp.start_s + ramp.duration_s
+    t0, t1 = per_design(ramp.start_s, n), ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
     D0 = per_design(D0, n)
     tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
@@ -805,20 +804,18 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     D_start = per_design(D0, n)
     s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
     s_st, s2_st, _ = tr.values
-    L, film_stress = membrane.loading, None
+    L = membrane.loading
     if L.free or L.free_in_stability:  # (a curve that is a root: each set of stretches searched on its own)
         c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
         c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)
     else:  # the curves at the steps' ends and at their stages in one evaluation, the material's with them
-        def flat(ends, stages):
+        def flat(ends, stages):  # (peak memory: about three more arrays of the leg's stretches while it runs)
             return np.concatenate([ends, np.broadcast_to(stages, g.lam.shape).reshape(-1, n)])
 
         lam_all = flat(g.end_lam, g.lam)
         cache = limits.material_at(membrane, lam_all) if L.clamped else None
         c_all = curves_sq(membrane, bounds, lam_all, flat(s_end, s_st), edge.force, flat(s2_end, s2_st), cache)
         c_end, c_st = c_all[:, :steps + 1], c_all[:, steps + 1:].reshape((c_all.shape[0],) + g.lam.shape)
-        if L.symmetric and cache is not None:  # (the film's stress _power reads: W_1 at the stages)
-            film_stress = cache["w"][0][steps + 1:].reshape(g.lam.shape)
     low_end = np.min(c_end, axis=0)
     # a corner step is split between the very times its two modes are read at (an ulp apart would move a
     # near-tie of the cap and a curve, 1e-12, and with it the mode the split starts in)
@@ -855,7 +852,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     # the integrals over the steps, at the stages on the edge with each step's cap
     D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
     q = _per_step(g.dt, np.stack(np.broadcast_arrays(*_power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e,
-                                                             D_st, tr.values, film_stress))))
+                                                             D_st, tr.values))))
     for (k, j), entry in done.items():
         q[:, k, j] = entry[3]
     mech, visc, leak, flow = q.sum(axis=1)
