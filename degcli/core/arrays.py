@@ -37,15 +37,15 @@ def sum_last(x) -> np.ndarray:
     return acc
 
 
-def per_design(x, n: int) -> np.ndarray:
-    """``x * np.ones(n)``, bit for bit (x times 1.0 is x): a scalar or an array of 1 or n values as a new float array
+def per_design(x, n: int, dtype=float) -> np.ndarray:
+    """``x * np.ones(n, dtype)``, bit for bit (x times 1 is x): a scalar or an array of 1 or n values as a new array
     (n,), without numpy's ones and the product (a third of the time, on the few designs of one run)."""
     x = np.asarray(x)
     if x.ndim <= 1 and x.size in (1, n) and x.dtype.kind in "fiub":
-        out = np.empty(n)
+        out = np.empty(n, dtype)
         out[...] = x
         return out
-    return x * np.ones(n)
+    return x * np.ones(n, dtype)
 
 
 def holds_designs(*arrays) -> bool:

@@ -763,4 +763,3 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
             q_out[k, j] = total[k]
     e_out[:, :] = e
     cap_out[:] = cap
-

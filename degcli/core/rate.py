@@ -412,10 +412,15 @@ def _per_step(dt, values):
     return dt * acc
 
 
+def _per_step_of(dt, values):
+    """:func:`_per_step` of several quantities at once, each given at the stages of the steps (each broadcasting
+    to (steps, stages, n)): (quantities, steps, n)."""
+    return _per_step(dt, np.stack(np.broadcast_arrays(*values)))
+
+
 def _integrals(dt, values):
-    """The leg's integrals of the quantities given at the stages of its steps (each (steps, stages, n)), all at
-    once: (quantities, n)."""
-    return _per_step(dt, np.stack(np.broadcast_arrays(*values))).sum(axis=1)
+    """The leg's integrals of the quantities given at the stages of its steps: (quantities, n)."""
+    return _per_step_of(dt, values).sum(axis=1)
 
 
 def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ramp: Ramp, e0, D0, t0, t1,
@@ -441,13 +446,12 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
 EDGE_CURVES = len(limits.CHARGE_LIMITS)
 
 
-def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None, transverse_stress=None, cache=None):
+def curves_sq(membrane: Membrane, bounds, lam, branch_stress, force=None, transverse_stress=None):
     """The charge limits as D^2 [C^2/m^4] with the branches' stress (the rows of ``limits.curves_sq``: the
     branches' stress adds to the film's, as if s_min were lowered by it; the instability of the
-    equilibrium spring where ``force`` (force control; inf elsewhere: as the elastic edge has it); cache: the
-    material at lam, ``limits.material_at``)."""
+    equilibrium spring where ``force`` (force control; inf elsewhere: as the elastic edge has it)."""
     return limits.curves_sq(membrane, bounds, lam, force, rows=EDGE_CURVES, tension_offset_Pa=branch_stress,
-                            transverse_offset_Pa=transverse_stress, cache=cache)
+                            transverse_offset_Pa=transverse_stress)
 
 
 def _slack(membrane, branches, bounds, lam, e, D):
@@ -655,7 +659,6 @@ class _Edge:
         J = np.asarray(J)
         if J.ndim == 1 and J.dtype.kind in "iu" and J.size == self.force.size and bool(np.all(J == np.arange(J.size))):
             return self  # every design, in order: the edge itself
-            return self
         key = J.tobytes()
         taken = self.__dict__.setdefault("_taken", {})
         if key not in taken:
@@ -808,13 +811,11 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     if L.free or L.free_in_stability:  # (a curve that is a root: each set of stretches searched on its own)
         c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
         c_st = curves_sq(membrane, bounds, g.lam, s_st, edge.force, s2_st)
-    else:  # the curves at the steps' ends and at their stages in one evaluation, the material's with them
+    else:  # the curves at the steps' ends and at their stages in one evaluation (the material's with them)
         def flat(ends, stages):  # (peak memory: about three more arrays of the leg's stretches while it runs)
             return np.concatenate([ends, np.broadcast_to(stages, g.lam.shape).reshape(-1, n)])
 
-        lam_all = flat(g.end_lam, g.lam)
-        cache = limits.material_at(membrane, lam_all) if L.clamped else None
-        c_all = curves_sq(membrane, bounds, lam_all, flat(s_end, s_st), edge.force, flat(s2_end, s2_st), cache)
+        c_all = curves_sq(membrane, bounds, flat(g.end_lam, g.lam), flat(s_end, s_st), edge.force, flat(s2_end, s2_st))
         c_end, c_st = c_all[:, :steps + 1], c_all[:, steps + 1:].reshape((c_all.shape[0],) + g.lam.shape)
     low_end = np.min(c_end, axis=0)
     # a corner step is split between the very times its two modes are read at (an ulp apart would move a
@@ -851,8 +852,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         cap = caps()
     # the integrals over the steps, at the stages on the edge with each step's cap
     D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
-    q = _per_step(g.dt, np.stack(np.broadcast_arrays(*_power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e,
-                                                             D_st, tr.values))))
+    q = _per_step_of(g.dt, _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st, tr.values))
     for (k, j), entry in done.items():
         q[:, k, j] = entry[3]
     mech, visc, leak, flow = q.sum(axis=1)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engines import engine
 from .arrays import per_design
+from .engines import engine
 from .integrate import C, sdirk_step
 from .viscoelastic import branch_flow
 
@@ -236,6 +236,7 @@ def _problems(e0, branches):
     """(problems, the viscous stretches and the branches' relaxation times and moduli, component-major)."""
     m = np.shape(e0)[0]
     N = branches.count
+
     def columns(x):  # (m, N) component-major; x * ones((m, N)) is x itself where it has that shape
         x = np.asarray(x)
         return np.ascontiguousarray((x if x.shape == (m, N) and x.dtype == float else x * np.ones((m, N))).T)
@@ -255,7 +256,7 @@ def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_ite
     out, contraction = np.empty((K, m)), np.empty((K, m))
     found, change = np.zeros(m, bool), np.empty(m)
     logs = np.log(np.stack(ramp_stretch))
-    it, repeated = kernels.steady_state(logs, tau, G, np.stack([np.asarray(dt, float) * np.ones(m) for dt in dts]), eT,
+    it, repeated = kernels.steady_state(logs, tau, G, np.stack([per_design(dt, m) for dt in dts]), eT,
                                         float(tol), int(newton_iterations), int(repetitions), out, found, change,
                                         contraction)
     return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)

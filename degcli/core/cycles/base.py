@@ -24,6 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..arrays import per_design
 from ..legs import BoundaryLimits, Leg
 from ..membrane import Membrane
 
@@ -56,11 +57,7 @@ class CycleSpec:
         def b(f):
             dtype = bool if f.name in ("force_control", "cosine_profile") else float
             x = np.asarray(getattr(self, f.name), dtype)
-            if x.ndim > 1:
-                return np.broadcast_to(x, (n,)).copy()
-            out = np.empty(n, dtype)  # (broadcast_to(x, (n,)).copy(), without its Python)
-            out[...] = x
-            return out
+            return per_design(x, n, dtype) if x.ndim <= 1 else np.broadcast_to(x, (n,)).copy()
 
         return CycleSpec(**{f.name: b(f) for f in fields(self)})
 

@@ -416,7 +416,7 @@ class InTime(CycleResult):
             main = replace(cls._one_cycle(membrane, spec, branches, leakage, ramps, steady.e, steps), **approach)
         main = main._exact_where_elastic()
         if together:  # the first cycle's half of the batch, a result of its own when first asked for
-            main.__dict__["_first_of"] = (both, n)
+            main.__dict__["_first_of"] = both
         return main
 
     @classmethod
@@ -633,10 +633,9 @@ class InTime(CycleResult):
         """The first cycle from a relaxed, uncharged film (computed when first asked for, unless it was run with
         the steady one: see :meth:`run`)."""
         n = self.size
-        if "_first_of" in self.__dict__:
-            both, m = self.__dict__.pop("_first_of")
-            if m == n:
-                return self._as_first_cycle(both.take(np.arange(n, 2 * n), membrane=self.membrane, spec=self.spec))
+        both = self.__dict__.pop("_first_of", None)
+        if both is not None:
+            return self._as_first_cycle(both.take(np.arange(n, 2 * n), membrane=self.membrane, spec=self.spec))
         branches, leakage = branches_of(self.membrane, n), leakage_of(self.membrane, n)
         relaxed = branches.relaxed(self.spec.lambda_min)
         if self.membrane.loading.free:
@@ -746,7 +745,8 @@ class InTime(CycleResult):
             state_stress_offset_Pa={k: np.asarray(v)[idx] for k, v in self.state_stress_offset_Pa.items()},
             state_transverse_offset_Pa=None if self.state_transverse_offset_Pa is None else {
                 k: np.asarray(v)[idx] for k, v in self.state_transverse_offset_Pa.items()},
-            start_log_xi=self.start_log_xi[idx], leg_films=tuple(m.take(idx) for m in self.leg_films) if films else None,
+            start_log_xi=self.start_log_xi[idx],
+            leg_films=tuple(m.take(idx) for m in self.leg_films) if films else None,
             width_residual=self.width_residual[idx] if films else None, **taken)
 
     def time_series(self, i: int = 0) -> dict[str, np.ndarray]:
