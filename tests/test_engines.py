@@ -454,8 +454,8 @@ def test_a_steps_series_hold_its_stretch_and_limit_curves_to_rounding(mode):
 
 @pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
 def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it(mode, monkeypatch):
-    """The compiled engine finds an open circuit's event and the edge's corners from the steps' series; where a
-    series has not converged (here: none, SERIES_TAIL below zero) it searches the numpy way. Either way the cycle
+    """The compiled engine finds an open circuit's event from its ramp's series and the edge's corners from the steps'
+    series; where a series has not converged (here: none, SERIES_TAIL below zero) it searches the numpy way. Either way the cycle
     is the numpy engine's, on random designs near their limits, with leakage and force control."""
     from degcli.core import rate
 
@@ -465,8 +465,10 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
     spec = replace(spec, min_stress_Pa=rng.choice([0.0, 2e3], n), breakdown_safety=rng.choice([1.0, 2.0], n),
                    phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan))
     runs, searched = {}, []
-    found, split = rate.roots_in_steps, rate.split_steps_compiled
+    found, split, ended = rate.roots_in_steps, rate.split_steps_compiled, rate.open_circuit_end_compiled
     monkeypatch.setattr(rate, "roots_in_steps", lambda *a, **k: searched.append((name, "slack")) or found(*a, **k))
+    monkeypatch.setattr(rate, "open_circuit_end_compiled",
+                        lambda *a, **k: searched.append((name, "slack")) or ended(*a, **k))
     monkeypatch.setattr(rate, "split_steps_compiled",
                         lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
     for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):
@@ -483,6 +485,54 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
         b = _outputs(runs[name])
         for key in a:
             _close(a[key], b[key], f"{name}: {key}", residual.get(key))
+
+
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_an_open_circuits_end_from_its_ramps_series_is_the_numpy_engines(mode):
+    """The compiled engine's end of an open circuit in one call (the ramp's series, rate.RAMP_SERIES_NODES): the same
+    event and started_outside as the numpy engine's march and root search, the same time to 1e-12 of the ramp, on
+    random designs and charges, with leakage, the charge beyond a limit at the start on some, below every limit
+    throughout on others."""
+    from degcli.core import rate
+
+    n = 16
+    rng = np.random.default_rng(41 if mode == "pure_shear" else 40)
+    membrane, spec = _random_batch(mode, n, seed=int(rng.integers(1 << 30)))
+    spec = replace(spec, phi_out_V=np.where(rng.random(n) < 0.5, rng.uniform(3e3, 2e4, n), np.nan)).broadcast(n)
+    branches, (_, down) = branches_of(membrane, n), cycle_ramps(spec, n)
+    e0 = branches.relaxed(spec.lambda_m) - rng.uniform(0.0, 0.3, (n, branches.count * (2 if branches.paired else 1)))
+    lowest = np.sqrt(np.min(rate.curves_sq(membrane, spec.bounds, spec.lambda_m * np.ones(n), 0.0), axis=0))
+    D0 = lowest * rng.choice([0.0, 0.3, 0.9, 0.99, 5.0], n)
+    series = rate.step_series(membrane, branches, spec.bounds, down, down.start_s, down.duration_s,
+                              rate.limits.OPEN_CIRCUIT_EVENTS, nodes=rate.RAMP_SERIES_NODES)
+    assert series.ok.all()
+    ends = {}
+    for name in engines.ENGINES:
+        with engines.using(name):
+            ends[name] = rate.find_open_circuit_end(membrane, branches, rate.leakage_of(membrane, n), spec.bounds,
+                                                    down, e0, D0, 20)
+    a, b = ends["numpy"], ends["compiled"]
+    assert a.started_outside.any() and (a.event >= 0).any() and (a.event < 0).any()
+    np.testing.assert_array_equal(a.started_outside, b.started_outside)
+    np.testing.assert_array_equal(a.event, b.event)
+    assert np.max(np.abs(a.t - b.t)) <= 1e-12 * np.max(down.duration_s)
+
+
+def test_the_series_coefficients_are_each_designs_own_in_any_batch():
+    """stepping.series_coefficients (the compiled contraction rate.step_series uses): numpy's product to rounding,
+    and a design's coefficients bit for bit the same alone and in a batch of any width."""
+    from degcli.core.rate import chebyshev_nodes
+    from degcli.core.stepping import series_coefficients
+
+    rng = np.random.default_rng(3)
+    _, T = chebyshev_nodes(32)
+    values = rng.normal(size=(5, 32, 37)) * 10.0 ** rng.integers(-20, 20, (5, 1, 37))
+    coef = series_coefficients(T, values)
+    exact = np.einsum("km,qmj->qkj", T, values)
+    assert np.all(np.abs(coef - exact) <= 1e-14 * np.max(np.abs(values), axis=1, keepdims=True))
+    for j in (0, 7, 36):
+        np.testing.assert_array_equal(series_coefficients(T, values[:, :, j:j + 1])[:, :, 0], coef[:, :, j])
+    np.testing.assert_array_equal(series_coefficients(T, values[:, :, 3:9]), coef[:, :, 3:9])
 
 
 def test_the_series_are_read_where_they_converge_and_the_rest_searched_the_numpy_way(monkeypatch):

@@ -81,11 +81,15 @@ def test_the_prebuilt_kernels_are_numbas_bit_for_bit(extension, monkeypatch, mod
 
 def test_the_entry_points_are_built_with_the_types_numba_compiles_them_for(monkeypatch):
     """ENTRY_POINTS is what core.stepping calls: each entry point's signature is among those numba compiled for it
-    in runs of every leg kind (open circuits with leakage and events, the edge with corners, the steady state)."""
+    in runs of every leg kind (open circuits with leakage and events, from the ramp's series and the steps', the edge with corners, the steady state)."""
     from numba import types
+
+    from degcli.core import rate
 
     for mode, shape in [("equibiaxial", "seed"), ("pure_shear", "seed"), ("equibiaxial", "constant_field")]:
         _runs_with(compiled, monkeypatch, mode, shape, 3, 5)
+    monkeypatch.setattr(rate, "RAMP_SERIES_NODES", 4)  # (a ramp's series that does not converge: a step's instead)
+    _runs_with(compiled, monkeypatch, "equibiaxial", "seed", 3, 5)
     for entry, (result, *args) in prebuilt.ENTRY_POINTS.items():
         wanted = tuple(prebuilt._numba_type(a, types) for a in args)
         assert wanted in [tuple(s) for s in getattr(compiled, entry).signatures], entry

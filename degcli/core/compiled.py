@@ -363,6 +363,26 @@ def _series(coef, u):
     return x * b1 - b2 + coef[0]
 
 
+@njit(**_KERNEL)
+def series_coefficients(to_coefficients, values, coef):
+    """The Chebyshev coefficients of series given at their nodes: coef[q, k, j] = sum_m to_coefficients[k, m]
+    values[q, m, j] (rate.step_series), each summed in m's order, so a design's coefficients are the same in any
+    batch (numpy's einsum took about 20 times as long on one design's; a BLAS product's order depends on the
+    batch's width)."""
+    Q, M, n = values.shape
+    K = to_coefficients.shape[0]
+    acc = np.empty(K)
+    for q in range(Q):
+        for j in range(n):
+            acc[:] = 0.0
+            for m in range(M):
+                x = values[q, m, j]
+                for k in range(K):
+                    acc[k] += to_coefficients[k, m] * x
+            for k in range(K):
+                coef[q, k, j] = acc[k]
+
+
 #: a limit curve's form along a step (rate.StepSeries.form): it does not count (inf), it reads the branches'
 #: stress along 1, along 2
 ABSENT, READS_1, READS_2 = 1, 2, 4
@@ -447,15 +467,8 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
     curve's row)."""
     K = e0.shape[0]
     L1, L2, ends, h = _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, np.empty((0, _S, K, 1)))
-    u1 = u0[j] + x * span[j]
-    l2 = _series(log2_c[:, j], u1) if paired else 0.0
-    s1, s2, _ = _branch_state(paired, j, G, tau, _series(log1_c[:, j], u1), l2, _series(lam_c[:, j], u1),
-                              ends[1, :, 0])
-    R = c0.shape[0]
     v[0] = cap[j]
-    for r in range(R):
-        v[r + 1] = _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u1, s1, s2)
-    k = _first_lowest(v[1:])  # (np.argmin's and np.min's: a nan first)
+    k = _curves_at(j, u0[j] + x * span[j], paired, G, tau, lam_c, log1_c, log2_c, c0, c1, c2, form, ends[1, :, 0], v)
     low = v[1 + k]
     if kind == SLACK:
         D = D0[j]
@@ -467,8 +480,25 @@ def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field
             leak(areal, sigma_0[j:j + 1], field_scale[j:j + 1], eps[j:j + 1], D0[j:j + 1], h, np.empty((0, _S, 1)),
                  D_ends)
             D = D_ends[1, 0]
-        return (low / (D * D) - 1.0 if D > 0 else np.inf), k
+        return _slack(low, D), k
     return _leave(v, mode[j], tie), k
+
+
+@njit(**_KERNEL)
+def _curves_at(j, u, paired, G, tau, lam_c, log1_c, log2_c, c0, c1, c2, form, ez, v):
+    """Problem j's limit curves at u with the branches' stress at the viscous stretches ez (K,) into v[1:] (v[0] is
+    the caller's); the lowest curve's row (np.argmin's and np.min's: a nan first)."""
+    l2 = _series(log2_c[:, j], u) if paired else 0.0
+    s1, s2, _ = _branch_state(paired, j, G, tau, _series(log1_c[:, j], u), l2, _series(lam_c[:, j], u), ez)
+    for r in range(c0.shape[0]):
+        v[r + 1] = _curve(form[r, j], c0[r, :, j], c1[r, :, j], c2[r, :, j], u, s1, s2)
+    return _first_lowest(v[1:])
+
+
+@njit(inline="always", **_KERNEL)
+def _slack(low, D):
+    """An open circuit's least slack: the lowest curve's D^2 over the charge's, less one (inf without charge)."""
+    return low / (D * D) - 1.0 if D > 0 else np.inf
 
 
 @njit(inline="always", **_KERNEL)
@@ -554,6 +584,125 @@ def step_roots(dt, fa, fb, xtol, e0, paired, tau, G, leaking, sigma_0, field_sca
         roots[j] = root
         rows[j] = _piece(SLACK, j, root, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap,
                          mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, 0.0)[1]
+
+
+@njit(**_KERNEL)
+def _pack(lam_c, log1_c, log2_c, c0, c1, c2):
+    """Every series a slack reads, per problem: (m, terms, quantities), the quantities the stretch, ln lambda1, ln
+    lambda2, then each curve's c0, its c1, its c2 (rows R each), so that :func:`_at_packed` runs their recurrences
+    side by side."""
+    T, m = lam_c.shape
+    R = c0.shape[0]
+    out = np.empty((m, T, 3 + 3 * R))
+    for j in range(m):
+        for t in range(T):
+            out[j, t, 0] = lam_c[t, j]
+            out[j, t, 1] = log1_c[t, j]
+            out[j, t, 2] = log2_c[t, j]
+            for r in range(R):
+                out[j, t, 3 + r] = c0[r, t, j]
+                out[j, t, 3 + R + r] = c1[r, t, j]
+                out[j, t, 3 + 2 * R + r] = c2[r, t, j]
+    return out
+
+
+@njit(**_KERNEL)
+def _at_packed(pack, u, out, b1, b2):
+    """Every series of one problem's :func:`_pack` at u into out: :func:`_series`'s recurrence, each quantity's the
+    same operations, all of them side by side (one chain of dependent steps for them all, not one each)."""
+    T, Q = pack.shape
+    x = 2.0 * u - 1.0
+    for q in range(Q):
+        b1[q] = 0.0
+        b2[q] = 0.0
+    for t in range(T - 1, 0, -1):
+        for q in range(Q):
+            b = 2.0 * x * b1[q] - b2[q] + pack[t, q]
+            b2[q] = b1[q]
+            b1[q] = b
+    for q in range(Q):
+        out[q] = x * b1[q] - b2[q] + pack[0, q]
+
+
+@njit(**_KERNEL)
+def _slack_packed(j, u, pack, paired, G, tau, form, ez, D, v, at, b1, b2):
+    """An open circuit's least slack for problem j at u (its series packed, :func:`_pack`), the viscous stretches ez
+    and the charge D there, as :func:`_piece` forms it; the curves into v[1:]. Returns (slack, the lowest row)."""
+    _at_packed(pack, u, at, b1, b2)
+    R = form.shape[0]
+    s1, s2, _ = _branch_state(paired, j, G, tau, at[1], at[2] if paired else 0.0, at[0], ez)
+    for r in range(R):
+        f = form[r, j]
+        if f & ABSENT:
+            v[r + 1] = np.inf
+            continue
+        d2 = at[3 + r]
+        if f & READS_1:
+            d2 = d2 + at[3 + R + r] * s1
+        if f & READS_2:
+            d2 = d2 + at[3 + 2 * R + r] * s2
+        v[r + 1] = d2
+    k = _first_lowest(v[1:])
+    return _slack(v[1 + k], D), k
+
+
+@njit(**_KERNEL)
+def open_circuit_end(log1, log2, areal, dt, duration, tol, e0, D0, paired, tau, G, leaking, sigma_0, field_scale, eps,
+                     lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, first, theta, event, started):
+    """rate.find_open_circuit_end of every problem j (columns) in one call: the open circuit marched over the steps of
+    dt from the viscous stretches e0 (K, m) and the charge D0 (leaking where ``leaking``; log1, log2 and areal the
+    driven ln lambda1, ln lambda2 (paired branches; else (0, stages, m)) and the areal stretch (leaking; else the
+    same) at the stage times, (steps, stages, m)), its least slack at every step's end read from Chebyshev series
+    over the whole ramp (duration[j] long: rate.StepSeries, u in [0, 1] its fraction), and where it first falls
+    below zero the root inside that step (its fraction, to 1e-12). Into first the step that brackets it (-1: none),
+    theta the fraction, event the lowest curve's row there (at the start where the slack is below -tol:
+    ``started``)."""
+    K, m = e0.shape
+    steps = log1.shape[0]
+    R = c0.shape[0]
+    ends, D_ends = np.empty((steps + 1, K, m)), np.empty((steps + 1, m))
+    none_E, none_S = np.empty((0, _S, K, m)), np.empty((0, _S, m))
+    if K == 0:
+        pass
+    elif paired:
+        paired_flow(log1, log2, tau, e0, dt, none_E, ends)
+    else:
+        flow(log1, tau, G, e0, dt, False, none_E, ends, np.ones((K, m)), none_S, none_S)
+    if areal.shape[0] > 0:
+        leak(areal, sigma_0, field_scale, eps, D0, dt, none_S, D_ends)
+    else:
+        for k in range(steps + 1):
+            D_ends[k] = D0
+    pack = _pack(lam_c, log1_c, log2_c, c0, c1, c2)
+    Q = pack.shape[2]
+    at, b1, b2, v = np.empty(Q), np.empty(Q), np.empty(Q), np.empty(R + 1)
+    u0, span, e_at, D_at = np.zeros(m), np.full(m, 1.0 / steps), np.empty((K, m)), np.empty(m)
+    cap, mode = np.zeros(m), np.zeros(m, np.int64)
+    for j in range(m):
+        g_a, k0 = _slack_packed(j, 0.0, pack[j], paired, G, tau, form, ends[0, :, j], D_ends[0, j], v, at, b1, b2)
+        started[j] = g_a < -tol
+        first[j], theta[j], event[j] = -1, np.nan, k0 if started[j] else -1
+        if started[j]:
+            continue
+        g_b = g_a
+        for k in range(1, steps + 1):
+            g_b = _slack_packed(j, k / steps, pack[j], paired, G, tau, form, ends[k, :, j], D_ends[k, j], v, at, b1,
+                                b2)[0]
+            if g_b < 0.0:  # the step that brackets the first crossing
+                first[j] = k - 1
+                break
+            g_a = g_b
+        if first[j] < 0:
+            continue
+        u0[j] = first[j] / steps
+        for c in range(K):
+            e_at[c, j] = ends[first[j], c, j]
+        D_at[j] = D_ends[first[j], j]
+        root = _root(SLACK, j, g_a, g_b, 1e-12, u0, span, duration, e_at, paired, tau, G, leaking, sigma_0,
+                     field_scale, eps, D_at, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, 0.0)
+        theta[j] = root
+        event[j] = _piece(SLACK, j, root, u0, span, duration, e_at, paired, tau, G, leaking, sigma_0, field_scale, eps,
+                          D_at, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, 0.0)[1]
 
 
 # --- the periodic steady state ----------------------------------------------------------------------------

@@ -21,6 +21,7 @@ the viscous stretches, solved by Newton's method with the exact derivative of th
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,8 +34,10 @@ from .membrane import Membrane
 from .roots import find_root
 from .stepping import (
     compiled_engine,
+    open_circuit_end_compiled,
     ramp_at_stages,
     roots_in_steps,
+    series_coefficients,
     split_steps_compiled,
     stage_times,
     steady_state_compiled,
@@ -468,11 +471,19 @@ def _slack(membrane, branches, bounds, lam, e, D):
 #: below which it has converged; a design whose series has not is searched the numpy engine's way
 SERIES_NODES = 16
 SERIES_TAIL = 1e-14
-_THETA = np.pi * (np.arange(SERIES_NODES) + 0.5) / SERIES_NODES
-#: the nodes u in [0, 1] (first kind), and the matrix from values there to coefficients
-SERIES_U = 0.5 * (1.0 + np.cos(_THETA))
-_TO_COEFFICIENTS = (2.0 / SERIES_NODES) * np.cos(np.arange(SERIES_NODES)[:, None] * _THETA[None, :])
-_TO_COEFFICIENTS[0] *= 0.5
+#: the nodes of a series over a whole ramp (an open circuit's: :func:`find_open_circuit_end`); 32 converge on
+#: random designs of the example's film in every loading mode, 24 on about 85 % of them
+RAMP_SERIES_NODES = 32
+
+
+@functools.lru_cache(maxsize=None)
+def chebyshev_nodes(nodes: int):
+    """The nodes u in [0, 1] of a series of ``nodes`` terms (first kind), and the matrix from values there to its
+    coefficients (shared by every caller: not to be written into)."""
+    theta = np.pi * (np.arange(nodes) + 0.5) / nodes
+    to_coefficients = (2.0 / nodes) * np.cos(np.arange(nodes)[:, None] * theta[None, :])
+    to_coefficients[0] *= 0.5
+    return 0.5 * (1.0 + np.cos(theta)), to_coefficients
 
 
 @dataclass(frozen=True)
@@ -512,11 +523,12 @@ class StepSeries:
 
 
 def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: int, force=None,
-                quadratures: bool = False) -> StepSeries | None:
+                quadratures: bool = False, nodes: int = SERIES_NODES) -> StepSeries | None:
     """The steps from t over dt (per design) as :class:`StepSeries`, the limit curves the first ``rows`` of
     ``limits.curves_sq`` (force: per design, under force control), with ``quadratures`` what rate._power reads;
     None where lambda2 is free."""
-    t_nodes = t + SERIES_U[:, None] * dt
+    u, to_coefficients = chebyshev_nodes(nodes)
+    t_nodes = t + u[:, None] * dt
     lam, lam_dot = ramp.at(t_nodes)
     slopes = limits.curves_sq_offset_slopes(membrane, lam, rows)
     if slopes is None:
@@ -534,7 +546,7 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
     with np.errstate(invalid="ignore", over="ignore"):
         values = np.concatenate([np.stack([lam, log1, log2, membrane.loading.areal_stretch(lam)] + extra), c0,
                                  *slopes])
-        coef = np.einsum("km,qmj->qkj", _TO_COEFFICIENTS, values)
+        coef = series_coefficients(to_coefficients, values)
         size = np.max(np.abs(coef), axis=1)
         tail = np.max(np.abs(coef[:, -2:]), axis=1)
         ok = np.isfinite(coef).all(axis=1) & (tail <= SERIES_TAIL * size)
@@ -589,6 +601,17 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     t0, t1 = per_design(ramp.start_s, n), ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
     D0 = per_design(D0, n)
+    if compiled_engine():  # in one compiled call, where the ramp's series converge for every design
+        series = step_series(membrane, branches, bounds, ramp, t0, ramp.duration_s, limits.OPEN_CIRCUIT_EVENTS,
+                             nodes=RAMP_SERIES_NODES)
+        if series is not None and series.ok.all():
+            first, theta, event, started = open_circuit_end_compiled(
+                series, ramp.duration_s, ramp_at_stages(ramp, t0, dt, steps, n), dt, tol, e0, D0, branches, leakage,
+                eps, membrane.loading)
+            t_end = np.where(started, t0, t1)
+            at = np.flatnonzero(first >= 0)
+            t_end[at] = (t0[at] + first[at] * dt[at]) + theta[at] * dt[at]
+            return OpenCircuitEnd(t_end, event, started)
     tr = step_leg(branches, ramp, t0, dt, steps, e0, leakage, D0, eps, membrane.loading, stages=False)
     D = np.broadcast_to(D0, (steps + 1, n)) if tr.D_ends is None else tr.D_ends
     t_ends = np.concatenate([t0[None], t0 + np.arange(steps)[:, None] * dt + dt])

@@ -224,6 +224,37 @@ def roots_in_steps(series, dt, fa, fb, xtol: float, e0, branches, leakage, eps, 
     return roots, rows
 
 
+def open_circuit_end_compiled(series, duration, lam, dt, tol: float, e0, D0, branches, leakage, eps, loading):
+    """The compiled engine's end of an open circuit (``core.rate.find_open_circuit_end``'s method in one call):
+    series the ramp's ``core.rate.StepSeries`` over its whole duration (n,), the march over the steps of dt (n,)
+    from the viscous stretches e0 (n, components) and the charge D0, lam the driven stretch at their stage times
+    (steps, stages, n). Returns (the step bracketing the first crossing, -1 for none; the fraction of that step
+    where it is; the event's row; whether the start was beyond a limit by more than tol)."""
+    kernels = _kernels()
+    m, e, tau, G = _problems(e0, branches)
+    leaking, sigma_0, field_scale = _leaking(leakage, m)
+    none = np.empty((0,) + lam.shape[1:])
+    if branches.paired:
+        log1, log2 = (np.ascontiguousarray(x) for x in branches.drive_logs(lam))
+    else:
+        log1, log2 = np.ascontiguousarray(np.log(lam)), none
+    areal = none if leakage is None else np.ascontiguousarray(loading.areal_stretch(lam))
+    first, theta, event, started = np.empty(m, np.int64), np.empty(m), np.empty(m, np.int64), np.empty(m, bool)
+    kernels.open_circuit_end(log1, log2, areal, per_design(dt, m), per_design(duration, m), float(tol), e,
+                             per_design(D0, m), bool(branches.paired), tau, G, leaking, sigma_0, field_scale,
+                             per_design(eps, m), *series.kernel_arrays(), first, theta, event, started)
+    return first, theta, event, started
+
+
+def series_coefficients(to_coefficients, values):
+    """The Chebyshev coefficients (quantities, terms, n) of series given at their nodes (quantities, nodes, n), by the
+    matrix to_coefficients (terms, nodes): the compiled engine's (``compiled.series_coefficients``)."""
+    values = np.ascontiguousarray(values, dtype=float)
+    coef = np.empty((values.shape[0], to_coefficients.shape[0], values.shape[2]))
+    _kernels().series_coefficients(to_coefficients, values, coef)
+    return coef
+
+
 def _leaking(leakage, m: int):
     """(whether each problem leaks, its sigma_0 and its field scale; ones without leakage)."""
     if leakage is None:
