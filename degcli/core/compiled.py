@@ -336,6 +336,60 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
         D_ends[k + 1] = y[0]
 
 
+@njit(**_KERNEL)
+def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, field_scale, eps, end_log, end_lam,
+         e_ends, D_ends, s_end, q):
+    """rate.run_held of equal-biaxial branches in one call: the leg stepped (:func:`flow` with its values, the
+    charge by :func:`leak` where areal (the areal stretch at the stage times) has the steps, else held), and its
+    integrals per volume into q (3, n): the mechanical work 2 s lam_dot with s the film's stress at no charge
+    stress_eq, the branches' and the charge's (- D^2 / (eps lam^5)), the viscous and the leakage dissipation, by the
+    method's weights (rate._power and rate._integrals). log_lam, lam, lam_dot, stress_eq (steps, stages, n) at the
+    stage times; end_lam and end_log lambda and its log at the steps' ends (steps + 1, n). Into e_ends (steps + 1, K, n) and D_ends
+    (steps + 1, n) the states there, into s_end the branches' stress there."""
+    steps = log_lam.shape[0]
+    K, n = e0.shape
+    leaking = areal.shape[0] > 0
+    SB, VB = np.zeros((steps, _S, n)), np.zeros((steps, _S, n))
+    if K:
+        flow(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB)
+    else:
+        for k in range(steps + 1):
+            e_ends[k] = e0
+    Dst = np.empty((steps if leaking else 0, _S, n))
+    if leaking:
+        leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends)
+    else:
+        for k in range(steps + 1):
+            D_ends[k] = D0
+    for j in range(n):
+        totals = np.zeros(3)
+        for k in range(steps):
+            acc = np.zeros(3)
+            for i in range(_S):
+                D = Dst[k, i, j] if leaking else D0[j]
+                lm = lam[k, i, j]
+                l2 = lm * lm
+                s = stress_eq[k, i, j] + SB[k, i, j] / lm - D * D / (eps[j] * (l2 * l2 * lm))
+                loss = 0.0
+                if leaking:
+                    field = D / (eps[j] * l2)
+                    loss = sigma_0[j] * vexp(abs(field) / field_scale[j]) * (field * field)
+                acc[0] += _B[i] * (2.0 * s * lam_dot[k, i, j])
+                acc[1] += _B[i] * VB[k, i, j]
+                acc[2] += _B[i] * loss
+            for c in range(3):
+                totals[c] += dt[j] * acc[c]
+        for c in range(3):
+            q[c, j] = totals[c]
+        for k in range(steps + 1):
+            sb = 0.0
+            for b in range(K):
+                x = vexp(end_log[k, j] - e_ends[k, b, j])
+                x2 = x * x
+                sb += G[b, j] * (x2 - 1.0 / (x2 * x2))
+            s_end[k, j] = sb / end_lam[k, j]
+
+
 # --- root searches inside a step ------------------------------------------------------------------------
 # A root the numpy engine finds by stepping part of a step again and again (an open circuit meeting a limit, the
 # edge turning a corner), found here in one call per batch: the step's stretch and the limit curves along it come

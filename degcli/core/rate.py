@@ -34,6 +34,7 @@ from .membrane import Membrane
 from .roots import find_root
 from .stepping import (
     compiled_engine,
+    held_compiled,
     open_circuit_end_compiled,
     ramp_at_stages,
     roots_in_steps,
@@ -434,6 +435,12 @@ def run_held(membrane: Membrane, branches: Branches, leakage: Leakage | None, ra
     eps = per_design(membrane.permittivity_F_per_m, n)
     g = _grid(ramp, t0, t1, steps)
     D0 = per_design(D0, n)
+    if compiled_engine() and not branches.paired:  # the leg and its integrals in one call
+        e_ends, D_ends, s_end, (mech, visc, leak) = held_compiled(
+            branches, leakage, g.lam, g.lam_dot, membrane.material.stress(g.lam), g.dt, e0, D0, eps, membrane.loading,
+            g.end_lam)
+        return (Series(g.end_t, g.end_lam, D_ends, s_end, e_ends[-1], s_end, e_ends),
+                LegEnergies(mech, np.zeros(n), visc, leak))
     tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, leakage, D0, eps, membrane.loading, values=True,
                   stage_stretch=g.lam)
     D_stages = D0 if tr.D is None else tr.D

@@ -246,6 +246,27 @@ def open_circuit_end_compiled(series, duration, lam, dt, tol: float, e0, D0, bra
     return first, theta, event, started
 
 
+def held_compiled(branches, leakage, lam, lam_dot, stress_eq, dt, e0, D0, eps, loading, end_lam):
+    """The compiled engine's held leg of equal-biaxial branches (``core.rate.run_held``'s method in one call): lam,
+    lam_dot and stress_eq (the film's nominal stress at no charge) at the stage times (steps, stages, n), end_lam
+    at the steps' ends (steps + 1, n), the leg from the viscous stretches e0 (n, components) and the charge D0.
+    Returns (the viscous stretches at the steps' ends (steps + 1, n, components), the charge there (steps + 1, n),
+    the branches' stress there (steps + 1, n), the integrals per volume (mechanical, viscous, leakage))."""
+    kernels = _kernels()
+    n, eT, tau, G = _problems(e0, branches)
+    steps = lam.shape[0]
+    _, sigma_0, field_scale = _leaking(leakage, n)
+    lam = np.ascontiguousarray(lam, dtype=float)
+    areal = np.empty((0,) + lam.shape[1:]) if leakage is None else np.ascontiguousarray(loading.areal_stretch(lam))
+    e_ends, D_ends = np.empty((steps + 1, eT.shape[0], n)), np.empty((steps + 1, n))
+    s_end, q = np.empty((steps + 1, n)), np.empty((3, n))
+    end_lam = np.ascontiguousarray(end_lam, dtype=float)
+    kernels.held(np.log(lam), lam, np.ascontiguousarray(lam_dot, dtype=float),
+                 np.ascontiguousarray(stress_eq, dtype=float), areal, per_design(dt, n), eT, per_design(D0, n), tau, G,
+                 sigma_0, field_scale, per_design(eps, n), np.log(end_lam), end_lam, e_ends, D_ends, s_end, q)
+    return e_ends.transpose(0, 2, 1), D_ends, s_end, tuple(q)
+
+
 def series_coefficients(to_coefficients, values):
     """The Chebyshev coefficients (quantities, terms, n) of series given at their nodes (quantities, nodes, n), by the
     matrix to_coefficients (terms, nodes): the compiled engine's (``compiled.series_coefficients``)."""
