@@ -146,6 +146,16 @@ def _unlanes(lanes, out):
 
 @njit(**_KERNEL)
 def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
+    """:func:`flow_and_leak` without leakage: the branches alone."""
+    none = np.empty((0,) + log_lam.shape[1:])
+    ones = np.ones(e.shape[1])
+    flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, none, ones, ones, ones, ones, none,
+                  np.empty((0, e.shape[1])))
+
+
+@njit(**_KERNEL)
+def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, areal, sigma_0, field_scale, eps, D0,
+                  Dst, D_ends):
     """The equal-biaxial branches (viscoelastic.branch_flow, q = 4), component-major: log_lam (steps,
     stages, n) the driven ln lambda at the stage times, tau, G and e (N, n), dt (n,). Writes the stage values
     into E (steps, stages, N, n; or (0, ...) to keep none), the step ends into e_ends (steps + 1, N, n),
@@ -153,7 +163,12 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     stages, n); or (0, ...)) sum G_i (x_i^2 - x_i^-4) (the branches' stress times lambda) and the
     dissipation rate sum G_i (x_i^2 - x_i^-4)^2 / (3 tau_i), as viscoelastic.Branches forms them.
 
-    Every component of every design is a lane of one flat loop (see :data:`LANES`), each with its own step."""
+    Every component of every design is a lane of one flat loop (see :data:`LANES`), each with its own step.
+
+    Where areal has the steps (leakage: the areal stretch at the stage times), the charge is stepped with the
+    branches as :func:`leak` steps it (sigma_0, field_scale, eps, D0 (n,); into Dst and D_ends as there): each
+    system's Newton iteration as its own (the same iterations as apart), the two in one loop, so the processor
+    overlaps their chains of dependent operations (each waits on its exp and divisions)."""
     steps = log_lam.shape[0]
     N, n = e.shape
     P = ((N * n + LANES - 1) // LANES) * LANES
@@ -167,6 +182,12 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
     yl, zl, rl, fl, kl = y[0], z[0], rhs[0], fz[0], k_tau[0]
     _lanes(e, n, P, yl)
     _lanes(1.0 / (6.0 * tau), n, P, kl)
+    leaking = areal.shape[0] > 0
+    keep_D = Dst.shape[0] > 0
+    yD, rD, zD, fD = D0.copy().reshape((1, n)), np.empty((1, n)), np.empty((1, n)), np.zeros((1, n))
+    slopes_D = np.empty((_S, 1, n))
+    if leaking:
+        D_ends[0] = D0
     for q in range(P):
         hl[q] = dt[q % n if q < N * n else 0]
         hgl[q] = hl[q] * GAMMA
@@ -180,8 +201,17 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                     Ll[c * n + j] = Ls[j]
             for q in range(N * n, P):
                 Ll[q] = Ls[0]
+            if leaking:
+                _start(s, yD, slopes_D, dt, rD, zD)
             moved = 0
+            branches_open, charge_open = True, leaking
             for _ in range(NEWTON_ITERATIONS):
+                if charge_open:
+                    charge_open = _leak_iteration(zD[0], rD[0], fD[0], areal[k, s], dt, sigma_0, field_scale, eps) > 0
+                if not branches_open:
+                    if not charge_open:
+                        break
+                    continue
                 bad = 0
                 moved = 0
                 for q in range(P):
@@ -198,9 +228,14 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                     fl[q] = f
                     dfz[q] = df
                     bad += 0 if ok else 1
-                if bad == 0:
+                branches_open = bad > 0
+                if not (branches_open or charge_open):
                     break
             _slopes(s, hl, rhs, z, fz, slopes)
+            if leaking:
+                _slopes(s, dt, rD, zD, fD, slopes_D)
+                if keep_D:
+                    Dst[k, s] = zD[0]
             if keep:
                 _unlanes(zl, E[k, s])
             if values:
@@ -228,6 +263,9 @@ def flow(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB):
                     last_dz[q] = dz
         yl[:] = zl
         _unlanes(yl, e_ends[k + 1])
+        if leaking:
+            yD[:, :] = zD
+            D_ends[k + 1] = yD[0]
         if sensitivity:
             for q in range(P):
                 d_end[q] = d_end[q] * last_dz[q]
@@ -296,6 +334,25 @@ def paired_flow(log1, log2, tau, e, dt, E, e_ends):
         e_ends[k + 1] = y
 
 
+@njit(inline="always", **_KERNEL)
+def _leak_iteration(zs, rs, fs, a, dt, sigma_0, field_scale, eps):
+    """One Newton iteration of the leaking charge's stage equations (viscoelastic.Leakage.displacement_rate) at the
+    areal stretch a, every design's: z, its right-hand side and its slope zs, rs, fs (n,). Returns how many have not
+    converged."""
+    bad = 0
+    for j in range(zs.shape[0]):
+        hg = dt[j] * GAMMA
+        zj = zs[j]
+        E = zj / (eps[j] * a[j])
+        sig = sigma_0[j] * vexp(abs(E) / field_scale[j])
+        f = -sig * zj / eps[j]
+        df = -(sig / eps[j]) * (1.0 + abs(E) / field_scale[j])
+        zs[j], ok = _newton(zj, rs[j], hg, f, df)
+        fs[j] = f
+        bad += 0 if ok else 1
+    return bad
+
+
 @njit(**_KERNEL)
 def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
     """The charge leaking through the film (viscoelastic.Leakage.displacement_rate): areal (steps, stages, n)
@@ -316,18 +373,7 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
             a = areal[k, s]
             zs, rs, fs = z[0], rhs[0], fz[0]
             for _ in range(NEWTON_ITERATIONS):
-                bad = 0
-                for j in range(n):
-                    hg = dt[j] * GAMMA
-                    zj = zs[j]
-                    E = zj / (eps[j] * a[j])
-                    sig = sigma_0[j] * vexp(abs(E) / field_scale[j])
-                    f = -sig * zj / eps[j]
-                    df = -(sig / eps[j]) * (1.0 + abs(E) / field_scale[j])
-                    zs[j], ok = _newton(zj, rs[j], hg, f, df)
-                    fs[j] = f
-                    bad += 0 if ok else 1
-                if bad == 0:
+                if _leak_iteration(zs, rs, fs, a, dt, sigma_0, field_scale, eps) == 0:
                     break
             _slopes(s, dt, rhs, z, fz, slopes)
             if keep:
@@ -350,15 +396,16 @@ def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, f
     K, n = e0.shape
     leaking = areal.shape[0] > 0
     SB, VB = np.zeros((steps, _S, n)), np.zeros((steps, _S, n))
-    if K:
-        flow(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB)
+    Dst = np.empty((steps if leaking else 0, _S, n))
+    if K:  # (the charge with the branches, where it leaks)
+        flow_and_leak(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB, areal,
+                      sigma_0, field_scale, eps, D0, Dst, D_ends)
     else:
         for k in range(steps + 1):
             e_ends[k] = e0
-    Dst = np.empty((steps if leaking else 0, _S, n))
-    if leaking:
-        leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends)
-    else:
+        if leaking:
+            leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends)
+    if not leaking:
         for k in range(steps + 1):
             D_ends[k] = D0
     for j in range(n):
@@ -716,15 +763,16 @@ def open_circuit_end(log1, log2, areal, dt, duration, tol, e0, D0, paired, tau, 
     R = c0.shape[0]
     ends, D_ends = np.empty((steps + 1, K, m)), np.empty((steps + 1, m))
     none_E, none_S = np.empty((0, _S, K, m)), np.empty((0, _S, m))
-    if K == 0:
-        pass
+    leaks = areal.shape[0] > 0
+    together = K > 0 and not paired  # (the charge with the branches, where it leaks)
+    if together:
+        flow_and_leak(log1, tau, G, e0, dt, False, none_E, ends, np.ones((K, m)), none_S, none_S, areal, sigma_0,
+                      field_scale, eps, D0, none_S, D_ends)
     elif paired:
         paired_flow(log1, log2, tau, e0, dt, none_E, ends)
-    else:
-        flow(log1, tau, G, e0, dt, False, none_E, ends, np.ones((K, m)), none_S, none_S)
-    if areal.shape[0] > 0:
+    if leaks and not together:
         leak(areal, sigma_0, field_scale, eps, D0, dt, none_S, D_ends)
-    else:
+    elif not leaks:
         for k in range(steps + 1):
             D_ends[k] = D0
     pack = _pack(lam_c, log1_c, log2_c, c0, c1, c2)
