@@ -454,8 +454,8 @@ def test_a_steps_series_hold_its_stretch_and_limit_curves_to_rounding(mode):
 
 @pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
 def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it(mode, monkeypatch):
-    """The compiled engine finds an open circuit's event from its ramp's series and the edge's corners from the steps'
-    series; where a series has not converged (here: none, SERIES_TAIL below zero) it searches the numpy way. Either way the cycle
+    """The compiled engine finds an open circuit's event and the edge's corners from the ramp's series, or where those
+    do not converge from the steps' series; where a step's series has not converged (here: none, SERIES_TAIL below zero) it searches the numpy way. Either way the cycle
     is the numpy engine's, on random designs near their limits, with leakage and force control."""
     from degcli.core import rate
 
@@ -471,17 +471,20 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
                         lambda *a, **k: searched.append((name, "slack")) or ended(*a, **k))
     monkeypatch.setattr(rate, "split_steps_compiled",
                         lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
-    for name, tail in (("numpy", rate.SERIES_TAIL), ("compiled", rate.SERIES_TAIL), ("fallback", -1.0)):
+    nodes = rate.RAMP_SERIES_NODES
+    for name, tail, ramp_nodes in (("numpy", rate.SERIES_TAIL, nodes), ("compiled", rate.SERIES_TAIL, nodes),
+                                   ("steps", rate.SERIES_TAIL, 4), ("fallback", -1.0, nodes)):
         monkeypatch.setattr(rate, "SERIES_TAIL", tail)
+        monkeypatch.setattr(rate, "RAMP_SERIES_NODES", ramp_nodes)  # (4: the ramp's do not converge, the steps' do)
         with engines.using("numpy" if name == "numpy" else "compiled"), np.errstate(all="ignore"):
             runs[name] = rate_shapes()["seed"].run(membrane, spec, steps=40)
-    assert {("compiled", "slack"), ("compiled", "leave")} <= set(searched)
-    assert {name for name, _ in searched} == {"compiled"}
+    assert {("compiled", "slack"), ("compiled", "leave"), ("steps", "slack"), ("steps", "leave")} <= set(searched)
+    assert {name for name, _ in searched} == {"compiled", "steps"}
     a = _outputs(runs["numpy"])
     residual = {"steady_change": 1.0, "stored_change_J": np.max(a["viscous_J"])}
     stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))
     residual.update({k: stress_scale for k in a if k.endswith("margin_Pa")})
-    for name in ("compiled", "fallback"):
+    for name in ("compiled", "steps", "fallback"):
         b = _outputs(runs[name])
         for key in a:
             _close(a[key], b[key], f"{name}: {key}", residual.get(key))

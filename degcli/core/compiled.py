@@ -954,18 +954,21 @@ def _add_piece(j, x, u0, span, dt, e, paired, tau, G, leaking, sigma_0, field_sc
 
 
 @njit(**_KERNEL)
-def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, sigma_0, field_scale, eps, lam_c,
-                log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out, cap_out,
-                tie):
-    """rate._Edge.split_step of every problem j (columns: a step of dt = t_dt[j] with corners of the edge inside,
-    from the viscous stretches e0, the charge cap cap0, in mode0 at its start and mode1 at its end): each corner
-    found (a root of :func:`_leave`), the step taken piece by piece. Into e_out the viscous stretches at its end, into
-    q_out (4, m) its integrals per volume (:func:`_piece_quadratures`), into cap_out the cap after it."""
+def split_steps(t_dt, origin, scale, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, sigma_0, field_scale,
+                eps, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_out, q_out,
+                cap_out, tie):
+    """rate._Edge.split_step of every problem j (columns: a step with corners of the edge inside, from the viscous
+    stretches e0, the charge cap cap0, in mode0 at its start and mode1 at its end): each corner found (a root of
+    :func:`_leave`), the step taken piece by piece. Into e_out the viscous stretches at its end, into q_out (4, m) its
+    integrals per volume (:func:`_piece_quadratures`), into cap_out the cap after it. The series span t_dt[j]; the
+    step is the part of them from origin[j] over scale[j] (0 and 1: series of the step itself; a ramp's: the step's
+    place on it)."""
     K, m = e0.shape
     R = c0.shape[0]
     EMPTY = R + 1
     e = e0.copy()
-    done, span, cap, mode = np.zeros(m), np.ones(m), cap0.copy(), mode0.copy()
+    done, cap, mode = np.zeros(m), cap0.copy(), mode0.copy()
+    at, span = np.zeros(m), np.ones(m)  # (what is left of the step, on the series)
     held, none = np.zeros(m, np.bool_), np.zeros(m)
     v = np.empty(R + 1)
     e_end = np.empty(K)
@@ -973,22 +976,22 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
     for j in range(m):
         total = np.zeros(4)
         for _ in range(corners + 1):
-            span[j] = 1.0 - done[j]
-            g1 = _piece(LEAVE, j, 1.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
+            at[j], span[j] = origin[j] + scale[j] * done[j], scale[j] * (1.0 - done[j])
+            g1 = _piece(LEAVE, j, 1.0, at, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode,
                         lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[0]
             turn = mode[j] != mode1[j] and g1 < 0 and span[j] * t_dt[j] > 0
             frac = 1.0
             if turn:
-                g0 = _piece(LEAVE, j, 0.0, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap,
+                g0 = _piece(LEAVE, j, 0.0, at, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap,
                             mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)[0]
                 if g0 > 0:  # (else left at its start already: the corner is there, nothing to search)
-                    frac = _root(LEAVE, j, g0, g1, 1e-10, done, span, t_dt, e, paired, tau, G, held, none, none, none,
+                    frac = _root(LEAVE, j, g0, g1, 1e-10, at, span, t_dt, e, paired, tau, G, held, none, none, none,
                                  none, cap, mode, lam_c, log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
                 else:
                     frac = 0.0
-            _piece(LEAVE, j, frac, done, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
+            _piece(LEAVE, j, frac, at, span, t_dt, e, paired, tau, G, held, none, none, none, none, cap, mode, lam_c,
                    log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie)
-            _add_piece(j, frac, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
+            _add_piece(j, frac, at, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
                        log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total)
             low = v[_first_lowest(v)]
             level = max(low, 0.0) if low == low else low
@@ -1007,8 +1010,8 @@ def split_steps(t_dt, e0, cap0, mode0, mode1, corners, paired, tau, G, leaking, 
             if done[j] >= 1.0:
                 break
         if done[j] < 1.0:  # more corners than pieces: the rest in one piece
-            span[j] = 1.0 - done[j]
-            _add_piece(j, 1.0, done, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
+            at[j], span[j] = origin[j] + scale[j] * done[j], scale[j] * (1.0 - done[j])
+            _add_piece(j, 1.0, at, span, t_dt, e, paired, tau, G, leaking, sigma_0, field_scale, eps, cap, lam_c,
                        log1_c, log2_c, areal_c, c0, c1, c2, form, lamdot_c, work_c, charge_c, dl2_c, e_end, q, total)
         for k in range(4):
             q_out[k, j] = total[k]

@@ -525,6 +525,13 @@ class StepSeries:
                           self.ok[idx], pick(self.form),
                           None if self.quadratures is None else tuple(pick(x) for x in self.quadratures))
 
+    def first_rows(self, rows: int) -> "StepSeries":
+        """The series with the first ``rows`` limit curves alone."""
+        if rows == self.c0.shape[0]:
+            return self
+        return StepSeries(self.lam, self.log1, self.log2, self.areal, self.c0[:rows], self.c1[:rows], self.c2[:rows],
+                          self.absent[:rows], self.ok, self.form[:rows], self.quadratures)
+
     def kernel_arrays(self) -> tuple:
         return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.form
 
@@ -566,6 +573,28 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
                       np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, form, tuple(q[4:]) if extra else None)
 
 
+class RampSeries:
+    """A ramp's :class:`StepSeries` over its whole duration, for the compiled engine's legs of one film on it (an open
+    circuit and the edge after it read the same): the edge's levels (EDGE_CURVES, without force control) and its
+    integrands, RAMP_SERIES_NODES, found when first asked for. None where lambda2 is free in the stability (force
+    control then changes the curves) or free."""
+
+    def __init__(self, membrane: Membrane, branches, bounds, ramp: Ramp):
+        self.membrane, self.branches, self.bounds, self.ramp = membrane, branches, bounds, ramp
+
+    def of(self, membrane: Membrane, branches, bounds, ramp: Ramp) -> StepSeries | None:
+        """The series, where they are those of this film, branches, bounds and ramp (None otherwise)."""
+        if not (membrane is self.membrane and branches is self.branches and bounds is self.bounds
+                and ramp is self.ramp) or membrane.loading.free_in_stability:
+            return None
+        if "_series" not in self.__dict__:
+            n = np.size(ramp.start_s)
+            self._series = step_series(membrane, branches, bounds, ramp, per_design(ramp.start_s, n),
+                                       per_design(ramp.duration_s, n), EDGE_CURVES, quadratures=True,
+                                       nodes=RAMP_SERIES_NODES)
+        return self._series
+
+
 def _event_roots(membrane, branches, leakage, bounds, ramp, t, dt, e0, D0, fa, fb, idx):
     """The compiled engine's open-circuit events inside the steps from t over dt (every design's, (n,)) of the
     designs idx, their slack fa and fb at the steps' ends, from the viscous stretches e0 and the charge D0 at the
@@ -599,19 +628,23 @@ class OpenCircuitEnd:
 
 
 def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D0, steps: int,
-                          tol: float = limits.BOUNDARY_RTOL) -> OpenCircuitEnd:
+                          tol: float = limits.BOUNDARY_RTOL, ramp_series: RampSeries | None = None) -> OpenCircuitEnd:
     """March the open-circuit relaxation over the ramp and find, per design, the first time a limit is
     reached (tension with the branches' stress, breakdown, output voltage): bracketed by the steps,
-    refined by root finding on a partial step from the bracket's start."""
+    refined by root finding on a partial step from the bracket's start. ramp_series: the ramp's series the
+    compiled engine reads, when the caller shares them with a later leg (:class:`RampSeries`)."""
     n = np.size(ramp.start_s)
     eps = per_design(membrane.permittivity_F_per_m, n)
     t0, t1 = per_design(ramp.start_s, n), ramp.start_s + ramp.duration_s
     dt = (t1 - t0) / steps
     D0 = per_design(D0, n)
     if compiled_engine():  # in one compiled call, where the ramp's series converge for every design
-        series = step_series(membrane, branches, bounds, ramp, t0, ramp.duration_s, limits.OPEN_CIRCUIT_EVENTS,
-                             nodes=RAMP_SERIES_NODES)
+        series = None if ramp_series is None else ramp_series.of(membrane, branches, bounds, ramp)
+        if series is None:
+            series = step_series(membrane, branches, bounds, ramp, t0, ramp.duration_s, limits.OPEN_CIRCUIT_EVENTS,
+                                 nodes=RAMP_SERIES_NODES)
         if series is not None and series.ok.all():
+            series = series.first_rows(limits.OPEN_CIRCUIT_EVENTS)
             first, theta, event, started = open_circuit_end_compiled(
                 series, ramp.duration_s, ramp_at_stages(ramp, t0, dt, steps, n), dt, tol, e0, D0, branches, leakage,
                 eps, membrane.loading)
@@ -678,11 +711,12 @@ class _Edge:
 
     EMPTY = EDGE_CURVES + 1
 
-    def __init__(self, membrane, branches, leakage, bounds, ramp, force=None):
+    def __init__(self, membrane, branches, leakage, bounds, ramp, force=None, shared: RampSeries | None = None):
         self.membrane, self.branches, self.leakage, self.bounds, self.ramp = membrane, branches, leakage, bounds, ramp
         n = np.size(ramp.start_s)
         self.force = np.zeros(n, bool) if force is None else np.broadcast_to(np.asarray(force, bool), (n,))
         self.eps = per_design(membrane.permittivity_F_per_m, n)
+        self.shared = shared
 
     def take(self, J) -> "_Edge":
         """The edge of designs J (taken once per set: a root search asks for the same sets again)."""
@@ -696,6 +730,34 @@ class _Edge:
                                None if self.leakage is None else self.leakage.take(J), self.bounds.take(J),
                                self.ramp.take(J), self.force[J])
         return taken[key]
+
+    def corner_steps(self, J, t, e, dt, cap_sq, mode0, mode1):
+        """:meth:`split_step` of the steps from t over dt of designs J (a design's several steps among them). The
+        compiled engine reads them from the ramp's series (:meth:`ramp_series`) where they converge for every design
+        of J, without the edge of those designs apart; else from their own."""
+        if compiled_engine():
+            series, n = self.ramp_series(), self.eps.size
+            duration = per_design(self.ramp.duration_s, n)[J]
+            if series is not None and series.ok[J].all() and (duration > 0).all():
+                origin = (t - per_design(self.ramp.start_s, n)[J]) / duration
+                return split_steps_compiled(series.take(J), duration, e, cap_sq, mode0, mode1, 3, self.branches.take(J),
+                                            None if self.leakage is None else self.leakage.take(J), self.eps[J],
+                                            TIE_RTOL, origin, dt / duration)
+        return self.take(J).split_step(t, e, dt, cap_sq, mode0, mode1)
+
+    def ramp_series(self):
+        """The whole ramp's :class:`StepSeries` (its levels and integrands, RAMP_SERIES_NODES; None where lambda2 is
+        free), found once: the ones shared with the legs before it where they are this edge's."""
+        if "_ramp_series" not in self.__dict__:
+            r, n = self.ramp, self.eps.size
+            if self.shared is not None and not self.force.any():  # (the shared series have no force control)
+                self._ramp_series = self.shared.of(self.membrane, self.branches, self.bounds, r)
+                if self._ramp_series is not None:
+                    return self._ramp_series
+            self._ramp_series = step_series(self.membrane, self.branches, self.bounds, r, per_design(r.start_s, n),
+                                            per_design(r.duration_s, n), EDGE_CURVES, self.force, quadratures=True,
+                                            nodes=RAMP_SERIES_NODES)
+        return self._ramp_series
 
     def levels(self, t, e, cap_sq):
         """(stretch, rate, branch stress, the candidates for D^2 (the cap, then the EDGE_CURVES curves) stacked)."""
@@ -818,19 +880,20 @@ EDGE_PASSES = 8
 
 
 def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | None, bounds, ramp: Ramp, e0, D0,
-                   t0, t1, steps: int, force=None):
+                   t0, t1, steps: int, force=None, ramp_series: RampSeries | None = None):
     """A leg from t0 to t1 on which the circuit draws charge off as the edge of the allowable region
     requires (D never above the lowest limit curve, never put back), ending with the discharge of what
     is left. Leakage through the film is made up by the circuit. A step with a corner of the edge in it
     (the active curve changes) has its integrals taken piece by piece, split at the corner. ``force``: per
     design, under force control (the instability curve counts). Returns (Series, LegEnergies per volume);
-    the electrical work includes the final discharge.
+    the electrical work includes the final discharge. ramp_series: the ramp's series the compiled engine reads,
+    when the caller shares them with the legs before (:class:`RampSeries`).
 
     The viscous stretches do not depend on the charge, so they are stepped first over the whole leg; the
     charge at each step's end is then the lowest level met so far (the cap: the charge held at the step's
     start, the limit curves at its end, and the lowest level inside a step with corners)."""
     n = np.size(t0)
-    edge = _Edge(membrane, branches, leakage, bounds, ramp, force)
+    edge = _Edge(membrane, branches, leakage, bounds, ramp, force, ramp_series)
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
     tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
@@ -870,8 +933,8 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         if new:
             sel = np.array(new)
             K, J = kk[sel], jj[sel]
-            _, q_c, cap_c = edge.take(J).split_step(starts[K, J], tr.e_ends[K, J], spans[K, J], cap[K, J],
-                                                    mode0[K, J], mode1[K, J])
+            _, q_c, cap_c = edge.corner_steps(J, starts[K, J], tr.e_ends[K, J], spans[K, J], cap[K, J], mode0[K, J],
+                                              mode1[K, J])
             for i, k, j in zip(range(sel.size), K.tolist(), J.tolist()):
                 done[(k, j)] = (cap[k, j], mode0[k, j], mode1[k, j], tuple(q[i] for q in q_c), cap_c[i])
         done = {key[:2]: done[key[:2]] for key in keys}
@@ -928,6 +991,6 @@ def series_leg(name, membrane, series, energies: LegEnergies, guarantees=frozens
                        ends_with_discharge, charge_held)
 
 
-__all__ = ["Ramp", "cycle_ramps", "cycle_map", "periodic_steady_state", "cycles_to_steady_state", "run_held",
+__all__ = ["Ramp", "RampSeries", "cycle_ramps", "cycle_map", "periodic_steady_state", "cycles_to_steady_state", "run_held",
            "run_along_edge", "run_driven", "run_stretch", "find_open_circuit_end", "series_leg", "curves_sq",
            "CURVE_NAMES"]

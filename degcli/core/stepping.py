@@ -314,11 +314,13 @@ def steady_state_compiled(branches, ramp_stretch, dts, e, tol: float, newton_ite
     return out.T.copy(), found, change, contraction.T.copy(), int(it), bool(repeated)
 
 
-def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branches, leakage, eps, tie: float):
+def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branches, leakage, eps, tie: float,
+                         origin=0.0, scale=1.0):
     """The compiled engine's steps of the edge with corners inside (``core.rate._Edge.split_step``'s method in one
-    call): series the steps' ``core.rate.StepSeries`` with their quadratures, dt each step (n,), e0 the viscous
-    stretches at their starts (n, components), cap the charge held, mode0 and mode1 the edge's modes at their ends,
-    tie how far below the level the edge is on another must be to take over from it (relative).
+    call): series the steps' ``core.rate.StepSeries`` with their quadratures, each dt long (n,), the steps the part of
+    them from origin over scale (per design: 0 and 1, the steps' own series; on a ramp's series, each step's place on
+    it), e0 the viscous stretches at their starts (n, components), cap the charge held, mode0 and mode1 the edge's
+    modes at their ends, tie how far below the level the edge is on another must be to take over from it (relative).
     Returns (the viscous stretches at their ends, the integrals per volume (mechanical, viscous, leakage, flow),
     the cap after)."""
     kernels = _kernels()
@@ -327,8 +329,9 @@ def split_steps_compiled(series, dt, e0, cap, mode0, mode1, corners: int, branch
     leaking, sigma_0, field_scale = _leaking(leakage, m)
     e_out, q, cap_out = np.empty_like(e), np.empty((4, m)), np.empty(m)
     modes = np.ones(m, np.int64)
-    kernels.split_steps(np.asarray(dt, float) * ones, e, np.asarray(cap, float) * ones,
-                        np.asarray(mode0, np.int64) * modes, np.asarray(mode1, np.int64) * modes, int(corners),
-                        bool(branches.paired), tau, G, leaking, sigma_0, field_scale, eps * ones,
-                        *series.kernel_arrays(), *series.quadratures, e_out, q, cap_out, float(tie))
+    kernels.split_steps(np.asarray(dt, float) * ones, np.asarray(origin, float) * ones, np.asarray(scale, float) * ones,
+                        e, np.asarray(cap, float) * ones, np.asarray(mode0, np.int64) * modes,
+                        np.asarray(mode1, np.int64) * modes, int(corners), bool(branches.paired), tau, G, leaking,
+                        sigma_0, field_scale, eps * ones, *series.kernel_arrays(), *series.quadratures, e_out, q,
+                        cap_out, float(tie))
     return e_out.T.copy(), tuple(q), cap_out

@@ -21,6 +21,7 @@ from ..legs import ON_OR_INSIDE_BOUNDARY, charge_at_fixed_stretch, no_charge
 from ..membrane import Membrane
 from ..rate import (
     DEFAULT_STEPS,
+    RampSeries,
     branch_stresses,
     branches_of,
     curves_sq,
@@ -138,6 +139,14 @@ class _WalkInTime:
     extra: dict
     #: the charge of the state a leg starts from, as the leg has it, when that differs from the walk's
     started_at: np.ndarray = None
+    #: the relaxation's series, which its legs on one film share (rate.RampSeries)
+    relaxation: RampSeries = None
+
+
+def _relaxation(w: _WalkInTime) -> RampSeries:
+    if w.relaxation is None:
+        w.relaxation = RampSeries(w.membrane, w.branches, w.spec.bounds, w.ramps[1])
+    return w.relaxation
 
 
 def _series(w: _WalkInTime, name, s, energies, guarantees=frozenset(), ends_with_discharge=False, charge_held=False):
@@ -180,7 +189,7 @@ def _t_open_until_limit(w: _WalkInTime, name):
     down = w.ramps[1]
     # the march only brackets the event (a root finder places it): half the steps do
     end = find_open_circuit_end(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D,
-                                max(w.steps // 2, 16))
+                                max(w.steps // 2, 16), ramp_series=_relaxation(w))
     w.extra.update(event=end.event, started_outside=end.started_outside)
     s, energies = run_held(w.membrane, w.branches, w.leakage, down, w.e, w.D, w.t, end.t, w.steps)
     return _series(w, name, s, energies, ON_OR_INSIDE_BOUNDARY, charge_held=True)
@@ -190,7 +199,7 @@ def _t_along_edge(w: _WalkInTime, name):
     down = w.ramps[1]
     t_end = down.start_s + down.duration_s
     s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t, t_end,
-                                 w.steps)
+                                 w.steps, ramp_series=_relaxation(w))
     # the state it starts from as this leg has it: on the limit it met (the open circuit's last step,
     # integrated on its own grid, can end a rounding past it, 1e-9 or so)
     w.started_at = s.D[0]
@@ -209,7 +218,7 @@ def _t_relax_on_edge(w: _WalkInTime, name):
     n = np.size(w.lam)
     force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
     s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t,
-                                 down.start_s + down.duration_s, w.steps, force)
+                                 down.start_s + down.duration_s, w.steps, force, _relaxation(w))
     # run_along_edge discharges what is left; here the DISCHARGE leg does
     eps = w.membrane.permittivity_F_per_m * np.ones(n)
     a = w.membrane.areal_stretch(s.lam[-1])
