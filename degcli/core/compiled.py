@@ -383,15 +383,78 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
 
 
 @njit(**_KERNEL)
+def _end_stresses(end_log, end_lam, e_ends, G, s_end):
+    """The equal-biaxial branches' stress at the steps' ends (viscoelastic.Branches.stress) into s_end (steps + 1, n):
+    end_log and end_lam ln lambda and lambda there, e_ends (steps + 1, K, n) the viscous stretches."""
+    K = e_ends.shape[1]
+    for k in range(end_log.shape[0]):
+        for j in range(end_log.shape[1]):
+            sb = 0.0
+            for b in range(K):
+                x = vexp(end_log[k, j] - e_ends[k, b, j])
+                x2 = x * x
+                sb += G[b, j] * (x2 - 1.0 / (x2 * x2))
+            s_end[k, j] = sb / end_lam[k, j]
+
+
+@njit(**_KERNEL)
+def march(log_lam, end_log, end_lam, tau, G, e0, dt, e_ends, SB, VB, s_end):
+    """Equal-biaxial branches stepped over a leg with their values at the stages (:func:`flow`'s SB and VB, (steps,
+    stages, n)), and their stress at the steps' ends into s_end (steps + 1, n): end_log and end_lam ln lambda and
+    lambda there. Into e_ends (steps + 1, K, n) the viscous stretches there."""
+    K, n = e0.shape
+    if K:
+        flow(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB)
+    else:
+        SB[:] = 0.0
+        VB[:] = 0.0
+        for k in range(e_ends.shape[0]):
+            e_ends[k] = e0
+    _end_stresses(end_log, end_lam, e_ends, G, s_end)
+
+
+@njit(**_KERNEL)
+def stage_integrals(lam, lam_dot, stress_eq, SB, VB, D, held_D, dt, leaking, sigma_0, field_scale, eps, q):
+    """Each step's integrals per volume into q (4, steps, n), by the method's weights (rate._power's, equal-biaxial,
+    and rate._per_step): the mechanical work 2 s lam_dot, s the film's stress at no charge stress_eq, the branches'
+    SB / lam and the charge's - D^2 / (eps lam^5); the viscous dissipation VB; the leakage's where ``leaking``; the
+    circuit's flow term 2 D^2 lam_dot / (eps lam^5). lam, lam_dot, stress_eq, SB, VB (steps, stages, n) at the
+    stage times; D the charge there, or (0, stages, n) for held_D (n,) throughout."""
+    steps, n = lam.shape[0], lam.shape[2]
+    given = D.shape[0] > 0
+    for j in range(n):
+        for k in range(steps):
+            a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+            for i in range(_S):
+                d = D[k, i, j] if given else held_D[j]
+                lm = lam[k, i, j]
+                l2 = lm * lm
+                charge = d * d / (eps[j] * (l2 * l2 * lm))
+                s = stress_eq[k, i, j] + SB[k, i, j] / lm - charge
+                loss = 0.0
+                if leaking:
+                    field = d / (eps[j] * l2)
+                    loss = sigma_0[j] * vexp(abs(field) / field_scale[j]) * (field * field)
+                w = _B[i]
+                a0 += w * (2.0 * s * lam_dot[k, i, j])
+                a1 += w * VB[k, i, j]
+                a2 += w * loss
+                a3 += w * (2.0 * charge * lam_dot[k, i, j])
+            q[0, k, j] = dt[j] * a0
+            q[1, k, j] = dt[j] * a1
+            q[2, k, j] = dt[j] * a2
+            q[3, k, j] = dt[j] * a3
+
+
+@njit(**_KERNEL)
 def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, field_scale, eps, end_log, end_lam,
          e_ends, D_ends, s_end, q):
     """rate.run_held of equal-biaxial branches in one call: the leg stepped (:func:`flow` with its values, the
     charge by :func:`leak` where areal (the areal stretch at the stage times) has the steps, else held), and its
-    integrals per volume into q (3, n): the mechanical work 2 s lam_dot with s the film's stress at no charge
-    stress_eq, the branches' and the charge's (- D^2 / (eps lam^5)), the viscous and the leakage dissipation, by the
-    method's weights (rate._power and rate._integrals). log_lam, lam, lam_dot, stress_eq (steps, stages, n) at the
-    stage times; end_lam and end_log lambda and its log at the steps' ends (steps + 1, n). Into e_ends (steps + 1, K, n) and D_ends
-    (steps + 1, n) the states there, into s_end the branches' stress there."""
+    integrals per volume into q (3, n): :func:`stage_integrals`' first three over the leg. log_lam, lam, lam_dot,
+    stress_eq (steps, stages, n) at the stage times; end_log and end_lam ln lambda and lambda at the steps' ends
+    (steps + 1, n). Into e_ends (steps + 1, K, n) and D_ends (steps + 1, n) the states there, into s_end the
+    branches' stress there."""
     steps = log_lam.shape[0]
     K, n = e0.shape
     leaking = areal.shape[0] > 0
@@ -408,33 +471,15 @@ def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, f
     if not leaking:
         for k in range(steps + 1):
             D_ends[k] = D0
+    per_step = np.empty((4, steps, n))
+    stage_integrals(lam, lam_dot, stress_eq, SB, VB, Dst, D0, dt, leaking, sigma_0, field_scale, eps, per_step)
     for j in range(n):
-        totals = np.zeros(3)
-        for k in range(steps):
-            acc = np.zeros(3)
-            for i in range(_S):
-                D = Dst[k, i, j] if leaking else D0[j]
-                lm = lam[k, i, j]
-                l2 = lm * lm
-                s = stress_eq[k, i, j] + SB[k, i, j] / lm - D * D / (eps[j] * (l2 * l2 * lm))
-                loss = 0.0
-                if leaking:
-                    field = D / (eps[j] * l2)
-                    loss = sigma_0[j] * vexp(abs(field) / field_scale[j]) * (field * field)
-                acc[0] += _B[i] * (2.0 * s * lam_dot[k, i, j])
-                acc[1] += _B[i] * VB[k, i, j]
-                acc[2] += _B[i] * loss
-            for c in range(3):
-                totals[c] += dt[j] * acc[c]
         for c in range(3):
-            q[c, j] = totals[c]
-        for k in range(steps + 1):
-            sb = 0.0
-            for b in range(K):
-                x = vexp(end_log[k, j] - e_ends[k, b, j])
-                x2 = x * x
-                sb += G[b, j] * (x2 - 1.0 / (x2 * x2))
-            s_end[k, j] = sb / end_lam[k, j]
+            total = 0.0
+            for k in range(steps):
+                total += per_step[c, k, j]
+            q[c, j] = total
+    _end_stresses(end_log, end_lam, e_ends, G, s_end)
 
 
 # --- root searches inside a step ------------------------------------------------------------------------

@@ -35,11 +35,13 @@ from .roots import find_root
 from .stepping import (
     compiled_engine,
     held_compiled,
+    march_compiled,
     open_circuit_end_compiled,
     ramp_at_stages,
     roots_in_steps,
     series_coefficients,
     split_steps_compiled,
+    stage_integrals_compiled,
     stage_times,
     steady_state_compiled,
     step_leg,
@@ -896,10 +898,16 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
     edge = _Edge(membrane, branches, leakage, bounds, ramp, force, ramp_series)
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
-    tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
+    compiled = compiled_engine() and not branches.paired  # (the leg, its stresses and its integrals compiled)
+    if compiled:
+        e_ends, values, s_end, SB = march_compiled(branches, g.lam, g.dt, e0, g.end_lam)
+        s2_end = s_end
+    else:
+        tr = step_leg(branches, ramp, g.end_t[0], g.dt, steps, e0, values=True, stage_stretch=g.lam)
+        e_ends, values = tr.e_ends, tr.values
+        s_end, s2_end = branch_stresses(branches, g.end_lam, e_ends)
     D_start = per_design(D0, n)
-    s_end, s2_end = branch_stresses(branches, g.end_lam, tr.e_ends)
-    s_st, s2_st, _ = tr.values
+    s_st, s2_st, _ = values
     L = membrane.loading
     if L.free or L.free_in_stability:  # (a curve that is a root: each set of stretches searched on its own)
         c_end = curves_sq(membrane, bounds, g.end_lam, s_end, edge.force, s2_end)  # (curves, steps + 1, n)
@@ -933,7 +941,7 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         if new:
             sel = np.array(new)
             K, J = kk[sel], jj[sel]
-            _, q_c, cap_c = edge.corner_steps(J, starts[K, J], tr.e_ends[K, J], spans[K, J], cap[K, J], mode0[K, J],
+            _, q_c, cap_c = edge.corner_steps(J, starts[K, J], e_ends[K, J], spans[K, J], cap[K, J], mode0[K, J],
                                               mode1[K, J])
             for i, k, j in zip(range(sel.size), K.tolist(), J.tolist()):
                 done[(k, j)] = (cap[k, j], mode0[k, j], mode1[k, j], tuple(q[i] for q in q_c), cap_c[i])
@@ -945,11 +953,15 @@ def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | No
         cap = caps()
     # the integrals over the steps, at the stages on the edge with each step's cap
     D_st = np.sqrt(np.maximum(np.minimum(cap[:-1, None, :], np.min(c_st, axis=0)), 0.0))
-    q = _per_step_of(g.dt, _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st, tr.values))
+    if compiled:
+        q = stage_integrals_compiled(g.lam, g.lam_dot, membrane.material.stress(g.lam), SB, values[2], D_st, g.dt,
+                                     leakage, eps)
+    else:
+        q = _per_step_of(g.dt, _power(membrane, branches, leakage, g.lam, g.lam_dot, tr.e, D_st, tr.values))
     for (k, j), entry in done.items():
         q[:, k, j] = entry[3]
     mech, visc, leak, flow = q.sum(axis=1)
-    series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, tr.e_ends[-1], s2_end, tr.e_ends)
+    series = Series(g.end_t, g.end_lam, np.sqrt(cap), s_end, e_ends[-1], s2_end, e_ends)
     # phi dQ = d(D^2 / (2 eps lam^4)) + 2 D^2 / (eps lam^5) dlam per volume; what is left is discharged
     a0 = membrane.areal_stretch(g.end_lam[0])
     elec = -D_start**2 / (2.0 * eps * a0 * a0) + flow + leak

@@ -267,6 +267,39 @@ def held_compiled(branches, leakage, lam, lam_dot, stress_eq, dt, e0, D0, eps, l
     return e_ends.transpose(0, 2, 1), D_ends, s_end, tuple(q)
 
 
+def march_compiled(branches, lam, dt, e0, end_lam):
+    """The compiled engine's leg of equal-biaxial branches (``step_leg``'s with ``values``, without the stages'
+    viscous stretches), and their stress at the steps' ends: lam the driven stretch at the stage times (steps,
+    stages, n), end_lam at the steps' ends (steps + 1, n). Returns (the viscous stretches at the steps' ends (steps +
+    1, n, components), the branches' ``state_values`` at the stages, their stress at the ends, sum G_i (x_i^2 -
+    x_i^-4) at the stages (their stress times lambda, what :func:`stage_integrals_compiled` reads))."""
+    kernels = _kernels()
+    n, eT, tau, G = _problems(e0, branches)
+    steps = lam.shape[0]
+    lam, end_lam = np.ascontiguousarray(lam, dtype=float), np.ascontiguousarray(end_lam, dtype=float)
+    e_ends, s_end = np.empty((steps + 1, eT.shape[0], n)), np.empty((steps + 1, n))
+    SB, VB = np.empty((steps, len(C), n)), np.empty((steps, len(C), n))
+    kernels.march(np.log(lam), np.log(end_lam), end_lam, tau, G, eT, per_design(dt, n), e_ends, SB, VB, s_end)
+    s_br = SB / lam
+    return e_ends.transpose(0, 2, 1), (s_br, s_br, VB), s_end, SB
+
+
+def stage_integrals_compiled(lam, lam_dot, stress_eq, SB, VB, D, dt, leakage, eps):
+    """The compiled engine's integrals of an equal-biaxial leg per step (``core.rate._power``'s by the method's
+    weights: mechanical, viscous, leakage, the circuit's flow term), (4, steps, n): lam, lam_dot, stress_eq (the
+    film's stress at no charge) and the charge D at the stage times (steps, stages, n), SB and VB the branches' (from
+    :func:`march_compiled`)."""
+    kernels = _kernels()
+    n = lam.shape[2]
+    _, sigma_0, field_scale = _leaking(leakage, n)
+    q = np.empty((4, lam.shape[0], n))
+    kernels.stage_integrals(np.ascontiguousarray(lam, dtype=float), np.ascontiguousarray(lam_dot, dtype=float),
+                            np.ascontiguousarray(stress_eq, dtype=float), SB, VB, np.ascontiguousarray(D, dtype=float),
+                            np.zeros(n), per_design(dt, n), leakage is not None, sigma_0, field_scale,
+                            per_design(eps, n), q)
+    return q
+
+
 def series_coefficients(to_coefficients, values):
     """The Chebyshev coefficients (quantities, terms, n) of series given at their nodes (quantities, nodes, n), by the
     matrix to_coefficients (terms, nodes): the compiled engine's (``compiled.series_coefficients``)."""
