@@ -521,6 +521,29 @@ def test_an_open_circuits_end_from_its_ramps_series_is_the_numpy_engines(mode):
     assert np.max(np.abs(a.t - b.t)) <= 1e-12 * np.max(down.duration_s)
 
 
+def test_the_open_circuit_and_the_edge_after_it_read_one_series_of_their_ramp(monkeypatch):
+    """rate.RampSeries: a cycle's open circuit and its edge read the same series of the relaxation (found once, for
+    the walk's film and bounds), and the cycle is the one each finds its own from."""
+    from degcli.core import rate
+
+    made = []
+    series = rate.step_series
+    monkeypatch.setattr(rate, "step_series", lambda *a, **k: made.append(k.get("nodes")) or series(*a, **k))
+    membrane, spec = deg.load(EXAMPLE).batch(3)
+    with engines.using("compiled"):
+        shared = _outputs(rate_shapes()["seed"].run(membrane, spec, steps=40))
+        assert made == [rate.RAMP_SERIES_NODES]
+        monkeypatch.setattr(rate.RampSeries, "of", lambda *a: None)  # (each leg its own)
+        apart = _outputs(rate_shapes()["seed"].run(membrane, spec, steps=40))
+    assert len(made) == 3
+    for key in shared:
+        a, b = np.asarray(shared[key]), np.asarray(apart[key])
+        if a.dtype.kind == "f":
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * np.max(np.abs(a), initial=0.0), err_msg=key)
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=key)
+
+
 def test_the_series_coefficients_are_each_designs_own_in_any_batch():
     """stepping.series_coefficients (the compiled contraction rate.step_series uses): numpy's product to rounding,
     and a design's coefficients bit for bit the same alone and in a batch of any width."""

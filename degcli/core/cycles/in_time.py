@@ -142,10 +142,15 @@ class _WalkInTime:
     #: the relaxation's series, which its legs on one film share (rate.RampSeries)
     relaxation: RampSeries = None
 
+    @cached_property
+    def bounds(self):
+        """The spec's bounds, one object for the walk (what the core finds of them is kept on it)."""
+        return self.spec.bounds
+
 
 def _relaxation(w: _WalkInTime) -> RampSeries:
     if w.relaxation is None:
-        w.relaxation = RampSeries(w.membrane, w.branches, w.spec.bounds, w.ramps[1])
+        w.relaxation = RampSeries(w.membrane, w.branches, w.bounds, w.ramps[1])
     return w.relaxation
 
 
@@ -175,7 +180,7 @@ def _t_prime(w: _WalkInTime, name):
     n = np.size(w.lam)
     if w.prime_to == V.PRIME_TO_EDGE:  # to the lowest limit, the branches' stress in the tension ones
         force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
-        D_c = np.sqrt(np.maximum(np.min(curves_sq(w.membrane, w.spec.bounds, w.lam, w.branch_stress, force,
+        D_c = np.sqrt(np.maximum(np.min(curves_sq(w.membrane, w.bounds, w.lam, w.branch_stress, force,
                                                   w.transverse_stress), axis=0), 0.0))
     else:
         D_c = w.membrane.displacement_at_voltage(w.lam, w.spec.phi_in_V) * np.ones(n)
@@ -188,7 +193,7 @@ def _t_prime(w: _WalkInTime, name):
 def _t_open_until_limit(w: _WalkInTime, name):
     down = w.ramps[1]
     # the march only brackets the event (a root finder places it): half the steps do
-    end = find_open_circuit_end(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D,
+    end = find_open_circuit_end(w.membrane, w.branches, w.leakage, w.bounds, down, w.e, w.D,
                                 max(w.steps // 2, 16), ramp_series=_relaxation(w))
     w.extra.update(event=end.event, started_outside=end.started_outside)
     s, energies = run_held(w.membrane, w.branches, w.leakage, down, w.e, w.D, w.t, end.t, w.steps)
@@ -198,7 +203,7 @@ def _t_open_until_limit(w: _WalkInTime, name):
 def _t_along_edge(w: _WalkInTime, name):
     down = w.ramps[1]
     t_end = down.start_s + down.duration_s
-    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t, t_end,
+    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.bounds, down, w.e, w.D, w.t, t_end,
                                  w.steps, ramp_series=_relaxation(w))
     # the state it starts from as this leg has it: on the limit it met (the open circuit's last step,
     # integrated on its own grid, can end a rounding past it, 1e-9 or so)
@@ -217,7 +222,7 @@ def _t_relax_on_edge(w: _WalkInTime, name):
     down = w.ramps[1]
     n = np.size(w.lam)
     force = np.broadcast_to(np.asarray(w.spec.force_control, bool), (n,))
-    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.spec.bounds, down, w.e, w.D, w.t,
+    s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.bounds, down, w.e, w.D, w.t,
                                  down.start_s + down.duration_s, w.steps, force, _relaxation(w))
     # run_along_edge discharges what is left; here the DISCHARGE leg does
     eps = w.membrane.permittivity_F_per_m * np.ones(n)
