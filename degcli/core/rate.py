@@ -322,6 +322,12 @@ class Series:
     #: the viscous stretches at the step ends, ln xi (steps + 1, n, branches components)
     e_ends: np.ndarray = None
 
+    def take(self, idx) -> "Series":
+        """The series of designs idx (an index array)."""
+        return Series(self.t[:, idx], self.lam[:, idx], self.D[:, idx], self.branch_stress[:, idx], self.e_end[idx],
+                      None if self.transverse_branch_stress is None else self.transverse_branch_stress[:, idx],
+                      None if self.e_ends is None else self.e_ends[:, idx])
+
 
 def _resample(series: np.ndarray, points: int, idx):
     """Rows of a series at ``points`` nodes spread evenly over it: computed states themselves (no

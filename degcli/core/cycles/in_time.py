@@ -749,10 +749,7 @@ class InTime(CycleResult):
 
     def take(self, idx, **taken) -> "InTime":
         idx = np.atleast_1d(idx)
-        series = tuple(replace(s, t=s.t[:, idx], lam=s.lam[:, idx], D=s.D[:, idx],
-                               branch_stress=s.branch_stress[:, idx], e_end=s.e_end[idx],
-                               transverse_branch_stress=s.transverse_branch_stress[:, idx],
-                               e_ends=None if s.e_ends is None else s.e_ends[:, idx]) for s in self.series)
+        series = tuple(s.take(idx) for s in self.series)
         films = self.leg_films is not None  # (a free width's films, and what is left of its width's residual)
         return CycleResult.take(
             self, idx, series=series,
