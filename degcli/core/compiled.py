@@ -177,11 +177,14 @@ def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, ar
     y, k_tau, rhs, z, fz = np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.empty((1, P)), np.zeros((1, P))
     slopes = np.empty((_S, 1, P))
     dslopes = np.empty((_S, P))
-    hl, hgl, Ll, dfz, dl = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
+    hl, hgl, Ll, dfz = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
     last_dz, d_end = np.ones(P), np.ones(P)
     yl, zl, rl, fl, kl = y[0], z[0], rhs[0], fz[0], k_tau[0]
     _lanes(e, n, P, yl)
     _lanes(1.0 / (6.0 * tau), n, P, kl)
+    Gl, tau3, g_d, v_d = np.empty(P), np.empty(P), np.empty(P), np.empty(P)  # (the values' lanes)
+    _lanes(G, n, P, Gl)
+    _lanes(3.0 * tau, n, P, tau3)
     leaking = areal.shape[0] > 0
     keep_D = Dst.shape[0] > 0
     yD, rD, zD, fD = D0.copy().reshape((1, n)), np.empty((1, n)), np.empty((1, n)), np.zeros((1, n))
@@ -203,7 +206,6 @@ def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, ar
                 Ll[q] = Ls[0]
             if leaking:
                 _start(s, yD, slopes_D, dt, rD, zD)
-            moved = 0
             branches_open, charge_open = True, leaking
             for _ in range(NEWTON_ITERATIONS):
                 if charge_open:
@@ -213,7 +215,6 @@ def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, ar
                         break
                     continue
                 bad = 0
-                moved = 0
                 for q in range(P):
                     x = vexp(Ll[q] - zl[q])
                     x2 = x * x
@@ -221,9 +222,6 @@ def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, ar
                     f = (x2 - xq) * kl[q]
                     df = -(2.0 * x2 + 4.0 * xq) * kl[q]
                     zz, ok = _newton(zl[q], rl[q], hgl[q], f, df)
-                    if values:  # (loop-invariant: the loop is compiled twice, with it and without)
-                        moved += 0 if zz == zl[q] else 1
-                        dl[q] = x2 - xq
                     zl[q] = zz
                     fl[q] = f
                     dfz[q] = df
@@ -238,21 +236,20 @@ def flow_and_leak(log_lam, tau, G, e, dt, sensitivity, E, e_ends, de, SB, VB, ar
                     Dst[k, s] = zD[0]
             if keep:
                 _unlanes(zl, E[k, s])
-            if values:
+            if values:  # at where the iteration ended, every lane at once; the sums over the components after
+                for q in range(P):
+                    x = vexp(Ll[q] - zl[q])
+                    x2 = x * x
+                    d = x2 - 1.0 / (x2 * x2)
+                    g_d[q] = Gl[q] * d
+                    v_d[q] = Gl[q] * (d * d) / tau3[q]
                 sb, vb = SB[k, s], VB[k, s]
                 sb[:] = 0.0
                 vb[:] = 0.0
                 for c in range(N):
                     for j in range(n):
-                        q = c * n + j
-                        if moved:  # the last step moved a lane: the values at where it ended
-                            x = vexp(Ll[q] - zl[q])
-                            x2 = x * x
-                            d = x2 - 1.0 / (x2 * x2)
-                        else:  # (no lane moved: the last iteration's values are those there, bit for bit)
-                            d = dl[q]
-                        sb[j] += G[c, j] * d
-                        vb[j] += G[c, j] * (d * d) / (3.0 * tau[c, j])
+                        sb[j] += g_d[c * n + j]
+                        vb[j] += v_d[c * n + j]
             if sensitivity:
                 for q in range(P):
                     drhs = 1.0
