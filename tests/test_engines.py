@@ -473,7 +473,7 @@ def test_the_compiled_root_searches_agree_with_the_numpy_way_and_fall_back_to_it
                         lambda *a, **k: searched.append((name, "leave")) or split(*a, **k))
     nodes = rate.RAMP_SERIES_NODES
     for name, tail, ramp_nodes in (("numpy", rate.SERIES_TAIL, nodes), ("compiled", rate.SERIES_TAIL, nodes),
-                                   ("steps", rate.SERIES_TAIL, 4), ("fallback", -1.0, nodes)):
+                                   ("steps", rate.SERIES_TAIL, (4,)), ("fallback", -1.0, nodes)):
         monkeypatch.setattr(rate, "SERIES_TAIL", tail)
         monkeypatch.setattr(rate, "RAMP_SERIES_NODES", ramp_nodes)  # (4: the ramp's do not converge, the steps' do)
         with engines.using("numpy" if name == "numpy" else "compiled"), np.errstate(all="ignore"):
@@ -506,8 +506,7 @@ def test_an_open_circuits_end_from_its_ramps_series_is_the_numpy_engines(mode):
     e0 = branches.relaxed(spec.lambda_m) - rng.uniform(0.0, 0.3, (n, branches.count * (2 if branches.paired else 1)))
     lowest = np.sqrt(np.min(rate.curves_sq(membrane, spec.bounds, spec.lambda_m * np.ones(n), 0.0), axis=0))
     D0 = lowest * rng.choice([0.0, 0.3, 0.9, 0.99, 5.0], n)
-    series = rate.step_series(membrane, branches, spec.bounds, down, down.start_s, down.duration_s,
-                              rate.limits.OPEN_CIRCUIT_EVENTS, nodes=rate.RAMP_SERIES_NODES)
+    series = rate.ramp_series(membrane, branches, spec.bounds, down, rate.limits.OPEN_CIRCUIT_EVENTS)
     assert series.ok.all()
     ends = {}
     for name in engines.ENGINES:
@@ -521,18 +520,50 @@ def test_an_open_circuits_end_from_its_ramps_series_is_the_numpy_engines(mode):
     assert np.max(np.abs(a.t - b.t)) <= 1e-12 * np.max(down.duration_s)
 
 
+@pytest.mark.parametrize("mode", ["equibiaxial", "pure_shear"])
+def test_designs_over_wide_ranges_read_their_ramps_series_of_more_nodes(mode, monkeypatch):
+    """Designs of the example's film over wide ranges (stretches, frequency, stretch fraction, profile): the ramp's
+    series of 32 nodes do not converge for every one, those of 64 do (rate.RAMP_SERIES_NODES), and the compiled engine
+    reads them: its cycles are the numpy engine's."""
+    from degcli.core import rate
+
+    n = 10
+    rng = np.random.default_rng(17 if mode == "pure_shear" else 16)
+    membrane, spec = _random_batch(mode, n, seed=int(rng.integers(1 << 30)))
+    lam_m = rng.uniform(2.0, 9.0, n)
+    spec = replace(spec, lambda_m=lam_m, lambda_min=np.minimum(rng.uniform(1.05, 3.0, n), lam_m - 0.1),
+                   frequency_Hz=np.exp(rng.uniform(np.log(0.01), np.log(50.0), n)),
+                   stretch_fraction=rng.choice([0.02, 0.2, 0.5, 0.8, 0.98], n), cosine_profile=rng.random(n) < 0.5)
+    branches, (_, down) = branches_of(membrane, n), cycle_ramps(spec.broadcast(n), n)
+    nodes = [rate.ramp_series(membrane, branches, spec.bounds, down, rate.EDGE_CURVES, quadratures=True).lam.shape[0]]
+    assert nodes == [rate.RAMP_SERIES_NODES[-1]]
+    ended = []
+    found = rate.open_circuit_end_compiled
+    monkeypatch.setattr(rate, "open_circuit_end_compiled", lambda *a, **k: ended.append(1) or found(*a, **k))
+    runs = {}
+    for name in engines.ENGINES:
+        with engines.using(name), np.errstate(all="ignore"):
+            runs[name] = _outputs(rate_shapes()["seed"].run(membrane, spec, steps=40))
+    assert ended
+    residual = {"steady_change": 1.0, "stored_change_J": np.max(runs["numpy"]["viscous_J"])}
+    stress_scale = np.max(np.abs(membrane.loading.stress(membrane.material, spec.lambda_m)))
+    residual.update({k: stress_scale for k in runs["numpy"] if k.endswith("margin_Pa")})
+    for key in runs["numpy"]:
+        _close(runs["numpy"][key], runs["compiled"][key], key, residual.get(key))
+
+
 def test_the_open_circuit_and_the_edge_after_it_read_one_series_of_their_ramp(monkeypatch):
     """rate.RampSeries: a cycle's open circuit and its edge read the same series of the relaxation (found once, for
     the walk's film and bounds), and the cycle is the one each finds its own from."""
     from degcli.core import rate
 
     made = []
-    series = rate.step_series
-    monkeypatch.setattr(rate, "step_series", lambda *a, **k: made.append(k.get("nodes")) or series(*a, **k))
+    series = rate.ramp_series
+    monkeypatch.setattr(rate, "ramp_series", lambda *a, **k: made.append(a[4]) or series(*a, **k))
     membrane, spec = deg.load(EXAMPLE).batch(3)
     with engines.using("compiled"):
         shared = _outputs(rate_shapes()["seed"].run(membrane, spec, steps=40))
-        assert made == [rate.RAMP_SERIES_NODES]
+        assert made == [rate.EDGE_CURVES]
         monkeypatch.setattr(rate.RampSeries, "of", lambda *a: None)  # (each leg its own)
         apart = _outputs(rate_shapes()["seed"].run(membrane, spec, steps=40))
     assert len(made) == 3

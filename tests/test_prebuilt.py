@@ -88,7 +88,7 @@ def test_the_entry_points_are_built_with_the_types_numba_compiles_them_for(monke
 
     for mode, shape in [("equibiaxial", "seed"), ("pure_shear", "seed"), ("equibiaxial", "constant_field")]:
         _runs_with(compiled, monkeypatch, mode, shape, 3, 5)
-    monkeypatch.setattr(rate, "RAMP_SERIES_NODES", 4)  # (a ramp's series that does not converge: a step's instead)
+    monkeypatch.setattr(rate, "RAMP_SERIES_NODES", (4,))  # (a ramp's series that does not converge: a step's instead)
     _runs_with(compiled, monkeypatch, "equibiaxial", "seed", 3, 5)
     for entry, (result, *args) in prebuilt.ENTRY_POINTS.items():
         wanted = tuple(prebuilt._numba_type(a, types) for a in args)

@@ -486,9 +486,10 @@ def _slack(membrane, branches, bounds, lam, e, D):
 #: below which it has converged; a design whose series has not is searched the numpy engine's way
 SERIES_NODES = 16
 SERIES_TAIL = 1e-14
-#: the nodes of a series over a whole ramp (an open circuit's: :func:`find_open_circuit_end`); 32 converge on
-#: random designs of the example's film in every loading mode, 24 on about 85 % of them
-RAMP_SERIES_NODES = 32
+#: the nodes of a series over a whole ramp (an open circuit's and the edge's: :func:`ramp_series`), the fewest
+#: that converge for every design of a batch: 32 do for the example and designs near it, 64 for random designs of
+#: its film over wide ranges (lambda_m 2 to 9, lambda_min 1.05 to 3, 0.01 to 50 Hz, every stretch fraction)
+RAMP_SERIES_NODES = (32, 64)
 
 
 @functools.lru_cache(maxsize=None)
@@ -523,6 +524,9 @@ class StepSeries:
     #: with ``quadratures``: the stretch rate, the film's work stress W' at no charge, the factor a' / (eps a^3)
     #: of D^2 in the work and in the circuit's flow, and lambda2' (rate._power's parts along the step)
     quadratures: tuple = None
+    #: what ``ok`` is made of: the stretch's series converged (n,), each curve's (rows, n)
+    stretch_ok: np.ndarray = None
+    row_ok: np.ndarray = None
 
     def take(self, idx) -> "StepSeries":
         def pick(x):
@@ -531,14 +535,17 @@ class StepSeries:
         return StepSeries(*(pick(x) for x in (self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2,
                                               self.absent)),
                           self.ok[idx], pick(self.form),
-                          None if self.quadratures is None else tuple(pick(x) for x in self.quadratures))
+                          None if self.quadratures is None else tuple(pick(x) for x in self.quadratures),
+                          None if self.stretch_ok is None else self.stretch_ok[idx],
+                          None if self.row_ok is None else self.row_ok[:, idx])
 
     def first_rows(self, rows: int) -> "StepSeries":
-        """The series with the first ``rows`` limit curves alone."""
-        if rows == self.c0.shape[0]:
+        """The series with the first ``rows`` limit curves alone, without quadratures: converged where those have."""
+        if rows == self.c0.shape[0] and self.quadratures is None:
             return self
+        ok = self.stretch_ok & self.row_ok[:rows].all(axis=0)
         return StepSeries(self.lam, self.log1, self.log2, self.areal, self.c0[:rows], self.c1[:rows], self.c2[:rows],
-                          self.absent[:rows], self.ok, self.form[:rows], self.quadratures)
+                          self.absent[:rows], ok, self.form[:rows], None, self.stretch_ok, self.row_ok[:rows])
 
     def kernel_arrays(self) -> tuple:
         return self.lam, self.log1, self.log2, self.areal, self.c0, self.c1, self.c2, self.form
@@ -572,20 +579,37 @@ def step_series(membrane: Membrane, branches, bounds, ramp: Ramp, t, dt, rows: i
         size = np.max(np.abs(coef), axis=1)
         tail = np.max(np.abs(coef[:, -2:]), axis=1)
         ok = np.isfinite(coef).all(axis=1) & (tail <= SERIES_TAIL * size)
+    R, c = rows, 4 + len(extra)
+    stretch_ok, row_ok = ok[:4].all(axis=0), ok[c:c + R] & ok[c + R:c + 2 * R] & ok[c + 2 * R:]
     ok = ok.all(axis=0)
     q = [np.ascontiguousarray(x) for x in coef[:4 + len(extra)]]
-    R, c = rows, 4 + len(extra)
     # (the codes of compiled.ABSENT, READS_1 and READS_2, which that module is not imported for)
     form = (absent.astype(np.int64) + 2 * (slopes[0] != 0).any(axis=1) + 4 * (slopes[1] != 0).any(axis=1))
     return StepSeries(*q[:4], np.ascontiguousarray(coef[c:c + R]), np.ascontiguousarray(coef[c + R:c + 2 * R]),
-                      np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, form, tuple(q[4:]) if extra else None)
+                      np.ascontiguousarray(coef[c + 2 * R:]), absent, ok, form, tuple(q[4:]) if extra else None,
+                      stretch_ok, row_ok)
+
+
+def ramp_series(membrane: Membrane, branches, bounds, ramp: Ramp, rows: int, force=None,
+                quadratures: bool = False) -> StepSeries | None:
+    """A ramp's :func:`step_series` over its whole duration: of the fewest RAMP_SERIES_NODES that converge for every
+    design (the last tried where none do)."""
+    n = np.size(ramp.start_s)
+    t, d = per_design(ramp.start_s, n), per_design(ramp.duration_s, n)
+    series = None
+    for nodes in RAMP_SERIES_NODES:
+        series = step_series(membrane, branches, bounds, ramp, t, d, rows, force, quadratures, nodes)
+        if series is None or series.ok.all():
+            break
+    return series
 
 
 class RampSeries:
     """A ramp's :class:`StepSeries` over its whole duration, for the compiled engine's legs of one film on it (an open
     circuit and the edge after it read the same): the edge's levels (EDGE_CURVES, without force control) and its
-    integrands, RAMP_SERIES_NODES, found when first asked for. None where lambda2 is free in the stability (force
-    control then changes the curves) or free."""
+    integrands (:func:`ramp_series`), found when first asked for; the open circuit reads its own rows of them
+    (:meth:`StepSeries.first_rows`). None where lambda2 is free in the stability (force control then changes the
+    curves) or free."""
 
     def __init__(self, membrane: Membrane, branches, bounds, ramp: Ramp):
         self.membrane, self.branches, self.bounds, self.ramp = membrane, branches, bounds, ramp
@@ -596,10 +620,7 @@ class RampSeries:
                 and ramp is self.ramp) or membrane.loading.free_in_stability:
             return None
         if "_series" not in self.__dict__:
-            n = np.size(ramp.start_s)
-            self._series = step_series(membrane, branches, bounds, ramp, per_design(ramp.start_s, n),
-                                       per_design(ramp.duration_s, n), EDGE_CURVES, quadratures=True,
-                                       nodes=RAMP_SERIES_NODES)
+            self._series = ramp_series(membrane, branches, bounds, ramp, EDGE_CURVES, quadratures=True)
         return self._series
 
 
@@ -636,10 +657,10 @@ class OpenCircuitEnd:
 
 
 def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D0, steps: int,
-                          tol: float = limits.BOUNDARY_RTOL, ramp_series: RampSeries | None = None) -> OpenCircuitEnd:
+                          tol: float = limits.BOUNDARY_RTOL, shared: RampSeries | None = None) -> OpenCircuitEnd:
     """March the open-circuit relaxation over the ramp and find, per design, the first time a limit is
     reached (tension with the branches' stress, breakdown, output voltage): bracketed by the steps,
-    refined by root finding on a partial step from the bracket's start. ramp_series: the ramp's series the
+    refined by root finding on a partial step from the bracket's start. shared: the ramp's series the
     compiled engine reads, when the caller shares them with a later leg (:class:`RampSeries`)."""
     n = np.size(ramp.start_s)
     eps = per_design(membrane.permittivity_F_per_m, n)
@@ -647,12 +668,12 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     dt = (t1 - t0) / steps
     D0 = per_design(D0, n)
     if compiled_engine():  # in one compiled call, where the ramp's series converge for every design
-        series = None if ramp_series is None else ramp_series.of(membrane, branches, bounds, ramp)
-        if series is None:
-            series = step_series(membrane, branches, bounds, ramp, t0, ramp.duration_s, limits.OPEN_CIRCUIT_EVENTS,
-                                 nodes=RAMP_SERIES_NODES)
-        if series is not None and series.ok.all():
+        series = None if shared is None else shared.of(membrane, branches, bounds, ramp)
+        if series is not None:
             series = series.first_rows(limits.OPEN_CIRCUIT_EVENTS)
+        if series is None or not series.ok.all():
+            series = ramp_series(membrane, branches, bounds, ramp, limits.OPEN_CIRCUIT_EVENTS)
+        if series is not None and series.ok.all():
             first, theta, event, started = open_circuit_end_compiled(
                 series, ramp.duration_s, ramp_at_stages(ramp, t0, dt, steps, n), dt, tol, e0, D0, branches, leakage,
                 eps, membrane.loading)
@@ -741,10 +762,10 @@ class _Edge:
 
     def corner_steps(self, J, t, e, dt, cap_sq, mode0, mode1):
         """:meth:`split_step` of the steps from t over dt of designs J (a design's several steps among them). The
-        compiled engine reads them from the ramp's series (:meth:`ramp_series`) where they converge for every design
+        compiled engine reads them from the ramp's series (:meth:`relaxation_series`) where they converge for every design
         of J, without the edge of those designs apart; else from their own."""
         if compiled_engine():
-            series, n = self.ramp_series(), self.eps.size
+            series, n = self.relaxation_series(), self.eps.size
             duration = per_design(self.ramp.duration_s, n)[J]
             if series is not None and series.ok[J].all() and (duration > 0).all():
                 origin = (t - per_design(self.ramp.start_s, n)[J]) / duration
@@ -753,18 +774,17 @@ class _Edge:
                                             TIE_RTOL, origin, dt / duration)
         return self.take(J).split_step(t, e, dt, cap_sq, mode0, mode1)
 
-    def ramp_series(self):
-        """The whole ramp's :class:`StepSeries` (its levels and integrands, RAMP_SERIES_NODES; None where lambda2 is
+    def relaxation_series(self):
+        """The whole ramp's :class:`StepSeries` (its levels and integrands: :func:`ramp_series`; None where lambda2 is
         free), found once: the ones shared with the legs before it where they are this edge's."""
         if "_ramp_series" not in self.__dict__:
-            r, n = self.ramp, self.eps.size
+            r = self.ramp
             if self.shared is not None and not self.force.any():  # (the shared series have no force control)
                 self._ramp_series = self.shared.of(self.membrane, self.branches, self.bounds, r)
                 if self._ramp_series is not None:
                     return self._ramp_series
-            self._ramp_series = step_series(self.membrane, self.branches, self.bounds, r, per_design(r.start_s, n),
-                                            per_design(r.duration_s, n), EDGE_CURVES, self.force, quadratures=True,
-                                            nodes=RAMP_SERIES_NODES)
+            self._ramp_series = ramp_series(self.membrane, self.branches, self.bounds, r, EDGE_CURVES, self.force,
+                                            quadratures=True)
         return self._ramp_series
 
     def levels(self, t, e, cap_sq):
@@ -888,20 +908,20 @@ EDGE_PASSES = 8
 
 
 def run_along_edge(membrane: Membrane, branches: Branches, leakage: Leakage | None, bounds, ramp: Ramp, e0, D0,
-                   t0, t1, steps: int, force=None, ramp_series: RampSeries | None = None):
+                   t0, t1, steps: int, force=None, shared: RampSeries | None = None):
     """A leg from t0 to t1 on which the circuit draws charge off as the edge of the allowable region
     requires (D never above the lowest limit curve, never put back), ending with the discharge of what
     is left. Leakage through the film is made up by the circuit. A step with a corner of the edge in it
     (the active curve changes) has its integrals taken piece by piece, split at the corner. ``force``: per
     design, under force control (the instability curve counts). Returns (Series, LegEnergies per volume);
-    the electrical work includes the final discharge. ramp_series: the ramp's series the compiled engine reads,
+    the electrical work includes the final discharge. shared: the ramp's series the compiled engine reads,
     when the caller shares them with the legs before (:class:`RampSeries`).
 
     The viscous stretches do not depend on the charge, so they are stepped first over the whole leg; the
     charge at each step's end is then the lowest level met so far (the cap: the charge held at the step's
     start, the limit curves at its end, and the lowest level inside a step with corners)."""
     n = np.size(t0)
-    edge = _Edge(membrane, branches, leakage, bounds, ramp, force, ramp_series)
+    edge = _Edge(membrane, branches, leakage, bounds, ramp, force, shared)
     eps = edge.eps
     g = _grid(ramp, t0, t1, steps)
     compiled = compiled_engine() and not branches.paired  # (the leg, its stresses and its integrals compiled)

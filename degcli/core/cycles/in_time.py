@@ -194,7 +194,7 @@ def _t_open_until_limit(w: _WalkInTime, name):
     down = w.ramps[1]
     # the march only brackets the event (a root finder places it): half the steps do
     end = find_open_circuit_end(w.membrane, w.branches, w.leakage, w.bounds, down, w.e, w.D,
-                                max(w.steps // 2, 16), ramp_series=_relaxation(w))
+                                max(w.steps // 2, 16), shared=_relaxation(w))
     w.extra.update(event=end.event, started_outside=end.started_outside)
     s, energies = run_held(w.membrane, w.branches, w.leakage, down, w.e, w.D, w.t, end.t, w.steps)
     return _series(w, name, s, energies, ON_OR_INSIDE_BOUNDARY, charge_held=True)
@@ -204,7 +204,7 @@ def _t_along_edge(w: _WalkInTime, name):
     down = w.ramps[1]
     t_end = down.start_s + down.duration_s
     s, energies = run_along_edge(w.membrane, w.branches, w.leakage, w.bounds, down, w.e, w.D, w.t, t_end,
-                                 w.steps, ramp_series=_relaxation(w))
+                                 w.steps, shared=_relaxation(w))
     # the state it starts from as this leg has it: on the limit it met (the open circuit's last step,
     # integrated on its own grid, can end a rounding past it, 1e-9 or so)
     w.started_at = s.D[0]
