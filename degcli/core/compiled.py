@@ -481,10 +481,12 @@ def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, f
 
 # --- root searches inside a step ------------------------------------------------------------------------
 # A root the numpy engine finds by stepping part of a step again and again (an open circuit meeting a limit, the
-# edge turning a corner), found here in one call per batch: the step's stretch and the limit curves along it come
-# in as Chebyshev series in the fraction u of the step (``core.rate.step_series``: the material evaluated by its
-# own models beforehand, at the series' nodes), the branches and the leaking charge are stepped by the kernels
-# above, and Chandrupatla's method runs as ``core.roots.find_root`` runs it, one problem at a time.
+# edge turning a corner), found here in one call per batch: the stretch and the limit curves come in as Chebyshev
+# series in a fraction u of their span, the whole ramp's (``core.rate.ramp_series``) or the step's own
+# (``core.rate.step_series``: the material evaluated by its own models beforehand, at the series' nodes), the
+# branches and the leaking charge are stepped by the kernels above, and Chandrupatla's method runs as
+# ``core.roots.find_root`` runs it, one problem at a time. A piece of a step is the part of the series from u0 over
+# span (fractions of their span, dt long).
 
 #: what a root search finds: where an open circuit's least slack min_k D_k^2 / D^2 - 1 is zero (its
 #: curves the open circuit's events), or where the edge leaves its mode (``rate._Edge._leave``)
@@ -547,7 +549,7 @@ def _curve(form, c0, c1, c2, u, s1, s2):
 
 @njit(**_KERNEL)
 def _step_piece(j, x, u0, span, dt, e0, paired, tau, G, log1_c, log2_c, E):
-    """Problem j's piece of its step from u0 over x span (of a step of dt) stepped from the viscous stretches e0:
+    """Problem j's piece of its step from u0 over x span (of series dt long) stepped from the viscous stretches e0:
     (ln lambda1 at its stages, ln lambda2 there, both (1, stages, 1); its ends (2, K, 1); its length), its stage
     values into E ((1, stages, K, 1), or (0, ...) to keep none)."""
     K = e0.shape[0]
@@ -604,8 +606,8 @@ def _branch_state(paired, j, G, tau, l1, l2, lam, ez):
 @njit(**_KERNEL)
 def _piece(kind, j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0, field_scale, eps, D0, cap, mode, lam_c,
            log1_c, log2_c, areal_c, c0, c1, c2, form, v, tie):
-    """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of a step of
-    dt) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
+    """The value whose root is sought, for problem j at x: the piece of its step from u0 over x span (of series
+    dt long) stepped from the viscous stretches e0 (and, for a SLACK with ``leaking``, the charge D0), then the limit
     curves at its end with the branches' stress there, into v (the cap, then the curves). Returns (value, the lowest
     curve's row)."""
     K = e0.shape[0]
