@@ -669,9 +669,9 @@ def find_open_circuit_end(membrane, branches, leakage, bounds, ramp: Ramp, e0, D
     D0 = per_design(D0, n)
     if compiled_engine():  # in one compiled call, where the ramp's series converge for every design
         series = None if shared is None else shared.of(membrane, branches, bounds, ramp)
-        if series is not None:
+        if series is not None:  # (where its rows have not converged, no fewer nodes of them would)
             series = series.first_rows(limits.OPEN_CIRCUIT_EVENTS)
-        if series is None or not series.ok.all():
+        else:
             series = ramp_series(membrane, branches, bounds, ramp, limits.OPEN_CIRCUIT_EVENTS)
         if series is not None and series.ok.all():
             first, theta, event, started = open_circuit_end_compiled(
