@@ -669,13 +669,13 @@ def test_a_step_with_more_corners_than_pieces_takes_the_rest_in_one(monkeypatch)
     membrane, spec = seed_in_time(n=1, frequency=6.0)
     exact = RateSeedCycle.run(membrane, spec)
     calls = {"n": 0}
-    original = rate._Edge.split_step
+    original = rate._Edge.corner_steps  # (either engine's way: the ramp's series or the steps')
 
-    def no_pieces(self, t, e, dt, cap_sq, mode0, mode1, corners=3):
+    def no_pieces(self, J, t, e, dt, cap_sq, mode0, mode1, corners=3):
         calls["n"] += 1
-        return original(self, t, e, dt, cap_sq, mode0, mode1, corners=0)
+        return original(self, J, t, e, dt, cap_sq, mode0, mode1, corners=0)
 
-    monkeypatch.setattr(rate._Edge, "split_step", no_pieces)
+    monkeypatch.setattr(rate._Edge, "corner_steps", no_pieces)
     lumped = RateSeedCycle.run(membrane, spec)
     assert calls["n"] > 0
     assert np.all(np.abs(lumped.balance_residual) < 1e-6)

@@ -760,7 +760,7 @@ class _Edge:
                                self.ramp.take(J), self.force[J])
         return taken[key]
 
-    def corner_steps(self, J, t, e, dt, cap_sq, mode0, mode1):
+    def corner_steps(self, J, t, e, dt, cap_sq, mode0, mode1, corners: int = 3):
         """:meth:`split_step` of the steps from t over dt of designs J (a design's several steps among them). The
         compiled engine reads them from the ramp's series (:meth:`relaxation_series`) where they converge for every design
         of J, without the edge of those designs apart; else from their own."""
@@ -769,10 +769,11 @@ class _Edge:
             duration = per_design(self.ramp.duration_s, n)[J]
             if series is not None and series.ok[J].all() and (duration > 0).all():
                 origin = (t - per_design(self.ramp.start_s, n)[J]) / duration
-                return split_steps_compiled(series.take(J), duration, e, cap_sq, mode0, mode1, 3, self.branches.take(J),
+                return split_steps_compiled(series.take(J), duration, e, cap_sq, mode0, mode1, corners,
+                                            self.branches.take(J),
                                             None if self.leakage is None else self.leakage.take(J), self.eps[J],
                                             TIE_RTOL, origin, dt / duration)
-        return self.take(J).split_step(t, e, dt, cap_sq, mode0, mode1)
+        return self.take(J).split_step(t, e, dt, cap_sq, mode0, mode1, corners)
 
     def relaxation_series(self):
         """The whole ramp's :class:`StepSeries` (its levels and integrands: :func:`ramp_series`; None where lambda2 is
