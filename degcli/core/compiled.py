@@ -350,6 +350,12 @@ def _leak_iteration(zs, rs, fs, a, dt, sigma_0, field_scale, eps):
     return bad
 
 
+@njit(inline="always", **_KERNEL)
+def _leakage_loss(field, sigma_0, field_scale):
+    """The leakage's dissipation rate sigma(E) E^2 at the true field E [W/m^3] (viscoelastic.Leakage.dissipation_rate)."""
+    return sigma_0 * vexp(abs(field) / field_scale) * (field * field)
+
+
 @njit(**_KERNEL)
 def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
     """The charge leaking through the film (viscoelastic.Leakage.displacement_rate): areal (steps, stages, n)
@@ -380,18 +386,39 @@ def leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends):
 
 
 @njit(**_KERNEL)
-def _end_stresses(end_log, end_lam, e_ends, G, s_end):
-    """The equal-biaxial branches' stress at the steps' ends (viscoelastic.Branches.stress) into s_end (steps + 1, n):
+def _end_stresses(end_log, end_lam, e_ends, G, tau, s_end):
+    """The equal-biaxial branches' stress at the steps' ends (:func:`_branch_state`'s) into s_end (steps + 1, n):
     end_log and end_lam ln lambda and lambda there, e_ends (steps + 1, K, n) the viscous stretches."""
-    K = e_ends.shape[1]
     for k in range(end_log.shape[0]):
         for j in range(end_log.shape[1]):
-            sb = 0.0
-            for b in range(K):
-                x = vexp(end_log[k, j] - e_ends[k, b, j])
-                x2 = x * x
-                sb += G[b, j] * (x2 - 1.0 / (x2 * x2))
-            s_end[k, j] = sb / end_lam[k, j]
+            s_end[k, j] = _branch_state(False, j, G, tau, end_log[k, j], 0.0, end_lam[k, j], e_ends[k, :, j])[0]
+
+
+@njit(**_KERNEL)
+def _branches_and_charge(log1, log2, paired, tau, G, e0, dt, SB, VB, areal, sigma_0, field_scale, eps, D0, Dst, e_ends,
+                         D_ends):
+    """A leg's branches stepped from e0 (K, n) (:func:`flow_and_leak` with its values SB, VB, or (0, ...) for none;
+    :func:`paired_flow` for ``paired``, log2 its ln lambda2) and its charge from D0 (leaking as :func:`leak` steps
+    it where areal, the areal stretch at the stage times, has the steps: with the branches where it can; else held):
+    into e_ends (steps + 1, K, n), Dst (steps, stages, n; or (0, ...)) and D_ends (steps + 1, n)."""
+    K = e0.shape[0]
+    leaking = areal.shape[0] > 0
+    together = K > 0 and not paired
+    if together:
+        flow_and_leak(log1, tau, G, e0, dt, False, np.empty((0, _S, K, e0.shape[1])), e_ends, np.ones(e0.shape), SB,
+                      VB, areal, sigma_0, field_scale, eps, D0, Dst, D_ends)
+    elif K:
+        paired_flow(log1, log2, tau, e0, dt, np.empty((0, _S, K, e0.shape[1])), e_ends)
+    else:
+        SB[:] = 0.0
+        VB[:] = 0.0
+        for k in range(e_ends.shape[0]):
+            e_ends[k] = e0
+    if leaking and not together:
+        leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends)
+    elif not leaking:
+        for k in range(D_ends.shape[0]):
+            D_ends[k] = D0
 
 
 @njit(**_KERNEL)
@@ -399,15 +426,10 @@ def march(log_lam, end_log, end_lam, tau, G, e0, dt, e_ends, SB, VB, s_end):
     """Equal-biaxial branches stepped over a leg with their values at the stages (:func:`flow`'s SB and VB, (steps,
     stages, n)), and their stress at the steps' ends into s_end (steps + 1, n): end_log and end_lam ln lambda and
     lambda there. Into e_ends (steps + 1, K, n) the viscous stretches there."""
-    K, n = e0.shape
-    if K:
-        flow(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB)
-    else:
-        SB[:] = 0.0
-        VB[:] = 0.0
-        for k in range(e_ends.shape[0]):
-            e_ends[k] = e0
-    _end_stresses(end_log, end_lam, e_ends, G, s_end)
+    none, ones = np.empty((0,) + log_lam.shape[1:]), np.ones(e0.shape[1])
+    _branches_and_charge(log_lam, none, False, tau, G, e0, dt, SB, VB, none, ones, ones, ones, ones, none, e_ends,
+                         np.empty((e_ends.shape[0], e0.shape[1])))
+    _end_stresses(end_log, end_lam, e_ends, G, tau, s_end)
 
 
 @njit(**_KERNEL)
@@ -430,8 +452,7 @@ def stage_integrals(lam, lam_dot, stress_eq, SB, VB, D, held_D, dt, leaking, sig
                 s = stress_eq[k, i, j] + SB[k, i, j] / lm - charge
                 loss = 0.0
                 if leaking:
-                    field = d / (eps[j] * l2)
-                    loss = sigma_0[j] * vexp(abs(field) / field_scale[j]) * (field * field)
+                    loss = _leakage_loss(d / (eps[j] * l2), sigma_0[j], field_scale[j])
                 w = _B[i]
                 a0 += w * (2.0 * s * lam_dot[k, i, j])
                 a1 += w * VB[k, i, j]
@@ -452,22 +473,12 @@ def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, f
     stress_eq (steps, stages, n) at the stage times; end_log and end_lam ln lambda and lambda at the steps' ends
     (steps + 1, n). Into e_ends (steps + 1, K, n) and D_ends (steps + 1, n) the states there, into s_end the
     branches' stress there."""
-    steps = log_lam.shape[0]
-    K, n = e0.shape
+    steps, n = log_lam.shape[0], e0.shape[1]
     leaking = areal.shape[0] > 0
     SB, VB = np.zeros((steps, _S, n)), np.zeros((steps, _S, n))
     Dst = np.empty((steps if leaking else 0, _S, n))
-    if K:  # (the charge with the branches, where it leaks)
-        flow_and_leak(log_lam, tau, G, e0, dt, False, np.empty((0, _S, K, n)), e_ends, np.ones((K, n)), SB, VB, areal,
-                      sigma_0, field_scale, eps, D0, Dst, D_ends)
-    else:
-        for k in range(steps + 1):
-            e_ends[k] = e0
-        if leaking:
-            leak(areal, sigma_0, field_scale, eps, D0, dt, Dst, D_ends)
-    if not leaking:
-        for k in range(steps + 1):
-            D_ends[k] = D0
+    _branches_and_charge(log_lam, np.empty((0, _S, n)), False, tau, G, e0, dt, SB, VB, areal, sigma_0, field_scale,
+                         eps, D0, Dst, e_ends, D_ends)
     per_step = np.empty((4, steps, n))
     stage_integrals(lam, lam_dot, stress_eq, SB, VB, Dst, D0, dt, leaking, sigma_0, field_scale, eps, per_step)
     for j in range(n):
@@ -476,7 +487,7 @@ def held(log_lam, lam, lam_dot, stress_eq, areal, dt, e0, D0, tau, G, sigma_0, f
             for k in range(steps):
                 total += per_step[c, k, j]
             q[c, j] = total
-    _end_stresses(end_log, end_lam, e_ends, G, s_end)
+    _end_stresses(end_log, end_lam, e_ends, G, tau, s_end)
 
 
 # --- root searches inside a step ------------------------------------------------------------------------
@@ -806,19 +817,9 @@ def open_circuit_end(log1, log2, areal, dt, duration, tol, e0, D0, paired, tau, 
     steps = log1.shape[0]
     R = c0.shape[0]
     ends, D_ends = np.empty((steps + 1, K, m)), np.empty((steps + 1, m))
-    none_E, none_S = np.empty((0, _S, K, m)), np.empty((0, _S, m))
-    leaks = areal.shape[0] > 0
-    together = K > 0 and not paired  # (the charge with the branches, where it leaks)
-    if together:
-        flow_and_leak(log1, tau, G, e0, dt, False, none_E, ends, np.ones((K, m)), none_S, none_S, areal, sigma_0,
-                      field_scale, eps, D0, none_S, D_ends)
-    elif paired:
-        paired_flow(log1, log2, tau, e0, dt, none_E, ends)
-    if leaks and not together:
-        leak(areal, sigma_0, field_scale, eps, D0, dt, none_S, D_ends)
-    elif not leaks:
-        for k in range(steps + 1):
-            D_ends[k] = D0
+    none_S = np.empty((0, _S, m))
+    _branches_and_charge(log1, log2, paired, tau, G, e0, dt, none_S, none_S, areal, sigma_0, field_scale, eps, D0,
+                         none_S, ends, D_ends)
     pack = _pack(lam_c, log1_c, log2_c, c0, c1, c2)
     Q = pack.shape[2]
     at, b1, b2, v = np.empty(Q), np.empty(Q), np.empty(Q), np.empty(R + 1)
@@ -975,8 +976,7 @@ def _piece_quadratures(j, x, u0, span, dt, e0, paired, tau, G, leaking, sigma_0,
                   D2 * k_D * rate)
         leak_rate = 0.0
         if leaking[j]:
-            field = D / (eps[j] * _series(areal_c[:, j], u))
-            leak_rate = sigma_0[j] * vexp(abs(field) / field_scale[j]) * field * field
+            leak_rate = _leakage_loss(D / (eps[j] * _series(areal_c[:, j], u)), sigma_0[j], field_scale[j])
         for k in range(4):
             value = leak_rate if k == 2 else values[k]
             acc[k] = _B[i] * value if i == 0 else acc[k] + _B[i] * value
