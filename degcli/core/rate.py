@@ -779,13 +779,10 @@ class _Edge:
         """The whole ramp's :class:`StepSeries` (its levels and integrands: :func:`ramp_series`; None where lambda2 is
         free), found once: the ones shared with the legs before it where they are this edge's."""
         if "_ramp_series" not in self.__dict__:
-            r = self.ramp
-            if self.shared is not None and not self.force.any():  # (the shared series have no force control)
-                self._ramp_series = self.shared.of(self.membrane, self.branches, self.bounds, r)
-                if self._ramp_series is not None:
-                    return self._ramp_series
-            self._ramp_series = ramp_series(self.membrane, self.branches, self.bounds, r, EDGE_CURVES, self.force,
-                                            quadratures=True)
+            shared = None if self.shared is None or self.force.any() else (  # (the shared have no force control)
+                self.shared.of(self.membrane, self.branches, self.bounds, self.ramp))
+            self._ramp_series = shared if shared is not None else ramp_series(
+                self.membrane, self.branches, self.bounds, self.ramp, EDGE_CURVES, self.force, quadratures=True)
         return self._ramp_series
 
     def levels(self, t, e, cap_sq):

@@ -233,12 +233,11 @@ def open_circuit_end_compiled(series, duration, lam, dt, tol: float, e0, D0, bra
     kernels = _kernels()
     m, e, tau, G = _problems(e0, branches)
     leaking, sigma_0, field_scale = _leaking(leakage, m)
-    none = np.empty((0,) + lam.shape[1:])
     if branches.paired:
         log1, log2 = (np.ascontiguousarray(x) for x in branches.drive_logs(lam))
     else:
-        log1, log2 = np.ascontiguousarray(np.log(lam)), none
-    areal = none if leakage is None else np.ascontiguousarray(loading.areal_stretch(lam))
+        log1, log2 = np.ascontiguousarray(np.log(lam)), np.empty((0,) + lam.shape[1:])
+    areal = _areal_where_leaking(leakage, loading, lam)
     first, theta, event, started = np.empty(m, np.int64), np.empty(m), np.empty(m, np.int64), np.empty(m, bool)
     kernels.open_circuit_end(log1, log2, areal, per_design(dt, m), per_design(duration, m), float(tol), e,
                              per_design(D0, m), bool(branches.paired), tau, G, leaking, sigma_0, field_scale,
@@ -257,7 +256,7 @@ def held_compiled(branches, leakage, lam, lam_dot, stress_eq, dt, e0, D0, eps, l
     steps = lam.shape[0]
     _, sigma_0, field_scale = _leaking(leakage, n)
     lam = np.ascontiguousarray(lam, dtype=float)
-    areal = np.empty((0,) + lam.shape[1:]) if leakage is None else np.ascontiguousarray(loading.areal_stretch(lam))
+    areal = _areal_where_leaking(leakage, loading, lam)
     e_ends, D_ends = np.empty((steps + 1, eT.shape[0], n)), np.empty((steps + 1, n))
     s_end, q = np.empty((steps + 1, n)), np.empty((3, n))
     end_lam = np.ascontiguousarray(end_lam, dtype=float)
@@ -307,6 +306,14 @@ def series_coefficients(to_coefficients, values):
     coef = np.empty((values.shape[0], to_coefficients.shape[0], values.shape[2]))
     _kernels().series_coefficients(to_coefficients, values, coef)
     return coef
+
+
+def _areal_where_leaking(leakage, loading, lam):
+    """The areal stretch at the stage times lam (steps, stages, n) a kernel steps the leaking charge with, or (0,
+    stages, n) where nothing leaks (the charge held)."""
+    if leakage is None:
+        return np.empty((0,) + lam.shape[1:])
+    return np.ascontiguousarray(loading.areal_stretch(lam))
 
 
 def _leaking(leakage, m: int):
